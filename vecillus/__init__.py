@@ -1,0 +1,66 @@
+"""vecillus: exact vector technical illustrations of triangle meshes.
+
+Gooch, Gooch, Shirley & Cohen, "A Non-Photorealistic Lighting Model for Automatic Technical
+Illustration", SIGGRAPH 1998. `render` is the whole pipeline, one stage per line.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from vecillus.camera import make_camera, parse_size
+from vecillus.errors import VecillusError
+from vecillus.illustration import Fills, Illustration
+from vecillus.lines import visible_lines
+from vecillus.projection import project
+from vecillus.scene import load_scene
+from vecillus.shading import shade
+from vecillus.style import apply_overrides, load_style
+from vecillus.visibility import compute_fragments
+
+__version__ = "0.1.0"
+__all__ = ["render", "Illustration", "VecillusError", "load_style", "load_scene", "__version__"]
+
+AREA_EPS = 1e-12  # fragments smaller than this fraction of the page are dropped
+
+
+def render(mesh=None, style="gooch", view="iso", size="800x600", perspective=None, azimuth=None,
+           elevation=None, distance=None, up="z", overrides=None, face_ids=False):
+    """Render a mesh (path, trimesh object or (vertices, faces)) to an Illustration."""
+    clock = _Clock()
+    if mesh is None:
+        from vecillus.samples import demo_model
+        mesh = demo_model()
+    st = apply_overrides(load_style(style), overrides)
+    page = parse_size(size)
+    scene = clock("load", load_scene, mesh)
+    cam = make_camera(scene.vertices[np.unique(scene.faces)], page, view=view, azimuth=azimuth,
+                      elevation=elevation, perspective=perspective, distance=distance, up=up,
+                      margin=st.page.margin)
+    proj = clock("project", project, scene, cam)
+    normals = np.where(proj.front[:, None], proj.normals, -proj.normals)
+    colors = clock("shade", shade, normals, proj.view_dirs, st)
+    frags = clock("visibility", compute_fragments, proj, AREA_EPS * page.width * page.height)
+    lines = {}
+    if st.lines.enabled and not face_ids:
+        lines = clock("lines", visible_lines, scene, proj, st.lines.crease_angle)
+    fills = Fills(geometry=frags.geometry, face=scene.face_index[frags.face],
+                  color=colors[frags.face], depth=frags.depth)
+    stats = {"faces": int(len(scene.faces)), "drawn_faces": int(proj.drawn.sum()),
+             "render_triangles": int(len(proj.tri)), "fragments": int(len(frags.geometry)),
+             "visible_faces": int(len(np.unique(frags.face))), "seconds": clock.times}
+    return Illustration(fragments=fills, lines=lines, camera=cam, page=page, style=st,
+                        face_ids=face_ids, warnings=scene.warnings, stats=stats)
+
+
+class _Clock:
+    def __init__(self):
+        self.times = {}
+
+    def __call__(self, name, fn, *args):
+        t = time.perf_counter()
+        out = fn(*args)
+        self.times[name] = time.perf_counter() - t
+        return out

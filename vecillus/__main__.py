@@ -1,0 +1,3 @@
+from vecillus.cli import main
+
+raise SystemExit(main())

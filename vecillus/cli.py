@@ -1,0 +1,99 @@
+"""Command line: a thin skin over the library. Bad input -> one line on stderr, exit 2."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from vecillus.errors import VecillusError
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2 (argparse would print the usage too)
+        self.exit(2, f"vecillus: error: {message} (see 'vecillus --help')\n")
+
+
+def _parser():
+    p = _Parser(prog="vecillus", description="Exact vector technical illustrations of 3D meshes "
+                                "(Gooch et al., SIGGRAPH 1998).")
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("render", help="render a mesh to SVG, PDF or PNG")
+    r.add_argument("mesh", nargs="?", help="mesh file (STL, OBJ, PLY, OFF, GLB, glTF); default: the bundled demo")
+    r.add_argument("-o", "--output", help="output file, .svg/.pdf/.png (default: MESH-STEM.svg)")
+    r.add_argument("--style", default="gooch", help="bundled style name or a .yaml path (default: gooch)")
+    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a style setting, e.g. --set shading.b=0.55 (repeatable)")
+    r.add_argument("--view", default="iso", help="iso, dimetric, trimetric, front, back, left, right, top, bottom")
+    r.add_argument("--azimuth", type=float, help="degrees; 0 = front, positive turns toward +X")
+    r.add_argument("--elevation", type=float, help="degrees; positive looks from above")
+    r.add_argument("--perspective", type=float, metavar="FOV", help="perspective with this field of view (degrees)")
+    r.add_argument("--distance", type=float, help="perspective camera distance in bounding-sphere radii")
+    r.add_argument("--up", default="z", choices=["z", "y"], help="world up axis of the model (default z)")
+    r.add_argument("--size", default="800x600", help="page size: 800x600 (px), 120mmx90mm, 300ptx200pt")
+    r.add_argument("--scale", type=float, default=1.0, help="PNG pixels per px (default 1)")
+    r.add_argument("--face-ids", action="store_true", help="fill each visible fragment with #RRGGBB = face index + 1")
+    r.add_argument("--camera-out", metavar="FILE.json", help="write the camera (mvp, width, height) as JSON")
+    r.add_argument("-q", "--quiet", action="store_true", help="no warnings")
+    sub.add_parser("styles", help="list the bundled styles")
+    return p
+
+
+def _render(args):
+    import vecillus
+    from vecillus import export
+
+    mesh = args.mesh
+    out = args.output or (Path(mesh).stem if mesh else "demo") + ".svg"
+    out, _ = export.check_output_path(out)
+    cam_out = None
+    if args.camera_out:
+        cam_out = Path(args.camera_out)
+        if cam_out.suffix.lower() != ".json":
+            raise VecillusError(cam_out, "camera file must end in .json")
+        if not (cam_out.parent if str(cam_out.parent) else Path(".")).is_dir():
+            raise VecillusError(cam_out, "output folder does not exist")
+    if args.scale <= 0 or args.scale != args.scale:
+        raise VecillusError(f"--scale {args.scale}", "scale must be a positive number")
+    ill = vecillus.render(mesh, style=args.style, view=args.view, size=args.size,
+                          perspective=args.perspective, azimuth=args.azimuth,
+                          elevation=args.elevation, distance=args.distance, up=args.up,
+                          overrides=args.set, face_ids=args.face_ids)
+    if not args.quiet:
+        for w in ill.warnings:
+            print(f"vecillus: warning: {w}", file=sys.stderr)
+    data = export.encode(ill.to_svg(), out.suffix.lower(), args.scale)
+    camera_bytes = None
+    if cam_out:
+        camera_bytes = (json.dumps(ill.camera.to_json(), indent=1) + "\n").encode()
+    export.write_atomic(out, data)
+    if cam_out:
+        export.write_atomic(cam_out, camera_bytes)
+    return 0
+
+
+def _styles(_args):
+    from vecillus.style import available_styles
+    for name, desc in available_styles():
+        print(f"{name:28s} {desc}")
+    return 0
+
+
+def main(argv=None):
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:
+        return int(e.code or 0)
+    try:
+        return {"render": _render, "styles": _styles}[args.command](args)
+    except VecillusError as e:
+        print(f"vecillus: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("vecillus: interrupted", file=sys.stderr)
+        return 130
+    except MemoryError:
+        print("vecillus: error: out of memory", file=sys.stderr)
+        return 2

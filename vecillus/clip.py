@@ -1,0 +1,62 @@
+"""Sutherland-Hodgman clipping of many convex polygons at once.
+
+Polygons are stored as a padded array `V` of shape (M, K, D) with a vertex count `n` (M,).
+Clipping a convex polygon by one half-plane {p : f(p) >= 0} with f affine adds at most one
+vertex, so a triangle clipped by c planes fits in 3 + c slots. Every operation is a numpy
+array operation over all M polygons; there is no loop over polygons.
+"""
+
+import numpy as np
+
+
+def clip_halfspace(V, n, f):
+    """Clip polygons V (M,K,D) with counts n by {f >= 0}; f (M,K) is f at each vertex.
+
+    f must be affine along edges (true for a half-plane in the polygon's own coordinates, and
+    for a clip-space plane in homogeneous coordinates). Returns (V', n') with K+1 slots.
+    """
+    M, K, D = V.shape
+    idx = np.arange(K)
+    valid = idx[None, :] < n[:, None]
+    nxt = np.where(idx[None, :] + 1 < n[:, None], idx[None, :] + 1, 0)
+    Vn = np.take_along_axis(V, nxt[:, :, None], axis=1)
+    fn = np.take_along_axis(f, nxt, axis=1)
+    inside = f >= 0
+    cross = valid & (inside != (fn >= 0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(cross, f / (f - fn), 0.0)
+    X = V + t[:, :, None] * (Vn - V)
+    # Output per edge k: V_k if inside, then the crossing point if the edge crosses.
+    cand = np.stack([V, X], axis=2).reshape(M, 2 * K, D)
+    keep = np.stack([valid & inside, cross], axis=2).reshape(M, 2 * K)
+    order = np.argsort(~keep, axis=1, kind="stable")[:, : K + 1]
+    out = np.take_along_axis(cand, order[:, :, None], axis=1)
+    # A convex polygon crosses a line at most twice; more happens only for rounding-level
+    # degenerate polygons (zero-area slivers), which are cut back to the available slots.
+    n_out = np.minimum(keep.sum(axis=1), K + 1)
+    return out, n_out
+
+
+def polygon_area(V, n):
+    """Signed area (counter-clockwise positive) of padded 2D polygons."""
+    K = V.shape[1]
+    idx = np.arange(K)
+    nxt = np.where(idx[None, :] + 1 < n[:, None], idx[None, :] + 1, 0)
+    valid = idx[None, :] < n[:, None]
+    x, y = V[..., 0], V[..., 1]
+    xn = np.take_along_axis(x, nxt, axis=1)
+    yn = np.take_along_axis(y, nxt, axis=1)
+    return 0.5 * np.where(valid, x * yn - xn * y, 0.0).sum(axis=1)
+
+
+def fan_triangles(V, n):
+    """Split padded convex polygons into triangles (fan from vertex 0).
+
+    Returns (T, 3, D) triangles and the index of the polygon each came from.
+    """
+    M, K, _ = V.shape
+    ks = np.arange(1, K - 1)
+    use = ks[None, :] + 1 < n[:, None]  # triangle (0, k, k+1) exists
+    src, kk = np.nonzero(use)
+    tri = np.stack([V[src, 0], V[src, kk], V[src, kk + 1]], axis=1)
+    return tri, src

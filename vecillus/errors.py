@@ -1,0 +1,14 @@
+"""Errors a user can act on.
+
+Every failure caused by input (a file, a style, a camera) is a `VecillusError` whose text
+names the offending file or setting; the CLI prints it as one line and exits with code 2.
+"""
+
+
+class VecillusError(Exception):
+    """Bad input: the message names the file or key and the problem."""
+
+    def __init__(self, source, problem):
+        self.source = str(source)
+        self.problem = problem
+        super().__init__(f"{self.source}: {problem}")

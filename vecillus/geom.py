@@ -1,0 +1,57 @@
+"""Shapely helpers that work on whole arrays: padded polygons to geometries, grouped unions.
+
+GRID is the snap-rounding grid of every overlay, in page units (px): overlays with a fixed
+precision model are robust (no topology errors, no slivers of noise), and the grid is far
+below what any output can show (1/2^24 px, about 6e-8 px).
+"""
+
+import numpy as np
+import shapely
+
+GRID = 2.0 ** -24
+
+
+def snap(a):
+    """Round coordinates to the overlay grid."""
+    return np.round(np.asarray(a) / GRID) * GRID
+
+
+def polygons_from_padded(V, n):
+    """Shapely polygons from padded rings V (M, K, 2) with vertex counts n (M,)."""
+    M, K, _ = V.shape
+    valid = np.arange(K)[None, :] < n[:, None]
+    # close each ring by repeating its first vertex
+    coords = np.concatenate([V, V[:, :1]], axis=1)
+    mask = np.concatenate([valid, np.ones((M, 1), dtype=bool)], axis=1)
+    ring = np.broadcast_to(np.arange(M)[:, None], mask.shape)[mask]
+    rings = shapely.linearrings(coords[mask], indices=ring)
+    return shapely.polygons(rings)
+
+
+def grouped_union(geoms, groups, grid_size=GRID):
+    """Union of `geoms` per group id; returns (unique group ids, one geometry each).
+
+    Groups of one are passed through; larger groups are unioned in buckets of similar size,
+    each bucket one vectorised `union_all(axis=1)` call over a None-padded 2D array.
+    """
+    geoms = np.asarray(geoms, dtype=object)
+    groups = np.asarray(groups)
+    order = np.argsort(groups, kind="stable")
+    g = groups[order]
+    uniq, start, counts = np.unique(g, return_index=True, return_counts=True)
+    out = np.empty(len(uniq), dtype=object)
+    single = counts == 1
+    out[single] = geoms[order[start[single]]]
+    multi = np.nonzero(~single)[0]
+    if len(multi):
+        bucket = np.ceil(np.log2(counts[multi])).astype(int)
+        for b in np.unique(bucket):
+            sel = multi[bucket == b]
+            width = int(counts[sel].max())
+            pad = np.full((len(sel), width), None, dtype=object)
+            rows = np.repeat(np.arange(len(sel)), counts[sel])
+            cols = np.arange(counts[sel].sum()) - np.repeat(np.cumsum(counts[sel]) - counts[sel], counts[sel])
+            src = np.repeat(start[sel], counts[sel]) + cols
+            pad[rows, cols] = geoms[order[src]]
+            out[sel] = shapely.union_all(pad, grid_size=grid_size, axis=1)
+    return uniq, out

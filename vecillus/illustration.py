@@ -1,0 +1,57 @@
+"""The Illustration: what a render produced, ready to be written in any format."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vecillus import export
+from vecillus.camera import Camera, Page
+from vecillus.style import Style
+
+
+@dataclass(frozen=True)
+class Fills:
+    geometry: np.ndarray  # shapely Polygons in page units (SVG user units, y down)
+    face: np.ndarray  # face index (DESIGN.md convention) of each fragment
+    color: np.ndarray  # (n, 3) RGB in [0, 1]
+    depth: np.ndarray  # representative depth, nearer = smaller (painting order)
+
+
+@dataclass(frozen=True)
+class Illustration:
+    fragments: Fills
+    lines: dict  # kind -> list of shapely LineStrings, page units
+    camera: Camera
+    page: Page
+    style: Style
+    face_ids: bool = False
+    warnings: tuple = ()
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def mvp(self):
+        return self.camera.mvp
+
+    @property
+    def width(self):
+        return self.page.width
+
+    @property
+    def height(self):
+        return self.page.height
+
+    def face_index_of_fragments(self):
+        return self.fragments.face
+
+    def to_svg(self):
+        from vecillus.svg import to_svg
+        return to_svg(self)
+
+    def _repr_svg_(self):
+        return self.to_svg()
+
+    def save(self, path, scale=1.0):
+        """Write SVG, PDF or PNG (by extension) atomically; returns the path."""
+        return export.save(self.to_svg(), path, scale=scale)

@@ -1,0 +1,169 @@
+"""Loading meshes into a Scene: vertices, faces, a part per face, and topology.
+
+Face index convention (DESIGN.md): the index into the faces of
+`trimesh.load(path, force="mesh", process=False)`; for several parts, parts in order and
+faces concatenated. Degenerate faces are dropped but every kept face remembers its index.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from vecillus.errors import VecillusError
+
+logging.getLogger("trimesh").setLevel(logging.ERROR)
+
+# Relative area below which a face counts as degenerate: area <= DEGENERATE * diag**2.
+DEGENERATE = 1e-14
+
+
+@dataclass(frozen=True)
+class Scene:
+    vertices: np.ndarray  # (V, 3) float64
+    faces: np.ndarray  # (F, 3) int64, non-degenerate faces only
+    face_index: np.ndarray  # (F,) index of each face in the loaded mesh
+    part: np.ndarray  # (F,) part id per face
+    closed: np.ndarray  # (P,) bool: part is watertight and consistently wound
+    flip: np.ndarray  # (F,) bool: face winding is inward on a closed part (normal reversed)
+    vertex_id: np.ndarray  # (V,) merged vertex id (coincident vertices share one id)
+    source: str
+    warnings: tuple = ()
+
+    @property
+    def n_parts(self):
+        return len(self.closed)
+
+
+def _read(path):
+    path = Path(path)
+    if not path.exists():
+        raise VecillusError(path, "no such file")
+    if path.is_dir():
+        raise VecillusError(path, "is a directory, not a mesh file")
+    ext = path.suffix.lower().lstrip(".")
+    formats = set(trimesh.available_formats())
+    if ext not in formats:
+        known = ", ".join(sorted(f for f in formats if "." not in f and f != "stl_ascii"))
+        raise VecillusError(path, f"unknown mesh format '.{ext}' (readable: {known})")
+    try:
+        if path.stat().st_size == 0:
+            raise VecillusError(path, "file is empty")
+        loaded = trimesh.load_scene(str(path), process=False)
+    except VecillusError:
+        raise
+    except PermissionError:
+        raise VecillusError(path, "permission denied") from None
+    except Exception as e:  # trimesh raises many kinds for corrupt files
+        msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise VecillusError(path, f"cannot read {ext.upper()} file: {msg}") from None
+    parts = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
+    return [(np.asarray(g.vertices, dtype=np.float64), np.asarray(g.faces)) for g in parts]
+
+
+def _parts_of(obj):
+    if isinstance(obj, (str, Path)):
+        return _read(obj), str(obj)
+    if isinstance(obj, trimesh.Trimesh):
+        return [(np.asarray(obj.vertices, np.float64), np.asarray(obj.faces))], "<trimesh>"
+    if isinstance(obj, trimesh.Scene):
+        parts = [g for g in obj.dump() if isinstance(g, trimesh.Trimesh)]
+        return [(np.asarray(g.vertices, np.float64), np.asarray(g.faces)) for g in parts], "<scene>"
+    if isinstance(obj, (tuple, list)) and len(obj) == 2:
+        try:
+            v = np.asarray(obj[0], dtype=np.float64)
+            f = np.asarray(obj[1])
+        except (TypeError, ValueError):
+            raise VecillusError("<arrays>", "vertices must be numbers") from None
+        return [(v, f)], "<arrays>"
+    raise VecillusError(repr(type(obj).__name__), "expected a path, a trimesh object or (vertices, faces)")
+
+
+def merge_vertices(vertices, scale):
+    """Merged id per vertex: vertices equal after quantising to 1e-9 of the scene scale."""
+    q = np.round(vertices / (scale * 1e-9)).astype(np.int64)
+    _, inverse = np.unique(q, axis=0, return_inverse=True)
+    return inverse.reshape(-1)
+
+
+def _closed_parts(faces_m, part, n_parts):
+    """Per part: is every directed edge matched by exactly one reverse edge?"""
+    closed = np.zeros(n_parts, dtype=bool)
+    if len(faces_m) == 0:
+        return closed
+    a = faces_m.reshape(-1)
+    b = faces_m[:, [1, 2, 0]].reshape(-1)
+    p = np.repeat(part, 3)
+    key = np.stack([p, a, b], axis=1)
+    rev = np.stack([p, b, a], axis=1)
+    uk, counts = np.unique(key, axis=0, return_counts=True)
+    # every directed edge once...
+    dup = np.zeros(n_parts, dtype=bool)
+    np.logical_or.at(dup, uk[counts > 1, 0], True)
+    # ...and its reverse present
+    allk = np.concatenate([uk, rev])
+    _, inv, c2 = np.unique(allk, axis=0, return_inverse=True, return_counts=True)
+    matched = c2[inv[len(uk):]] >= 2
+    unmatched = np.zeros(n_parts, dtype=bool)
+    np.logical_or.at(unmatched, p[~matched], True)
+    closed = ~(dup | unmatched)
+    return closed
+
+
+def load_scene(obj):
+    """Read a mesh file, trimesh object or (vertices, faces) into a validated Scene."""
+    parts, source = _parts_of(obj)
+    verts, faces, part, offset = [], [], [], 0
+    for k, (v, f) in enumerate(parts):
+        if v.ndim != 2 or v.shape[1] != 3 or (len(v) and not np.issubdtype(v.dtype, np.number)):
+            raise VecillusError(source, "vertices must be an array of shape (N, 3)")
+        if f.size == 0:
+            continue
+        if f.ndim != 2 or f.shape[1] != 3 or not np.issubdtype(f.dtype, np.integer):
+            raise VecillusError(source, "faces must be an integer array of shape (M, 3) (triangles)")
+        if f.min() < 0 or f.max() >= len(v):
+            raise VecillusError(source, f"a face refers to vertex {int(f.max()) if f.max() >= len(v) else int(f.min())}, "
+                                f"but there are only {len(v)} vertices")
+        verts.append(v)
+        faces.append(f.astype(np.int64) + offset)
+        part.append(np.full(len(f), k, dtype=np.int64))
+        offset += len(v)
+    if not faces:
+        raise VecillusError(source, "mesh is empty: it has no triangles")
+    V = np.concatenate(verts)
+    F = np.concatenate(faces)
+    P = np.concatenate(part)
+    if not np.isfinite(V[F]).all():
+        raise VecillusError(source, "mesh has NaN or infinite vertex coordinates")
+    used = V[np.unique(F)]
+    lo, hi = used.min(axis=0), used.max(axis=0)
+    diag = float(np.linalg.norm(hi - lo))
+    if not np.isfinite(diag):
+        raise VecillusError(source, "mesh coordinates are too large to represent")
+    warnings = []
+    tri = V[F]
+    area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    repeated = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 0] == F[:, 2])
+    good = ~repeated & (area2 > 2 * DEGENERATE * diag * diag)
+    if diag == 0 or not good.any():
+        raise VecillusError(source, "mesh has no triangle of non-zero area")
+    if not good.all():
+        warnings.append(f"{source}: dropped {int((~good).sum())} degenerate face(s) of {len(F)}")
+    face_index = np.nonzero(good)[0]
+    F, P = F[good], P[good]
+    vid = merge_vertices(V, diag)
+    Fm = vid[F]
+    closed = _closed_parts(Fm, P, len(parts))
+    flip = np.zeros(len(F), dtype=bool)
+    if closed.any():
+        # Signed volume per part: a closed part wound inward has its normals reversed.
+        c = V[F]
+        vol = np.einsum("ij,ij->i", c[:, 0] - lo, np.cross(c[:, 1] - lo, c[:, 2] - lo))
+        pv = np.bincount(P, weights=vol, minlength=len(parts))
+        flip = (closed & (pv < 0))[P]
+    return Scene(vertices=V, faces=F, face_index=face_index, part=P, closed=closed,
+                 flip=flip, vertex_id=vid, source=source, warnings=tuple(warnings))

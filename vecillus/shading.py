@@ -1,0 +1,60 @@
+"""Shading: pure functions from view-space normals and a style to one colour per face.
+
+Gooch tone (Section 4.2). With t = (1 + l.n) / 2,
+    I = t k_warm + (1 - t) k_cool,    k_cool = k_blue + alpha k_d,  k_warm = k_yellow + beta k_d
+with k_blue = (0, 0, b) and k_yellow = (y, y, 0). Equation 2 as printed swaps k_cool and
+k_warm; Section 4.4's two-light form shows warm must face the light (DESIGN.md), so that is
+what is implemented. Phong (Equation 1): I = k_d k_a + k_d max(0, l.n). Highlights are the
+Phong specular term s = strength max(0, n.h)^exponent blended toward white: I + s (1 - I).
+"""
+
+import numpy as np
+
+
+def unit(v):
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(n > 0, n, 1.0)
+
+
+def tone_parameter(normals, light):
+    """t = (1 + l.n) / 2 in [0, 1]: 1 facing the light, 0 facing away."""
+    return 0.5 * (1.0 + normals @ unit(np.asarray(light, dtype=np.float64)))
+
+
+def gooch_colors(t, s):
+    """Equations 2-3 (warm toward the light) for tone parameters t (N,)."""
+    kd = np.asarray(s.color, dtype=np.float64)
+    k_cool = np.array([0.0, 0.0, s.b]) + s.alpha * kd
+    k_warm = np.array([s.y, s.y, 0.0]) + s.beta * kd
+    t = np.asarray(t, dtype=np.float64)[..., None]
+    return t * k_warm + (1.0 - t) * k_cool
+
+
+def phong_colors(normals, light, s):
+    """Equation 1: k_d k_a + k_d max(0, l.n)."""
+    kd = np.asarray(s.color, dtype=np.float64)
+    ln = np.maximum(0.0, normals @ unit(np.asarray(light, dtype=np.float64)))
+    return kd * s.ambient + kd * ln[:, None]
+
+
+def specular(normals, view_dirs, light, h):
+    """Phong highlight intensity strength * max(0, n.h)^exponent, h the half vector."""
+    half = unit(unit(np.asarray(light, dtype=np.float64))[None, :] + view_dirs)
+    nh = np.maximum(0.0, np.einsum("ij,ij->i", normals, half))
+    return h.strength * nh ** h.exponent
+
+
+def shade(normals, view_dirs, style):
+    """One RGB colour in [0, 1] per face from unit view-space normals facing the viewer."""
+    s = style.shading
+    light = style.light.direction
+    if s.model == "gooch":
+        c = gooch_colors(tone_parameter(normals, light), s)
+    elif s.model == "phong":
+        c = phong_colors(normals, light, s)
+    else:
+        c = np.broadcast_to(np.asarray(s.color, dtype=np.float64), normals.shape).copy()
+    if style.highlight.enabled and style.highlight.strength > 0:
+        sp = specular(normals, view_dirs, light, style.highlight)[:, None]
+        c = c + sp * (1.0 - c)
+    return np.clip(c, 0.0, 1.0)

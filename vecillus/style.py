@@ -1,0 +1,277 @@
+"""Styles: YAML files of illustration settings, validated against one schema.
+
+A style file sets any subset of the keys below; the rest keep their defaults, which are the
+paper's Figure 7 (b = 0.4, y = 0.4, alpha = 0.2, beta = 0.6). Overrides (`--set a.b=v`) are
+parsed as YAML scalars and checked exactly like file values, so every error names the key,
+the file (or the override) and what is allowed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from vecillus.errors import VecillusError
+
+
+def _num(lo, hi, doc=""):
+    return {"kind": "number", "range": (lo, hi), "doc": doc}
+
+
+def _choice(*options):
+    return {"kind": "choice", "options": options}
+
+
+_BOOL = {"kind": "bool"}
+_COLOR = {"kind": "color"}
+_COLOR_OR_NONE = {"kind": "color", "none": True}
+_VEC3 = {"kind": "vec3"}
+_INT = lambda lo, hi: {"kind": "int", "range": (lo, hi)}  # noqa: E731
+
+
+def _f(default, spec):
+    return field(default=default, metadata=spec)
+
+
+@dataclass(frozen=True)
+class Shading:
+    # gooch: Equations 2-3 (warm toward the light); phong: Equation 1; constant: k_d everywhere.
+    model: str = _f("gooch", _choice("gooch", "phong", "constant"))
+    color: tuple = _f((0.75, 0.75, 0.75), _COLOR)  # k_d, the object's diffuse colour
+    b: float = _f(0.4, _num(0, 1))
+    y: float = _f(0.4, _num(0, 1))
+    alpha: float = _f(0.2, _num(0, 1))
+    beta: float = _f(0.6, _num(0, 1))
+    ambient: float = _f(0.1, _num(0, 1))  # k_a of Equation 1
+
+
+@dataclass(frozen=True)
+class Highlight:
+    enabled: bool = _f(True, _BOOL)
+    exponent: float = _f(40.0, _num(1, 10000))
+    strength: float = _f(0.8, _num(0, 1))
+
+
+@dataclass(frozen=True)
+class Light:
+    # View space (x right, y up, toward the viewer +z): up and to the right, perpendicular
+    # to the gaze, as Section 4.2 recommends.
+    direction: tuple = _f((1.0, 1.0, 0.0), _VEC3)
+
+
+@dataclass(frozen=True)
+class Lines:
+    enabled: bool = _f(True, _BOOL)
+    crease_angle: float = _f(30.0, _num(0, 180))
+    color: tuple = _f((0.0, 0.0, 0.0), _COLOR)
+    silhouette_width: float = _f(2.0, _num(0, 100))
+    boundary_width: float = _f(2.0, _num(0, 100))
+    crease_width: float = _f(1.0, _num(0, 100))
+
+
+@dataclass(frozen=True)
+class Page:
+    background: tuple | None = _f(None, _COLOR_OR_NONE)
+    margin: float = _f(0.05, _num(0, 0.45))
+    precision: int = _f(2, _INT(0, 6))  # decimals of SVG user units (px)
+    seam_width: float = _f(0.5, _num(0, 10))  # own-colour stroke closing AA seams, px
+
+
+@dataclass(frozen=True)
+class Style:
+    name: str = "gooch"
+    description: str = ""
+    shading: Shading = Shading()
+    highlight: Highlight = Highlight()
+    light: Light = Light()
+    lines: Lines = Lines()
+    page: Page = Page()
+
+
+_SECTIONS = {f.name: f.type for f in dataclasses.fields(Style) if f.name not in ("name", "description")}
+_SECTION_CLASSES = {"shading": Shading, "highlight": Highlight, "light": Light, "lines": Lines, "page": Page}
+
+
+def styles_dir():
+    """The folder of bundled styles: the repository's `styles/`, installed as `vecillus/styles`."""
+    here = Path(__file__).resolve().parent
+    installed = here / "styles"
+    return installed if installed.is_dir() else here.parent / "styles"
+
+
+def available_styles():
+    """Names and one-line descriptions of the bundled styles, sorted by name."""
+    out = []
+    for p in sorted(styles_dir().glob("*.yaml")):
+        data = _read_yaml(p)
+        out.append((p.stem, str(data.get("description", "")).strip().splitlines()[0:1]))
+    return [(n, d[0] if d else "") for n, d in out]
+
+
+def _read_yaml(path):
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as e:
+        raise VecillusError(path, f"cannot read style: {e.strerror or e}") from None
+    except UnicodeDecodeError:
+        raise VecillusError(path, "style is not UTF-8 text") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise VecillusError(path, f"invalid YAML{where}: {getattr(e, 'problem', None) or e}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise VecillusError(path, "a style must be a YAML mapping of sections")
+    return data
+
+
+def _allowed(spec):
+    k = spec["kind"]
+    if k == "number":
+        lo, hi = spec["range"]
+        return f"a number in [{lo:g}, {hi:g}]"
+    if k == "int":
+        lo, hi = spec["range"]
+        return f"a whole number in [{lo}, {hi}]"
+    if k == "choice":
+        return "one of " + ", ".join(spec["options"])
+    if k == "bool":
+        return "true or false"
+    if k == "color":
+        extra = ' or "none"' if spec.get("none") else ""
+        return f'a colour "#rrggbb" or [r, g, b] in [0, 1]{extra}'
+    if k == "vec3":
+        return "a non-zero vector [x, y, z]"
+    raise AssertionError(k)
+
+
+def _is_number(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _parse_color(v):
+    if isinstance(v, str):
+        s = v.strip()
+        if len(s) == 7 and s[0] == "#":
+            try:
+                return tuple(int(s[i:i + 2], 16) / 255.0 for i in (1, 3, 5))
+            except ValueError:
+                return None
+        return None
+    if isinstance(v, (list, tuple)) and len(v) == 3 and all(_is_number(c) and 0 <= c <= 1 for c in v):
+        return tuple(float(c) for c in v)
+    return None
+
+
+def _check(value, spec):
+    """The validated value, or raise ValueError."""
+    k = spec["kind"]
+    if k in ("number", "int"):
+        lo, hi = spec["range"]
+        if not _is_number(value) or (k == "int" and value != int(value)) or not lo <= value <= hi:
+            raise ValueError
+        return int(value) if k == "int" else float(value)
+    if k == "choice":
+        if value not in spec["options"]:
+            raise ValueError
+        return value
+    if k == "bool":
+        if not isinstance(value, bool):
+            raise ValueError
+        return value
+    if k == "color":
+        if spec.get("none") and (value is None or value == "none"):
+            return None
+        c = _parse_color(value)
+        if c is None:
+            raise ValueError
+        return c
+    if k == "vec3":
+        if not (isinstance(value, (list, tuple)) and len(value) == 3 and all(_is_number(c) for c in value)):
+            raise ValueError
+        if math.hypot(*value) == 0:
+            raise ValueError
+        return tuple(float(c) for c in value)
+    raise AssertionError(k)
+
+
+def _apply(style, section, key, value, source):
+    cls = _SECTION_CLASSES.get(section)
+    if cls is None:
+        raise VecillusError(source, f"unknown style section '{section}' (allowed: {', '.join(_SECTIONS)})")
+    specs = {f.name: f.metadata for f in dataclasses.fields(cls)}
+    if key not in specs:
+        raise VecillusError(source, f"unknown style key '{section}.{key}' (allowed: "
+                            + ", ".join(f"{section}.{k}" for k in specs) + ")")
+    try:
+        checked = _check(value, specs[key])
+    except ValueError:
+        raise VecillusError(source, f"'{section}.{key}' must be {_allowed(specs[key])}, got {value!r}") from None
+    sub = dataclasses.replace(getattr(style, section), **{key: checked})
+    return dataclasses.replace(style, **{section: sub})
+
+
+def style_from_mapping(data, source, name="custom"):
+    style = Style(name=name)
+    for section, body in data.items():
+        if section == "description":
+            style = dataclasses.replace(style, description=str(body))
+            continue
+        if section not in _SECTION_CLASSES:
+            raise VecillusError(source, f"unknown style section '{section}' (allowed: description, "
+                                + ", ".join(_SECTIONS) + ")")
+        if not isinstance(body, dict):
+            raise VecillusError(source, f"style section '{section}' must be a mapping of keys")
+        for key, value in body.items():
+            style = _apply(style, section, str(key), value, source)
+    return style
+
+
+def load_style(name_or_path="gooch"):
+    """A bundled style by name, or a style file by path."""
+    if isinstance(name_or_path, Style):
+        return name_or_path
+    s = str(name_or_path)
+    p = Path(s)
+    if p.suffix in (".yaml", ".yml") or p.exists() or "/" in s:
+        if not p.exists():
+            raise VecillusError(p, "style file not found")
+        return style_from_mapping(_read_yaml(p), p, name=p.stem)
+    bundled = styles_dir() / f"{s}.yaml"
+    if not bundled.exists():
+        names = ", ".join(n for n, _ in available_styles())
+        raise VecillusError(s, f"unknown style (bundled styles: {names}; or give a .yaml path)")
+    return style_from_mapping(_read_yaml(bundled), bundled, name=s)
+
+
+def apply_overrides(style, overrides):
+    """Apply `{"section.key": value}` or a list of "section.key=value" strings."""
+    if not overrides:
+        return style
+    items = overrides.items() if isinstance(overrides, dict) else [_split(o) for o in overrides]
+    for dotted, value in items:
+        source = f"--set {dotted}"
+        if isinstance(value, str):
+            try:
+                value = yaml.safe_load(value) if value.strip() else value
+            except yaml.YAMLError:
+                pass
+        parts = str(dotted).split(".")
+        if len(parts) != 2:
+            raise VecillusError(source, "an override is SECTION.KEY=VALUE, e.g. shading.b=0.55")
+        style = _apply(style, parts[0], parts[1], value, source)
+    return style
+
+
+def _split(text):
+    if "=" not in text:
+        raise VecillusError(f"--set {text}", "an override is SECTION.KEY=VALUE, e.g. shading.b=0.55")
+    k, v = text.split("=", 1)
+    return k.strip(), v

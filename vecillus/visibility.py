@@ -1,0 +1,130 @@
+"""Exact hidden-surface removal: the visible part of every render triangle, as polygons.
+
+Depth is affine on the page across each triangle (see projection.py), so for two overlapping
+triangles i and j the part of i that j hides is convex:
+    hidden_j(i) = tri_i  ∩  tri_j  ∩  {depth_i - depth_j > eps}
+and visible(i) = tri_i - ⋃_j hidden_j(i). No depth order is needed, so cyclic overlaps and
+faces that pass through each other come out right with no splitting beforehand. Candidate
+pairs come from an STRtree over the triangles' boxes; the convex pieces are clipped for all
+pairs at once in numpy (clip.py); shapely, snap-rounded to geom.GRID, does only the final
+union and difference for the triangles that have occluders.
+
+Coplanar overlapping faces (z-fighting) are decided by index: where depths agree within eps
+the face with the lower index is in front. The two half-planes of a pair are built from the
+same coefficients with opposite signs, so each point is hidden for exactly one of them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+from vecillus.clip import clip_halfspace, polygon_area
+from vecillus.geom import GRID, grouped_union, polygons_from_padded, snap
+
+DEPTH_EPS = 1e-9  # relative to the scene's depth range
+CHUNK = 400_000  # triangle pairs clipped per numpy pass (bounds peak memory)
+
+
+@dataclass(frozen=True)
+class Fragments:
+    geometry: np.ndarray  # shapely Polygons, page units
+    face: np.ndarray  # scene face ordinal of each fragment
+    depth: np.ndarray  # depth at each fragment's representative point, nearer = smaller
+
+
+def depth_planes(tri, depth):
+    """Per triangle (a, b, c) with depth = a x + b y + c on the page; (T, 3)."""
+    e1 = np.concatenate([tri[:, 1] - tri[:, 0], (depth[:, 1] - depth[:, 0])[:, None]], axis=1)
+    e2 = np.concatenate([tri[:, 2] - tri[:, 0], (depth[:, 2] - depth[:, 0])[:, None]], axis=1)
+    N = np.cross(e1, e2)
+    a = -N[:, 0] / N[:, 2]
+    b = -N[:, 1] / N[:, 2]
+    c = depth[:, 0] - a * tri[:, 0, 0] - b * tri[:, 0, 1]
+    return np.stack([a, b, c], axis=1)
+
+
+def edge_halfplanes(tri):
+    """Per triangle, 3 lines (A, B, C) with A x + B y + C >= 0 inside; (T, 3, 3)."""
+    p = tri
+    q = np.roll(tri, -1, axis=1)
+    A = -(q[..., 1] - p[..., 1])
+    B = q[..., 0] - p[..., 0]
+    C = -(A * p[..., 0] + B * p[..., 1])
+    s = np.sign(polygon_area(tri, np.full(len(tri), 3)))
+    # A x + B y + C is cross(q - p, r - p): positive inside a counter-clockwise triangle
+    return np.stack([A, B, C], axis=-1) * s[:, None, None]
+
+
+def candidate_pairs(tri, dmin, dmax, eps):
+    """Pairs (i, j), i != j, whose boxes overlap and where j can be in front of part of i."""
+    lo = tri.min(axis=1)
+    hi = tri.max(axis=1)
+    boxes = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
+    tree = shapely.STRtree(boxes)
+    i, j = tree.query(boxes)
+    k = (i != j) & (dmin[j] < dmax[i] + eps)
+    return i[k], j[k]
+
+
+def hidden_pieces(tri, planes, lines, i, j, eps):
+    """Convex pieces tri_i ∩ tri_j ∩ {j in front}, as padded polygons (M, 7, 2) and counts."""
+    V = tri[i]
+    n = np.full(len(i), 3)
+    for k in range(3):
+        L = lines[j, k]
+        f = V[..., 0] * L[:, None, 0] + V[..., 1] * L[:, None, 1] + L[:, None, 2]
+        V, n = clip_halfspace(V, n, f)
+    # depth_i - depth_j > e, with e = +eps if i < j, -eps if j < i (lower index wins ties)
+    D = planes[i] - planes[j]
+    e = np.where(i < j, eps, -eps)
+    f = V[..., 0] * D[:, None, 0] + V[..., 1] * D[:, None, 1] + (D[:, 2] - e)[:, None]
+    V, n = clip_halfspace(V, n, f)
+    return V, n
+
+
+def visible_fragments(tri, depth, area_eps):
+    """The visible part of each render triangle. Returns (polygons, triangle index)."""
+    T = len(tri)
+    tri = snap(tri)
+    area = polygon_area(tri, np.full(T, 3))
+    ok = np.abs(area) > area_eps
+    idx = np.nonzero(ok)[0]
+    tri, depth = tri[ok], depth[ok]
+    if len(tri) == 0:
+        return np.empty(0, dtype=object), idx, np.empty(0)
+    planes = depth_planes(tri, depth)
+    lines = edge_halfplanes(tri)
+    drange = max(float(depth.max() - depth.min()), 1e-300)
+    eps = DEPTH_EPS * max(drange, float(np.abs(depth).max()))
+    i, j = candidate_pairs(tri, depth.min(axis=1), depth.max(axis=1), eps)
+    pieces, owner = [], []
+    for s in range(0, len(i), CHUNK):
+        ii, jj = i[s:s + CHUNK], j[s:s + CHUNK]
+        V, n = hidden_pieces(tri, planes, lines, ii, jj, eps)
+        a = np.abs(polygon_area(V, n))
+        keep = (n >= 3) & (a > area_eps)
+        if keep.any():
+            pieces.append(polygons_from_padded(V[keep], n[keep]))
+            owner.append(ii[keep])
+    polys = shapely.polygons(tri)
+    if pieces:
+        pieces = np.concatenate(pieces)
+        owner = np.concatenate(owner)
+        occluded, occluder = grouped_union(pieces, owner)
+        polys[occluded] = shapely.difference(polys[occluded], occluder, grid_size=GRID)
+    parts, src = shapely.get_parts(polys, return_index=True)
+    keep = shapely.area(parts) > area_eps
+    parts, src = parts[keep], src[keep]
+    # representative depth, for painting order only
+    pt = shapely.get_coordinates(shapely.point_on_surface(parts))
+    pl = planes[src]
+    dep = pl[:, 0] * pt[:, 0] + pl[:, 1] * pt[:, 1] + pl[:, 2]
+    return parts, idx[src], dep
+
+
+def compute_fragments(projected, area_eps):
+    polys, t, dep = visible_fragments(projected.tri, projected.depth, area_eps)
+    return Fragments(geometry=polys, face=projected.tri_face[t], depth=dep)
