@@ -58,3 +58,21 @@ def shade(normals, view_dirs, style):
         sp = specular(normals, view_dirs, light, style.highlight)[:, None]
         c = c + sp * (1.0 - c)
     return np.clip(c, 0.0, 1.0)
+
+
+def two_light_colors(normals, light, s):
+    """Section 4.4's approximation with ordinary (clamped) diffuse lights on a white object.
+
+    Lights at l and -l with intensities (k_warm - k_cool)/2 and (k_cool - k_warm)/2 over an
+    ambient (k_cool + k_warm)/2; each light contributes intensity * max(0, l.n), and the sum
+    is clamped to [0, 1] as a frame buffer would. Where nothing clamps it equals Equation 2
+    with warm toward the light: (k_c + k_w)/2 + (k_w - k_c)/2 l.n = t k_w + (1 - t) k_c.
+    """
+    kd = np.asarray(s.color, dtype=np.float64)
+    k_cool = np.array([0.0, 0.0, s.b]) + s.alpha * kd
+    k_warm = np.array([s.y, s.y, 0.0]) + s.beta * kd
+    ln = normals @ unit(np.asarray(light, dtype=np.float64))
+    ambient = (k_cool + k_warm) / 2
+    c = ambient + np.maximum(0.0, ln)[:, None] * (k_warm - k_cool) / 2 \
+        + np.maximum(0.0, -ln)[:, None] * (k_cool - k_warm) / 2
+    return np.clip(c, 0.0, 1.0)
