@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
+from vecillus.scene import edge_keys
 from vecillus.projection import clip_planes, depth_of, page_xy
 from vecillus.visibility import depth_planes, edge_halfplanes
 
@@ -37,8 +38,8 @@ def feature_edges(scene, projected, crease_angle):
     corner = np.tile(np.arange(3), len(F))
     va = F.reshape(-1)  # actual vertex indices of the directed edge
     vb = F[:, [1, 2, 0]].reshape(-1)
-    key = np.stack([part, lo, hi], axis=1)
-    _, inv, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    key = edge_keys(part, lo, hi, int(vid.max()) + 1)
+    _, inv, counts = np.unique(key, return_inverse=True, return_counts=True)
     inv = inv.reshape(-1)
     order = np.argsort(inv, kind="stable")
     first = np.zeros(len(counts), dtype=np.int64)

@@ -85,9 +85,18 @@ def _parts_of(obj):
 
 def merge_vertices(vertices, scale):
     """Merged id per vertex: vertices equal after quantising to 1e-9 of the scene scale."""
-    q = np.round(vertices / (scale * 1e-9)).astype(np.int64)
+    lo = vertices.min(axis=0)
+    q = np.round((vertices - lo) / (scale * 1e-9)).astype(np.int64)
     _, inverse = np.unique(q, axis=0, return_inverse=True)
     return inverse.reshape(-1)
+
+
+def edge_keys(part, a, b, n_vertices):
+    """One int64 key per (part, a, b), ordered like the rows (fast 1D unique and sort)."""
+    nv = np.int64(max(int(n_vertices), 1))
+    if (int(part.max()) + 1 if len(part) else 1) * int(nv) * int(nv) >= 2 ** 62:
+        raise VecillusError("<mesh>", "too many vertices and parts to index edges")
+    return (part.astype(np.int64) * nv + a) * nv + b
 
 
 def _closed_parts(faces_m, part, n_parts):
@@ -98,20 +107,18 @@ def _closed_parts(faces_m, part, n_parts):
     a = faces_m.reshape(-1)
     b = faces_m[:, [1, 2, 0]].reshape(-1)
     p = np.repeat(part, 3)
-    key = np.stack([p, a, b], axis=1)
-    rev = np.stack([p, b, a], axis=1)
-    uk, counts = np.unique(key, axis=0, return_counts=True)
+    nv = int(faces_m.max()) + 1
+    key = np.sort(edge_keys(p, a, b, nv))
+    rev = edge_keys(p, b, a, nv)
     # every directed edge once...
     dup = np.zeros(n_parts, dtype=bool)
-    np.logical_or.at(dup, uk[counts > 1, 0], True)
+    repeated = np.unique(key[1:][key[1:] == key[:-1]] // (nv * nv))
+    dup[repeated] = True
     # ...and its reverse present
-    allk = np.concatenate([uk, rev])
-    _, inv, c2 = np.unique(allk, axis=0, return_inverse=True, return_counts=True)
-    matched = c2[inv[len(uk):]] >= 2
+    pos = np.clip(np.searchsorted(key, rev), 0, len(key) - 1)
     unmatched = np.zeros(n_parts, dtype=bool)
-    np.logical_or.at(unmatched, p[~matched], True)
-    closed = ~(dup | unmatched)
-    return closed
+    unmatched[np.unique(p[key[pos] != rev])] = True
+    return ~(dup | unmatched)
 
 
 def load_scene(obj):
