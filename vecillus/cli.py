@@ -63,7 +63,8 @@ def _render(args):
     if not args.quiet:
         for w in ill.warnings:
             print(f"vecillus: warning: {w}", file=sys.stderr)
-    data = export.encode(ill.to_svg(), out.suffix.lower(), args.scale)
+    png = out.suffix.lower() == ".png"
+    data = export.encode(ill.to_svg(args.scale if png else 1.0), out.suffix.lower(), args.scale)
     camera_bytes = None
     if cam_out:
         camera_bytes = (json.dumps(ill.camera.to_json(), indent=1) + "\n").encode()

@@ -45,13 +45,14 @@ class Illustration:
     def face_index_of_fragments(self):
         return self.fragments.face
 
-    def to_svg(self):
+    def to_svg(self, device_scale=1.0):
+        """SVG text; device_scale = device pixels per px (PNG scale) sizes the seam strokes."""
         from vecillus.svg import to_svg
-        return to_svg(self)
+        return to_svg(self, device_scale)
 
     def _repr_svg_(self):
         return self.to_svg()
 
     def save(self, path, scale=1.0):
         """Write SVG, PDF or PNG (by extension) atomically; returns the path."""
-        return export.save(self.to_svg(), path, scale=scale)
+        return export.save(self.to_svg(scale if str(path).lower().endswith(".png") else 1.0), path, scale=scale)

@@ -78,7 +78,7 @@ class Page:
     background: tuple | None = _f(None, _COLOR_OR_NONE)
     margin: float = _f(0.05, _num(0, 0.45))
     precision: int = _f(2, _INT(0, 6))  # decimals of SVG user units (px)
-    seam_width: float = _f(0.5, _num(0, 10))  # own-colour stroke closing AA seams, px
+    seam_width: float = _f(1.0, _num(0, 10))  # own-colour stroke closing AA seams, device px
 
 
 @dataclass(frozen=True)

@@ -2,8 +2,9 @@
 
 Fills: fragments of one colour are merged into one path (fewer, larger paths and no seams
 inside them), painted far to near. The anti-aliasing seams that remain between paths of
-different colours are closed by a thin stroke in each path's own colour (page.seam_width):
-it reaches a fraction of a pixel into the neighbour, and because paths are painted far to
+different colours are closed by a thin stroke in each path's own colour (page.seam_width, 1 device
+pixel: it reaches half a pixel into the neighbour, so along a shared edge the two fills
+together cover every pixel and no background shows between them), and because paths are painted far to
 near, a stroke that spills across an occlusion boundary is covered by the nearer fill, so no
 hidden colour shows through. Coordinates are rounded to `page.precision` decimals of a px.
 """
@@ -63,7 +64,8 @@ def merged_fills(fragments, colors):
     return [(int(uniq[k]), geoms[k]) for k in order]
 
 
-def to_svg(ill):
+def to_svg(ill, device_scale=1.0):
+    """The SVG text; `device_scale` is device pixels per px, to size the seam strokes."""
     style = ill.style
     page = ill.page
     prec = style.page.precision
@@ -82,7 +84,7 @@ def to_svg(ill):
         seam = 0.0
     else:
         groups = merged_fills(ill.fragments, ill.fragments.color)
-        seam = style.page.seam_width
+        seam = round(style.page.seam_width / device_scale, 6)
     for n, (c, geom) in enumerate(groups):
         attrs = {"d": path_data(geom, prec), "fill": f"#{c:06x}", "id": f"fill-{n}", "class_": "fill"}
         if seam > 0:
