@@ -57,6 +57,7 @@ def fan_triangles(V, n):
     M, K, _ = V.shape
     ks = np.arange(1, K - 1)
     use = ks[None, :] + 1 < n[:, None]  # triangle (0, k, k+1) exists
-    src, kk = np.nonzero(use)
-    tri = np.stack([V[src, 0], V[src, kk], V[src, kk + 1]], axis=1)
+    src, col = np.nonzero(use)
+    k = ks[col]
+    tri = np.stack([V[src, 0], V[src, k], V[src, k + 1]], axis=1)
     return tri, src

@@ -40,8 +40,9 @@ def depth_planes(tri, depth):
     e1 = np.concatenate([tri[:, 1] - tri[:, 0], (depth[:, 1] - depth[:, 0])[:, None]], axis=1)
     e2 = np.concatenate([tri[:, 2] - tri[:, 0], (depth[:, 2] - depth[:, 0])[:, None]], axis=1)
     N = np.cross(e1, e2)
-    a = -N[:, 0] / N[:, 2]
-    b = -N[:, 1] / N[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):  # edge-on triangles: inf, filtered
+        a = -N[:, 0] / N[:, 2]
+        b = -N[:, 1] / N[:, 2]
     c = depth[:, 0] - a * tri[:, 0, 0] - b * tri[:, 0, 1]
     return np.stack([a, b, c], axis=1)
 
