@@ -16,7 +16,7 @@ from vecillus.illustration import Fills, Illustration
 from vecillus.lines import visible_lines
 from vecillus.projection import project
 from vecillus.scene import load_scene
-from vecillus.shading import shade
+from vecillus.shading import shade_parts
 from vecillus.style import apply_overrides, load_style
 from vecillus.visibility import compute_fragments
 
@@ -27,21 +27,26 @@ AREA_EPS = 1e-12  # fragments smaller than this fraction of the page are dropped
 
 
 def render(mesh=None, style="gooch", view="iso", size="800x600", perspective=None, azimuth=None,
-           elevation=None, distance=None, up="z", overrides=None, face_ids=False):
-    """Render a mesh (path, trimesh object or (vertices, faces)) to an Illustration."""
+           elevation=None, distance=None, up="z", overrides=None, face_ids=False,
+           materials=None, transforms=None):
+    """Render a mesh (path, trimesh object or (vertices, faces)) to an Illustration.
+
+    materials: one `vecillus.style.Material` (or None) per part; transforms: one 4x4 (or
+    None) per part, applied to its vertices before anything else.
+    """
     clock = _Clock()
     if mesh is None:
         from vecillus.samples import demo_model
         mesh = demo_model()
     st = apply_overrides(load_style(style), overrides)
     page = parse_size(size)
-    scene = clock("load", load_scene, mesh)
+    scene = clock("load", load_scene, mesh, transforms)
     cam = make_camera(scene.vertices[np.unique(scene.faces)], page, view=view, azimuth=azimuth,
                       elevation=elevation, perspective=perspective, distance=distance, up=up,
                       margin=st.page.margin)
     proj = clock("project", project, scene, cam)
     normals = np.where(proj.front[:, None], proj.normals, -proj.normals)
-    colors = clock("shade", shade, normals, proj.view_dirs, st)
+    colors = clock("shade", shade_parts, normals, proj.view_dirs, scene.part, st, materials)
     frags = clock("visibility", compute_fragments, proj, AREA_EPS * page.width * page.height)
     lines = {}
     if st.lines.enabled and not face_ids:

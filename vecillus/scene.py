@@ -83,6 +83,15 @@ def _parts_of(obj):
     raise VecillusError(repr(type(obj).__name__), "expected a path, a trimesh object or (vertices, faces)")
 
 
+def _transform(v, T, source):
+    T = np.asarray(T, dtype=np.float64)
+    if T.shape != (4, 4) or not np.isfinite(T).all():
+        raise VecillusError(source, "a part transform must be a finite 4x4 matrix")
+    h = v @ T[:3, :3].T + T[:3, 3]
+    w = v @ T[3, :3] + T[3, 3]
+    return h / w[:, None]
+
+
 def merge_vertices(vertices, scale):
     """Merged id per vertex: vertices equal after quantising to 1e-9 of the scene scale."""
     lo = vertices.min(axis=0)
@@ -121,9 +130,16 @@ def _closed_parts(faces_m, part, n_parts):
     return ~(dup | unmatched)
 
 
-def load_scene(obj):
-    """Read a mesh file, trimesh object or (vertices, faces) into a validated Scene."""
+def load_scene(obj, transforms=None):
+    """Read a mesh file, trimesh object or (vertices, faces) into a validated Scene.
+
+    `transforms`: optional 4x4 matrices (or None) per part, applied to its vertices first.
+    """
     parts, source = _parts_of(obj)
+    if transforms is not None:
+        if len(transforms) != len(parts):
+            raise VecillusError(source, f"{len(transforms)} transforms given for {len(parts)} parts")
+        parts = [(v if T is None else _transform(v, T, source), f) for (v, f), T in zip(parts, transforms)]
     verts, faces, part, offset = [], [], [], 0
     for k, (v, f) in enumerate(parts):
         if v.ndim != 2 or v.shape[1] != 3 or (len(v) and not np.issubdtype(v.dtype, np.number)):

@@ -92,6 +92,26 @@ class Style:
     page: Page = Page()
 
 
+@dataclass(frozen=True)
+class Material:
+    """Per-part material: overrides the style's shading model, colour and metal axis."""
+    model: str | None = None  # None keeps the style's model
+    color: tuple | None = None  # k_d
+    axis: tuple | None = None  # metal streak axis in the part's coordinates; None: estimate
+
+
+def style_for(style, material):
+    """The style a part with `material` is shaded with."""
+    if material is None:
+        return style
+    sh = style.shading
+    if material.model is not None:
+        sh = dataclasses.replace(sh, model=material.model)
+    if material.color is not None:
+        sh = dataclasses.replace(sh, color=tuple(material.color))
+    return dataclasses.replace(style, shading=sh)
+
+
 _SECTIONS = {f.name: f.type for f in dataclasses.fields(Style) if f.name not in ("name", "description")}
 _SECTION_CLASSES = {"shading": Shading, "highlight": Highlight, "light": Light, "lines": Lines, "page": Page}
 
