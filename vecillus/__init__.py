@@ -16,7 +16,7 @@ from vecillus.illustration import Fills, Illustration
 from vecillus.lines import visible_lines
 from vecillus.projection import project
 from vecillus.scene import load_scene
-from vecillus.shading import shade_parts
+from vecillus.paint import paint_faces
 from vecillus.style import apply_overrides, load_style
 from vecillus.visibility import compute_fragments
 
@@ -45,19 +45,19 @@ def render(mesh=None, style="gooch", view="iso", size="800x600", perspective=Non
                       elevation=elevation, perspective=perspective, distance=distance, up=up,
                       margin=st.page.margin)
     proj = clock("project", project, scene, cam)
-    normals = np.where(proj.front[:, None], proj.normals, -proj.normals)
-    colors = clock("shade", shade_parts, normals, proj.view_dirs, scene.part, st, materials)
+    paint = clock("shade", paint_faces, scene, proj, st, materials)
     frags = clock("visibility", compute_fragments, proj, AREA_EPS * page.width * page.height)
     lines = {}
     if st.lines.enabled and not face_ids:
         lines = clock("lines", visible_lines, scene, proj, st.lines.crease_angle)
     fills = Fills(geometry=frags.geometry, face=scene.face_index[frags.face],
-                  color=colors[frags.face], depth=frags.depth)
+                  color=paint.color[frags.face], depth=frags.depth, ordinal=frags.face)
     stats = {"faces": int(len(scene.faces)), "drawn_faces": int(proj.drawn.sum()),
              "render_triangles": int(len(proj.tri)), "fragments": int(len(frags.geometry)),
              "visible_faces": int(len(np.unique(frags.face))), "seconds": clock.times}
     return Illustration(fragments=fills, lines=lines, camera=cam, page=page, style=st,
-                        face_ids=face_ids, warnings=scene.warnings, stats=stats)
+                        face_ids=face_ids, warnings=scene.warnings, stats=stats, paint=paint,
+                        face_page=proj.face_page, face_whole=proj.face_whole)
 
 
 class _Clock:

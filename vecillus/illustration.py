@@ -17,6 +17,7 @@ class Fills:
     face: np.ndarray  # face index (DESIGN.md convention) of each fragment
     color: np.ndarray  # (n, 3) RGB in [0, 1]
     depth: np.ndarray  # representative depth, nearer = smaller (painting order)
+    ordinal: np.ndarray = None  # index of the fragment's face among the scene's kept faces
 
 
 @dataclass(frozen=True)
@@ -29,6 +30,9 @@ class Illustration:
     face_ids: bool = False
     warnings: tuple = ()
     stats: dict = field(default_factory=dict)
+    paint: object = None  # vecillus.paint.Paint, by face ordinal
+    face_page: np.ndarray = None  # (F, 3, 2) page corners of each face (gradients)
+    face_whole: np.ndarray = None  # (F,) face not cut by the near plane or guard band
 
     @property
     def mvp(self):

@@ -34,6 +34,9 @@ class Projected:
     height: float
     perspective: bool
     near: float  # for -near/w depth
+    view_rotation: np.ndarray  # 3x3 world -> view rotation
+    face_page: np.ndarray  # (F, 3, 2) page positions of each face's corners (see face_whole)
+    face_whole: np.ndarray  # (F,) bool: drawn and not cut by the near plane or guard band
 
 
 def near_of(proj):
@@ -96,10 +99,16 @@ def project(scene, camera):
         tris, src = fan_triangles(P, cnt)
         keep_tc.append(tris)
         keep_face.append(faces[cut][src])
+    whole = np.zeros(len(F), dtype=bool)
+    whole[faces[inside]] = True
+    with np.errstate(divide="ignore", invalid="ignore"):
+        face_page = page_xy(clip[F][..., [0, 1, 3]], camera.width, camera.height)
+    face_page[~whole] = 0.0
     tc = np.concatenate(keep_tc)
     tri_face = np.concatenate(keep_face)
     tri = page_xy(tc[..., [0, 1, 3]], camera.width, camera.height)
     depth = depth_of(tc, camera.perspective, near)
     return Projected(clip=clip, normals=n, front=front, drawn=drawn, view_dirs=to_eye,
                      tri=tri, depth=depth, tri_face=tri_face, width=camera.width,
-                     height=camera.height, perspective=camera.perspective, near=near)
+                     height=camera.height, perspective=camera.perspective, near=near,
+                     view_rotation=camera.view[:3, :3], face_page=face_page, face_whole=whole)

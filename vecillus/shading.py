@@ -77,15 +77,3 @@ def two_light_colors(normals, light, s):
         + np.maximum(0.0, -ln)[:, None] * (k_cool - k_warm) / 2
     return np.clip(c, 0.0, 1.0)
 
-
-def shade_parts(normals, view_dirs, part, style, materials=None):
-    """Colours per face, each part shaded with its own material (or the style)."""
-    from vecillus.style import style_for
-    if not materials:
-        return shade(normals, view_dirs, style)
-    out = np.empty_like(normals)
-    for p in np.unique(part):  # a loop over parts, each shaded as one array
-        m = part == p
-        mat = materials[p] if p < len(materials) else None
-        out[m] = shade(normals[m], view_dirs[m], style_for(style, mat))
-    return out

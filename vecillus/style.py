@@ -39,8 +39,12 @@ def _f(default, spec):
 
 @dataclass(frozen=True)
 class Shading:
-    # gooch: Equations 2-3 (warm toward the light); phong: Equation 1; constant: k_d everywhere.
-    model: str = _f("gooch", _choice("gooch", "phong", "constant"))
+    # gooch: Equations 2-3 (warm toward the light); phong: Equation 1; two-light: Section
+    # 4.4's approximation; metal: Section 4.3's stripes; constant: k_d everywhere.
+    model: str = _f("gooch", _choice("gooch", "phong", "two-light", "metal", "constant"))
+    # smooth: vertex normals (not across creases) interpolated across each face, drawn as
+    # exact linear gradients; flat: one colour per face.
+    smooth: bool = _f(False, _BOOL)
     color: tuple = _f((0.75, 0.75, 0.75), _COLOR)  # k_d, the object's diffuse colour
     b: float = _f(0.4, _num(0, 1))
     y: float = _f(0.4, _num(0, 1))
@@ -54,6 +58,22 @@ class Highlight:
     enabled: bool = _f(True, _BOOL)
     exponent: float = _f(40.0, _num(1, 10000))
     strength: float = _f(0.8, _num(0, 1))
+    # blend: the Phong term mixed toward white in the fill (a soft highlight layer when
+    # smooth); shape: crisp white regions where the term passes `threshold`.
+    mode: str = _f("blend", _choice("blend", "shape"))
+    threshold: float = _f(0.5, _num(0, 1))
+
+
+@dataclass(frozen=True)
+class Metal:
+    # Section 4.3: `stripes` bands of random intensity in [low, high] (seeded), the band
+    # nearest the light white; `warm` mixes in the cool-to-warm tone (Figure 10d).
+    stripes: int = _f(20, _INT(2, 1000))
+    seed: int = _f(1998, _INT(0, 2 ** 32 - 1))
+    low: float = _f(0.0, _num(0, 1))
+    high: float = _f(0.5, _num(0, 1))
+    warm: float = _f(0.0, _num(0, 1))
+    axis: tuple | None = _f(None, {"kind": "vec3", "none": True})  # world; None: estimate
 
 
 @dataclass(frozen=True)
@@ -87,6 +107,7 @@ class Style:
     description: str = ""
     shading: Shading = Shading()
     highlight: Highlight = Highlight()
+    metal: Metal = Metal()
     light: Light = Light()
     lines: Lines = Lines()
     page: Page = Page()
@@ -113,7 +134,8 @@ def style_for(style, material):
 
 
 _SECTIONS = {f.name: f.type for f in dataclasses.fields(Style) if f.name not in ("name", "description")}
-_SECTION_CLASSES = {"shading": Shading, "highlight": Highlight, "light": Light, "lines": Lines, "page": Page}
+_SECTION_CLASSES = {"shading": Shading, "highlight": Highlight, "metal": Metal, "light": Light,
+                    "lines": Lines, "page": Page}
 
 
 def styles_dir():
@@ -168,7 +190,7 @@ def _allowed(spec):
         extra = ' or "none"' if spec.get("none") else ""
         return f'a colour "#rrggbb" or [r, g, b] in [0, 1]{extra}'
     if k == "vec3":
-        return "a non-zero vector [x, y, z]"
+        return "a non-zero vector [x, y, z]" + (' or "none"' if spec.get("none") else "")
     raise AssertionError(k)
 
 
@@ -214,6 +236,8 @@ def _check(value, spec):
             raise ValueError
         return c
     if k == "vec3":
+        if spec.get("none") and (value is None or value == "none"):
+            return None
         if not (isinstance(value, (list, tuple)) and len(value) == 3 and all(_is_number(c) for c in value)):
             raise ValueError
         if math.hypot(*value) == 0:

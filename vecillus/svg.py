@@ -17,6 +17,7 @@ import svgwrite
 
 from vecillus.geom import grouped_union
 from vecillus.lines import KINDS
+from vecillus.paint import affine_on_page, gradient_stops, highlight_shapes
 
 
 def hex_color(rgb):
@@ -38,6 +39,8 @@ def path_data(geom, precision):
     f = _fmt(precision)
     parts = []
     for poly in shapely.get_parts(geom):
+        if not isinstance(poly, shapely.Polygon):  # overlay by-products of zero area
+            continue
         for ring in [poly.exterior, *poly.interiors]:
             xy = np.round(np.asarray(ring.coords)[:-1], precision) + 0.0  # no "-0"
             pts = " ".join(f"{f.format(x)},{f.format(y)}" for x, y in xy)
@@ -51,17 +54,86 @@ def line_data(line, precision):
     return "M" + " ".join(f"{f.format(x)},{f.format(y)}" for x, y in xy)
 
 
-def merged_fills(fragments, colors):
-    """Union fragments by colour; returns [(colour int, geometry)] painted far to near."""
+def merged_fills(fragments, keys):
+    """Union fragments by key; returns [(key, geometry)] painted far to near."""
     if len(fragments.geometry) == 0:
         return []
-    keys = hex_colors(colors)
     uniq, geoms = grouped_union(fragments.geometry, keys)
     # painting order: mean depth of the members, farthest (largest depth) first
     _, inv = np.unique(keys, return_inverse=True)
     depth = np.bincount(inv, weights=fragments.depth) / np.bincount(inv)
     order = np.lexsort((uniq, -depth))
     return [(int(uniq[k]), geoms[k]) for k in order]
+
+
+def _gradient(dwg, gid, a, b, stops, prec, opacity=None):
+    f = _fmt(prec + 2)
+    grad = dwg.linearGradient(id=gid, gradientUnits="userSpaceOnUse", x1=f.format(a[0]), y1=f.format(a[1]),
+                              x2=f.format(b[0]), y2=f.format(b[1]))
+    for k, (off, rgb) in enumerate(stops):
+        if opacity is None:
+            grad.add_stop_color(f"{off:.6f}", hex_color(rgb))
+        else:
+            grad.add_stop_color(f"{off:.6f}", "#ffffff", f"{opacity[k]:.4f}")
+    dwg.defs.add(grad)
+
+
+def _paint_fills(dwg, fills, highlights, ill, seam, prec):
+    """Flat fragments merged by colour; smooth ones one gradient per face; highlights."""
+    fr, paint = ill.fragments, ill.paint
+    f = fr.ordinal
+    ok, A, B, smin, smax = affine_on_page(ill.face_page[f], paint.scalar[f])
+    grad = paint.smooth[f] & ill.face_whole[f] & ok
+    keys = np.where(grad, (1 << 24) + f, hex_colors(fr.color))
+    face_of_key = dict(zip(keys[grad].tolist(), np.nonzero(grad)[0].tolist()))
+    for n, (key, geom) in enumerate(merged_fills(fr, keys)):
+        if key < (1 << 24):
+            paint_ref = f"#{key:06x}"
+        else:
+            i = face_of_key[key]
+            paint_ref = f"url(#grad-{n})"
+            _gradient(dwg, f"grad-{n}", A[i], B[i], gradient_stops(paint.ramps[paint.ramp[f[i]]], smin[i], smax[i]), prec)
+        attrs = {"d": path_data(geom, prec), "fill": paint_ref, "id": f"fill-{n}", "class_": "fill"}
+        if seam > 0:
+            attrs.update(stroke=paint_ref, stroke_width=seam, stroke_linejoin="round")
+        fills.add(dwg.path(**attrs))
+    shapes = highlight_shapes(paint, fr, ill.face_page, ill.face_whole)
+    if shapes is not None:
+        highlights.add(dwg.path(d=path_data(shapes, prec), fill="#ffffff", id="highlight-shapes",
+                                class_="highlight shape"))
+    _soft_highlights(dwg, highlights, ill, prec)
+
+
+def _soft_highlights(dwg, layer, ill, prec, samples=12):
+    """Smooth shading, blend mode: white with an opacity gradient along n.h per face (the
+    opacity s composited over the fill c gives c + s (1 - c), the blend of the flat case)."""
+    fr, paint = ill.fragments, ill.paint
+    f = fr.ordinal
+    on = np.array([h[0] and h[1] == "blend" and h[3] > 0 for h in paint.highlight] or [False])
+    use = paint.smooth[f] & ill.face_whole[f] & on[paint.ramp[f]]
+    if not use.any():
+        return
+    exps = np.array([h[2] for h in paint.highlight])[paint.ramp[f]]
+    strength = np.array([h[3] for h in paint.highlight])[paint.ramp[f]]
+    w = np.maximum(paint.spec[f], 0)
+    peak = strength * w.max(axis=1) ** exps
+    use &= peak > 0.5 / 255
+    ok, A, B, wmin, wmax = affine_on_page(ill.face_page[f], w)
+    idx = np.nonzero(use)[0]
+    uniq, geoms = grouped_union(fr.geometry[idx], f[idx])
+    first = {int(o): int(i) for i, o in zip(idx[::-1], f[idx][::-1])}
+    for n, (o, geom) in enumerate(zip(uniq.tolist(), geoms)):
+        i = first[o]
+        attrs = {"d": path_data(geom, prec), "id": f"highlight-{n}", "class_": "highlight soft"}
+        if ok[i]:
+            s = np.linspace(wmin[i], wmax[i], samples)
+            alpha = strength[i] * s ** exps[i]
+            _gradient(dwg, f"hl-{n}", A[i], B[i], [(k / (samples - 1), None) for k in range(samples)],
+                      prec, opacity=alpha)
+            attrs["fill"] = f"url(#hl-{n})"
+        else:
+            attrs.update(fill="#ffffff", fill_opacity=f"{float(peak[i]):.4f}")
+        layer.add(dwg.path(**attrs))
 
 
 def to_svg(ill, device_scale=1.0):
@@ -78,20 +150,15 @@ def to_svg(ill, device_scale=1.0):
         dwg.add(dwg.rect((0, 0), (page.width, page.height), fill=hex_color(style.page.background),
                          id="background", class_="background"))
     fills = dwg.g(id="fills", class_="fills")
+    highlights = dwg.g(id="highlights", class_="highlights")
     if ill.face_ids:
         colors = ill.face_index_of_fragments() + 1
-        groups = [(int(c), g) for c, g in zip(*grouped_union(ill.fragments.geometry, colors))]
-        seam = 0.0
+        for n, (c, geom) in enumerate(zip(*grouped_union(ill.fragments.geometry, colors))):
+            fills.add(dwg.path(d=path_data(geom, prec), fill=f"#{int(c):06x}", id=f"fill-{n}", class_="fill"))
     else:
-        groups = merged_fills(ill.fragments, ill.fragments.color)
-        seam = round(style.page.seam_width / device_scale, 6)
-    for n, (c, geom) in enumerate(groups):
-        attrs = {"d": path_data(geom, prec), "fill": f"#{c:06x}", "id": f"fill-{n}", "class_": "fill"}
-        if seam > 0:
-            attrs.update(stroke=f"#{c:06x}", stroke_width=seam, stroke_linejoin="round")
-        fills.add(dwg.path(**attrs))
+        _paint_fills(dwg, fills, highlights, ill, round(style.page.seam_width / device_scale, 6), prec)
     dwg.add(fills)
-    dwg.add(dwg.g(id="highlights", class_="highlights"))
+    dwg.add(highlights)
     if not ill.face_ids and style.lines.enabled:
         color = hex_color(style.lines.color)
         for kind in KINDS:

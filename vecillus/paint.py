@@ -1,0 +1,304 @@
+"""Paint: what fills each face, as a scalar per corner and a colour ramp per part.
+
+Every shading model of the paper is a piecewise-linear colour function of one scalar s:
+  gooch (Equations 2-3):  s = t = (1 + l.n)/2, colour t k_warm + (1 - t) k_cool
+  phong (Equation 1):     s = (1 + l.n)/2, colour k_d k_a + k_d max(0, 2s - 1)
+  two-light (Section 4.4) s = (1 + l.n)/2, ambient +- (k_warm - k_cool)/2 max(0, +-(2s - 1))
+  metal (Section 4.3):    s = (1 + n.b)/2 with b across the streak axis; stripes of random
+                          intensity at centres (k + 1/2)/N, the one nearest the light white,
+                          linearly interpolated between centres
+  constant:               k_d
+each clamped to [0, 1], which only adds knots. A `Ramp` holds the knots. With flat shading
+s is one value per face; with smooth shading the corners carry the s of their vertex normals
+and, since s is affine in the (unnormalised) interpolated normal, affine across the face
+on the page, so one SVG linear gradient with a stop at every knot is exact.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from vecillus.shading import unit
+from vecillus.style import style_for
+
+
+@dataclass(frozen=True)
+class Ramp:
+    knots: np.ndarray  # (K,) increasing, in [0, 1]
+    colors: np.ndarray  # (K, 3)
+
+    def __call__(self, s):
+        s = np.asarray(s, dtype=np.float64)
+        return np.stack([np.interp(s, self.knots, self.colors[:, c]) for c in range(3)], axis=-1)
+
+
+def _clamped_ramp(knots, colors):
+    """Insert the knots where a channel leaves [0, 1], then clamp: still exact."""
+    knots = list(knots)
+    colors = np.asarray(colors, dtype=np.float64)
+    extra = []
+    for k in range(len(knots) - 1):
+        for ch in range(3):
+            a, b = colors[k, ch], colors[k + 1, ch]
+            for level in (0.0, 1.0):
+                if (a - level) * (b - level) < 0:
+                    extra.append(knots[k] + (level - a) / (b - a) * (knots[k + 1] - knots[k]))
+    allk = np.unique(np.concatenate([knots, extra]))
+    cols = np.stack([np.interp(allk, knots, colors[:, c]) for c in range(3)], axis=-1)
+    return Ramp(allk, np.clip(cols, 0.0, 1.0))
+
+
+def tone_ramp(s):
+    """Ramp of s = (1 + l.n)/2 for the matte models."""
+    kd = np.asarray(s.color, dtype=np.float64)
+    k_cool = np.array([0.0, 0.0, s.b]) + s.alpha * kd
+    k_warm = np.array([s.y, s.y, 0.0]) + s.beta * kd
+    if s.model == "gooch":
+        return _clamped_ramp([0.0, 1.0], [k_cool, k_warm])
+    if s.model == "phong":
+        return _clamped_ramp([0.0, 0.5, 1.0], [kd * s.ambient, kd * s.ambient, kd * (s.ambient + 1)])
+    if s.model == "two-light":
+        amb = (k_cool + k_warm) / 2
+        return _clamped_ramp([0.0, 0.5, 1.0], [amb + (k_cool - k_warm) / 2, amb, amb + (k_warm - k_cool) / 2])
+    return Ramp(np.array([0.0, 1.0]), np.clip(np.stack([kd, kd]), 0, 1))
+
+
+def stripe_intensities(m):
+    """Section 4.3: N random intensities in [lo, hi] from a seeded generator."""
+    rng = np.random.default_rng(m.seed)
+    return rng.uniform(m.low, m.high, m.stripes)
+
+
+def metal_ramp(style, s_light):
+    """Stripes at centres (k + 1/2)/N; the stripe nearest the light's own s is white."""
+    m = style.metal
+    sh = style.shading
+    N = m.stripes
+    centres = (np.arange(N) + 0.5) / N
+    I = stripe_intensities(m)
+    grey = np.repeat(I[:, None], 3, axis=1)
+    if m.warm > 0:
+        kd = np.asarray(sh.color, dtype=np.float64)
+        k_cool = np.array([0.0, 0.0, sh.b]) + sh.alpha * kd
+        k_warm = np.array([sh.y, sh.y, 0.0]) + sh.beta * kd
+        t = I / m.high if m.high > 0 else I  # the stripe intensity, scaled to [0, 1], as tone
+        tone = k_cool + t[:, None] * (k_warm - k_cool)
+        grey = (1 - m.warm) * grey + m.warm * tone
+    grey[int(np.argmin(np.abs(centres - s_light)))] = 1.0
+    return Ramp(centres, np.clip(grey, 0.0, 1.0))
+
+
+def corner_normals(scene, face_normals, angle_deg, weights=None):
+    """Vertex normals per face corner, averaged only over faces within `angle_deg` of the
+    corner's own face (so no smoothing across creases). Vectorised over all corners."""
+    F = scene.faces
+    nf = len(F)
+    vid = scene.vertex_id[F].reshape(-1)
+    key = scene.part[np.repeat(np.arange(nf), 3)].astype(np.int64) * (int(vid.max()) + 1) + vid
+    tri = scene.vertices[F]
+    # corner angles as weights
+    e1 = unit(np.roll(tri, -1, axis=1) - tri)
+    e2 = unit(np.roll(tri, 1, axis=1) - tri)
+    ang = np.arccos(np.clip(np.einsum("ijk,ijk->ij", e1, e2), -1, 1)).reshape(-1)
+    order = np.argsort(key, kind="stable")
+    k = key[order]
+    starts = np.flatnonzero(np.concatenate([[True], k[1:] != k[:-1]]))
+    counts = np.diff(np.concatenate([starts, [len(k)]]))
+    # all ordered pairs (c, d) of corners at the same vertex
+    gsize = np.repeat(counts, counts)
+    gstart = np.repeat(starts, counts)
+    c = np.repeat(np.arange(len(k)), gsize)
+    d = np.repeat(gstart, gsize) + (np.arange(len(c)) - np.repeat(np.cumsum(gsize) - gsize, gsize))
+    fc = order[c] // 3
+    fd = order[d] // 3
+    n = face_normals
+    ok = np.einsum("ij,ij->i", n[fc], n[fd]) >= np.cos(np.radians(angle_deg)) - 1e-12
+    w = ang[order[d]] * ok
+    out = np.zeros((3 * nf, 3))
+    for ax in range(3):
+        out[:, ax] = np.bincount(order[c], weights=w * n[fd, ax], minlength=3 * nf)
+    out = unit(out)
+    bad = np.linalg.norm(out, axis=1) < 0.5
+    out[bad] = np.repeat(n, 3, axis=0)[bad]
+    return out.reshape(nf, 3, 3)
+
+
+def metal_axis(normals, areas, given=None):
+    """Streak axis of a part: the direction its normals are most nearly perpendicular to.
+
+    Candidates are the eigenvectors of sum(area n n^T); the one that the largest area of
+    faces is perpendicular to (within 10 deg) wins, which rejects end caps; it is then
+    refined as the least eigenvector over those faces alone (a cylinder's axis exactly).
+    """
+    if given is not None:
+        return unit(np.asarray(given, dtype=np.float64))
+    M = np.einsum("i,ij,ik->jk", areas, normals, normals)
+    _, vecs = np.linalg.eigh(M)
+    best, score = vecs[:, 0], -1.0
+    for a in vecs.T:
+        perp = np.abs(normals @ a) < np.sin(np.radians(10))
+        sc = areas[perp].sum()
+        if sc > score + 1e-12 * areas.sum():
+            best, score = a, sc
+    perp = np.abs(normals @ best) < np.sin(np.radians(20))
+    if perp.sum() >= 3:
+        M = np.einsum("i,ij,ik->jk", areas[perp], normals[perp], normals[perp])
+        best = np.linalg.eigh(M)[1][:, 0]
+    # a stable sign, so the same mesh gives the same picture
+    i = int(np.argmax(np.abs(best)))
+    return best * np.sign(best[i])
+
+
+@dataclass(frozen=True)
+class Paint:
+    scalar: np.ndarray  # (F, 3) the ramp's scalar at each corner (equal when flat)
+    ramp: np.ndarray  # (F,) index into ramps
+    ramps: tuple
+    color: np.ndarray  # (F, 3) flat colour (ramp at the face's mean scalar, highlight blended)
+    smooth: np.ndarray  # (F,) bool: paint with a gradient
+    spec: np.ndarray  # (F, 3) highlight cosine n.h at each corner
+    highlight: tuple  # per ramp: (enabled, mode, exponent, strength, threshold)
+
+
+def paint_faces(scene, proj, style, materials=None):
+    """The paint of every face: ramps per part, scalars per corner, flat colours."""
+    F = len(scene.faces)
+    n_face = np.where(proj.front[:, None], proj.normals, -proj.normals)  # toward the viewer
+    light = unit(np.asarray(style.light.direction, dtype=np.float64))
+    view = proj.view_dirs
+    scalar = np.empty((F, 3))
+    spec = np.empty((F, 3))
+    ramp_of = np.empty(F, dtype=np.int64)
+    smooth = np.zeros(F, dtype=bool)
+    color = np.empty((F, 3))
+    ramps, hl = [], []
+    R = None  # world -> view rotation, for metal axes given in model coordinates
+    for p in range(scene.n_parts):
+        m = scene.part == p
+        if not m.any():
+            continue
+        st = style_for(style, materials[p] if materials and p < len(materials) else None)
+        sh = st.shading
+        if sh.smooth:
+            # smoothing normals: winding normals on closed parts (all faces), viewer-facing
+            # ones on two-sided parts
+            base = np.where(scene.closed[scene.part][:, None], proj.normals, n_face)
+            cn = corner_normals(_sub(scene, m), base[m], st.lines.crease_angle)
+            smooth[m] = True
+        else:
+            cn = np.repeat(n_face[m][:, None, :], 3, axis=1)
+        if sh.model == "metal":
+            if R is None:
+                R = proj.view_rotation
+            given = materials[p].axis if materials and p < len(materials) and materials[p] else None
+            given = given if given is not None else st.metal.axis
+            if given is not None:
+                axis = unit(R @ np.asarray(given, dtype=np.float64))
+            else:
+                tri = scene.vertices[scene.faces[m]]
+                wn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+                area = np.linalg.norm(wn, axis=1)
+                axis = unit(R @ metal_axis(unit(wn), area))
+            b = np.cross(axis, [0.0, 0.0, 1.0])
+            if np.linalg.norm(b) < 1e-6:  # looking down the axis: stripes across the light
+                b = np.cross(axis, light) if np.linalg.norm(np.cross(axis, light)) > 1e-6 else np.array([1.0, 0, 0])
+            b = unit(b)
+            s = 0.5 * (1 + cn @ b)
+            ramp = metal_ramp(st, 0.5 * (1 + light @ b))
+        else:
+            s = 0.5 * (1 + cn @ light)
+            ramp = tone_ramp(sh)
+        scalar[m] = s
+        ramp_of[m] = len(ramps)
+        h = unit(light[None, :] + view[m])
+        spec[m] = np.einsum("ijk,ik->ij", cn, h)
+        c = ramp(s.mean(axis=1))
+        hs = st.highlight
+        if hs.enabled and hs.mode == "blend" and hs.strength > 0 and not sh.smooth:
+            sp = hs.strength * np.maximum(0, spec[m].mean(axis=1)) ** hs.exponent
+            c = c + sp[:, None] * (1 - c)
+        color[m] = np.clip(c, 0, 1)
+        ramps.append(ramp)
+        hl.append((hs.enabled, hs.mode, hs.exponent, hs.strength, hs.threshold))
+    return Paint(scalar=scalar, ramp=ramp_of, ramps=tuple(ramps), color=color, smooth=smooth,
+                 spec=spec, highlight=tuple(hl))
+
+
+def _sub(scene, mask):
+    """The faces of one part as a scene-like view for corner_normals."""
+    from types import SimpleNamespace
+    return SimpleNamespace(faces=scene.faces[mask], vertex_id=scene.vertex_id, part=scene.part[mask],
+                           vertices=scene.vertices)
+
+
+def affine_on_page(P, S):
+    """For triangles P (n, 3, 2) with corner values S (n, 3): the affine s(p) on the page as
+    gradient end points A (s = min) and B (s = max); `ok` where s varies measurably."""
+    A2 = P[:, 1:] - P[:, :1]
+    ds = S[:, 1:] - S[:, :1]
+    det = A2[:, 0, 0] * A2[:, 1, 1] - A2[:, 0, 1] * A2[:, 1, 0]
+    safe = np.where(np.abs(det) > 1e-12, det, 1.0)
+    # g solves A2 g = ds
+    gx = (ds[:, 0] * A2[:, 1, 1] - ds[:, 1] * A2[:, 0, 1]) / safe
+    gy = (A2[:, 0, 0] * ds[:, 1] - A2[:, 1, 0] * ds[:, 0]) / safe
+    g = np.stack([gx, gy], axis=1)
+    smin, smax = S.min(axis=1), S.max(axis=1)
+    g2 = np.einsum("ij,ij->i", g, g)
+    ok = (np.abs(det) > 1e-12) & (smax - smin > 1e-6) & (g2 > 0)
+    g2 = np.where(ok, g2, 1.0)
+    A = P[:, 0] + ((smin - S[:, 0]) / g2)[:, None] * g
+    B = P[:, 0] + ((smax - S[:, 0]) / g2)[:, None] * g
+    return ok, A, B, smin, smax
+
+
+def gradient_stops(ramp, smin, smax):
+    """[(offset, rgb)] of the ramp between smin and smax: its knots inside, and both ends."""
+    inner = ramp.knots[(ramp.knots > smin) & (ramp.knots < smax)]
+    s = np.concatenate([[smin], inner, [smax]])
+    return list(zip(((s - smin) / (smax - smin)).tolist(), ramp(s)))
+
+
+def highlight_threshold(exponent, strength, threshold):
+    """The cosine n.h above which strength * (n.h)^exponent >= threshold (None: never)."""
+    if strength <= 0 or threshold > strength:
+        return None
+    return (threshold / strength) ** (1.0 / exponent) if threshold > 0 else 0.0
+
+
+def highlight_shapes(paint, fragments, face_page, face_whole):
+    """Crisp highlight regions: where the (interpolated) n.h passes each part's threshold,
+    clipped to the visible fragments. n.h is affine on the page across a face, so the
+    region is one half-plane per face."""
+    import shapely
+    from vecillus.clip import clip_halfspace
+    from vecillus.geom import GRID, polygons_from_padded
+
+    f = fragments.ordinal
+    per_ramp = []
+    for enabled, mode, exponent, strength, threshold in paint.highlight:
+        c = highlight_threshold(exponent, strength, threshold) if enabled and mode == "shape" else None
+        per_ramp.append(np.nan if c is None else c)
+    cut = np.asarray(per_ramp, dtype=float)[paint.ramp[f]]
+    w = paint.spec[f]
+    hit = np.isfinite(cut) & (w.max(axis=1) >= cut)
+    if not hit.any():
+        return None
+    f, w, cut, geo = f[hit], w[hit], cut[hit], fragments.geometry[hit]
+    whole = face_whole[f] & paint.smooth[f]
+    regions = np.empty(len(f), dtype=object)
+    # flat faces (or cut ones): all or nothing at the mean cosine
+    flat = ~whole
+    regions[flat] = np.where(w[flat].mean(axis=1) >= cut[flat], geo[flat], None)
+    if whole.any():
+        V, n = clip_halfspace(face_page[f[whole]], np.full(whole.sum(), 3), w[whole] - cut[whole][:, None])
+        halves = np.full(whole.sum(), None, dtype=object)
+        ok = n >= 3
+        halves[ok] = polygons_from_padded(V[ok], n[ok])
+        regions[whole] = shapely.intersection(geo[whole], halves, grid_size=GRID)
+    regions = regions[~shapely.is_missing(regions)]
+    if len(regions) == 0:
+        return None
+    u = shapely.union_all(regions, grid_size=GRID)
+    return None if u.is_empty else u
