@@ -125,22 +125,29 @@ def corner_normals(scene, face_normals, angle_deg, weights=None):
     return out.reshape(nf, 3, 3)
 
 
-def metal_axis(normals, areas, given=None):
+def metal_axis(normals, areas, given=None, bins=36):
     """Streak axis of a part: the direction its normals are most nearly perpendicular to.
 
-    Candidates are the eigenvectors of sum(area n n^T); the one that the largest area of
-    faces is perpendicular to (within 10 deg) wins, which rejects end caps; it is then
-    refined as the least eigenvector over those faces alone (a cylinder's axis exactly).
+    Candidates are the eigenvectors of sum(area n n^T). For each, the faces whose normals
+    are within 10 deg of perpendicular to it are binned by their angle around it; the
+    candidate around which those normals turn furthest (most occupied bins, then most
+    area) wins. A cylinder's side turns all the way round its axis while its end caps are
+    two directions only, so squat capped cylinders are read right too. The winner is then
+    refined as the least eigenvector over its perpendicular faces (a cylinder's axis exactly).
     """
     if given is not None:
         return unit(np.asarray(given, dtype=np.float64))
     M = np.einsum("i,ij,ik->jk", areas, normals, normals)
     _, vecs = np.linalg.eigh(M)
-    best, score = vecs[:, 0], -1.0
+    best, score = vecs[:, 0], (-1, -1.0)
     for a in vecs.T:
         perp = np.abs(normals @ a) < np.sin(np.radians(10))
-        sc = areas[perp].sum()
-        if sc > score + 1e-12 * areas.sum():
+        u = unit(np.cross(a, [1.0, 0, 0] if abs(a[0]) < 0.9 else [0, 1.0, 0]))
+        v = np.cross(a, u)
+        theta = np.arctan2(normals[perp] @ v, normals[perp] @ u)
+        occupied = len(np.unique(np.floor((theta + np.pi) / (2 * np.pi) * bins)))
+        sc = (occupied, round(float(areas[perp].sum()) / max(float(areas.sum()), 1e-300), 9))
+        if sc > score:
             best, score = a, sc
     perp = np.abs(normals @ best) < np.sin(np.radians(20))
     if perp.sum() >= 3:

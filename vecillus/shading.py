@@ -60,7 +60,7 @@ def shade(normals, view_dirs, style):
     return np.clip(c, 0.0, 1.0)
 
 
-def two_light_colors(normals, light, s):
+def two_light_colors(normals, light, s, negative_lights=True):
     """Section 4.4's approximation with ordinary (clamped) diffuse lights on a white object.
 
     Lights at l and -l with intensities (k_warm - k_cool)/2 and (k_cool - k_warm)/2 over an
@@ -73,7 +73,9 @@ def two_light_colors(normals, light, s):
     k_warm = np.array([s.y, s.y, 0.0]) + s.beta * kd
     ln = normals @ unit(np.asarray(light, dtype=np.float64))
     ambient = (k_cool + k_warm) / 2
-    c = ambient + np.maximum(0.0, ln)[:, None] * (k_warm - k_cool) / 2 \
-        + np.maximum(0.0, -ln)[:, None] * (k_cool - k_warm) / 2
+    front, back = (k_warm - k_cool) / 2, (k_cool - k_warm) / 2
+    if not negative_lights:
+        front, back = np.clip(front, 0, 1), np.clip(back, 0, 1)
+    c = ambient + np.maximum(0.0, ln)[:, None] * front + np.maximum(0.0, -ln)[:, None] * back
     return np.clip(c, 0.0, 1.0)
 
