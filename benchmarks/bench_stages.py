@@ -2,8 +2,9 @@
 
     python benchmarks/bench_stages.py [--sizes 1000,10000,100000] [--repeat 3]
 
-Stages: load (reading a binary PLY from disk into a Scene), project, shade, visibility,
-lines, and write (SVG text, then the file). Prints a Markdown table of the best of
+Stages, as `vecillus.render` times them: load (reading a binary PLY from disk into a
+Scene), project, shade, visibility, lines; then write (SVG text and the file). Style
+`gooch` (smooth gradients, highlights, lines), iso-like view (azimuth 20, elevation 30). Prints a Markdown table of the best of
 `--repeat` runs, in seconds.
 """
 
@@ -15,18 +16,9 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 import trimesh
 
 import vecillus
-from vecillus.camera import make_camera, parse_size
-from vecillus.illustration import Fills, Illustration
-from vecillus.lines import visible_lines
-from vecillus.projection import project
-from vecillus.scene import load_scene
-from vecillus.shading import shade
-from vecillus.style import load_style
-from vecillus.visibility import compute_fragments
 
 
 def icosphere(n):
@@ -41,25 +33,12 @@ def torus(n):
 
 
 def run_once(path, out):
-    t = {}
     c = time.perf_counter
-
-    s = c(); scene = load_scene(path); t["load"] = c() - s
-    style = load_style("gooch")
-    page = parse_size("800x600")
-    cam = make_camera(scene.vertices, page, azimuth=20, elevation=30)
-    s = c(); proj = project(scene, cam); t["project"] = c() - s
-    s = c()
-    normals = np.where(proj.front[:, None], proj.normals, -proj.normals)
-    colors = shade(normals, proj.view_dirs, style)
-    t["shade"] = c() - s
-    s = c(); frags = compute_fragments(proj, vecillus.AREA_EPS * page.width * page.height); t["visibility"] = c() - s
-    s = c(); lines = visible_lines(scene, proj, style.lines.crease_angle); t["lines"] = c() - s
-    ill = Illustration(fragments=Fills(frags.geometry, scene.face_index[frags.face], colors[frags.face], frags.depth),
-                       lines=lines, camera=cam, page=page, style=style)
+    ill = vecillus.render(str(path), style="gooch", azimuth=20, elevation=30, size="800x600")
+    t = dict(ill.stats["seconds"])
     s = c(); ill.save(out); t["write"] = c() - s
     t["total"] = sum(t.values())
-    return t, len(frags.geometry), out.stat().st_size
+    return t, ill.stats["fragments"], out.stat().st_size
 
 
 def main():

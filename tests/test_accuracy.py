@@ -494,10 +494,11 @@ def find_seams(rgba: np.ndarray, face: np.ndarray, threshold=SEAM_THRESHOLD, win
     """Pixels on a shared edge noticeably lighter or darker than both faces beside it.
 
     Candidates: pixels whose 3x3 neighbourhood in the face-id image holds exactly two faces
-    and no background.  Each face's colour is the median of its interior pixels (3x3 all that
-    face) within a (2*window+1)^2 window around the candidate -- local, so that a face's own
-    gradient does not count as a seam -- or of all its interior pixels where the window has
-    none.  Returns (seam mask, number of candidates)."""
+    and no background.  Each face's colour is a least-squares plane (per channel) through
+    its interior pixels (3x3 all that face) within a (2*window+1)^2 window, evaluated at the
+    candidate -- local and linear, so that a face's own gradient does not count as a seam --
+    or their median where too few pixels fit, or of all its interior pixels where the window
+    has none.  Returns (seam mask, number of candidates)."""
     col = composite_channels(rgba)
     H, W = face.shape
     nb = R.neighbourhood_ids(face.astype(np.int64), 1, fill=-1)
@@ -542,6 +543,20 @@ def find_seams(rgba: np.ndarray, face: np.ndarray, threshold=SEAM_THRESHOLD, win
         for k in np.nonzero(missing)[0]:
             g = glob.get(int(fx[k]))
             med[k] = g if g is not None else np.nan
+        # where the face is shaded with a gradient its colour is not locally constant:
+        # fit a plane per channel to its interior pixels in the window and evaluate it at
+        # the candidate (falls back to the median with too few pixels for a fit)
+        dr = np.array([o[0] for o in offs], dtype=float)
+        dc = np.array([o[1] for o in offs], dtype=float)
+        X = np.stack([np.ones_like(dr), dr, dc], axis=1)  # (n_off, 3)
+        w = m.astype(float)
+        XtX = np.einsum("kn,ni,nj->kij", w, X, X)
+        Xty = np.einsum("kn,ni,knc->kic", w, X, np.where(m[..., None], ncol, 0.0))
+        fit = m.sum(axis=1) >= 6
+        fit &= np.abs(np.linalg.det(np.where(fit[:, None, None], XtX, np.eye(3)))) > 1e-6
+        if fit.any():
+            coef = np.linalg.solve(XtX[fit], Xty[fit])
+            med[fit] = coef[:, 0, :]
         return med
 
     ca, cb = local(fa), local(fb)

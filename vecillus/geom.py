@@ -55,3 +55,10 @@ def grouped_union(geoms, groups, grid_size=GRID):
             pad[rows, cols] = geoms[order[src]]
             out[sel] = shapely.union_all(pad, grid_size=grid_size, axis=1)
     return uniq, out
+
+
+def polygonal(geom):
+    """Only the polygons of a geometry (overlays can leave zero-area lines and points)."""
+    parts = shapely.get_parts(geom)
+    parts = parts[shapely.get_type_id(parts) == 3]
+    return shapely.multipolygons(parts) if len(parts) != 1 else parts[0]

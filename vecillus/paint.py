@@ -260,6 +260,26 @@ def affine_on_page(P, S):
     return ok, A, B, smin, smax
 
 
+def ramp_span(paint, faces, smin, smax):
+    """Per face: the colour range its ramp covers between smin and smax (componentwise
+    min and max over the knots inside and both ends), and the colour at the middle."""
+    lo = np.empty((len(faces), 3))
+    hi = np.empty((len(faces), 3))
+    mid = np.empty((len(faces), 3))
+    rid = paint.ramp[faces]
+    for r in np.unique(rid):  # a loop over ramps (parts), each over all its faces at once
+        m = rid == r
+        ramp = paint.ramps[r]
+        ends = np.stack([ramp(smin[m]), ramp(smax[m])])
+        inner = (ramp.knots[None, :] > smin[m, None]) & (ramp.knots[None, :] < smax[m, None])
+        kc = ramp.colors[None, :, :]
+        big, small = np.where(inner[..., None], kc, -np.inf), np.where(inner[..., None], kc, np.inf)
+        lo[m] = np.minimum(ends.min(axis=0), small.min(axis=1))
+        hi[m] = np.maximum(ends.max(axis=0), big.max(axis=1))
+        mid[m] = (lo[m] + hi[m]) / 2
+    return lo, hi, mid
+
+
 def gradient_stops(ramp, smin, smax):
     """[(offset, rgb)] of the ramp between smin and smax: its knots inside, and both ends."""
     inner = ramp.knots[(ramp.knots > smin) & (ramp.knots < smax)]

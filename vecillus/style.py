@@ -99,6 +99,9 @@ class Page:
     margin: float = _f(0.05, _num(0, 0.45))
     precision: int = _f(2, _INT(0, 6))  # decimals of SVG user units (px)
     seam_width: float = _f(1.0, _num(0, 10))  # own-colour stroke closing AA seams, device px
+    # A smooth face whose colour varies by at most 2 x this (in 1/255) is drawn flat at its
+    # middle colour: the output cannot show the difference, and flat fills merge.
+    gradient_tolerance: float = _f(1.0, _num(0, 255))
 
 
 @dataclass(frozen=True)

@@ -1,12 +1,19 @@
-"""SVG output with svgwrite: one <g> per layer in painting order, stable ids and classes.
+"""SVG output: one <g> per layer in painting order, stable ids and classes.
 
-Fills: fragments of one colour are merged into one path (fewer, larger paths and no seams
-inside them), painted far to near. The anti-aliasing seams that remain between paths of
-different colours are closed by a thin stroke in each path's own colour (page.seam_width, 1 device
-pixel: it reaches half a pixel into the neighbour, so along a shared edge the two fills
-together cover every pixel and no background shows between them), and because paths are painted far to
-near, a stroke that spills across an occlusion boundary is covered by the nearer fill, so no
-hidden colour shows through. Coordinates are rounded to `page.precision` decimals of a px.
+Fills: flat fragments of one colour are merged into one path (fewer, larger paths and no
+seams inside them); a smooth face whose colour visibly changes is one path with its own
+exact linear gradient. Paths are painted far to near. The anti-aliasing seams between
+paths are closed by a stroke in each path's own paint, 1 device pixel wide
+(page.seam_width): it reaches half a pixel into the neighbour, so along a shared edge the
+two fills together cover every pixel and no background shows between them; because paths
+are painted far to near, a stroke that spills across an occlusion boundary is covered by
+the nearer fill, so no hidden colour shows through. Coordinates are rounded to
+`page.precision` decimals of a px.
+
+svgwrite builds the document (root, viewBox, defs, layer groups). The bulk elements (tens of
+thousands of paths, gradients and stops) are serialised here as text into their layer, since
+building one svgwrite element each costs ~15 us and dominated the run time at 100k faces;
+the text is the same markup svgwrite would write.
 """
 
 from __future__ import annotations
@@ -15,9 +22,9 @@ import numpy as np
 import shapely
 import svgwrite
 
-from vecillus.geom import grouped_union
+from vecillus.geom import GRID, grouped_union, polygonal
 from vecillus.lines import KINDS
-from vecillus.paint import affine_on_page, gradient_stops, highlight_shapes
+from vecillus.paint import affine_on_page, gradient_stops, highlight_shapes, ramp_span
 
 
 def hex_color(rgb):
@@ -30,110 +37,255 @@ def hex_colors(rgb):
     return q[:, 0] << 16 | q[:, 1] << 8 | q[:, 2]
 
 
-def _fmt(precision):
-    return f"{{:.{precision}f}}"
+def _rounded(xy, precision):
+    return (np.round(xy, precision) + 0.0).ravel().tolist()  # + 0.0: no "-0.00"
 
 
-def path_data(geom, precision):
-    """SVG path data of a Polygon/MultiPolygon: every ring 'Mx,y x,y ... Z'."""
-    f = _fmt(precision)
-    parts = []
-    for poly in shapely.get_parts(geom):
-        if not isinstance(poly, shapely.Polygon):  # overlay by-products of zero area
-            continue
-        for ring in [poly.exterior, *poly.interiors]:
-            xy = np.round(np.asarray(ring.coords)[:-1], precision) + 0.0  # no "-0"
-            pts = " ".join(f"{f.format(x)},{f.format(y)}" for x, y in xy)
-            parts.append(f"M{pts}Z")
-    return "".join(parts)
+def path_strings(geoms, precision):
+    """SVG path data for an array of (Multi)Polygons: every ring 'Mx,y x,y ... Z'.
+
+    All coordinates are formatted by one %-operation over one template."""
+    geoms = np.asarray(geoms, dtype=object)
+    if len(geoms) == 0:
+        return []
+    polys, pidx = shapely.get_parts(geoms, return_index=True)
+    keep = shapely.get_type_id(polys) == 3  # polygons only: drop zero-area overlay by-products
+    polys, pidx = polys[keep], pidx[keep]
+    rings, ridx = shapely.get_rings(polys, return_index=True)
+    xy, cidx = shapely.get_coordinates(rings, return_index=True)
+    n_ring = np.bincount(cidx, minlength=len(rings)) - 1  # drop each ring's closing point
+    last = np.cumsum(n_ring + 1) - 1
+    mask = np.ones(len(xy), dtype=bool)
+    mask[last] = False
+    xy = xy[mask]
+    pair = f"%.{precision}f,%.{precision}f"
+    ring_tpl = ["M" + " ".join([pair] * int(k)) + "Z" for k in n_ring.tolist()]
+    owner = pidx[ridx]
+    per_geom = [[] for _ in range(len(geoms))]
+    for g, t in zip(owner.tolist(), ring_tpl):
+        per_geom[g].append(t)
+    text = "\x00".join("".join(p) for p in per_geom) % tuple(_rounded(xy, precision))
+    return text.split("\x00")
 
 
-def line_data(line, precision):
-    f = _fmt(precision)
-    xy = np.round(np.asarray(line.coords), precision) + 0.0
-    return "M" + " ".join(f"{f.format(x)},{f.format(y)}" for x, y in xy)
+def line_strings(lines, precision):
+    """SVG path data 'Mx,y x,y ...' for LineStrings."""
+    if not lines:
+        return []
+    xy, idx = shapely.get_coordinates(np.asarray(lines, dtype=object), return_index=True)
+    n = np.bincount(idx, minlength=len(lines))
+    pair = f"%.{precision}f,%.{precision}f"
+    tpl = "\x00".join("M" + " ".join([pair] * int(k)) for k in n.tolist())
+    return (tpl % tuple(_rounded(xy, precision))).split("\x00")
 
 
 def merged_fills(fragments, keys):
-    """Union fragments by key; returns [(key, geometry)] painted far to near."""
+    """Union fragments by key; returns (keys, geometries) painted far to near."""
     if len(fragments.geometry) == 0:
-        return []
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=object)
     uniq, geoms = grouped_union(fragments.geometry, keys)
     # painting order: mean depth of the members, farthest (largest depth) first
     _, inv = np.unique(keys, return_inverse=True)
     depth = np.bincount(inv, weights=fragments.depth) / np.bincount(inv)
     order = np.lexsort((uniq, -depth))
-    return [(int(uniq[k]), geoms[k]) for k in order]
+    return uniq[order], geoms[order]
 
 
-def _gradient(dwg, gid, a, b, stops, prec, opacity=None):
-    f = _fmt(prec + 2)
-    grad = dwg.linearGradient(id=gid, gradientUnits="userSpaceOnUse", x1=f.format(a[0]), y1=f.format(a[1]),
-                              x2=f.format(b[0]), y2=f.format(b[1]))
-    for k, (off, rgb) in enumerate(stops):
-        if opacity is None:
-            grad.add_stop_color(f"{off:.6f}", hex_color(rgb))
-        else:
-            grad.add_stop_color(f"{off:.6f}", "#ffffff", f"{opacity[k]:.4f}")
-    dwg.defs.add(grad)
+def _gradient(gid, a, b, stops, prec):
+    """A userSpaceOnUse linearGradient; stops are (offset, "#rrggbb", opacity or None)."""
+    f = f"%.{prec + 2}f"
+    head = (f'<linearGradient gradientUnits="userSpaceOnUse" id="{gid}" x1="{f % a[0]}" x2="{f % b[0]}" '
+            f'y1="{f % a[1]}" y2="{f % b[1]}">')
+    body = "".join(f'<stop offset="{o:.6f}" stop-color="{c}" />' if op is None else
+                   f'<stop offset="{o:.6f}" stop-color="{c}" stop-opacity="{op:.4f}" />'
+                   for o, c, op in stops)
+    return head + body + "</linearGradient>"
 
 
-def _paint_fills(dwg, fills, highlights, ill, seam, prec):
-    """Flat fragments merged by colour; smooth ones one gradient per face; highlights."""
+def _fill_paths(ill, seam, prec, defs):
+    """Fill-layer markup: flat fragments merged by colour, visible gradients one per face."""
     fr, paint = ill.fragments, ill.paint
     f = fr.ordinal
     ok, A, B, smin, smax = affine_on_page(ill.face_page[f], paint.scalar[f])
     grad = paint.smooth[f] & ill.face_whole[f] & ok
-    keys = np.where(grad, (1 << 24) + f, hex_colors(fr.color))
-    face_of_key = dict(zip(keys[grad].tolist(), np.nonzero(grad)[0].tolist()))
-    for n, (key, geom) in enumerate(merged_fills(fr, keys)):
-        if key < (1 << 24):
-            paint_ref = f"#{key:06x}"
+    flat_color = fr.color
+    if grad.any():
+        # gradients only where the colour visibly changes across the face
+        lo, hi, mid = ramp_span(paint, f[grad], smin[grad], smax[grad])
+        visible = np.abs(hi - lo).max(axis=1) > 2 * ill.style.page.gradient_tolerance / 255
+        flat_color = flat_color.copy()
+        g = np.nonzero(grad)[0]
+        flat_color[g[~visible]] = mid[~visible]
+        grad[g[~visible]] = False
+    soft, w, exps, strength = _soft_highlights(ill)
+    tol = 2 * ill.style.page.gradient_tolerance / 255
+    # faces with a gradient or a highlight are painted alone; the rest merge by colour
+    alone = grad | soft
+    keys = np.where(alone, (1 << 24) + f, hex_colors(flat_color))
+    face_of_key = dict(zip(keys[alone].tolist(), np.nonzero(alone)[0].tolist()))
+    ukeys, geoms = merged_fills(fr, keys)
+    out = []
+    stroke = f' stroke-linejoin="round" stroke-width="{seam:g}"' if seam > 0 else ""
+    # all highlighted faces' gradients at once, per ramp
+    pieces = {}
+    hi_n = [n for n, key in enumerate(ukeys.tolist()) if key in face_of_key and soft[face_of_key[key]]]
+    if hi_n:
+        idx = np.array([face_of_key[ukeys[n]] for n in hi_n])
+        rid = paint.ramp[f[idx]]
+        for r in np.unique(rid):
+            sel = np.nonzero(rid == r)[0]
+            ii = idx[sel]
+            for k, g, a, b, stops in _highlighted_pieces(
+                    paint.ramps[r], ill.face_page[f[ii]], paint.scalar[f[ii]], w[ii],
+                    geoms[np.array(hi_n)[sel]], exps[ii], strength[ii], tol):
+                pieces.setdefault(hi_n[sel[k]], []).append((g, a, b, stops))
+    for n, (key, d) in enumerate(zip(ukeys.tolist(), path_strings(geoms, prec))):
+        i = face_of_key.get(key)
+        if n in pieces:
+            parts = pieces[n]
+            ds = path_strings(np.array([p[0] for p in parts], dtype=object), prec)
+            for k, ((_, a, b, stops), dk) in enumerate(zip(parts, ds)):
+                gid = f"grad-{n}" + (f"-{k}" if k else "")
+                defs.append(_gradient(gid, a, b, [(o, hex_color(c), None) for o, c in
+                                                  zip(np.linspace(0, 1, len(stops)).tolist(), stops)], prec))
+                ref = f"url(#{gid})"
+                s = f' stroke="{ref}"{stroke}' if seam > 0 else ""
+                pid = f"fill-{n}" + (f"-{k}" if k else "")
+                out.append(f'<path class="fill" d="{dk}" fill="{ref}" id="{pid}"{s} />')
+            continue
+        if i is None:
+            ref = f"#{key:06x}"
+        elif grad[i]:
+            ref = f"url(#grad-{n})"
+            stops = gradient_stops(paint.ramps[paint.ramp[f[i]]], smin[i], smax[i])
+            defs.append(_gradient(f"grad-{n}", A[i], B[i], [(o, hex_color(c), None) for o, c in stops], prec))
         else:
-            i = face_of_key[key]
-            paint_ref = f"url(#grad-{n})"
-            _gradient(dwg, f"grad-{n}", A[i], B[i], gradient_stops(paint.ramps[paint.ramp[f[i]]], smin[i], smax[i]), prec)
-        attrs = {"d": path_data(geom, prec), "fill": paint_ref, "id": f"fill-{n}", "class_": "fill"}
-        if seam > 0:
-            attrs.update(stroke=paint_ref, stroke_width=seam, stroke_linejoin="round")
-        fills.add(dwg.path(**attrs))
-    shapes = highlight_shapes(paint, fr, ill.face_page, ill.face_whole)
-    if shapes is not None:
-        highlights.add(dwg.path(d=path_data(shapes, prec), fill="#ffffff", id="highlight-shapes",
-                                class_="highlight shape"))
-    _soft_highlights(dwg, highlights, ill, prec)
+            ref = hex_color(flat_color[i])
+        s = f' stroke="{ref}"{stroke}' if seam > 0 else ""
+        out.append(f'<path class="fill" d="{d}" fill="{ref}" id="fill-{n}"{s} />')
+    return out
 
 
-def _soft_highlights(dwg, layer, ill, prec, samples=12):
-    """Smooth shading, blend mode: white with an opacity gradient along n.h per face (the
-    opacity s composited over the fill c gives c + s (1 - c), the blend of the flat case)."""
+def _soft_highlights(ill):
+    """Smooth faces in blend mode whose highlight shows (peak above half a level), and the
+    highlight's n.h at their corners with exponent and strength per fragment."""
     fr, paint = ill.fragments, ill.paint
     f = fr.ordinal
     on = np.array([h[0] and h[1] == "blend" and h[3] > 0 for h in paint.highlight] or [False])
     use = paint.smooth[f] & ill.face_whole[f] & on[paint.ramp[f]]
-    if not use.any():
-        return
-    exps = np.array([h[2] for h in paint.highlight])[paint.ramp[f]]
-    strength = np.array([h[3] for h in paint.highlight])[paint.ramp[f]]
+    exps = np.array([h[2] for h in paint.highlight] or [1.0])[paint.ramp[f]]
+    strength = np.array([h[3] for h in paint.highlight] or [0.0])[paint.ramp[f]]
     w = np.maximum(paint.spec[f], 0)
-    peak = strength * w.max(axis=1) ** exps
-    use &= peak > 0.5 / 255
-    ok, A, B, wmin, wmax = affine_on_page(ill.face_page[f], w)
-    idx = np.nonzero(use)[0]
-    uniq, geoms = grouped_union(fr.geometry[idx], f[idx])
-    first = {int(o): int(i) for i, o in zip(idx[::-1], f[idx][::-1])}
-    for n, (o, geom) in enumerate(zip(uniq.tolist(), geoms)):
-        i = first[o]
-        attrs = {"d": path_data(geom, prec), "id": f"highlight-{n}", "class_": "highlight soft"}
-        if ok[i]:
-            s = np.linspace(wmin[i], wmax[i], samples)
-            alpha = strength[i] * s ** exps[i]
-            _gradient(dwg, f"hl-{n}", A[i], B[i], [(k / (samples - 1), None) for k in range(samples)],
-                      prec, opacity=alpha)
-            attrs["fill"] = f"url(#hl-{n})"
-        else:
-            attrs.update(fill="#ffffff", fill_opacity=f"{float(peak[i]):.4f}")
-        layer.add(dwg.path(**attrs))
+    use &= strength * w.max(axis=1) ** exps > 0.5 / 255
+    return use, w, exps, strength
+
+
+def _affine_grads(tri, values):
+    """Gradients on the page (n, 2) and centroid values (n,) of affine corner values."""
+    T = np.stack([tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]], axis=1)  # rows: edges
+    rhs = values[:, 1:] - values[:, :1]
+    det = T[:, 0, 0] * T[:, 1, 1] - T[:, 0, 1] * T[:, 1, 0]
+    det = np.where(np.abs(det) > 1e-300, det, 1.0)
+    gx = (rhs[:, 0] * T[:, 1, 1] - rhs[:, 1] * T[:, 0, 1]) / det
+    gy = (T[:, 0, 0] * rhs[:, 1] - T[:, 1, 0] * rhs[:, 0]) / det
+    return np.stack([gx, gy], axis=1), values.mean(axis=1)
+
+
+def _highlighted_gradients(ramp, tri, S, Wc, exponent, strength, samples=12):
+    """Triangles' tone with the blended highlight, I + s (1 - I), as one linear gradient each.
+
+    Tone and highlight vary along different directions, so no single linear gradient is
+    exact: each runs along the direction in which the colour's luminance changes fastest at
+    the centroid (the linearisation of the colour), with tone and highlight both evaluated
+    at every sample. Returns end points a, b (n, 2), stops (n, samples, 3) and the largest
+    colour error at the corners, edge midpoints and centroid (n,), all vectorised."""
+    gt, tc = _affine_grads(tri, S)
+    gw, wc = _affine_grads(tri, Wc)
+    ex, st = exponent[:, None], strength[:, None]
+
+    def colour(t, w):  # t, w: (n, k)
+        tone = ramp(t)
+        sp = st * np.maximum(0.0, w) ** ex
+        return np.clip(tone + sp[..., None] * (1 - tone), 0, 1)
+
+    lum = np.array([0.2126, 0.7152, 0.0722])
+    h = 1e-4
+    T, Wv = tc[:, None], wc[:, None]
+    dLdt = ((colour(T + h, Wv) - colour(T - h, Wv)) @ lum)[:, 0] / (2 * h)
+    dLdw = ((colour(T, Wv + h) - colour(T, Wv - h)) @ lum)[:, 0] / (2 * h)
+    d = dLdt[:, None] * gt + dLdw[:, None] * gw
+    weak = np.linalg.norm(d, axis=1) < 1e-12
+    d[weak] = gw[weak]
+    d[np.linalg.norm(d, axis=1) < 1e-12] = [1.0, 0.0]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    centre = tri.mean(axis=1)
+    u = np.einsum("nkj,nj->nk", tri - centre[:, None], d)
+    a = centre + u.min(axis=1)[:, None] * d
+    b = centre + u.max(axis=1)[:, None] * d
+    k = np.linspace(0.0, 1.0, samples)
+    pts = a[:, None] + k[None, :, None] * (b - a)[:, None]
+    rel = pts - centre[:, None]
+    stops = colour(tc[:, None] + np.einsum("nkj,nj->nk", rel, gt), wc[:, None] + np.einsum("nkj,nj->nk", rel, gw))
+    probe = np.concatenate([tri, (tri + np.roll(tri, -1, axis=1)) / 2, centre[:, None]], axis=1)
+    prel = probe - centre[:, None]
+    exact = colour(tc[:, None] + np.einsum("nkj,nj->nk", prel, gt), wc[:, None] + np.einsum("nkj,nj->nk", prel, gw))
+    ab = b - a
+    off = np.clip(np.einsum("nkj,nj->nk", probe - a[:, None], ab) / np.maximum(np.einsum("nj,nj->n", ab, ab), 1e-300)[:, None], 0, 1)
+    # piecewise-linear interpolation of the stops at the probes' offsets
+    pos = off * (samples - 1)
+    lo = np.minimum(pos.astype(int), samples - 2)
+    fr = (pos - lo)[..., None]
+    s0 = np.take_along_axis(stops, lo[..., None], axis=1)
+    s1 = np.take_along_axis(stops, lo[..., None] + 1, axis=1)
+    err = np.abs(exact - (s0 + fr * (s1 - s0))).max(axis=(1, 2))
+    return a, b, stops, err
+
+
+def _split4(tri, S, W):
+    """Midpoint subdivision of triangles (n, 3, 2) and their affine corner values: 4n."""
+    m = (tri + np.roll(tri, -1, axis=1)) / 2  # m0 = (0,1), m1 = (1,2), m2 = (2,0)
+    idx = np.array([(0, 3, 5), (3, 1, 4), (5, 4, 2), (3, 4, 5)])
+    P = np.concatenate([tri, m], axis=1)[:, idx]  # (n, 4, 3, 2)
+    out = []
+    for v in (S, W):
+        ext = np.concatenate([v, (v + np.roll(v, -1, axis=1)) / 2], axis=1)
+        out.append(ext[:, idx].reshape(-1, 3))
+    return P.reshape(-1, 3, 2), out[0], out[1]
+
+
+def _highlighted_pieces(ramp, tri, S, W, geoms, exponent, strength, tol, depth=2):
+    """For n faces: [(face k, geometry, a, b, stops)] covering each face's geometry, its
+    triangle split (vectorised, level by level) while the approximation error exceeds `tol`,
+    at most `depth` times."""
+    owner = np.arange(len(tri))
+    out = []
+    for level in range(depth + 1):
+        if len(tri) == 0:
+            break
+        a, b, stops, err = _highlighted_gradients(ramp, tri, S, W, exponent, strength)
+        done = (err <= tol) | (level == depth)
+        out += [(int(o), g, a[k], b[k], stops[k]) for k, (o, g) in
+                enumerate(zip(owner, geoms)) if done[k]]
+        split = ~done
+        if not split.any():
+            break
+        tri, S, W = _split4(tri[split], S[split], W[split])
+        owner = np.repeat(owner[split], 4)
+        exponent, strength = np.repeat(exponent[split], 4), np.repeat(strength[split], 4)
+        parent = np.repeat(np.array([polygonal(g) for g in geoms[split]], dtype=object), 4)
+        geoms = shapely.intersection(parent, shapely.polygons(tri), grid_size=GRID)
+        keep = shapely.area(geoms) > 1e-9
+        tri, S, W, owner, exponent, strength, geoms = (x[keep] for x in (tri, S, W, owner, exponent, strength, geoms))
+    return out
+
+
+def _highlight_shape_paths(ill, prec):
+    """Crisp highlight regions (highlight.mode: shape), one white path."""
+    shapes = highlight_shapes(ill.paint, ill.fragments, ill.face_page, ill.face_whole)
+    if shapes is None:
+        return []
+    d = path_strings([shapes], prec)[0]
+    return [f'<path class="highlight shape" d="{d}" fill="#ffffff" id="highlight-shapes" />']
 
 
 def to_svg(ill, device_scale=1.0):
@@ -144,28 +296,40 @@ def to_svg(ill, device_scale=1.0):
     dwg = svgwrite.Drawing(size=(page.attr(page.width), page.attr(page.height)), profile="full", debug=False)
     dwg.viewbox(0, 0, round(page.width, 6), round(page.height, 6))
     dwg.attribs["class"] = "vecillus"
+    bulk = {}
+
+    def layer(group, key, markup):
+        group.add(dwg.g(id=f"__bulk_{key}__"))
+        bulk[f'<g id="__bulk_{key}__" />'] = "".join(markup)
+        dwg.add(group)
+
+    defs = []
+    dwg.defs.add(dwg.g(id="__bulk_defs__"))
     if ill.face_ids:
         dwg.attribs["shape-rendering"] = "crispEdges"
-    elif style.page.background is not None:
-        dwg.add(dwg.rect((0, 0), (page.width, page.height), fill=hex_color(style.page.background),
-                         id="background", class_="background"))
-    fills = dwg.g(id="fills", class_="fills")
-    highlights = dwg.g(id="highlights", class_="highlights")
-    if ill.face_ids:
-        colors = ill.face_index_of_fragments() + 1
-        for n, (c, geom) in enumerate(zip(*grouped_union(ill.fragments.geometry, colors))):
-            fills.add(dwg.path(d=path_data(geom, prec), fill=f"#{int(c):06x}", id=f"fill-{n}", class_="fill"))
+        keys, geoms = grouped_union(ill.fragments.geometry, ill.fragments.face + 1)
+        fills = [f'<path class="fill" d="{d}" fill="#{int(k):06x}" id="fill-{n}" />'
+                 for n, (k, d) in enumerate(zip(keys.tolist(), path_strings(geoms, prec)))]
+        highlights = []
     else:
-        _paint_fills(dwg, fills, highlights, ill, round(style.page.seam_width / device_scale, 6), prec)
-    dwg.add(fills)
-    dwg.add(highlights)
+        if style.page.background is not None:
+            dwg.add(dwg.rect((0, 0), (page.width, page.height), fill=hex_color(style.page.background),
+                             id="background", class_="background"))
+        fills = _fill_paths(ill, round(style.page.seam_width / device_scale, 6), prec, defs)
+        highlights = _highlight_shape_paths(ill, prec)
+    layer(dwg.g(id="fills", class_="fills"), "fills", fills)
+    layer(dwg.g(id="highlights", class_="highlights"), "highlights", highlights)
     if not ill.face_ids and style.lines.enabled:
         color = hex_color(style.lines.color)
         for kind in KINDS:
             width = getattr(style.lines, f"{kind}_width")
             g = dwg.g(id=f"lines-{kind}", class_=f"lines {kind}", fill="none", stroke=color,
                       stroke_width=width, stroke_linecap="round", stroke_linejoin="round")
-            for n, line in enumerate(ill.lines.get(kind, [])):
-                g.add(dwg.path(d=line_data(line, prec), id=f"{kind}-{n}", class_=f"line {kind}"))
-            dwg.add(g)
-    return dwg.tostring()
+            paths = [f'<path class="line {kind}" d="{d}" id="{kind}-{n}" />'
+                     for n, d in enumerate(line_strings(ill.lines.get(kind, []), prec))]
+            layer(g, kind, paths)
+    bulk['<g id="__bulk_defs__" />'] = "".join(defs)
+    text = dwg.tostring()
+    for marker, markup in bulk.items():
+        text = text.replace(marker, markup, 1)
+    return text
