@@ -28,11 +28,15 @@ def polygons_from_padded(V, n):
     return shapely.polygons(rings)
 
 
-def grouped_union(geoms, groups, grid_size=GRID):
+def grouped_union(geoms, groups, grid_size=GRID, coverage=False):
     """Union of `geoms` per group id; returns (unique group ids, one geometry each).
 
     Groups of one are passed through; larger groups are unioned in buckets of similar size,
     each bucket one vectorised `union_all(axis=1)` call over a None-padded 2D array.
+    coverage=True is for non-overlapping pieces (visible fragments): GEOS's coverage union
+    dissolves shared edges some 20x faster than a general union; where the pieces' edges do
+    not match exactly (a clipped fragment beside a whole one) the result can be invalid, and
+    that group is kept as the plain collection of its pieces instead, which paints the same.
     """
     geoms = np.asarray(geoms, dtype=object)
     groups = np.asarray(groups)
@@ -53,8 +57,26 @@ def grouped_union(geoms, groups, grid_size=GRID):
             cols = np.arange(counts[sel].sum()) - np.repeat(np.cumsum(counts[sel]) - counts[sel], counts[sel])
             src = np.repeat(start[sel], counts[sel]) + cols
             pad[rows, cols] = geoms[order[src]]
-            out[sel] = shapely.union_all(pad, grid_size=grid_size, axis=1)
+            if coverage:
+                out[sel] = _coverage_union(pad)
+            else:
+                out[sel] = shapely.union_all(pad, grid_size=grid_size, axis=1)
     return uniq, out
+
+
+def _coverage_union(pad):
+    """Row-wise coverage union of a None-padded 2D array, invalid rows kept as collections."""
+    try:
+        u = shapely.coverage_union_all(pad, axis=1)
+        bad = ~shapely.is_valid(u)
+    except shapely.errors.GEOSException:
+        u = np.empty(len(pad), dtype=object)
+        bad = np.ones(len(pad), dtype=bool)
+    for r in np.nonzero(bad)[0]:
+        row = pad[r][~shapely.is_missing(pad[r])]
+        parts = shapely.get_parts(row)
+        u[r] = shapely.multipolygons(parts[shapely.get_type_id(parts) == 3])
+    return u
 
 
 def polygonal(geom):

@@ -100,8 +100,9 @@ class Page:
     precision: int = _f(2, _INT(0, 6))  # decimals of SVG user units (px)
     seam_width: float = _f(1.0, _num(0, 10))  # own-colour stroke closing AA seams, device px
     # A smooth face whose colour varies by at most 2 x this (in 1/255) is drawn flat at its
-    # middle colour: the output cannot show the difference, and flat fills merge.
-    gradient_tolerance: float = _f(1.0, _num(0, 255))
+    # middle colour, and flat fills merge: with 8-bit output's own 0.5/255 rounding, every
+    # pixel stays within 2/255 of the exact tone, the accuracy the gradients are held to.
+    gradient_tolerance: float = _f(1.5, _num(0, 255))
 
 
 @dataclass(frozen=True)

@@ -83,7 +83,7 @@ def merged_fills(fragments, keys):
     """Union fragments by key; returns (keys, geometries) painted far to near."""
     if len(fragments.geometry) == 0:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=object)
-    uniq, geoms = grouped_union(fragments.geometry, keys)
+    uniq, geoms = grouped_union(fragments.geometry, keys, coverage=True)
     # painting order: mean depth of the members, farthest (largest depth) first
     _, inv = np.unique(keys, return_inverse=True)
     depth = np.bincount(inv, weights=fragments.depth) / np.bincount(inv)
@@ -139,19 +139,27 @@ def _fill_paths(ill, seam, prec, defs):
                     paint.ramps[r], ill.face_page[f[ii]], paint.scalar[f[ii]], w[ii],
                     geoms[np.array(hi_n)[sel]], exps[ii], strength[ii], tol):
                 pieces.setdefault(hi_n[sel[k]], []).append((g, a, b, stops))
+    # path data and stop colours of all highlight pieces in one pass each
+    flat_pieces = [(n, k, p) for n in sorted(pieces) for k, p in enumerate(pieces[n])]
+    piece_d = path_strings(np.array([p[0] for _, _, p in flat_pieces], dtype=object), prec)
+    piece_hex = {}
+    if flat_pieces:
+        st = np.stack([p[3] for _, _, p in flat_pieces])  # (m, samples, 3)
+        hx = hex_colors(st.reshape(-1, 3)).reshape(st.shape[:2])
+        offs = np.linspace(0, 1, st.shape[1]).tolist()
+        for j, (n, k, _) in enumerate(flat_pieces):
+            piece_hex[(n, k)] = (piece_d[j], [(o, f"#{c:06x}", None) for o, c in zip(offs, hx[j].tolist())])
     for n, (key, d) in enumerate(zip(ukeys.tolist(), path_strings(geoms, prec))):
         i = face_of_key.get(key)
         if n in pieces:
-            parts = pieces[n]
-            ds = path_strings(np.array([p[0] for p in parts], dtype=object), prec)
-            for k, ((_, a, b, stops), dk) in enumerate(zip(parts, ds)):
+            for k, (_, a, b, _) in enumerate(pieces[n]):
+                dk, stop_list = piece_hex[(n, k)]
                 gid = f"grad-{n}" + (f"-{k}" if k else "")
-                defs.append(_gradient(gid, a, b, [(o, hex_color(c), None) for o, c in
-                                                  zip(np.linspace(0, 1, len(stops)).tolist(), stops)], prec))
+                defs.append(_gradient(gid, a, b, stop_list, prec))
                 ref = f"url(#{gid})"
                 s = f' stroke="{ref}"{stroke}' if seam > 0 else ""
                 pid = f"fill-{n}" + (f"-{k}" if k else "")
-                out.append(f'<path class="fill" d="{dk}" fill="{ref}" id="{pid}"{s} />')
+                out.append(f'<path class="fill" d="{dk}" fill="{ref}" fill-rule="evenodd" id="{pid}"{s} />')
             continue
         if i is None:
             ref = f"#{key:06x}"
@@ -162,7 +170,7 @@ def _fill_paths(ill, seam, prec, defs):
         else:
             ref = hex_color(flat_color[i])
         s = f' stroke="{ref}"{stroke}' if seam > 0 else ""
-        out.append(f'<path class="fill" d="{d}" fill="{ref}" id="fill-{n}"{s} />')
+        out.append(f'<path class="fill" d="{d}" fill="{ref}" fill-rule="evenodd" id="fill-{n}"{s} />')
     return out
 
 
@@ -307,8 +315,8 @@ def to_svg(ill, device_scale=1.0):
     dwg.defs.add(dwg.g(id="__bulk_defs__"))
     if ill.face_ids:
         dwg.attribs["shape-rendering"] = "crispEdges"
-        keys, geoms = grouped_union(ill.fragments.geometry, ill.fragments.face + 1)
-        fills = [f'<path class="fill" d="{d}" fill="#{int(k):06x}" id="fill-{n}" />'
+        keys, geoms = grouped_union(ill.fragments.geometry, ill.fragments.face + 1, coverage=True)
+        fills = [f'<path class="fill" d="{d}" fill="#{int(k):06x}" fill-rule="evenodd" id="fill-{n}" />'
                  for n, (k, d) in enumerate(zip(keys.tolist(), path_strings(geoms, prec)))]
         highlights = []
     else:
