@@ -70,6 +70,21 @@ def candidate_pairs(tri, dmin, dmax, eps):
     return i[k], j[k]
 
 
+def overlapping(tri, lines, i, j):
+    """Separating-axis test on the page: False where an edge line of one triangle has the
+    whole other triangle on its outside (within 1e-9 px: pieces that thin are dropped anyway).
+    Most candidate pairs are neighbours that only touch, so this cheap test saves most of
+    the clipping."""
+    keep = np.ones(len(i), dtype=bool)
+    for a, b in ((i, j), (j, i)):
+        L = lines[b]  # (M, 3, 3)
+        v = tri[a]  # (M, 3, 2)
+        f = L[:, :, None, 0] * v[:, None, :, 0] + L[:, :, None, 1] * v[:, None, :, 1] + L[:, :, None, 2]
+        length = np.hypot(L[..., 0], L[..., 1])
+        keep &= ~(f.max(axis=2) <= 1e-9 * length).any(axis=1)
+    return keep
+
+
 def hidden_pieces(tri, planes, lines, i, j, eps):
     """Convex pieces tri_i ∩ tri_j ∩ {j in front}, as padded polygons (M, 7, 2) and counts."""
     V = tri[i]
@@ -104,6 +119,8 @@ def visible_fragments(tri, depth, area_eps):
     pieces, owner = [], []
     for s in range(0, len(i), CHUNK):
         ii, jj = i[s:s + CHUNK], j[s:s + CHUNK]
+        k = overlapping(tri, lines, ii, jj)
+        ii, jj = ii[k], jj[k]
         V, n = hidden_pieces(tri, planes, lines, ii, jj, eps)
         a = np.abs(polygon_area(V, n))
         keep = (n >= 3) & (a > area_eps)
@@ -114,7 +131,9 @@ def visible_fragments(tri, depth, area_eps):
     if pieces:
         pieces = np.concatenate(pieces)
         owner = np.concatenate(owner)
-        occluded, occluder = grouped_union(pieces, owner)
+        # the union of a face's convex pieces needs no fixed grid (OverlayNG's own snapping
+        # copes); the difference that makes the fragment is snap-rounded
+        occluded, occluder = grouped_union(pieces, owner, grid_size=None)
         polys[occluded] = shapely.difference(polys[occluded], occluder, grid_size=GRID)
     parts, src = shapely.get_parts(polys, return_index=True)
     keep = shapely.area(parts) > area_eps
