@@ -59,15 +59,25 @@ def edge_halfplanes(tri):
     return np.stack([A, B, C], axis=-1) * s[:, None, None]
 
 
-def candidate_pairs(tri, dmin, dmax, eps):
-    """Pairs (i, j), i != j, whose boxes overlap and where j can be in front of part of i."""
+def candidate_pairs(tri, dmin, dmax, eps, lines=None):
+    """Pairs (i, j), i != j, whose boxes overlap and where j can be in front of part of i;
+    with `lines`, only pairs that also pass the separating-axis test (done once per
+    unordered pair, since it is symmetric)."""
     lo = tri.min(axis=1)
     hi = tri.max(axis=1)
     boxes = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
     tree = shapely.STRtree(boxes)
     i, j = tree.query(boxes)
-    k = (i != j) & (dmin[j] < dmax[i] + eps)
-    return i[k], j[k]
+    k = i < j
+    i, j = i[k], j[k]
+    if lines is not None:
+        keep = np.zeros(len(i), dtype=bool)
+        for s in range(0, len(i), CHUNK):
+            keep[s:s + CHUNK] = overlapping(tri, lines, i[s:s + CHUNK], j[s:s + CHUNK])
+        i, j = i[keep], j[keep]
+    a = dmin[j] < dmax[i] + eps  # j may hide part of i
+    b = dmin[i] < dmax[j] + eps  # i may hide part of j
+    return np.concatenate([i[a], j[b]]), np.concatenate([j[a], i[b]])
 
 
 def overlapping(tri, lines, i, j):
@@ -115,12 +125,10 @@ def visible_fragments(tri, depth, area_eps):
     lines = edge_halfplanes(tri)
     drange = max(float(depth.max() - depth.min()), 1e-300)
     eps = DEPTH_EPS * max(drange, float(np.abs(depth).max()))
-    i, j = candidate_pairs(tri, depth.min(axis=1), depth.max(axis=1), eps)
+    i, j = candidate_pairs(tri, depth.min(axis=1), depth.max(axis=1), eps, lines)
     pieces, owner = [], []
     for s in range(0, len(i), CHUNK):
         ii, jj = i[s:s + CHUNK], j[s:s + CHUNK]
-        k = overlapping(tri, lines, ii, jj)
-        ii, jj = ii[k], jj[k]
         V, n = hidden_pieces(tri, planes, lines, ii, jj, eps)
         a = np.abs(polygon_area(V, n))
         keep = (n >= 3) & (a > area_eps)
