@@ -23,16 +23,17 @@ from vecillus.visibility import compute_fragments
 __version__ = "0.1.0"
 __all__ = ["render", "Illustration", "VecillusError", "load_style", "load_scene", "__version__"]
 
-AREA_EPS = 1e-12  # fragments smaller than this fraction of the page are dropped
+AREA_EPS = 1e-12  # hidden pieces smaller than this fraction of the page are ignored
 
 
 def render(mesh=None, style="gooch", view="iso", size="800x600", perspective=None, azimuth=None,
            elevation=None, distance=None, up="z", overrides=None, face_ids=False,
-           materials=None, transforms=None):
+           materials=None, transforms=None, visibility="exact"):
     """Render a mesh (path, trimesh object or (vertices, faces)) to an Illustration.
 
     materials: one `vecillus.style.Material` (or None) per part; transforms: one 4x4 (or
-    None) per part, applied to its vertices before anything else.
+    None) per part, applied to its vertices before anything else. visibility: "exact"
+    (every fragment clipped to what shows) or "fast" (whole faces in depth order).
     """
     clock = _Clock()
     if mesh is None:
@@ -46,18 +47,43 @@ def render(mesh=None, style="gooch", view="iso", size="800x600", perspective=Non
                       margin=st.page.margin)
     proj = clock("project", project, scene, cam)
     paint = clock("shade", paint_faces, scene, proj, st, materials)
-    frags = clock("visibility", compute_fragments, proj, AREA_EPS * page.width * page.height)
+    piece_eps = AREA_EPS * page.width * page.height
+    min_area = max(piece_eps, st.page.min_area)
+    frags = clock("visibility", compute_fragments, proj, min_area, visibility, piece_eps)
     lines = {}
     if st.lines.enabled and not face_ids:
         lines = clock("lines", visible_lines, scene, proj, st.lines.crease_angle)
     fills = Fills(geometry=frags.geometry, face=scene.face_index[frags.face],
-                  color=paint.color[frags.face], depth=frags.depth, ordinal=frags.face)
-    stats = {"faces": int(len(scene.faces)), "drawn_faces": int(proj.drawn.sum()),
-             "render_triangles": int(len(proj.tri)), "fragments": int(len(frags.geometry)),
-             "visible_faces": int(len(np.unique(frags.face))), "seconds": clock.times}
+                  color=paint.color[frags.face], depth=frags.depth, ordinal=frags.face,
+                  exact=frags.exact)
+    stats = _counts(scene, proj, frags, min_area)
+    stats["seconds"] = clock.times
     return Illustration(fragments=fills, lines=lines, camera=cam, page=page, style=st,
                         face_ids=face_ids, warnings=scene.warnings, stats=stats, paint=paint,
                         face_page=proj.face_page, face_whole=proj.face_whole)
+
+
+def _counts(scene, proj, frags, min_area):
+    """How many faces each step dropped (each face counted at the first step that drops it)."""
+    from vecillus.clip import polygon_area
+    from vecillus.visibility import on_page
+    F = len(scene.faces)
+    page = on_page(proj.tri, proj.width, proj.height)
+    big = np.abs(polygon_area(proj.tri, np.full(len(proj.tri), 3))) > min_area
+    n_tri = np.bincount(proj.tri_face, minlength=F)
+    n_page = np.bincount(proj.tri_face[page], minlength=F)
+    n_big = np.bincount(proj.tri_face[page & big], minlength=F)
+    seen = np.zeros(F, dtype=bool)
+    seen[frags.face] = True
+    drawn = proj.drawn
+    return {"faces": int(scene.n_loaded), "degenerate": int(scene.n_loaded - F),
+            "back_faces_culled": int((~drawn).sum()),
+            "behind_camera": int((drawn & (n_tri == 0)).sum()),
+            "off_page": int(((n_tri > 0) & (n_page == 0)).sum()),
+            "too_small": int(((n_page > 0) & (n_big == 0)).sum()),
+            "hidden": int(((n_big > 0) & ~seen).sum()),
+            "visible_faces": int(seen.sum()), "fragments": int(len(frags.geometry)),
+            "render_triangles": int(len(proj.tri))}
 
 
 class _Clock:

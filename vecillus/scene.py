@@ -33,6 +33,7 @@ class Scene:
     vertex_id: np.ndarray  # (V,) merged vertex id (coincident vertices share one id)
     source: str
     warnings: tuple = ()
+    n_loaded: int = 0  # faces in the file, degenerate ones included
 
     @property
     def n_parts(self):
@@ -189,4 +190,5 @@ def load_scene(obj, transforms=None):
         pv = np.bincount(P, weights=vol, minlength=len(parts))
         flip = (closed & (pv < 0))[P]
     return Scene(vertices=V, faces=F, face_index=face_index, part=P, closed=closed,
-                 flip=flip, vertex_id=vid, source=source, warnings=tuple(warnings))
+                 flip=flip, vertex_id=vid, source=source, warnings=tuple(warnings),
+                 n_loaded=int(len(good)))

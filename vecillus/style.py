@@ -97,7 +97,11 @@ class Lines:
 class Page:
     background: tuple | None = _f(None, _COLOR_OR_NONE)
     margin: float = _f(0.05, _num(0, 0.45))
-    precision: int = _f(2, _INT(0, 6))  # decimals of SVG user units (px)
+    # decimals of the SVG's coordinates (px); auto: enough that rounding moves a point by at
+    # most 1e-5 of the page diagonal (0.005 px on an 800x600 page)
+    precision: int | str = _f("auto", {"kind": "int", "range": (0, 6), "auto": True})
+    # fragments and faces smaller than this (px^2) cannot show and are dropped
+    min_area: float = _f(1e-4, _num(0, 1e6))
     seam_width: float = _f(1.0, _num(0, 10))  # own-colour stroke closing AA seams, device px
     # A smooth face whose colour varies by at most 2 x this (in 1/255) is drawn flat at its
     # middle colour, and flat fills merge: with 8-bit output's own 0.5/255 rounding, every
@@ -185,7 +189,7 @@ def _allowed(spec):
         return f"a number in [{lo:g}, {hi:g}]"
     if k == "int":
         lo, hi = spec["range"]
-        return f"a whole number in [{lo}, {hi}]"
+        return f"a whole number in [{lo}, {hi}]" + (' or "auto"' if spec.get("auto") else "")
     if k == "choice":
         return "one of " + ", ".join(spec["options"])
     if k == "bool":
@@ -219,6 +223,8 @@ def _parse_color(v):
 def _check(value, spec):
     """The validated value, or raise ValueError."""
     k = spec["kind"]
+    if k == "int" and spec.get("auto") and value == "auto":
+        return "auto"
     if k in ("number", "int"):
         lo, hi = spec["range"]
         if not _is_number(value) or (k == "int" and value != int(value)) or not lo <= value <= hi:

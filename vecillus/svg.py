@@ -121,7 +121,9 @@ def _fill_paths(ill, seam, prec, defs):
     tol = 2 * ill.style.page.gradient_tolerance / 255
     # faces with a gradient or a highlight are painted alone; the rest merge by colour
     alone = grad | soft
-    keys = np.where(alone, (1 << 24) + f, hex_colors(flat_color))
+    if not fr.exact:  # fast mode: whole faces overlap, so each is painted alone, far to near
+        alone = np.ones(len(f), dtype=bool)
+    keys = np.where(alone, (1 << 24) + (f if fr.exact else np.arange(len(f))), hex_colors(flat_color))
     face_of_key = dict(zip(keys[alone].tolist(), np.nonzero(alone)[0].tolist()))
     ukeys, geoms = merged_fills(fr, keys)
     out = []
@@ -296,11 +298,19 @@ def _highlight_shape_paths(ill, prec):
     return [f'<path class="highlight shape" d="{d}" fill="#ffffff" id="highlight-shapes" />']
 
 
+def precision_of(setting, page):
+    """Decimals of the coordinates: 'auto' keeps rounding within 1e-5 of the page diagonal."""
+    if setting != "auto":
+        return int(setting)
+    diag = float(np.hypot(page.width, page.height))
+    return int(min(6, max(0, np.ceil(-np.log10(2e-5 * diag)))))
+
+
 def to_svg(ill, device_scale=1.0):
     """The SVG text; `device_scale` is device pixels per px, to size the seam strokes."""
     style = ill.style
     page = ill.page
-    prec = style.page.precision
+    prec = precision_of(style.page.precision, page)
     dwg = svgwrite.Drawing(size=(page.attr(page.width), page.attr(page.height)), profile="full", debug=False)
     dwg.viewbox(0, 0, round(page.width, 6), round(page.height, 6))
     dwg.attribs["class"] = "vecillus"
@@ -315,7 +325,12 @@ def to_svg(ill, device_scale=1.0):
     dwg.defs.add(dwg.g(id="__bulk_defs__"))
     if ill.face_ids:
         dwg.attribs["shape-rendering"] = "crispEdges"
-        keys, geoms = grouped_union(ill.fragments.geometry, ill.fragments.face + 1, coverage=True)
+        fr = ill.fragments
+        if fr.exact:
+            keys, geoms = grouped_union(fr.geometry, fr.face + 1, coverage=True)
+        else:  # fast mode: whole faces, far to near
+            order = np.lexsort((fr.face, -fr.depth))
+            keys, geoms = fr.face[order] + 1, fr.geometry[order]
         fills = [f'<path class="fill" d="{d}" fill="#{int(k):06x}" fill-rule="evenodd" id="fill-{n}" />'
                  for n, (k, d) in enumerate(zip(keys.tolist(), path_strings(geoms, prec)))]
         highlights = []

@@ -22,6 +22,7 @@ import numpy as np
 import shapely
 
 from vecillus.clip import clip_halfspace, polygon_area
+from vecillus.errors import VecillusError
 from vecillus.geom import GRID, grouped_union, polygons_from_padded, snap
 
 DEPTH_EPS = 1e-9  # relative to the scene's depth range
@@ -33,6 +34,7 @@ class Fragments:
     geometry: np.ndarray  # shapely Polygons, page units
     face: np.ndarray  # scene face ordinal of each fragment
     depth: np.ndarray  # depth at each fragment's representative point, nearer = smaller
+    exact: bool = True  # False: whole triangles that overlap, to be painted in depth order
 
 
 def depth_planes(tri, depth):
@@ -95,8 +97,9 @@ def overlapping(tri, lines, i, j):
     return keep
 
 
-def hidden_pieces(tri, planes, lines, i, j, eps):
-    """Convex pieces tri_i ∩ tri_j ∩ {j in front}, as padded polygons (M, 7, 2) and counts."""
+def hidden_pieces(tri, planes, lines, i, j, eps, rank):
+    """Convex pieces tri_i ∩ tri_j ∩ {j in front}, as padded polygons (M, 7, 2) and counts.
+    `rank` orders coplanar ties (the face index: the lower one is in front)."""
     V = tri[i]
     n = np.full(len(i), 3)
     for k in range(3):
@@ -105,20 +108,25 @@ def hidden_pieces(tri, planes, lines, i, j, eps):
         V, n = clip_halfspace(V, n, f)
     # depth_i - depth_j > e, with e = +eps if i < j, -eps if j < i (lower index wins ties)
     D = planes[i] - planes[j]
-    e = np.where(i < j, eps, -eps)
+    e = np.where(rank[i] < rank[j], eps, -eps)
     f = V[..., 0] * D[:, None, 0] + V[..., 1] * D[:, None, 1] + (D[:, 2] - e)[:, None]
     V, n = clip_halfspace(V, n, f)
     return V, n
 
 
-def visible_fragments(tri, depth, area_eps):
-    """The visible part of each render triangle. Returns (polygons, triangle index)."""
+def visible_fragments(tri, depth, area_eps, rank, piece_eps=None):
+    """The visible part of each render triangle. Returns (polygons, triangle index, depth).
+
+    Triangles and final fragments of area <= area_eps are dropped (they cannot show); the
+    hidden pieces are kept down to piece_eps (far smaller), since a dropped piece would leave
+    a sliver of a hidden face overlapping the face in front of it."""
+    piece_eps = area_eps if piece_eps is None else piece_eps
     T = len(tri)
     tri = snap(tri)
     area = polygon_area(tri, np.full(T, 3))
     ok = np.abs(area) > area_eps
     idx = np.nonzero(ok)[0]
-    tri, depth = tri[ok], depth[ok]
+    tri, depth, rank = tri[ok], depth[ok], rank[ok]
     if len(tri) == 0:
         return np.empty(0, dtype=object), idx, np.empty(0)
     planes = depth_planes(tri, depth)
@@ -129,9 +137,9 @@ def visible_fragments(tri, depth, area_eps):
     pieces, owner = [], []
     for s in range(0, len(i), CHUNK):
         ii, jj = i[s:s + CHUNK], j[s:s + CHUNK]
-        V, n = hidden_pieces(tri, planes, lines, ii, jj, eps)
+        V, n = hidden_pieces(tri, planes, lines, ii, jj, eps, rank)
         a = np.abs(polygon_area(V, n))
-        keep = (n >= 3) & (a > area_eps)
+        keep = (n >= 3) & (a > piece_eps)
         if keep.any():
             pieces.append(polygons_from_padded(V[keep], n[keep]))
             owner.append(ii[keep])
@@ -153,6 +161,30 @@ def visible_fragments(tri, depth, area_eps):
     return parts, idx[src], dep
 
 
-def compute_fragments(projected, area_eps):
-    polys, t, dep = visible_fragments(projected.tri, projected.depth, area_eps)
-    return Fragments(geometry=polys, face=projected.tri_face[t], depth=dep)
+def painter_fragments(tri, depth, area_eps):
+    """The fast mode: every triangle whole, to be painted far to near by its mean depth (a
+    depth sort, as most Python tools do: it overdraws, and cyclic or interpenetrating
+    overlaps come out wrong). Returns (polygons, triangle index, depth)."""
+    area = polygon_area(tri, np.full(len(tri), 3))
+    idx = np.nonzero(np.abs(area) > area_eps)[0]
+    return shapely.polygons(tri[idx]), idx, depth[idx].mean(axis=1)
+
+
+def on_page(tri, width, height):
+    """Render triangles that reach the page at all (the rest can hide nothing on it)."""
+    lo, hi = tri.min(axis=1), tri.max(axis=1)
+    return (hi[:, 0] >= 0) & (lo[:, 0] <= width) & (hi[:, 1] >= 0) & (lo[:, 1] <= height)
+
+
+def compute_fragments(projected, area_eps, mode="exact", piece_eps=None):
+    """Visible fragments: `exact` (clipped to exactly what shows) or `fast` (depth sort).
+    Triangles off the page or smaller than `area_eps` never get this far."""
+    keep = np.nonzero(on_page(projected.tri, projected.width, projected.height))[0]
+    tri, depth = projected.tri[keep], projected.depth[keep]
+    if mode == "fast":
+        polys, t, dep = painter_fragments(tri, depth, area_eps)
+    elif mode == "exact":
+        polys, t, dep = visible_fragments(tri, depth, area_eps, projected.tri_face[keep], piece_eps)
+    else:
+        raise VecillusError(f"visibility={mode!r}", "visibility mode must be exact or fast")
+    return Fragments(geometry=polys, face=projected.tri_face[keep[t]], depth=dep, exact=mode != "fast")
