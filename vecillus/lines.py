@@ -21,7 +21,9 @@ from vecillus.scene import edge_keys
 from vecillus.projection import clip_planes, depth_of, page_xy
 from vecillus.visibility import depth_planes, edge_halfplanes
 
-KINDS = ("crease", "boundary", "silhouette")  # painting order: heaviest on top
+# painting order, heaviest on top; "material": edges where two parts meet, "intersection":
+# where faces pass through each other
+KINDS = ("crease", "material", "intersection", "boundary", "silhouette")
 CHUNK = 1_000_000
 
 
@@ -35,7 +37,6 @@ def feature_edges(scene, projected, crease_angle):
     face = np.repeat(np.arange(len(F)), 3)
     part = scene.part[face]
     forward = (a.reshape(-1) == lo)  # this face traverses the edge low -> high
-    corner = np.tile(np.arange(3), len(F))
     va = F.reshape(-1)  # actual vertex indices of the directed edge
     vb = F[:, [1, 2, 0]].reshape(-1)
     key = edge_keys(part, lo, hi, int(vid.max()) + 1)
@@ -65,12 +66,27 @@ def feature_edges(scene, projected, crease_angle):
     kind[two[sil]] = KINDS.index("silhouette")
     many = counts > 2
     kind[many] = KINDS.index("crease")
+    # material lines: an edge that two parts share (their vertices coincide); drawn once,
+    # from the first part, with the faces of every part on it as its own faces
+    nv = int(vid.max()) + 1
+    shared = lo[h0].astype(np.int64) * nv + hi[h0]
+    _, sinv, scount = np.unique(shared, return_inverse=True, return_counts=True)
+    canon = np.arange(E)
+    multi = scount[sinv] > 1
+    if multi.any():
+        first_of = np.full(len(scount), E)
+        np.minimum.at(first_of, sinv, np.arange(E))
+        canon = first_of[sinv]
+        seen_drawn = np.zeros(len(scount), dtype=bool)
+        np.logical_or.at(seen_drawn, sinv, drawn[face[h0]])
+        kind[multi] = -1
+        kind[multi & (canon == np.arange(E)) & seen_drawn[sinv]] = KINDS.index("material")
     draw = np.nonzero(kind >= 0)[0]
     seg = np.stack([va[h0[draw]], vb[h0[draw]]], axis=1)
     # (edge, face) incidences for the drawn edges, to keep a face from hiding its own edges
     remap = np.full(E, -1)
     remap[draw] = np.arange(len(draw))
-    inc_e = remap[inv]
+    inc_e = remap[canon[inv]]
     m = inc_e >= 0
     return seg, kind[draw], inc_e[m], face[m]
 
@@ -103,47 +119,138 @@ def _interval(h0, h1):
     return lo, hi
 
 
-def visible_lines(scene, projected, crease_angle):
-    """Visible feature lines per kind: dict kind -> list of shapely LineStrings (page units)."""
+def _edge_segments(scene, projected, crease_angle):
+    """Feature edges as page segments: (p0, p1, z0, z1, kind, own (segment, face) pairs)."""
     seg, kind, inc_e, inc_f = feature_edges(scene, projected, crease_angle)
-    out = {k: [] for k in KINDS}
     if len(seg) == 0:
-        return out
+        return None
     c0, c1 = projected.clip[seg[:, 0]], projected.clip[seg[:, 1]]
     t0, t1 = _clip_segments(c0, c1)
     ok = t1 > t0
-    seg, kind, c0, c1, t0, t1 = seg[ok], kind[ok], c0[ok], c1[ok], t0[ok], t1[ok]
+    kind, c0, c1, t0, t1 = kind[ok], c0[ok], c1[ok], t0[ok], t1[ok]
     remap = np.full(len(ok), -1)
     remap[np.nonzero(ok)[0]] = np.arange(ok.sum())
     inc_e = remap[inc_e]
     m = inc_e >= 0
-    inc_e, inc_f = inc_e[m], inc_f[m]
     a = c0 + t0[:, None] * (c1 - c0)
     b = c0 + t1[:, None] * (c1 - c0)
     W, H = projected.width, projected.height
-    p0 = page_xy(a[:, [0, 1, 3]], W, H)
-    p1 = page_xy(b[:, [0, 1, 3]], W, H)
-    z0 = depth_of(a, projected.perspective, projected.near)
-    z1 = depth_of(b, projected.perspective, projected.near)
-    # the segments' ends that were not cut keep their exact vertex positions for chaining
+    return (page_xy(a[:, [0, 1, 3]], W, H), page_xy(b[:, [0, 1, 3]], W, H),
+            depth_of(a, projected.perspective, projected.near), depth_of(b, projected.perspective, projected.near),
+            kind, inc_e[m], inc_f[m])
+
+
+def _intersection_segments(scene, projected, planes, lines, eps):
+    """Where faces pass through each other: for every overlapping pair of render triangles
+    that share no vertex, the line where their depth planes agree, clipped to both
+    triangles on the page (six half-planes, Liang-Barsky, all pairs at once)."""
+    from vecillus.visibility import candidate_pairs
+    tri, dep = projected.tri, projected.depth
+    good = np.isfinite(planes).all(axis=1)
+    i, j = candidate_pairs(tri, dep.min(axis=1), dep.max(axis=1), eps, lines)
+    k = (i < j) & good[i] & good[j]
+    i, j = i[k], j[k]
+    # overlapping depth ranges both ways, and no shared vertex (neighbours meet on an edge)
+    k = (dep.min(axis=1)[i] < dep.max(axis=1)[j]) & (dep.min(axis=1)[j] < dep.max(axis=1)[i])
+    i, j = i[k], j[k]
+    fi, fj = projected.tri_face[i], projected.tri_face[j]
+    vi, vj = scene.vertex_id[scene.faces[fi]], scene.vertex_id[scene.faces[fj]]
+    share = (vi[:, :, None] == vj[:, None, :]).any(axis=(1, 2)) | (fi == fj)
+    i, j = i[~share], j[~share]
+    if len(i) == 0:
+        return None
+    D = planes[i] - planes[j]  # depth_i - depth_j = D0 x + D1 y + D2: zero on the line
+    n2 = D[:, 0] ** 2 + D[:, 1] ** 2
+    ok = n2 > 0
+    i, j, D, n2 = i[ok], j[ok], D[ok], n2[ok]
+    p = -D[:, 2:3] * D[:, :2] / n2[:, None]  # the point of the line nearest the origin
+    d = np.stack([-D[:, 1], D[:, 0]], axis=1) / np.sqrt(n2)[:, None]
+    # parametrise by t over a span that covers both triangles, then clip to [0, 1]
+    centre = tri[i].mean(axis=1)
+    t_c = np.einsum("ij,ij->i", centre - p, d)
+    span = np.linalg.norm(tri[i] - centre[:, None], axis=2).max(axis=1) * 2 + 1.0
+    q0 = p + (t_c - span)[:, None] * d
+    q1 = p + (t_c + span)[:, None] * d
+    lo, hi = np.zeros(len(i)), np.ones(len(i))
+    for t in (i, j):
+        for e in range(3):
+            L = lines[t, e]
+            h0 = L[:, 0] * q0[:, 0] + L[:, 1] * q0[:, 1] + L[:, 2]
+            h1 = L[:, 0] * q1[:, 0] + L[:, 1] * q1[:, 1] + L[:, 2]
+            a_, b_ = _interval(h0, h1)
+            lo, hi = np.maximum(lo, a_), np.minimum(hi, b_)
+    hit = (hi - lo) * 2 * span > 1e-6
+    i, j, q0, q1, lo, hi = i[hit], j[hit], q0[hit], q1[hit], lo[hit], hi[hit]
+    a = q0 + lo[:, None] * (q1 - q0)
+    b = q0 + hi[:, None] * (q1 - q0)
+    P = planes[i]
+    za = P[:, 0] * a[:, 0] + P[:, 1] * a[:, 1] + P[:, 2]
+    zb = P[:, 0] * b[:, 0] + P[:, 1] * b[:, 1] + P[:, 2]
+    n = len(i)
+    own_seg = np.concatenate([np.arange(n), np.arange(n)])
+    own_face = np.concatenate([projected.tri_face[i], projected.tri_face[j]])
+    return a, b, za, zb, np.full(n, KINDS.index("intersection")), own_seg, own_face
+
+
+def visible_lines(scene, projected, crease_angle, intersections=True):
+    """Visible feature lines per kind: dict kind -> list of shapely LineStrings (page units)."""
+    out = {k: [] for k in KINDS}
     tri, dep = projected.tri, projected.depth
     planes = depth_planes(tri, dep)
     lines = edge_halfplanes(tri)
+    drange = max(float(dep.max() - dep.min()), 1e-300) if len(dep) else 1.0
+    eps = 1e-9 * max(drange, float(np.abs(dep).max()) if len(dep) else 1.0)
+    groups = [_edge_segments(scene, projected, crease_angle)]
+    if intersections and len(tri):
+        groups.append(_intersection_segments(scene, projected, planes, lines, eps))
+    groups = [g for g in groups if g is not None]
+    if not groups:
+        return out
+    offset, parts = 0, []
+    for p0, p1, z0, z1, kind, own_s, own_f in groups:
+        parts.append((p0, p1, z0, z1, kind, own_s + offset, own_f))
+        offset += len(p0)
+    p0, p1, z0, z1, kind, inc_e, inc_f = (np.concatenate(x) for x in zip(*parts))
+    if len(tri) == 0:
+        return _chain(out, kind, np.arange(len(p0)), p0, p1)
+    vis_seg, vis_lo, vis_hi = _hidden_line_removal(scene, projected, planes, lines, eps, p0, p1, z0, z1,
+                                                   inc_e, inc_f)
+    q0 = p0[vis_seg] + vis_lo[:, None] * (p1 - p0)[vis_seg]
+    q1 = p0[vis_seg] + vis_hi[:, None] * (p1 - p0)[vis_seg]
+    # exact endpoints where a piece reaches an uncut vertex, so chains join bit-exactly
+    q0 = np.where((vis_lo == 0)[:, None], p0[vis_seg], q0)
+    q1 = np.where((vis_hi == 1)[:, None], p1[vis_seg], q1)
+    long = np.linalg.norm(q1 - q0, axis=1) > 1e-6
+    return _chain(out, kind[vis_seg[long]], np.arange(long.sum()), q0[long], q1[long])
+
+
+def _chain(out, kind, idx, q0, q1):
+    for ki, name in enumerate(KINDS):
+        m = kind[idx] == ki
+        if not m.any():
+            continue
+        coords = np.stack([q0[m], q1[m]], axis=1)
+        merged = shapely.line_merge(shapely.multilinestrings(shapely.linestrings(coords)))
+        out[name] = list(shapely.get_parts(merged))
+    return out
+
+
+def _hidden_line_removal(scene, projected, planes, lines, eps, p0, p1, z0, z1, inc_e, inc_f):
+    """Visible parameter intervals (segment, t0, t1) of page segments with affine depth."""
+    tri, dep = projected.tri, projected.depth
     good = np.isfinite(planes).all(axis=1)
-    drange = max(float(dep.max() - dep.min()), 1e-300)
-    eps = 1e-9 * max(drange, float(np.abs(dep).max()))
     lo_t, hi_t = tri.min(axis=1), tri.max(axis=1)
     tree = shapely.STRtree(shapely.box(lo_t[:, 0], lo_t[:, 1], hi_t[:, 0], hi_t[:, 1]))
     slo, shi = np.minimum(p0, p1), np.maximum(p0, p1)
     si, tj = tree.query(shapely.box(slo[:, 0], slo[:, 1], shi[:, 0], shi[:, 1]))
     k = good[tj] & (dep.min(axis=1)[tj] < np.maximum(z0, z1)[si] - eps)
     si, tj = si[k], tj[k]
-    # drop (edge, own face) pairs
-    own = np.unique(inc_e.astype(np.int64) * (len(scene.faces) + 1) + inc_f)
-    key = si.astype(np.int64) * (len(scene.faces) + 1) + projected.tri_face[tj]
-    k = ~np.isin(key, own)
+    # a face never hides its own edges (nor the intersection lines it makes)
+    nf = len(scene.faces) + 1
+    own = np.unique(inc_e.astype(np.int64) * nf + inc_f)
+    k = ~np.isin(si.astype(np.int64) * nf + projected.tri_face[tj], own)
     si, tj = si[k], tj[k]
-    H_lo, H_hi, H_seg = [], [], []
+    H_lo, H_hi, H_seg = [np.zeros(0)], [np.zeros(0)], [np.zeros(0, dtype=np.int64)]
     for s in range(0, len(si), CHUNK):
         ii, jj = si[s:s + CHUNK], tj[s:s + CHUNK]
         lo = np.zeros(len(ii))
@@ -165,24 +272,7 @@ def visible_lines(scene, projected, crease_angle):
         H_lo.append(lo[hit])
         H_hi.append(hi[hit])
         H_seg.append(ii[hit])
-    vis_seg, vis_lo, vis_hi = _visible_intervals(len(seg), np.concatenate(H_seg),
-                                                 np.concatenate(H_lo), np.concatenate(H_hi))
-    q0 = p0[vis_seg] + vis_lo[:, None] * (p1 - p0)[vis_seg]
-    q1 = p0[vis_seg] + vis_hi[:, None] * (p1 - p0)[vis_seg]
-    # exact endpoints where a piece reaches an uncut vertex, so chains join bit-exactly
-    q0 = np.where((vis_lo == 0)[:, None], p0[vis_seg], q0)
-    q1 = np.where((vis_hi == 1)[:, None], p1[vis_seg], q1)
-    long = np.linalg.norm(q1 - q0, axis=1) > 1e-6
-    vis_seg, q0, q1 = vis_seg[long], q0[long], q1[long]
-    for ki, name in enumerate(KINDS):
-        m = kind[vis_seg] == ki
-        if not m.any():
-            continue
-        coords = np.stack([q0[m], q1[m]], axis=1)
-        multi = shapely.multilinestrings(shapely.linestrings(coords))
-        merged = shapely.line_merge(multi)
-        out[name] = list(shapely.get_parts(merged))
-    return out
+    return _visible_intervals(len(p0), np.concatenate(H_seg), np.concatenate(H_lo), np.concatenate(H_hi))
 
 
 def _visible_intervals(n_seg, seg, lo, hi):

@@ -91,6 +91,9 @@ class Lines:
     silhouette_width: float = _f(2.0, _num(0, 100))
     boundary_width: float = _f(2.0, _num(0, 100))
     crease_width: float = _f(1.0, _num(0, 100))
+    material_width: float = _f(1.5, _num(0, 100))  # where two parts meet
+    intersection_width: float = _f(1.5, _num(0, 100))  # where faces pass through each other
+    intersections: bool = _f(True, _BOOL)
 
 
 @dataclass(frozen=True)
