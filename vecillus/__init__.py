@@ -52,7 +52,8 @@ def render(mesh=None, style="gooch", view="iso", size="800x600", perspective=Non
     frags = clock("visibility", compute_fragments, proj, min_area, visibility, piece_eps)
     lines = {}
     if st.lines.enabled and not face_ids:
-        lines = clock("lines", visible_lines, scene, proj, st.lines.crease_angle, st.lines.intersections)
+        lines = clock("lines", visible_lines, scene, proj, st.lines.crease_angle, st.lines.intersections,
+                      frags.pairs)
     fills = Fills(geometry=frags.geometry, face=scene.face_index[frags.face],
                   color=paint.color[frags.face], depth=frags.depth, ordinal=frags.face,
                   exact=frags.exact)

@@ -140,15 +140,15 @@ def _edge_segments(scene, projected, crease_angle):
             kind, inc_e[m], inc_f[m])
 
 
-def _intersection_segments(scene, projected, planes, lines, eps):
+def _intersection_segments(scene, projected, planes, lines, eps, pairs=None):
     """Where faces pass through each other: for every overlapping pair of render triangles
     that share no vertex, the line where their depth planes agree, clipped to both
     triangles on the page (six half-planes, Liang-Barsky, all pairs at once)."""
-    from vecillus.visibility import candidate_pairs
+    from vecillus.visibility import overlapping_pairs
     tri, dep = projected.tri, projected.depth
     good = np.isfinite(planes).all(axis=1)
-    i, j = candidate_pairs(tri, dep.min(axis=1), dep.max(axis=1), eps, lines)
-    k = (i < j) & good[i] & good[j]
+    i, j = pairs if pairs is not None else overlapping_pairs(tri, lines)
+    k = good[i] & good[j]
     i, j = i[k], j[k]
     # overlapping depth ranges both ways, and no shared vertex (neighbours meet on an edge)
     k = (dep.min(axis=1)[i] < dep.max(axis=1)[j]) & (dep.min(axis=1)[j] < dep.max(axis=1)[i])
@@ -192,8 +192,9 @@ def _intersection_segments(scene, projected, planes, lines, eps):
     return a, b, za, zb, np.full(n, KINDS.index("intersection")), own_seg, own_face
 
 
-def visible_lines(scene, projected, crease_angle, intersections=True):
-    """Visible feature lines per kind: dict kind -> list of shapely LineStrings (page units)."""
+def visible_lines(scene, projected, crease_angle, intersections=True, pairs=None):
+    """Visible feature lines per kind: dict kind -> list of shapely LineStrings (page units).
+    `pairs`: the overlapping render-triangle pairs visibility found, if it ran."""
     out = {k: [] for k in KINDS}
     tri, dep = projected.tri, projected.depth
     planes = depth_planes(tri, dep)
@@ -202,7 +203,7 @@ def visible_lines(scene, projected, crease_angle, intersections=True):
     eps = 1e-9 * max(drange, float(np.abs(dep).max()) if len(dep) else 1.0)
     groups = [_edge_segments(scene, projected, crease_angle)]
     if intersections and len(tri):
-        groups.append(_intersection_segments(scene, projected, planes, lines, eps))
+        groups.append(_intersection_segments(scene, projected, planes, lines, eps, pairs))
     groups = [g for g in groups if g is not None]
     if not groups:
         return out

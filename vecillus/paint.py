@@ -90,38 +90,51 @@ def metal_ramp(style, s_light):
     return Ramp(centres, np.clip(grey, 0.0, 1.0))
 
 
-def corner_normals(scene, face_normals, angle_deg, weights=None):
-    """Vertex normals per face corner, averaged only over faces within `angle_deg` of the
-    corner's own face (so no smoothing across creases). Vectorised over all corners."""
+def corner_normals(scene, face_normals, angle_deg):
+    """Vertex normals per face corner, averaged (weighted by corner angle) only over faces
+    within `angle_deg` of the corner's own face, so no smoothing across creases.
+
+    Where every face at a vertex lies within angle/2 of their mean, every pair lies within
+    the angle and the corner normal is that mean (one bincount for all such vertices); only
+    the vertices on creases take the pairwise path. Both are vectorised over all corners."""
     F = scene.faces
     nf = len(F)
+    n = face_normals
     vid = scene.vertex_id[F].reshape(-1)
     key = scene.part[np.repeat(np.arange(nf), 3)].astype(np.int64) * (int(vid.max()) + 1) + vid
+    _, inv = np.unique(key, return_inverse=True)
+    inv = inv.reshape(-1)
     tri = scene.vertices[F]
-    # corner angles as weights
     e1 = unit(np.roll(tri, -1, axis=1) - tri)
     e2 = unit(np.roll(tri, 1, axis=1) - tri)
     ang = np.arccos(np.clip(np.einsum("ijk,ijk->ij", e1, e2), -1, 1)).reshape(-1)
-    order = np.argsort(key, kind="stable")
-    k = key[order]
-    starts = np.flatnonzero(np.concatenate([[True], k[1:] != k[:-1]]))
-    counts = np.diff(np.concatenate([starts, [len(k)]]))
-    # all ordered pairs (c, d) of corners at the same vertex
-    gsize = np.repeat(counts, counts)
-    gstart = np.repeat(starts, counts)
-    c = np.repeat(np.arange(len(k)), gsize)
-    d = np.repeat(gstart, gsize) + (np.arange(len(c)) - np.repeat(np.cumsum(gsize) - gsize, gsize))
-    fc = order[c] // 3
-    fd = order[d] // 3
-    n = face_normals
-    ok = np.einsum("ij,ij->i", n[fc], n[fd]) >= np.cos(np.radians(angle_deg)) - 1e-12
-    w = ang[order[d]] * ok
-    out = np.zeros((3 * nf, 3))
-    for ax in range(3):
-        out[:, ax] = np.bincount(order[c], weights=w * n[fd, ax], minlength=3 * nf)
-    out = unit(out)
+    nc = np.repeat(n, 3, axis=0)  # the face normal at each corner
+    mean = unit(np.stack([np.bincount(inv, weights=ang * nc[:, ax]) for ax in range(3)], axis=1))
+    dev = np.einsum("ij,ij->i", nc, mean[inv])
+    worst = np.ones(inv.max() + 1)
+    np.minimum.at(worst, inv, dev)
+    out = mean[inv].copy()
+    crease = worst[inv] < np.cos(np.radians(angle_deg) / 2)
+    if crease.any():
+        cidx = np.nonzero(crease)[0]
+        ckey = inv[cidx]
+        order = np.argsort(ckey, kind="stable")
+        k = ckey[order]
+        starts = np.flatnonzero(np.concatenate([[True], k[1:] != k[:-1]]))
+        counts = np.diff(np.concatenate([starts, [len(k)]]))
+        # all ordered pairs (c, d) of corners at the same crease vertex
+        gsize = np.repeat(counts, counts)
+        gstart = np.repeat(starts, counts)
+        c = np.repeat(np.arange(len(k)), gsize)
+        d = np.repeat(gstart, gsize) + (np.arange(len(c)) - np.repeat(np.cumsum(gsize) - gsize, gsize))
+        cc, dd = cidx[order[c]], cidx[order[d]]
+        ok = np.einsum("ij,ij->i", nc[cc], nc[dd]) >= np.cos(np.radians(angle_deg)) - 1e-12
+        w = ang[dd] * ok
+        sel = np.stack([np.bincount(order[c], weights=w * nc[dd, ax], minlength=len(cidx))
+                        for ax in range(3)], axis=1)
+        out[cidx] = unit(sel)
     bad = np.linalg.norm(out, axis=1) < 0.5
-    out[bad] = np.repeat(n, 3, axis=0)[bad]
+    out[bad] = nc[bad]
     return out.reshape(nf, 3, 3)
 
 

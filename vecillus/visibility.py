@@ -35,6 +35,7 @@ class Fragments:
     face: np.ndarray  # scene face ordinal of each fragment
     depth: np.ndarray  # depth at each fragment's representative point, nearer = smaller
     exact: bool = True  # False: whole triangles that overlap, to be painted in depth order
+    pairs: tuple = None  # unordered overlapping render-triangle pairs (i < j), exact mode
 
 
 def depth_planes(tri, depth):
@@ -61,24 +62,26 @@ def edge_halfplanes(tri):
     return np.stack([A, B, C], axis=-1) * s[:, None, None]
 
 
-def candidate_pairs(tri, dmin, dmax, eps, lines=None):
-    """Pairs (i, j), i != j, whose boxes overlap and where j can be in front of part of i;
-    with `lines`, only pairs that also pass the separating-axis test (done once per
-    unordered pair, since it is symmetric)."""
+def overlapping_pairs(tri, lines):
+    """Unordered pairs (i < j) of triangles whose interiors may overlap on the page: boxes
+    from an STRtree, then the separating-axis test. Visibility and intersection lines both
+    start from these, so they are found once per render."""
     lo = tri.min(axis=1)
     hi = tri.max(axis=1)
     boxes = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
-    tree = shapely.STRtree(boxes)
-    i, j = tree.query(boxes)
+    i, j = shapely.STRtree(boxes).query(boxes)
     k = i < j
     i, j = i[k], j[k]
-    if lines is not None:
-        keep = np.zeros(len(i), dtype=bool)
-        for s in range(0, len(i), CHUNK):
-            keep[s:s + CHUNK] = overlapping(tri, lines, i[s:s + CHUNK], j[s:s + CHUNK])
-        i, j = i[keep], j[keep]
-    a = dmin[j] < dmax[i] + eps  # j may hide part of i
-    b = dmin[i] < dmax[j] + eps  # i may hide part of j
+    keep = np.zeros(len(i), dtype=bool)
+    for s in range(0, len(i), CHUNK):
+        keep[s:s + CHUNK] = overlapping(tri, lines, i[s:s + CHUNK], j[s:s + CHUNK])
+    return i[keep], j[keep]
+
+
+def ordered_pairs(i, j, dmin, dmax, eps):
+    """From unordered overlapping pairs, the ordered (i, j) where j may hide part of i."""
+    a = dmin[j] < dmax[i] + eps
+    b = dmin[i] < dmax[j] + eps
     return np.concatenate([i[a], j[b]]), np.concatenate([j[a], i[b]])
 
 
@@ -115,7 +118,8 @@ def hidden_pieces(tri, planes, lines, i, j, eps, rank):
 
 
 def visible_fragments(tri, depth, area_eps, rank, piece_eps=None):
-    """The visible part of each render triangle. Returns (polygons, triangle index, depth).
+    """The visible part of each render triangle. Returns (polygons, triangle index, depth,
+    and the overlapping pairs as triangle indices).
 
     Triangles and final fragments of area <= area_eps are dropped (they cannot show); the
     hidden pieces are kept down to piece_eps (far smaller), since a dropped piece would leave
@@ -128,12 +132,13 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None):
     idx = np.nonzero(ok)[0]
     tri, depth, rank = tri[ok], depth[ok], rank[ok]
     if len(tri) == 0:
-        return np.empty(0, dtype=object), idx, np.empty(0)
+        return np.empty(0, dtype=object), idx, np.empty(0), (idx, idx)
     planes = depth_planes(tri, depth)
     lines = edge_halfplanes(tri)
     drange = max(float(depth.max() - depth.min()), 1e-300)
     eps = DEPTH_EPS * max(drange, float(np.abs(depth).max()))
-    i, j = candidate_pairs(tri, depth.min(axis=1), depth.max(axis=1), eps, lines)
+    ui, uj = overlapping_pairs(tri, lines)
+    i, j = ordered_pairs(ui, uj, depth.min(axis=1), depth.max(axis=1), eps)
     pieces, owner = [], []
     for s in range(0, len(i), CHUNK):
         ii, jj = i[s:s + CHUNK], j[s:s + CHUNK]
@@ -158,7 +163,7 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None):
     pt = shapely.get_coordinates(shapely.point_on_surface(parts))
     pl = planes[src]
     dep = pl[:, 0] * pt[:, 0] + pl[:, 1] * pt[:, 1] + pl[:, 2]
-    return parts, idx[src], dep
+    return parts, idx[src], dep, (idx[ui], idx[uj])
 
 
 def painter_fragments(tri, depth, area_eps):
@@ -183,8 +188,11 @@ def compute_fragments(projected, area_eps, mode="exact", piece_eps=None):
     tri, depth = projected.tri[keep], projected.depth[keep]
     if mode == "fast":
         polys, t, dep = painter_fragments(tri, depth, area_eps)
+        pairs = None
     elif mode == "exact":
-        polys, t, dep = visible_fragments(tri, depth, area_eps, projected.tri_face[keep], piece_eps)
+        polys, t, dep, (pi, pj) = visible_fragments(tri, depth, area_eps, projected.tri_face[keep], piece_eps)
+        pairs = (keep[pi], keep[pj])
     else:
         raise VecillusError(f"visibility={mode!r}", "visibility mode must be exact or fast")
-    return Fragments(geometry=polys, face=projected.tri_face[keep[t]], depth=dep, exact=mode != "fast")
+    return Fragments(geometry=polys, face=projected.tri_face[keep[t]], depth=dep, exact=mode != "fast",
+                     pairs=pairs)
