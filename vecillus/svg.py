@@ -96,8 +96,8 @@ def _gradient(gid, a, b, stops, prec):
     f = f"%.{prec + 2}f"
     head = (f'<linearGradient gradientUnits="userSpaceOnUse" id="{gid}" x1="{f % a[0]}" x2="{f % b[0]}" '
             f'y1="{f % a[1]}" y2="{f % b[1]}">')
-    body = "".join(f'<stop offset="{o:.6f}" stop-color="{c}" />' if op is None else
-                   f'<stop offset="{o:.6f}" stop-color="{c}" stop-opacity="{op:.4f}" />'
+    body = "".join(f'<stop offset="{o:.5g}" stop-color="{c}" />' if op is None else
+                   f'<stop offset="{o:.5g}" stop-color="{c}" stop-opacity="{op:.4f}" />'
                    for o, c, op in stops)
     return head + body + "</linearGradient>"
 
