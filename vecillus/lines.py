@@ -269,7 +269,8 @@ def _hidden_line_removal(scene, projected, planes, lines, eps, p0, p1, z0, z1, i
         a_, b_ = _interval(g0, g1)
         lo, hi = np.maximum(lo, a_), np.minimum(hi, b_)
         length = np.linalg.norm(q1 - q0, axis=1)
-        hit = (hi - lo) * length > 1e-9
+        with np.errstate(invalid="ignore"):  # empty intervals can be (inf, 1) on 0-length ends
+            hit = (hi > lo) & ((hi - lo) * length > 1e-9)
         H_lo.append(lo[hit])
         H_hi.append(hi[hit])
         H_seg.append(ii[hit])
