@@ -97,10 +97,12 @@ def view_angles(view="iso", azimuth=None, elevation=None):
     az, el = VIEWS[view]
     if azimuth is not None:
         az = float(azimuth)
+        if not math.isfinite(az):
+            raise VecillusError(f"--azimuth {azimuth}", "azimuth must be a finite number of degrees")
     if elevation is not None:
         el = float(elevation)
-    if not (math.isfinite(az) and math.isfinite(el)) or abs(el) > 90:
-        raise VecillusError(f"--elevation {el}", "elevation must be within [-90, 90] degrees")
+        if not (math.isfinite(el) and abs(el) <= 90):
+            raise VecillusError(f"--elevation {elevation}", "elevation must be within [-90, 90] degrees")
     return az, el
 
 

@@ -31,6 +31,17 @@ def _pdf_bytes(svg_text):
     return _FixedDatePDF.convert(bytestring=svg_text.encode("utf-8"), write_to=None)
 
 
+MAX_PNG_PIXELS = 2 ** 28  # 268 Mpx: a 1 GiB RGBA buffer
+
+
+def check_png_size(path, width, height, scale):
+    """A PNG must fit in memory: refuse one larger than MAX_PNG_PIXELS before drawing it."""
+    w, h = round(width * scale), round(height * scale)
+    if w < 1 or h < 1 or w * h > MAX_PNG_PIXELS:
+        raise VecillusError(path, f"a PNG of {w}x{h} pixels is impossible or too large "
+                            f"(at most {MAX_PNG_PIXELS // 1_000_000} Mpx; lower --size or --scale, or write .svg/.pdf)")
+
+
 def encode(svg_text, suffix, scale=1.0):
     """The bytes of the figure in the format named by `suffix`."""
     if suffix == ".svg":

@@ -60,4 +60,6 @@ class Illustration:
 
     def save(self, path, scale=1.0):
         """Write SVG, PDF or PNG (by extension) atomically; returns the path."""
+        if str(path).lower().endswith(".png"):
+            export.check_png_size(path, self.width, self.height, scale)
         return export.save(self.to_svg(scale if str(path).lower().endswith(".png") else 1.0), path, scale=scale)

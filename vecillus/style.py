@@ -279,7 +279,9 @@ def style_from_mapping(data, source, name="custom"):
     style = Style(name=name)
     for section, body in data.items():
         if section == "description":
-            style = dataclasses.replace(style, description=str(body))
+            if not isinstance(body, str):
+                raise VecillusError(source, "'description' must be a string")
+            style = dataclasses.replace(style, description=body)
             continue
         if section not in _SECTION_CLASSES:
             raise VecillusError(source, f"unknown style section '{section}' (allowed: description, "
@@ -315,11 +317,13 @@ def apply_overrides(style, overrides):
     items = overrides.items() if isinstance(overrides, dict) else [_split(o) for o in overrides]
     for dotted, value in items:
         source = f"--set {dotted}"
-        if isinstance(value, str):
+        if isinstance(value, str) and not value.strip().startswith("#"):  # "#rrggbb" is a colour
             try:
                 value = yaml.safe_load(value) if value.strip() else value
             except yaml.YAMLError:
                 pass
+        elif isinstance(value, str):
+            value = value.strip()
         parts = str(dotted).split(".")
         if len(parts) != 2:
             raise VecillusError(source, "an override is SECTION.KEY=VALUE, e.g. shading.b=0.55")

@@ -148,9 +148,11 @@ def _fill_paths(ill, seam, prec, defs):
     if flat_pieces:
         st = np.stack([p[3] for _, _, p in flat_pieces])  # (m, samples, 3)
         hx = hex_colors(st.reshape(-1, 3)).reshape(st.shape[:2])
-        offs = np.linspace(0, 1, st.shape[1]).tolist()
+        offs = np.linspace(0, 1, st.shape[1])
         for j, (n, k, _) in enumerate(flat_pieces):
-            piece_hex[(n, k)] = (piece_d[j], [(o, f"#{c:06x}", None) for o, c in zip(offs, hx[j].tolist())])
+            o, _ = _thin_stops(st[j], 0.5 / 255)
+            idx = np.rint(o * (st.shape[1] - 1)).astype(int)
+            piece_hex[(n, k)] = (piece_d[j], [(float(offs[i]), f"#{hx[j, i]:06x}", None) for i in idx])
     for n, (key, d) in enumerate(zip(ukeys.tolist(), path_strings(geoms, prec))):
         i = face_of_key.get(key)
         if n in pieces:
@@ -249,6 +251,23 @@ def _highlighted_gradients(ramp, tri, S, Wc, exponent, strength, samples=12):
     s1 = np.take_along_axis(stops, lo[..., None] + 1, axis=1)
     err = np.abs(exact - (s0 + fr * (s1 - s0))).max(axis=(1, 2))
     return a, b, stops, err
+
+
+def _thin_stops(stops, tol):
+    """Drop interior stops that linear interpolation between their neighbours reproduces
+    within `tol` (greedy, keeps both ends): most highlight gradients need only a few."""
+    offs = np.linspace(0.0, 1.0, len(stops))
+    keep = [0]
+    for k in range(1, len(stops) - 1):
+        a = keep[-1]
+        # can the span from the last kept stop to k + 1 skip every stop in between?
+        seg = np.arange(a + 1, k + 1)
+        u = (offs[seg] - offs[a]) / (offs[k + 1] - offs[a])
+        interp = stops[a] + u[:, None] * (stops[k + 1] - stops[a])
+        if np.abs(interp - stops[seg]).max() > tol:
+            keep.append(k)
+    keep.append(len(stops) - 1)
+    return offs[keep], stops[keep]
 
 
 def _split4(tri, S, W):

@@ -146,16 +146,24 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None):
         a = np.abs(polygon_area(V, n))
         keep = (n >= 3) & (a > piece_eps)
         if keep.any():
-            pieces.append(polygons_from_padded(V[keep], n[keep]))
-            owner.append(ii[keep])
+            # the pieces are convex, but rounding in the clips can fold a near-degenerate one
+            # into a bow-tie, and one invalid polygon derails a GEOS overlay (a face lost
+            # whole to a 1e-6 px sliver): their convex hulls are the same pieces, valid
+            hull = shapely.convex_hull(polygons_from_padded(V[keep], n[keep]))
+            ok = shapely.get_type_id(hull) == 3
+            pieces.append(hull[ok])
+            owner.append(ii[keep][ok])
     polys = shapely.polygons(tri)
     if pieces:
         pieces = np.concatenate(pieces)
         owner = np.concatenate(owner)
         # the union of a face's convex pieces needs no fixed grid (OverlayNG's own snapping
         # copes); the difference that makes the fragment is snap-rounded
-        occluded, occluder = grouped_union(pieces, owner, grid_size=None)
-        polys[occluded] = shapely.difference(polys[occluded], occluder, grid_size=GRID)
+        try:
+            occluded, occluder = grouped_union(pieces, owner, grid_size=None)
+            polys[occluded] = shapely.difference(polys[occluded], occluder, grid_size=GRID)
+        except shapely.errors.GEOSException:
+            occluded, polys[occluded] = _careful_difference(polys, pieces, owner)
     parts, src = shapely.get_parts(polys, return_index=True)
     keep = shapely.area(parts) > area_eps
     parts, src = parts[keep], src[keep]
@@ -164,6 +172,26 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None):
     pl = planes[src]
     dep = pl[:, 0] * pt[:, 0] + pl[:, 1] * pt[:, 1] + pl[:, 2]
     return parts, idx[src], dep, (idx[ui], idx[uj])
+
+
+def _careful_difference(polys, pieces, owner):
+    """The slow, sure path when an overlay fails on near-degenerate input: face by face,
+    pieces made valid, snap-rounded throughout."""
+    occluded = np.unique(owner)
+    out = np.empty(len(occluded), dtype=object)
+    for k, t in enumerate(occluded):  # only reached after a GEOS failure
+        mine = shapely.make_valid(pieces[owner == t])
+        try:
+            u = shapely.union_all(mine, grid_size=GRID)
+            out[k] = shapely.difference(polys[t], u, grid_size=GRID)
+        except shapely.errors.GEOSException:
+            out[k] = polys[t]
+            for p in mine:
+                try:
+                    out[k] = shapely.difference(out[k], p, grid_size=GRID)
+                except shapely.errors.GEOSException:
+                    continue
+    return occluded, out
 
 
 def painter_fragments(tri, depth, area_eps):
