@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+import vecillus.build
 from vecillus.errors import VecillusError
 
 
@@ -33,10 +34,13 @@ def _parser():
     r.add_argument("--up", default="z", choices=["z", "y"], help="world up axis of the model (default z)")
     r.add_argument("--size", default="800x600", help="page size: 800x600 (px), 120mmx90mm, 300ptx200pt")
     r.add_argument("--scale", type=float, default=1.0, help="PNG pixels per px (default 1)")
+    r.add_argument("--visibility", default="exact", choices=["exact", "fast"],
+                   help="exact: every fragment clipped to what shows (default); fast: faces in depth order")
     r.add_argument("--face-ids", action="store_true", help="fill each visible fragment with #RRGGBB = face index + 1")
     r.add_argument("--camera-out", metavar="FILE.json", help="write the camera (mvp, width, height) as JSON")
     r.add_argument("-q", "--quiet", action="store_true", help="no warnings")
     sub.add_parser("styles", help="list the bundled styles")
+    vecillus.build.add_parser(sub)
     return p
 
 
@@ -56,14 +60,20 @@ def _render(args):
             raise VecillusError(cam_out, "output folder does not exist")
     if args.scale <= 0 or args.scale != args.scale:
         raise VecillusError(f"--scale {args.scale}", "scale must be a positive number")
-    ill = vecillus.render(mesh, style=args.style, view=args.view, size=args.size,
-                          perspective=args.perspective, azimuth=args.azimuth,
-                          elevation=args.elevation, distance=args.distance, up=args.up,
-                          overrides=args.set, face_ids=args.face_ids)
+    from vecillus import scenefile
+    if scenefile.is_scene(mesh):  # a scene file: parts, transforms, materials (README "Scene files")
+        ill = scenefile.render_scene(mesh, **scenefile.cli_overrides(args))
+    else:
+        ill = vecillus.render(mesh, style=args.style, view=args.view, size=args.size,
+                              perspective=args.perspective, azimuth=args.azimuth,
+                              elevation=args.elevation, distance=args.distance, up=args.up,
+                              overrides=args.set, face_ids=args.face_ids, visibility=args.visibility)
     if not args.quiet:
         for w in ill.warnings:
             print(f"vecillus: warning: {w}", file=sys.stderr)
     png = out.suffix.lower() == ".png"
+    if png:
+        export.check_png_size(out, ill.width, ill.height, args.scale)
     data = export.encode(ill.to_svg(args.scale if png else 1.0), out.suffix.lower(), args.scale)
     camera_bytes = None
     if cam_out:
@@ -88,7 +98,7 @@ def main(argv=None):
     except SystemExit as e:
         return int(e.code or 0)
     try:
-        return {"render": _render, "styles": _styles}[args.command](args)
+        return {"render": _render, "styles": _styles, "build": vecillus.build.run}[args.command](args)
     except VecillusError as e:
         print(f"vecillus: error: {e}", file=sys.stderr)
         return 2

@@ -1,0 +1,467 @@
+"""Scene files: several parts, each a mesh with a transform and a material, in one YAML file.
+
+    parts:
+      - mesh: plate.stl                 # relative paths resolve against the scene file
+        material: {type: matte, color: "#8fa8c8"}
+      - name: shaft
+        mesh: shaft.stl
+        translate: [0, 0, 10]
+        rotate: [90, 0, 0]              # degrees about X, then Y, then Z (fixed axes)
+        scale: 1                        # or [sx, sy, sz]; or `matrix:` a 4x4 instead of all three
+        material: {type: metal, axis: [0, 0, 1]}
+    camera: {view: iso}                 # view, azimuth, elevation, perspective, distance, up
+    light: {direction: [1, 1, 0]}       # view space, like the style's light.direction
+    style: {name: gooch, set: {shading.b: 0.55}}   # or just `style: gooch` or a .yaml path
+    page: {size: 800x600, margin: 0.05}
+
+Parsing (`load_scene_file`) reads no mesh, so a build can hash a scene's inputs cheaply;
+`render_scene` loads every part with `trimesh.load(path, force="mesh", process=False)` and
+hands them to `vecillus.render` as one `trimesh.Scene`, parts in file order, so face indices
+follow DESIGN.md (parts in order, faces concatenated). A part's transform is 4x4 column-vector
+form, M = T R S (scale first, then rotate, then translate). Every error names the scene file
+and the key, e.g. `scene.yaml: 'parts[1].rotate' must be [rx, ry, rz] in degrees, got 5`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from vecillus.errors import VecillusError
+
+SCENE_SUFFIXES = (".yaml", ".yml")
+_TOP_KEYS = ("description", "parts", "camera", "light", "style", "page")
+_PART_KEYS = ("name", "mesh", "translate", "rotate", "scale", "matrix", "material")
+_CAMERA_KEYS = ("view", "azimuth", "elevation", "perspective", "distance", "up")
+_MATERIAL_KEYS = {"matte": ("type", "color"), "metal": ("type", "axis", "color")}
+
+
+@dataclass(frozen=True)
+class Part:
+    name: str
+    mesh: Path  # absolute
+    matrix: np.ndarray  # 4x4, applied to the part's vertices (column vectors)
+    material: dict | None  # {"type": "matte"|"metal", "color": (r,g,b)|None, "axis": (x,y,z)|None}
+
+
+@dataclass(frozen=True)
+class SceneFile:
+    path: Path
+    text: str
+    parts: tuple
+    camera: dict  # only the keys the file sets
+    style: str | None  # bundled name or absolute path
+    style_set: dict  # "section.key" -> value, scene-level light/page settings included
+    size: str | None
+
+
+def is_scene(path):
+    """Is `path` a scene file (by its extension: .yaml or .yml)?"""
+    return path is not None and Path(str(path)).suffix.lower() in SCENE_SUFFIXES
+
+
+def read_yaml_mapping(path, what):
+    """(text, mapping) of a YAML file that must hold a mapping; errors name the file."""
+    path = Path(path)
+    if not path.exists():
+        raise VecillusError(path, f"{what} file not found")
+    if path.is_dir():
+        raise VecillusError(path, f"is a directory, not a {what} file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as e:
+        raise VecillusError(path, f"cannot read {what}: {e.strerror or e}") from None
+    except UnicodeDecodeError:
+        raise VecillusError(path, f"{what} is not UTF-8 text") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise VecillusError(path, f"invalid YAML{where}: {getattr(e, 'problem', None) or e}") from None
+    if not isinstance(data, dict):
+        raise VecillusError(path, f"a {what} must be a YAML mapping")
+    return text, data
+
+
+def resolve_style(value, base_dir):
+    """A style value as the library takes it: a bundled name, or a path resolved against base_dir.
+
+    Like `load_style`, a value ending in .yaml/.yml or holding a '/' is a path.
+    """
+    s = str(value)
+    if Path(s).suffix.lower() in SCENE_SUFFIXES or "/" in s or "\\" in s:
+        p = Path(s).expanduser()
+        return str(p if p.is_absolute() else (Path(base_dir) / p).resolve())
+    return s
+
+
+def flatten_set(mapping, source, key):
+    """Style overrides {"shading.b": 0.5} or {"shading": {"b": 0.5}} -> {"shading.b": 0.5}."""
+    if mapping is None:
+        return {}
+    if not isinstance(mapping, dict):
+        raise VecillusError(source, f"'{key}' must be a mapping of style settings, e.g. {{shading.b: 0.55}}")
+    out = {}
+    for k, v in mapping.items():
+        if isinstance(v, dict):
+            for k2, v2 in v.items():
+                out[f"{k}.{k2}"] = _hex_to_rgb(v2)
+        else:
+            out[str(k)] = _hex_to_rgb(v)
+    return out
+
+
+def _hex_to_rgb(v):
+    # `apply_overrides` re-reads string values as YAML, where "#rrggbb" is a comment (None):
+    # hand it colours as [r, g, b] instead.
+    if isinstance(v, str) and len(v.strip()) == 7 and v.strip()[0] == "#":
+        try:
+            return [int(v.strip()[i:i + 2], 16) / 255.0 for i in (1, 3, 5)]
+        except ValueError:
+            return v
+    return v
+
+
+def check_overrides(style, overrides, source, key):
+    """`style` with `overrides` applied, each error re-labelled to name `source` and `key`."""
+    from vecillus.style import apply_overrides
+    for dotted, value in overrides.items():
+        try:
+            style = apply_overrides(style, {dotted: value})
+        except VecillusError as e:
+            raise VecillusError(source, f"{key}.{dotted}: {e.problem}") from None
+    return style
+
+
+# ------------------------------------------------------------------ values
+
+
+def _is_num(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _vec3(v, source, key, what, nonzero=False):
+    if not (isinstance(v, (list, tuple)) and len(v) == 3 and all(_is_num(c) for c in v)) \
+            or (nonzero and not any(v)):
+        raise VecillusError(source, f"'{key}' must be {what}, got {v!r}")
+    return tuple(float(c) for c in v)
+
+
+def _number(v, source, key, lo=-math.inf, hi=math.inf, what=None, open_lo=False):
+    if not _is_num(v) or not (lo < v if open_lo else lo <= v) or not v <= hi:
+        raise VecillusError(source, f"'{key}' must be {what or 'a number'}, got {v!r}")
+    return float(v)
+
+
+def parse_color(v, source, key):
+    what = 'a colour "#rrggbb" or [r, g, b] in [0, 1]'
+    if isinstance(v, str):
+        s = v.strip()
+        if len(s) == 7 and s[0] == "#":
+            try:
+                return tuple(int(s[i:i + 2], 16) / 255.0 for i in (1, 3, 5))
+            except ValueError:
+                pass
+        raise VecillusError(source, f"'{key}' must be {what}, got {v!r}")
+    c = _vec3(v, source, key, what)
+    if not all(0 <= x <= 1 for x in c):
+        raise VecillusError(source, f"'{key}' must be {what}, got {v!r}")
+    return c
+
+
+def _unknown(source, key, got, allowed):
+    raise VecillusError(source, f"unknown key '{key}.{got}' (allowed: {', '.join(allowed)})" if key
+                        else f"unknown key '{got}' (allowed: {', '.join(allowed)})")
+
+
+def _mapping(v, source, key):
+    if not isinstance(v, dict):
+        raise VecillusError(source, f"'{key}' must be a mapping")
+    return v
+
+
+def rotation(r):
+    """Rotation matrix for [rx, ry, rz] degrees: about X first, then Y, then Z (fixed axes)."""
+    rx, ry, rz = (math.radians(a) for a in r)
+    cx, sx, cy, sy, cz, sz = math.cos(rx), math.sin(rx), math.cos(ry), math.sin(ry), math.cos(rz), math.sin(rz)
+    Rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    return Rz @ Ry @ Rx
+
+
+def _part_matrix(p, source, key):
+    if "matrix" in p:
+        clash = [k for k in ("translate", "rotate", "scale") if k in p]
+        if clash:
+            raise VecillusError(source, f"'{key}' has both 'matrix' and '{clash[0]}': give one or the other")
+        m = p["matrix"]
+        ok = isinstance(m, (list, tuple)) and len(m) == 4 and all(
+            isinstance(r, (list, tuple)) and len(r) == 4 and all(_is_num(c) for c in r) for r in m)
+        if not ok:
+            raise VecillusError(source, f"'{key}.matrix' must be a 4x4 list of rows of numbers, got {m!r}")
+        M = np.array(m, dtype=np.float64)
+        if not np.allclose(M[3], [0, 0, 0, 1]):
+            raise VecillusError(source, f"'{key}.matrix' must be affine: its last row must be [0, 0, 0, 1]")
+        if abs(np.linalg.det(M[:3, :3])) < 1e-12 * max(1.0, np.abs(M[:3, :3]).max() ** 3):
+            raise VecillusError(source, f"'{key}.matrix' is singular (it flattens the part)")
+        return M
+    S = np.ones(3)
+    if "scale" in p:
+        s = p["scale"]
+        what = "a non-zero number or [sx, sy, sz] of non-zero numbers"
+        if _is_num(s):
+            S = np.full(3, float(s))
+        elif isinstance(s, (list, tuple)) and len(s) == 3 and all(_is_num(c) for c in s):
+            S = np.array(s, dtype=np.float64)
+        else:
+            raise VecillusError(source, f"'{key}.scale' must be {what}, got {s!r}")
+        if not S.all():
+            raise VecillusError(source, f"'{key}.scale' must be {what}, got {s!r}")
+    R = rotation(_vec3(p["rotate"], source, f"{key}.rotate", "[rx, ry, rz] in degrees")) if "rotate" in p else np.eye(3)
+    t = _vec3(p["translate"], source, f"{key}.translate", "[x, y, z]") if "translate" in p else (0.0, 0.0, 0.0)
+    M = np.eye(4)
+    M[:3, :3] = R * S[None, :]
+    M[:3, 3] = t
+    return M
+
+
+def _material(m, source, key):
+    if m is None:
+        return None
+    m = _mapping(m, source, key)
+    kind = m.get("type")
+    if kind not in _MATERIAL_KEYS:
+        raise VecillusError(source, f"'{key}.type' must be one of matte, metal, got {kind!r}")
+    for k in m:
+        if k not in _MATERIAL_KEYS[kind]:
+            _unknown(source, key, k, [f"{key}.{a}" for a in _MATERIAL_KEYS[kind]])
+    color = parse_color(m["color"], source, f"{key}.color") if "color" in m else None
+    axis = None
+    if "axis" in m and m["axis"] is not None:
+        axis = _vec3(m["axis"], source, f"{key}.axis", "a non-zero vector [x, y, z]", nonzero=True)
+    return {"type": kind, "color": color, "axis": axis}
+
+
+def _camera(c, source):
+    from vecillus.camera import VIEWS
+    c = _mapping(c, source, "camera")
+    out = {}
+    for k, v in c.items():
+        key = f"camera.{k}"
+        if k not in _CAMERA_KEYS:
+            _unknown(source, "camera", k, [f"camera.{a}" for a in _CAMERA_KEYS])
+        if v is None:
+            continue
+        if k == "view":
+            if v not in VIEWS:
+                raise VecillusError(source, f"'{key}' must be one of {', '.join(VIEWS)}, got {v!r}")
+        elif k == "azimuth":
+            v = _number(v, source, key, what="a number of degrees")
+        elif k == "elevation":
+            v = _number(v, source, key, -90, 90, "a number of degrees in [-90, 90]")
+        elif k == "perspective":
+            v = _number(v, source, key, 0, 179.999, "a field of view in degrees, between 0 and 180", open_lo=True)
+        elif k == "distance":
+            v = _number(v, source, key, 0, math.inf, "a positive number of bounding radii", open_lo=True)
+        elif k == "up" and v not in ("z", "y"):
+            raise VecillusError(source, f"'{key}' must be z or y, got {v!r}")
+        out[k] = v
+    if "distance" in out and "perspective" not in out:
+        raise VecillusError(source, "'camera.distance' needs 'camera.perspective'")
+    return out
+
+
+def load_scene_file(path):
+    """Parse and validate a scene file (no mesh is read)."""
+    path = Path(path)
+    text, data = read_yaml_mapping(path, "scene")
+    src, base = path, path.resolve().parent
+    for k in data:
+        if k not in _TOP_KEYS:
+            _unknown(src, "", k, _TOP_KEYS)
+    parts_in = data.get("parts")
+    if not isinstance(parts_in, list) or not parts_in:
+        raise VecillusError(src, "'parts' must be a non-empty list of parts, each with a 'mesh'")
+    parts, names, explicit = [], set(), set()
+    for i, p in enumerate(parts_in):  # explicit names first: they must be unique, defaults give way
+        if isinstance(p, dict) and "name" in p and isinstance(p["name"], (str, int)) and not isinstance(p["name"], bool):
+            if str(p["name"]) in explicit:
+                raise VecillusError(src, f"'parts[{i}].name': another part is already called '{p['name']}'")
+            explicit.add(str(p["name"]))
+    for i, p in enumerate(parts_in):
+        key = f"parts[{i}]"
+        p = _mapping(p, src, key)
+        for k in p:
+            if k not in _PART_KEYS:
+                _unknown(src, key, k, [f"{key}.{a}" for a in _PART_KEYS])
+        mesh = p.get("mesh")
+        if not isinstance(mesh, str) or not mesh.strip():
+            raise VecillusError(src, f"'{key}.mesh' must be the path of a mesh file")
+        mesh_path = Path(mesh).expanduser()
+        mesh_path = mesh_path if mesh_path.is_absolute() else (base / mesh_path)
+        name = p.get("name", mesh_path.stem)
+        if not isinstance(name, (str, int)) or isinstance(name, bool) or not str(name).strip():
+            raise VecillusError(src, f"'{key}.name' must be a non-empty string")
+        name = n = str(name)
+        k2 = 2
+        while "name" not in p and (n in names or n in explicit):  # default names: bolt, bolt-2, ...
+            n, k2 = f"{name}-{k2}", k2 + 1
+        names.add(n)
+        parts.append(Part(name=n, mesh=mesh_path, matrix=_part_matrix(p, src, key),
+                          material=_material(p.get("material"), src, f"{key}.material")))
+    camera = _camera(data["camera"], src) if data.get("camera") is not None else {}
+    style_set = {}
+    if data.get("light") is not None:
+        light = _mapping(data["light"], src, "light")
+        for k in light:
+            if k != "direction":
+                _unknown(src, "light", k, ["light.direction"])
+        if "direction" in light:
+            style_set["light.direction"] = list(_vec3(light["direction"], src, "light.direction",
+                                                      "a non-zero vector [x, y, z] in view space", nonzero=True))
+    size = None
+    if data.get("page") is not None:
+        page = _mapping(data["page"], src, "page")
+        for k in page:
+            if k not in ("size", "margin"):
+                _unknown(src, "page", k, ["page.size", "page.margin"])
+        if page.get("size") is not None:
+            from vecillus.camera import parse_size
+            size = str(page["size"])
+            try:
+                parse_size(size)
+            except VecillusError as e:
+                raise VecillusError(src, f"page.size: {e.problem}") from None
+        if page.get("margin") is not None:
+            style_set["page.margin"] = _number(page["margin"], src, "page.margin", 0, 0.45, "a number in [0, 0.45]")
+    style = None
+    st = data.get("style")
+    if isinstance(st, dict):
+        for k in st:
+            if k not in ("name", "set"):
+                _unknown(src, "style", k, ["style.name", "style.set"])
+        if st.get("name") is not None:
+            style = st["name"]
+        style_set.update(flatten_set(st.get("set"), src, "style.set"))
+    elif st is not None:
+        style = st
+    if style is not None:
+        if not isinstance(style, str) or not style.strip():
+            raise VecillusError(src, "'style' must be a style name or the path of a style file")
+        style = resolve_style(style, base)
+    return SceneFile(path=path, text=text, parts=tuple(parts), camera=camera, style=style,
+                     style_set=style_set, size=size)
+
+
+def input_files(scene):
+    """Every file the rendering of `scene` reads (for build caches): meshes and the style file."""
+    files = [p.mesh for p in scene.parts]
+    if scene.style is not None and Path(scene.style).is_absolute():
+        files.append(Path(scene.style))
+    return files
+
+
+# ------------------------------------------------------------------ rendering
+
+
+def _load_part(part, source, key):
+    import trimesh
+    p = part.mesh
+    if not p.exists():
+        raise VecillusError(source, f"'{key}.mesh': no such file {str(p)!r}")
+    if p.is_dir():
+        raise VecillusError(source, f"'{key}.mesh': {str(p)!r} is a directory, not a mesh file")
+    ext = p.suffix.lower().lstrip(".")
+    if ext not in set(trimesh.available_formats()):
+        raise VecillusError(source, f"'{key}.mesh': unknown mesh format '.{ext}' of {str(p)!r}")
+    try:
+        mesh = trimesh.load(str(p), force="mesh", process=False)
+    except Exception as e:  # trimesh raises many kinds for corrupt files
+        msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise VecillusError(source, f"'{key}.mesh': cannot read {str(p)!r}: {msg}") from None
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise VecillusError(source, f"'{key}.mesh': {str(p)!r} has no triangles")
+    return mesh
+
+
+def _materials(scene, style):
+    from vecillus.style import Material
+    out = []
+    for part in scene.parts:
+        m = part.material
+        if m is None:
+            out.append(None)
+        elif m["type"] == "metal":
+            axis = m["axis"]
+            if axis is not None:  # the axis turns with the part (its linear map acts on directions)
+                a = part.matrix[:3, :3] @ np.asarray(axis)
+                axis = tuple(float(c) for c in a / np.linalg.norm(a))
+            out.append(Material(model="metal", color=m["color"], axis=axis))
+        else:
+            # matte: the style's tone model with k_d = color (CONTRACT.md), never the metal one
+            model = "gooch" if style.shading.model == "metal" else None
+            out.append(Material(model=model, color=m["color"]))
+    return out
+
+
+def render_scene(path, style=None, view=None, size=None, perspective=None, azimuth=None,
+                 elevation=None, distance=None, up=None, overrides=None, face_ids=False):
+    """Render a scene file to an Illustration.
+
+    Every argument left None keeps the scene's value (or the library default). `view`
+    replaces the scene's view and angles; `azimuth`/`elevation` replace single angles.
+    `style` replaces the scene's style; the scene's `light`, `page.margin` and `style.set`
+    still apply, then `overrides` (like `--set`) on top.
+    """
+    import trimesh
+
+    import vecillus
+    from vecillus.style import load_style
+
+    scene = load_scene_file(path)
+    src = scene.path
+    if style is None:
+        base = load_style(scene.style or "gooch")
+    else:
+        base = load_style(style)
+    st = check_overrides(base, scene.style_set, src, "style.set")
+
+    cam = dict(scene.camera)
+    if view is not None:
+        cam.pop("azimuth", None)
+        cam.pop("elevation", None)
+        cam["view"] = view
+    for k, v in (("azimuth", azimuth), ("elevation", elevation), ("perspective", perspective),
+                 ("distance", distance), ("up", up)):
+        if v is not None:
+            cam[k] = v
+
+    meshes = trimesh.Scene()
+    for i, part in enumerate(scene.parts):
+        meshes.add_geometry(_load_part(part, src, f"parts[{i}]"), geom_name=f"{i}:{part.name}")
+    return vecillus.render(meshes, style=st, view=cam.get("view", "iso"), size=size or scene.size or "800x600",
+                           perspective=cam.get("perspective"), azimuth=cam.get("azimuth"),
+                           elevation=cam.get("elevation"), distance=cam.get("distance"),
+                           up=cam.get("up", "z"), overrides=overrides, face_ids=face_ids,
+                           materials=_materials(scene, st), transforms=[p.matrix for p in scene.parts])
+
+
+def cli_overrides(args):
+    """The `vecillus render` options the user set (those differing from the parser defaults)."""
+    from vecillus.cli import _parser
+    defaults = vars(_parser().parse_args(["render"]))
+    keys = ("style", "view", "size", "perspective", "azimuth", "elevation", "distance", "up")
+    out = {k: getattr(args, k) for k in keys if getattr(args, k) != defaults.get(k)}
+    out["overrides"] = args.set or None
+    out["face_ids"] = args.face_ids
+    return out
+
+
+__all__ = ["is_scene", "load_scene_file", "render_scene", "input_files", "resolve_style",
+           "SceneFile", "Part"]

@@ -1,0 +1,147 @@
+"""Sphinx extension: `.. vecillus:: part.stl` renders a figure while the docs are built.
+
+    extensions = ["vecillus.sphinx"]
+
+    .. vecillus:: parts/bushing.stl      (or a scene .yaml; relative to the document)
+       :style: gooch                     (a bundled name or a .yaml path, relative to the document)
+       :view: iso
+       :size: 120mmx90mm
+       :caption: The flanged bushing.
+       :alt: Isometric drawing of the bushing
+
+Also `:azimuth:`, `:elevation:` and `:perspective:` (degrees). HTML builders get an SVG,
+LaTeX builders a PDF, others a PNG. The rendered file is stored under a name that is the
+figure's `vecillus.build.figure_key` (the same hash as batch builds: mesh bytes, scene and
+style texts, settings, version) in `vecillus_cache_dir` (default: `<doctreedir>/vecillus`,
+outside the source tree; for a plain `sphinx-build` that is inside the output folder), and
+handed to Sphinx as an ordinary image, so Sphinx copies it to `_images/` (HTML) or beside
+the .tex (LaTeX). A figure whose key is already there is not rendered again. The mesh, scene
+and style files are noted as dependencies, so editing one re-reads the documents using it.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from docutils import nodes
+from docutils.parsers.rst import Directive, directives
+
+from vecillus.errors import VecillusError
+
+renders = 0  # figures rendered by this process (the tests count cache hits with it)
+
+
+def _format_for(builder):
+    types = getattr(builder, "supported_image_types", ())
+    if "image/svg+xml" in types:
+        return "svg"
+    if "application/pdf" in types:
+        return "pdf"
+    return "png"
+
+
+def _float(text):
+    return float(directives.unchanged_required(text))
+
+
+class VecillusDirective(Directive):
+    required_arguments = 1
+    optional_arguments = 0
+    final_argument_whitespace = True
+    has_content = False
+    option_spec = {
+        "style": directives.unchanged_required,
+        "view": directives.unchanged_required,
+        "size": directives.unchanged_required,
+        "azimuth": _float,
+        "elevation": _float,
+        "perspective": _float,
+        "caption": directives.unchanged,
+        "alt": directives.unchanged,
+    }
+
+    def run(self):
+        from vecillus.build import figure_key, render_figure
+        from vecillus.scenefile import input_files, is_scene, load_scene_file, resolve_style
+
+        env = self.state.document.settings.env
+        _, source = env.relfn2path(self.arguments[0], env.docname)
+        doc_dir = Path(env.doc2path(env.docname)).parent
+        fmt = env.vecillus_format
+        env.vecillus_read_format = fmt
+        env.vecillus_docs.add(env.docname)
+        spec = {"name": self.arguments[0], "mesh": None, "scene": None, "format": fmt,
+                "set": {}, "size": self.options.get("size")}
+        spec["scene" if is_scene(source) else "mesh"] = source
+        for k in ("view", "azimuth", "elevation", "perspective"):
+            spec[k] = self.options.get(k)
+        spec["style"] = resolve_style(self.options["style"], doc_dir) if "style" in self.options else None
+        try:
+            deps = [Path(source)]
+            if spec["scene"]:
+                deps += input_files(load_scene_file(source))
+            if spec["style"] and Path(spec["style"]).is_absolute():
+                deps.append(Path(spec["style"]))
+            for d in deps:
+                env.note_dependency(str(d))
+            key = figure_key(spec)
+            cache = Path(env.vecillus_cache_dir)
+            target = cache / f"{key}.{fmt}"
+            if not target.exists():
+                global renders
+                cache.mkdir(parents=True, exist_ok=True)
+                ill = render_figure(spec)
+                ill.save(target)  # atomic: parallel readers never see a partial file
+                renders += 1
+        except VecillusError as e:
+            return [self.state.document.reporter.error(f"vecillus: {e}", line=self.lineno)]
+
+        image = nodes.image(uri=os.path.relpath(target, doc_dir).replace(os.sep, "/"),
+                            alt=self.options.get("alt", self.options.get("caption") or Path(source).stem))
+        self.add_name(image)
+        caption = self.options.get("caption")
+        if not caption:
+            return [image]
+        figure = nodes.figure("", image)
+        text_nodes, messages = self.state.inline_text(caption, self.lineno)
+        figure += nodes.caption(caption, "", *text_nodes)
+        return [figure, *messages]
+
+
+def _builder_inited(app):
+    env = app.env
+    env.vecillus_format = _format_for(app.builder)
+    cache = Path(app.config.vecillus_cache_dir or Path(app.doctreedir) / "vecillus")
+    env.vecillus_cache_dir = str(cache if cache.is_absolute() else Path(app.confdir) / cache)
+    if not hasattr(env, "vecillus_docs"):
+        env.vecillus_docs = set()
+
+
+def _outdated(app, env, added, changed, removed):
+    # A doctree read for another builder (`make html latexpdf` shares the doctrees) names
+    # images in that builder's format: read the documents with figures again.
+    if getattr(env, "vecillus_read_format", env.vecillus_format) != env.vecillus_format:
+        return sorted(env.vecillus_docs - set(removed))
+    return []
+
+
+def _purge(app, env, docname):
+    env.vecillus_docs.discard(docname)
+
+
+def _merge(app, env, docnames, other):
+    env.vecillus_docs |= set(getattr(other, "vecillus_docs", ())) & set(docnames)
+    if getattr(other, "vecillus_read_format", None):
+        env.vecillus_read_format = other.vecillus_read_format
+
+
+def setup(app):
+    import vecillus
+    app.add_config_value("vecillus_cache_dir", None, "env")
+    app.add_directive("vecillus", VecillusDirective)
+    app.connect("builder-inited", _builder_inited)
+    app.connect("env-get-outdated", _outdated)
+    app.connect("env-purge-doc", _purge)
+    app.connect("env-merge-info", _merge)
+    return {"version": vecillus.__version__, "parallel_read_safe": True, "parallel_write_safe": True}
