@@ -11,11 +11,7 @@ from __future__ import annotations
 
 import io
 import json
-import os
-import re
 import shutil
-import subprocess
-import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -27,38 +23,15 @@ import yaml
 import vecillus
 import vecillus.build as vbuild
 from vecillus.errors import VecillusError
+from tests.helpers import build_status, cli, describe, readme_block
 
 ROOT = Path(__file__).resolve().parents[1]
 ASSEMBLY = ROOT / "samples" / "assembly"
 
 
-def readme_block(first_line):
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
-    for m in re.finditer(r"```[a-z]*\n(.*?)```", text, re.S):
-        if m.group(1).splitlines()[0].strip() == first_line:
-            return m.group(1)
-    raise AssertionError(f"README.md has no fenced block starting with {first_line!r}")
 
 
-def cli(args, cwd, timeout=180):
-    env = dict(os.environ)
-    env.pop("PYTHONWARNINGS", None)
-    return subprocess.run([sys.executable, "-m", "vecillus", *map(str, args)], cwd=cwd,
-                          stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=timeout, env=env)
 
-
-def describe(r):
-    return f"\nexit {r.returncode}\n--- stdout ---\n{r.stdout}--- stderr ---\n{r.stderr}"
-
-
-def status(r):
-    """{name: 'built'|'skipped'|'FAILED'} from the plain report lines, and the summary."""
-    out = {}
-    for line in r.stdout.splitlines():
-        m = re.fullmatch(r"(built|skipped|FAILED) (\S+?)(:| \(up to date\)|)( .*)?", line)
-        if m:
-            out[m.group(2)] = m.group(1)
-    return out, r.stdout.strip().splitlines()[-1] if r.stdout.strip() else ""
 
 
 MANIFEST = {
@@ -114,7 +87,7 @@ def copy_of(built, tmp_path):
 def test_first_build_writes_every_output(built):
     d, r = built
     assert r.returncode == 0, describe(r)
-    st, summary = status(r)
+    st, summary = build_status(r)
     assert st == {"ball": "built", "box": "built", "pair": "built"}, describe(r)
     assert summary == "3 built, 0 skipped, 0 failed"
     assert outputs(d) == ["ball.pdf", "ball.png", "ball.svg", "box.svg", "pair.png", "pair.svg"]
@@ -140,7 +113,7 @@ def test_unchanged_figures_are_skipped(built, tmp_path):
     before = mtimes(d)
     r = cli(["build", "figures.yaml"], d)
     assert r.returncode == 0, describe(r)
-    st, summary = status(r)
+    st, summary = build_status(r)
     assert st == {"ball": "skipped", "box": "skipped", "pair": "skipped"}
     assert "skipped ball (up to date)" in r.stdout.splitlines()
     assert summary == "0 built, 3 skipped, 0 failed"
@@ -148,7 +121,7 @@ def test_unchanged_figures_are_skipped(built, tmp_path):
 
     # --force rebuilds everything
     r = cli(["build", "figures.yaml", "--force", "-j", "1"], d)
-    assert status(r)[1] == "3 built, 0 skipped, 0 failed", describe(r)
+    assert build_status(r)[1] == "3 built, 0 skipped, 0 failed", describe(r)
 
 
 def test_exactly_the_changed_figures_are_rebuilt(built, tmp_path):
@@ -157,12 +130,12 @@ def test_exactly_the_changed_figures_are_rebuilt(built, tmp_path):
     ball = trimesh.creation.icosphere(subdivisions=2)
     (d / "models" / "ball.ply").write_bytes(trimesh.exchange.ply.export_ply(ball, encoding="binary"))
     r = cli(["build", "figures.yaml"], d)
-    assert status(r)[0] == {"ball": "built", "box": "skipped", "pair": "built"}, describe(r)
+    assert build_status(r)[0] == {"ball": "built", "box": "skipped", "pair": "built"}, describe(r)
 
     # the style file ('box' names it, and the scene does)
     (d / "flat.yaml").write_text("shading: {model: constant, color: [0.5, 0.6, 0.7]}\nhighlight: {enabled: false}\n")
     r = cli(["build", "figures.yaml"], d)
-    assert status(r)[0] == {"ball": "skipped", "box": "built", "pair": "built"}, describe(r)
+    assert build_status(r)[0] == {"ball": "skipped", "box": "built", "pair": "built"}, describe(r)
 
     # the scene text
     (d / "pair.yaml").write_text((d / "pair.yaml").read_text() + "camera: {view: top}\n")
@@ -171,12 +144,12 @@ def test_exactly_the_changed_figures_are_rebuilt(built, tmp_path):
     m["figures"][0]["view"] = "left"
     (d / "figures.yaml").write_text(yaml.safe_dump(m, sort_keys=False))
     r = cli(["build", "figures.yaml"], d)
-    assert status(r)[0] == {"ball": "built", "box": "skipped", "pair": "built"}, describe(r)
+    assert build_status(r)[0] == {"ball": "built", "box": "skipped", "pair": "built"}, describe(r)
 
     # a deleted output
     (d / "out" / "box.svg").unlink()
     r = cli(["build", "figures.yaml"], d)
-    assert status(r)[0] == {"ball": "skipped", "box": "built", "pair": "skipped"}, describe(r)
+    assert build_status(r)[0] == {"ball": "skipped", "box": "built", "pair": "skipped"}, describe(r)
     assert (d / "out" / "box.svg").exists()
 
 
@@ -189,7 +162,7 @@ def test_a_bad_figure_fails_alone(built, tmp_path):
     (d / "figures.yaml").write_text(yaml.safe_dump(m, sort_keys=False))
     r = cli(["build", "figures.yaml", "-j", "2"], d)
     assert r.returncode == 1, describe(r)
-    st, summary = status(r)
+    st, summary = build_status(r)
     assert st == {"ball": "FAILED", "box": "FAILED", "pair": "skipped", "new": "built"}, describe(r)
     assert summary == "1 built, 1 skipped, 2 failed"
     failed = {line.split(":")[0]: line for line in r.stdout.splitlines() if line.startswith("FAILED")}
@@ -203,7 +176,7 @@ def test_a_bad_figure_fails_alone(built, tmp_path):
     (d / "figures.yaml").write_text(yaml.safe_dump(m, sort_keys=False))
     r = cli(["build", "figures.yaml"], d)
     assert r.returncode == 0, describe(r)
-    assert status(r)[0] == {"ball": "built", "box": "built", "pair": "skipped", "new": "skipped"}
+    assert build_status(r)[0] == {"ball": "built", "box": "built", "pair": "skipped", "new": "skipped"}
 
 
 BAD_MANIFESTS = [
@@ -338,7 +311,7 @@ def test_corrupt_cache_means_rebuild(built, tmp_path):
     d = copy_of(built, tmp_path)
     (d / ".vecillus-cache.json").write_text("{not json")
     r = cli(["build", "figures.yaml", "-j", "1"], d)
-    assert r.returncode == 0 and status(r)[1] == "3 built, 0 skipped, 0 failed", describe(r)
+    assert r.returncode == 0 and build_status(r)[1] == "3 built, 0 skipped, 0 failed", describe(r)
     assert json.loads((d / ".vecillus-cache.json").read_text())["format"] == vbuild.CACHE_FORMAT
 
 
@@ -349,12 +322,12 @@ def test_readme_manifest_example_builds(tmp_path):
     (tmp_path / "figures.yaml").write_text(readme_block("# figures.yaml"))
     r = cli(["build", "figures.yaml", "-j", "2"], tmp_path)
     assert r.returncode == 0, describe(r)
-    assert status(r)[1] == "2 built, 0 skipped, 0 failed"
+    assert build_status(r)[1] == "2 built, 0 skipped, 0 failed"
     out = tmp_path / "figures"
     assert sorted(p.name for p in out.iterdir()) == ["assembly-iso.pdf", "assembly-iso.png", "assembly-iso.svg",
                                                      "shaft-front.png", "shaft-front.svg"]
     r = cli(["build", "figures.yaml"], tmp_path)
-    assert status(r)[1] == "0 built, 2 skipped, 0 failed", describe(r)
+    assert build_status(r)[1] == "0 built, 2 skipped, 0 failed", describe(r)
 
 
 def test_sample_assembly_manifest_loads():

@@ -9,12 +9,9 @@ same as for local builds.
 from __future__ import annotations
 
 import operator
-import os
 import re
 import shutil
 import socket
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -24,38 +21,15 @@ import yaml
 distributed = pytest.importorskip("distributed")
 
 import vecillus.build as vbuild  # noqa: E402
+from tests.helpers import build_status, cli, describe, readme_block
 
 ROOT = Path(__file__).resolve().parents[1]
 ASSEMBLY = ROOT / "samples" / "assembly"
 
 
-def readme_block(first_line):
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
-    for m in re.finditer(r"```[a-z]*\n(.*?)```", text, re.S):
-        if m.group(1).splitlines()[0].strip() == first_line:
-            return m.group(1)
-    raise AssertionError(f"README.md has no fenced block starting with {first_line!r}")
 
 
-def cli(args, cwd, env_extra=None, timeout=240):
-    env = dict(os.environ)
-    env.pop("PYTHONWARNINGS", None)
-    env.update(env_extra or {})
-    return subprocess.run([sys.executable, "-m", "vecillus", *map(str, args)], cwd=cwd,
-                          stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=timeout, env=env)
 
-
-def describe(r):
-    return f"\nexit {r.returncode}\n--- stdout ---\n{r.stdout}--- stderr ---\n{r.stderr}"
-
-
-def status(r):
-    out = {}
-    for line in r.stdout.splitlines():
-        m = re.fullmatch(r"(built|skipped|FAILED) (\S+?)(:| \(up to date\)|)( .*)?", line)
-        if m:
-            out[m.group(2)] = m.group(1)
-    return out, r.stdout.strip().splitlines()[-1] if r.stdout.strip() else ""
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +68,7 @@ def test_readme_build_runs_on_the_cluster(cluster, tmp_path):
     before_workers, before_here = worker_counts(client), vbuild.figures_built_here
     r = cli(args, tmp_path)
     assert r.returncode == 0, describe(r)
-    assert status(r) == ({"assembly-iso": "built", "shaft-front": "built"}, "2 built, 0 skipped, 0 failed"), describe(r)
+    assert build_status(r) == ({"assembly-iso": "built", "shaft-front": "built"}, "2 built, 0 skipped, 0 failed"), describe(r)
     assert worker_counts(client) - before_workers == 2  # rendered by the cluster's workers
     assert vbuild.figures_built_here == before_here
     out = tmp_path / "figures"
@@ -104,10 +78,10 @@ def test_readme_build_runs_on_the_cluster(cluster, tmp_path):
 
     # the same cache as local builds: nothing to do, nothing sent
     r = cli(args, tmp_path)
-    assert status(r)[1] == "0 built, 2 skipped, 0 failed", describe(r)
+    assert build_status(r)[1] == "0 built, 2 skipped, 0 failed", describe(r)
     assert worker_counts(client) - before_workers == 2
     r = cli(["build", "figures.yaml", "-j", "1"], tmp_path)
-    assert status(r)[1] == "0 built, 2 skipped, 0 failed", describe(r)
+    assert build_status(r)[1] == "0 built, 2 skipped, 0 failed", describe(r)
 
 
 def test_a_bad_figure_fails_alone_on_the_cluster(cluster, tmp_path):
@@ -121,7 +95,7 @@ def test_a_bad_figure_fails_alone_on_the_cluster(cluster, tmp_path):
     ]}))
     r = cli(["build", "figures.yaml", "--scheduler", c.scheduler_address], tmp_path)
     assert r.returncode == 1, describe(r)
-    assert status(r) == ({"good": "built", "bad": "FAILED", "gone": "FAILED"}, "1 built, 0 skipped, 2 failed"), describe(r)
+    assert build_status(r) == ({"good": "built", "bad": "FAILED", "gone": "FAILED"}, "1 built, 0 skipped, 2 failed"), describe(r)
     assert "lines.crease_angle" in r.stdout and "gone.stl" in r.stdout
     assert (tmp_path / "good.png").exists() and not (tmp_path / "bad.svg").exists()
     assert "Traceback" not in r.stdout + r.stderr

@@ -9,7 +9,6 @@ which must name the scene file and the key. The README's scene example is render
 from __future__ import annotations
 
 import json
-import re
 import shutil
 import subprocess
 import sys
@@ -24,19 +23,13 @@ import yaml
 import vecillus
 from vecillus.errors import VecillusError
 from vecillus.scenefile import is_scene, load_scene_file, render_scene, rotation
+from tests.helpers import readme_block
 
 ROOT = Path(__file__).resolve().parents[1]
 ASSEMBLY = ROOT / "samples" / "assembly"
 FLAT = {"shading.model": "constant", "highlight.enabled": False}
 
 
-def readme_block(first_line):
-    """The fenced block of README.md whose first line is `first_line`."""
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
-    for m in re.finditer(r"```[a-z]*\n(.*?)```", text, re.S):
-        if m.group(1).splitlines()[0].strip() == first_line:
-            return m.group(1)
-    raise AssertionError(f"README.md has no fenced block starting with {first_line!r}")
 
 
 def cli(args, cwd):

@@ -21,17 +21,12 @@ pytest.importorskip("sphinx")
 from sphinx.cmd.build import build_main  # noqa: E402
 
 import vecillus.sphinx as vsphinx  # noqa: E402
+from tests.helpers import readme_block
 
 ROOT = Path(__file__).resolve().parents[1]
 ASSEMBLY = ROOT / "samples" / "assembly"
 
 
-def readme_block(first_line):
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
-    for m in re.finditer(r"```[a-z]*\n(.*?)```", text, re.S):
-        if m.group(1).splitlines()[0].strip() == first_line:
-            return m.group(1)
-    raise AssertionError(f"README.md has no fenced block starting with {first_line!r}")
 
 
 INDEX = """\

@@ -16,6 +16,7 @@ from pathlib import Path
 import yaml
 
 from vecillus.errors import VecillusError
+from vecillus.yamlfile import read_yaml_mapping
 
 
 def _num(lo, hi, doc=""):
@@ -166,23 +167,7 @@ def available_styles():
 
 
 def _read_yaml(path):
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as e:
-        raise VecillusError(path, f"cannot read style: {e.strerror or e}") from None
-    except UnicodeDecodeError:
-        raise VecillusError(path, "style is not UTF-8 text") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise VecillusError(path, f"invalid YAML{where}: {getattr(e, 'problem', None) or e}") from None
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        raise VecillusError(path, "a style must be a YAML mapping of sections")
-    return data
+    return read_yaml_mapping(path, "style", empty_ok=True)[1]
 
 
 def _allowed(spec):

@@ -1,0 +1,41 @@
+"""Small helpers shared by the tests."""
+
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def readme_block(first_line):
+    """The fenced block of README.md whose first line is `first_line` (the tests run them)."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    for m in re.finditer(r"```[a-z]*\n(.*?)```", text, re.S):
+        if m.group(1).splitlines()[0].strip() == first_line:
+            return m.group(1)
+    raise AssertionError(f"README.md has no fenced block starting with {first_line!r}")
+
+
+def cli(args, cwd, env_extra=None, timeout=240):
+    """Run `python -m vecillus ARGS` in `cwd` with no standard input."""
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ)
+    env.pop("PYTHONWARNINGS", None)
+    env.update(env_extra or {})
+    return subprocess.run([sys.executable, "-m", "vecillus", *map(str, args)], cwd=cwd,
+                          stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=timeout, env=env)
+
+
+def describe(r):
+    return f"\nexit {r.returncode}\n--- stdout ---\n{r.stdout}--- stderr ---\n{r.stderr}"
+
+
+def build_status(r):
+    """{name: 'built'|'skipped'|'FAILED'} from `vecillus build`'s plain lines, and its summary."""
+    out = {}
+    for line in r.stdout.splitlines():
+        m = re.fullmatch(r"(built|skipped|FAILED) (\S+?)(:| \(up to date\)|)( .*)?", line)
+        if m:
+            out[m.group(2)] = m.group(1)
+    return out, r.stdout.strip().splitlines()[-1] if r.stdout.strip() else ""
