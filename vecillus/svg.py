@@ -93,7 +93,7 @@ def merged_fills(fragments, keys):
 
 def _gradient(gid, a, b, stops, prec):
     """A userSpaceOnUse linearGradient; stops are (offset, "#rrggbb", opacity or None)."""
-    f = f"%.{prec + 2}f"
+    f = f"%.{prec + 1}f"
     head = (f'<linearGradient gradientUnits="userSpaceOnUse" id="{gid}" x1="{f % a[0]}" x2="{f % b[0]}" '
             f'y1="{f % a[1]}" y2="{f % b[1]}">')
     body = "".join(f'<stop offset="{o:.5g}" stop-color="{c}" />' if op is None else
@@ -127,7 +127,7 @@ def _fill_paths(ill, seam, prec, defs):
     face_of_key = dict(zip(keys[alone].tolist(), np.nonzero(alone)[0].tolist()))
     ukeys, geoms = merged_fills(fr, keys)
     out = []
-    stroke = f' stroke-linejoin="round" stroke-width="{seam:g}"' if seam > 0 else ""
+    stroke = ""  # the seam stroke's width and join are set once, on the fills layer
     # all highlighted faces' gradients at once, per ramp
     pieces = {}
     hi_n = [n for n, key in enumerate(ukeys.tolist()) if key in face_of_key and soft[face_of_key[key]]]
@@ -158,23 +158,23 @@ def _fill_paths(ill, seam, prec, defs):
         if n in pieces:
             for k, (_, a, b, _) in enumerate(pieces[n]):
                 dk, stop_list = piece_hex[(n, k)]
-                gid = f"grad-{n}" + (f"-{k}" if k else "")
+                gid = f"g{n}" + (f"-{k}" if k else "")
                 defs.append(_gradient(gid, a, b, stop_list, prec))
                 ref = f"url(#{gid})"
                 s = f' stroke="{ref}"{stroke}' if seam > 0 else ""
                 pid = f"fill-{n}" + (f"-{k}" if k else "")
-                out.append(f'<path class="fill" d="{dk}" fill="{ref}" fill-rule="evenodd" id="{pid}"{s} />')
+                out.append(f'<path class="fill" d="{dk}" fill="{ref}" id="{pid}"{s} />')
             continue
         if i is None:
             ref = f"#{key:06x}"
         elif grad[i]:
-            ref = f"url(#grad-{n})"
+            ref = f"url(#g{n})"
             stops = gradient_stops(paint.ramps[paint.ramp[f[i]]], smin[i], smax[i])
-            defs.append(_gradient(f"grad-{n}", A[i], B[i], [(o, hex_color(c), None) for o, c in stops], prec))
+            defs.append(_gradient(f"g{n}", A[i], B[i], [(o, hex_color(c), None) for o, c in stops], prec))
         else:
             ref = hex_color(flat_color[i])
         s = f' stroke="{ref}"{stroke}' if seam > 0 else ""
-        out.append(f'<path class="fill" d="{d}" fill="{ref}" fill-rule="evenodd" id="fill-{n}"{s} />')
+        out.append(f'<path class="fill" d="{d}" fill="{ref}" id="fill-{n}"{s} />')
     return out
 
 
@@ -350,7 +350,7 @@ def to_svg(ill, device_scale=1.0):
         else:  # fast mode: whole faces, far to near
             order = np.lexsort((fr.face, -fr.depth))
             keys, geoms = fr.face[order] + 1, fr.geometry[order]
-        fills = [f'<path class="fill" d="{d}" fill="#{int(k):06x}" fill-rule="evenodd" id="fill-{n}" />'
+        fills = [f'<path class="fill" d="{d}" fill="#{int(k):06x}" id="fill-{n}" />'
                  for n, (k, d) in enumerate(zip(keys.tolist(), path_strings(geoms, prec)))]
         highlights = []
     else:
@@ -359,7 +359,12 @@ def to_svg(ill, device_scale=1.0):
                              id="background", class_="background"))
         fills = _fill_paths(ill, round(style.page.seam_width / device_scale, 6), prec, defs)
         highlights = _highlight_shape_paths(ill, prec)
-    layer(dwg.g(id="fills", class_="fills"), "fills", fills)
+    # fill paths never overlap, so evenodd is exact for shells, holes and undissolved groups
+    fill_attrs = {"fill_rule": "evenodd"}
+    seam = round(style.page.seam_width / device_scale, 6)
+    if not ill.face_ids and seam > 0:
+        fill_attrs.update(stroke_width=f"{seam:g}", stroke_linejoin="round")
+    layer(dwg.g(id="fills", class_="fills", **fill_attrs), "fills", fills)
     layer(dwg.g(id="highlights", class_="highlights"), "highlights", highlights)
     if not ill.face_ids and style.lines.enabled:
         color = hex_color(style.lines.color)
