@@ -160,3 +160,25 @@ def test_two_light_form_equals_exact_model_and_where_clamping_differs():
     diff = pos - exact
     assert diff[ln < 0][:, :2].max() > 0.1 and np.abs(diff[ln < 0][:, 2]).max() < 1e-12
     assert diff[ln > 0][:, 2].max() > 0.01 and np.abs(diff[ln > 0][:, :2]).max() < 1e-12
+
+
+def test_vertex_streak_axes_follow_a_bent_tube():
+    """On a torus (a tube bent round), the least-curvature direction at every vertex is the
+    ring's tangent, and neighbouring vertices' axes agree in sign (no torn stripes)."""
+    from vecillus.paint import vertex_streak_axes
+    from vecillus.scene import load_scene
+    t = trimesh.creation.torus(1.0, 0.3, major_sections=96, minor_sections=32)
+    sc = load_scene(t)
+    tri = sc.vertices[sc.faces]
+    wn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = np.linalg.norm(wn, axis=1)
+    n = wn / area[:, None]
+    ax = vertex_streak_axes(sc, n, area, metal_axis(n, area))  # (F, 3, 3) per corner
+    p = sc.vertices[sc.faces]  # corner positions
+    tangent = np.stack([-p[..., 1], p[..., 0], np.zeros(p.shape[:2])], axis=-1)
+    tangent /= np.linalg.norm(tangent, axis=-1, keepdims=True)
+    err = np.degrees(np.arccos(np.clip(np.abs(np.einsum("ijk,ijk->ij", ax, tangent)), 0, 1)))
+    assert np.percentile(err, 99) < 3.0
+    # signs agree along every edge
+    a, b = ax, np.roll(ax, -1, axis=1)
+    assert (np.einsum("ijk,ijk->ij", a, b) > 0).all()

@@ -171,6 +171,103 @@ def metal_axis(normals, areas, given=None, bins=36):
     return best * np.sign(best[i])
 
 
+def axis_fit(normals, areas, axis):
+    """Fraction of the area whose normals are within 10 deg of perpendicular to `axis`, or
+    parallel to it (end caps, flanges): how well one streak axis describes the part."""
+    c = np.abs(normals @ axis)
+    ok = (c < np.sin(np.radians(10))) | (c > np.cos(np.radians(10)))
+    return float(areas[ok].sum() / max(float(areas.sum()), 1e-300))
+
+
+def vertex_streak_axes(scene, face_normals, areas, fallback):
+    """Per corner, the direction of least curvature at its vertex (parts that bend).
+
+    The shape operator is fitted per vertex in its tangent plane: along each edge (a, b) of
+    the 1-ring the normal curvature is k = (n_b - n_a).e / |e|^2, and k(theta) = L c^2 +
+    2 M c s + N s^2 is solved for (L, M, N) by least squares (normal equations accumulated
+    for all vertices at once); the eigenvector with the smaller |curvature| is the streak
+    axis. Flat vertices take `fallback`; signs follow `fallback` and then agree along edges."""
+    F = scene.faces
+    nf = len(F)
+    vid = scene.vertex_id[F].reshape(-1)
+    key = scene.part[np.repeat(np.arange(nf), 3)].astype(np.int64) * (int(vid.max()) + 1) + vid
+    _, inv = np.unique(key, return_inverse=True)
+    inv = inv.reshape(nf, 3)
+    K = inv.max() + 1
+    pos = np.zeros((K, 3))
+    pos[inv.reshape(-1)] = scene.vertices[F].reshape(-1, 3)
+    tri = pos[inv]
+    e1 = unit(np.roll(tri, -1, axis=1) - tri)
+    e2 = unit(np.roll(tri, 1, axis=1) - tri)
+    ang = np.arccos(np.clip(np.einsum("ijk,ijk->ij", e1, e2), -1, 1)).reshape(-1)
+    nc = np.repeat(face_normals, 3, axis=0)
+    N = unit(np.stack([np.bincount(inv.reshape(-1), weights=ang * nc[:, x], minlength=K) for x in range(3)], 1))
+    # a tangent frame per vertex
+    u = unit(np.cross(N, np.where(np.abs(N[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])))
+    w = np.cross(N, u)
+    a = inv.reshape(-1)
+    b = inv[:, [1, 2, 0]].reshape(-1)
+    a, b = np.concatenate([a, b]), np.concatenate([b, a])  # both directions of every edge
+    e = pos[b] - pos[a]
+    e2n = np.maximum(np.einsum("ij,ij->i", e, e), 1e-300)
+    k = np.einsum("ij,ij->i", N[b] - N[a], e) / e2n
+    c, s_ = np.einsum("ij,ij->i", e, u[a]), np.einsum("ij,ij->i", e, w[a])
+    r = np.maximum(np.hypot(c, s_), 1e-300)
+    c, s_ = c / r, s_ / r
+    rows = np.stack([c * c, 2 * c * s_, s_ * s_], axis=1)
+    AtA = np.zeros((K, 3, 3))
+    Atk = np.zeros((K, 3))
+    for i in range(3):
+        Atk[:, i] = np.bincount(a, weights=rows[:, i] * k, minlength=K)
+        for j in range(3):
+            AtA[:, i, j] = np.bincount(a, weights=rows[:, i] * rows[:, j], minlength=K)
+    LMN = np.linalg.solve(AtA + 1e-12 * np.eye(3), Atk[..., None])[..., 0]
+    S = np.stack([np.stack([LMN[:, 0], LMN[:, 1]], 1), np.stack([LMN[:, 1], LMN[:, 2]], 1)], 1)
+    vals, vecs = np.linalg.eigh(S)
+    pick = np.argmin(np.abs(vals), axis=1)
+    d = vecs[np.arange(K), :, pick]  # (K, 2) in the (u, w) frame
+    axis = unit(d[:, :1] * u + d[:, 1:] * w)
+    flat = np.abs(vals).max(axis=1) < 1e-9 * max(1.0, float(np.abs(vals).max()))
+    flat |= np.abs(vals[:, 0] - vals[:, 1]) < 1e-3 * np.abs(vals).max(axis=1)  # umbilic: no direction
+    axis[flat] = unit(fallback - (N[flat] @ fallback)[:, None] * N[flat])  # fallback, in the tangent plane
+    axis *= _consistent_signs(inv, axis, fallback)[:, None]
+    return axis[inv]
+
+
+def _consistent_signs(corner_vertex, axis, fallback):
+    """Signs that make neighbouring vertices' axes agree (an axis has no sign of its own, and
+    a sign flip would tear the stripes): a breadth-first tree over the mesh's edges from each
+    component's root (oriented along `fallback`), each vertex taking its parent's sign times
+    the sign of their dot product, resolved for all vertices at once by pointer doubling."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import breadth_first_order, connected_components
+    K = len(axis)
+    a = corner_vertex.reshape(-1)
+    b = corner_vertex[:, [1, 2, 0]].reshape(-1)
+    g = coo_matrix((np.ones(len(a)), (a, b)), shape=(K, K)).tocsr()
+    n_comp, label = connected_components(g, directed=False)
+    sign = np.ones(K)
+    for c in range(n_comp):  # a loop over connected pieces, each resolved as whole arrays
+        root = int(np.argmax(label == c))
+        order, pred = breadth_first_order(g, root, directed=False, return_predecessors=True)
+        sign[root] = 1.0 if axis[root] @ fallback >= 0 else -1.0
+        kids = order[1:]
+        # s[v]: the product of the relative signs from v up to up[v]; pointer doubling takes
+        # every up[v] to the root in log2(depth) passes
+        s = np.ones(K)
+        s[kids] = np.where(np.einsum("ij,ij->i", axis[kids], axis[pred[kids]]) < 0, -1.0, 1.0)
+        up = np.arange(K)
+        up[kids] = pred[kids]
+        while True:
+            nxt = up[up]
+            s = s * s[up]
+            if np.array_equal(nxt, up):
+                break
+            up = nxt
+        sign[order] = sign[root] * s[order]
+    return sign
+
+
 @dataclass(frozen=True)
 class Paint:
     scalar: np.ndarray  # (F, 3) the ramp's scalar at each corner (equal when flat)
@@ -214,18 +311,21 @@ def paint_faces(scene, proj, style, materials=None):
                 R = proj.view_rotation
             given = materials[p].axis if materials and p < len(materials) and materials[p] else None
             given = given if given is not None else st.metal.axis
-            if given is not None:
-                axis = unit(R @ np.asarray(given, dtype=np.float64))
+            tri = scene.vertices[scene.faces[m]]
+            wn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+            area = np.linalg.norm(wn, axis=1)
+            world_axis = unit(np.asarray(given, dtype=np.float64)) if given is not None else metal_axis(unit(wn), area)
+            axis = unit(R @ world_axis)
+            b = _across(axis, light)
+            mode = st.metal.axis_mode
+            if given is None and (mode == "vertex" or (mode == "auto" and axis_fit(unit(wn), area, world_axis) < 0.5)):
+                # a part that bends: streaks along the local direction of least curvature
+                local = vertex_streak_axes(_sub(scene, m), unit(wn), area, world_axis) @ R.T
+                bc = unit(np.cross(local, [0.0, 0.0, 1.0]))
+                bc = np.where(np.linalg.norm(np.cross(local, [0.0, 0.0, 1.0]), axis=-1, keepdims=True) < 1e-6, b, bc)
+                s = 0.5 * (1 + np.einsum("ijk,ijk->ij", cn, bc))
             else:
-                tri = scene.vertices[scene.faces[m]]
-                wn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-                area = np.linalg.norm(wn, axis=1)
-                axis = unit(R @ metal_axis(unit(wn), area))
-            b = np.cross(axis, [0.0, 0.0, 1.0])
-            if np.linalg.norm(b) < 1e-6:  # looking down the axis: stripes across the light
-                b = np.cross(axis, light) if np.linalg.norm(np.cross(axis, light)) > 1e-6 else np.array([1.0, 0, 0])
-            b = unit(b)
-            s = 0.5 * (1 + cn @ b)
+                s = 0.5 * (1 + cn @ b)
             ramp = metal_ramp(st, 0.5 * (1 + light @ b))
         else:
             s = 0.5 * (1 + cn @ light)
@@ -244,6 +344,14 @@ def paint_faces(scene, proj, style, materials=None):
         hl.append((hs.enabled, hs.mode, hs.exponent, hs.strength, hs.threshold))
     return Paint(scalar=scalar, ramp=ramp_of, ramps=tuple(ramps), color=color, smooth=smooth,
                  spec=spec, highlight=tuple(hl))
+
+
+def _across(axis, light):
+    """The view-space direction across the streak axis that the stripes are laid along."""
+    b = np.cross(axis, [0.0, 0.0, 1.0])
+    if np.linalg.norm(b) < 1e-6:  # looking down the axis: stripes across the light
+        b = np.cross(axis, light) if np.linalg.norm(np.cross(axis, light)) > 1e-6 else np.array([1.0, 0, 0])
+    return unit(b)
 
 
 def _sub(scene, mask):

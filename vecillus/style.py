@@ -75,6 +75,9 @@ class Metal:
     high: float = _f(0.5, _num(0, 1))
     warm: float = _f(0.0, _num(0, 1))
     axis: tuple | None = _f(None, {"kind": "vec3", "none": True})  # world; None: estimate
+    # part: one streak axis per part; vertex: the local direction of least curvature at each
+    # vertex (parts that bend); auto: vertex where one axis fits the part poorly
+    axis_mode: str = _f("auto", _choice("auto", "part", "vertex"))
 
 
 @dataclass(frozen=True)
