@@ -19,7 +19,7 @@ import shapely
 
 from vecillus.scene import edge_keys
 from vecillus.projection import clip_planes, depth_of, page_xy
-from vecillus.visibility import depth_planes, edge_halfplanes
+from vecillus.visibility import DEPTH_EPS, depth_planes, edge_halfplanes
 
 # painting order, heaviest on top; "material": edges where two parts meet, "intersection":
 # where faces pass through each other
@@ -200,7 +200,7 @@ def visible_lines(scene, projected, crease_angle, intersections=True, pairs=None
     planes = depth_planes(tri, dep)
     lines = edge_halfplanes(tri)
     drange = max(float(dep.max() - dep.min()), 1e-300) if len(dep) else 1.0
-    eps = 1e-9 * max(drange, float(np.abs(dep).max()) if len(dep) else 1.0)
+    eps = DEPTH_EPS * max(drange, float(np.abs(dep).max()) if len(dep) else 1.0)
     groups = [_edge_segments(scene, projected, crease_angle)]
     if intersections and len(tri):
         groups.append(_intersection_segments(scene, projected, planes, lines, eps, pairs))

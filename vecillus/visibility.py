@@ -25,7 +25,10 @@ from vecillus.clip import clip_halfspace, polygon_area
 from vecillus.errors import VecillusError
 from vecillus.geom import GRID, grouped_union, polygons_from_padded, snap
 
-DEPTH_EPS = 1e-9  # relative to the scene's depth range
+# Depth tolerance, relative to the scene's depth range: far above the rounding of plane
+# evaluations (~1e-15), far below any real separation (a shell 1e-9 of the model thick seen
+# in perspective differs by ~3e-10 in depth)
+DEPTH_EPS = 1e-11
 CHUNK = 400_000  # triangle pairs clipped per numpy pass (bounds peak memory)
 
 
@@ -126,14 +129,17 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None):
     a sliver of a hidden face overlapping the face in front of it."""
     piece_eps = area_eps if piece_eps is None else piece_eps
     T = len(tri)
+    exact_tri = tri
     tri = snap(tri)
     area = polygon_area(tri, np.full(T, 3))
     ok = np.abs(area) > area_eps
     idx = np.nonzero(ok)[0]
-    tri, depth, rank = tri[ok], depth[ok], rank[ok]
+    tri, depth, rank, exact_tri = tri[ok], depth[ok], rank[ok], exact_tri[ok]
     if len(tri) == 0:
         return np.empty(0, dtype=object), idx, np.empty(0), (idx, idx)
-    planes = depth_planes(tri, depth)
+    # depth planes from the unsnapped corners: snapping moves a corner by up to 3e-8 px, which
+    # would put coplanar faces ~1e-10 apart in depth, above the tie tolerance
+    planes = depth_planes(exact_tri, depth)
     lines = edge_halfplanes(tri)
     drange = max(float(depth.max() - depth.min()), 1e-300)
     eps = DEPTH_EPS * max(drange, float(np.abs(depth).max()))
