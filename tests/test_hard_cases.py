@@ -19,7 +19,6 @@ and property-based tests (hypothesis) on random triangle soups and random camera
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 import sys
