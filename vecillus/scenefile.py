@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from vecillus.errors import VecillusError
+from vecillus.style import parse_color as style_color
 from vecillus.yamlfile import read_yaml_mapping
 
 SCENE_SUFFIXES = (".yaml", ".yml")
@@ -137,18 +138,10 @@ def _number(v, source, key, lo=-math.inf, hi=math.inf, what=None, open_lo=False)
 
 
 def parse_color(v, source, key):
-    what = 'a colour "#rrggbb" or [r, g, b] in [0, 1]'
-    if isinstance(v, str):
-        s = v.strip()
-        if len(s) == 7 and s[0] == "#":
-            try:
-                return tuple(int(s[i:i + 2], 16) / 255.0 for i in (1, 3, 5))
-            except ValueError:
-                pass
-        raise VecillusError(source, f"'{key}' must be {what}, got {v!r}")
-    c = _vec3(v, source, key, what)
-    if not all(0 <= x <= 1 for x in c):
-        raise VecillusError(source, f"'{key}' must be {what}, got {v!r}")
+    """A colour as styles take it ("#rrggbb" or [r, g, b] in [0, 1]), or an error naming key."""
+    c = style_color(v)
+    if c is None:
+        raise VecillusError(source, f"'{key}' must be a colour \"#rrggbb\" or [r, g, b] in [0, 1], got {v!r}")
     return c
 
 

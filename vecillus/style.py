@@ -197,7 +197,8 @@ def _is_number(v):
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
-def _parse_color(v):
+def parse_color(v):
+    """(r, g, b) in [0, 1] from "#rrggbb" or [r, g, b], or None."""
     if isinstance(v, str):
         s = v.strip()
         if len(s) == 7 and s[0] == "#":
@@ -232,7 +233,7 @@ def _check(value, spec):
     if k == "color":
         if spec.get("none") and (value is None or value == "none"):
             return None
-        c = _parse_color(value)
+        c = parse_color(value)
         if c is None:
             raise ValueError
         return c
