@@ -718,10 +718,11 @@ def test_random_soups_match_reference(soup, cam):
     assert_no_overlap(ill, f"soup {cam}")
     assert render((v, f), **cam).to_svg() == ill.to_svg(), "not deterministic"
     frac, ours, ref, _ = face_id_check((v, f), v, f, f"soup {cam}", limit=None, **cam)
-    target(float(frac), label="face-id mismatch")  # steer the search toward the worst case
-    if frac > WORST["fraction"]:
-        WORST.update(fraction=frac, example=(v.tolist(), cam))
     n_cov = int(((ours >= 0) | (ref >= 0)).sum())
+    if n_cov >= 200:  # below that a pixel or two is a large fraction: no limit applies
+        target(float(frac), label="face-id mismatch")  # steer the search toward the worst case
+        if frac > WORST["fraction"]:
+            WORST.update(fraction=frac, example=(v.tolist(), cam))
     assert_no_face_lost(ours, ref, f"soup cam={cam} v={v.tolist()}")
     assert frac < SOUP_MAX_WRONG or n_cov < 200, (
         f"{100 * frac:.2f} % of {n_cov} covered px disagree with the reference\n"
