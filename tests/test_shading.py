@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from vecillus.shading import gooch_colors, phong_colors, shade, specular, tone_parameter, two_light_colors
-from vecillus.style import Highlight, Shading, Style, load_style
+from vecillus.paint import tone_ramp
+from vecillus.shading import gooch_colors, phong_colors, specular, tone_parameter, two_light_colors
+from vecillus.style import Shading, load_style
 
 FIG7 = Shading(color=(1.0, 0.0, 0.0), b=0.4, y=0.4, alpha=0.2, beta=0.6)
 
@@ -25,10 +26,13 @@ def test_gooch_red_object_by_hand():
 
 
 def test_warm_faces_the_light_not_as_printed():
-    # Equation 2 as printed would give k_cool where l.n = 1; DESIGN.md: warm faces the light
-    st = Style(shading=FIG7, highlight=Highlight(enabled=False))
-    lit = shade(np.array([[0.7071, 0.7071, 0.0]]), np.array([[0, 0, 1.0]]), st)
-    assert lit[0, 0] > lit[0, 2]  # red/yellow dominates blue
+    # Equation 2 as printed would give k_cool where l.n = 1; DESIGN.md: warm faces the light,
+    # in the formula and in the ramp the renderer paints with
+    n = np.array([[0.7071, 0.7071, 0.0]])
+    t = tone_parameter(n, (1.0, 1.0, 0.0))
+    for c in (gooch_colors(t, FIG7)[0], tone_ramp(FIG7)(t)[0]):
+        assert c[0] > c[2]  # red/yellow dominates blue
+        assert c == pytest.approx([1.0, 0.4, 0.0], abs=1e-4)
 
 
 def test_phong_equation_1():
@@ -37,6 +41,8 @@ def test_phong_equation_1():
     c = phong_colors(n, (1.0, 0, 0), s)
     # k_d k_a + k_d max(0, l.n): .05 + .5, .05, .05, .05 + .25
     assert c[:, 0] == pytest.approx([0.55, 0.05, 0.05, 0.30])
+    # and the ramp the renderer paints with, at s = (1 + l.n)/2
+    assert tone_ramp(s)(tone_parameter(n, (1.0, 0, 0)))[:, 0] == pytest.approx([0.55, 0.05, 0.05, 0.30])
 
 
 def test_specular_half_vector():

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vecillus.shading import unit
+from vecillus.shading import cool_warm, unit
 from vecillus.style import style_for
 
 
@@ -53,8 +53,7 @@ def _clamped_ramp(knots, colors):
 def tone_ramp(s):
     """Ramp of s = (1 + l.n)/2 for the matte models."""
     kd = np.asarray(s.color, dtype=np.float64)
-    k_cool = np.array([0.0, 0.0, s.b]) + s.alpha * kd
-    k_warm = np.array([s.y, s.y, 0.0]) + s.beta * kd
+    k_cool, k_warm = cool_warm(s)
     if s.model == "gooch":
         return _clamped_ramp([0.0, 1.0], [k_cool, k_warm])
     if s.model == "phong":
@@ -80,9 +79,7 @@ def metal_ramp(style, s_light):
     I = stripe_intensities(m)
     grey = np.repeat(I[:, None], 3, axis=1)
     if m.warm > 0:
-        kd = np.asarray(sh.color, dtype=np.float64)
-        k_cool = np.array([0.0, 0.0, sh.b]) + sh.alpha * kd
-        k_warm = np.array([sh.y, sh.y, 0.0]) + sh.beta * kd
+        k_cool, k_warm = cool_warm(sh)
         t = I / m.high if m.high > 0 else I  # the stripe intensity, scaled to [0, 1], as tone
         tone = k_cool + t[:, None] * (k_warm - k_cool)
         grey = (1 - m.warm) * grey + m.warm * tone

@@ -1,4 +1,7 @@
-"""Shading: pure functions from view-space normals and a style to one colour per face.
+"""Shading: the paper's formulas as pure functions of unit view-space normals.
+
+paint.py turns these into colour ramps of one scalar per face corner; they are kept here in
+their direct form, which the tests check against values worked out by hand.
 
 Gooch tone (Section 4.2). With t = (1 + l.n) / 2,
     I = t k_warm + (1 - t) k_cool,    k_cool = k_blue + alpha k_d,  k_warm = k_yellow + beta k_d
@@ -21,11 +24,15 @@ def tone_parameter(normals, light):
     return 0.5 * (1.0 + normals @ unit(np.asarray(light, dtype=np.float64)))
 
 
+def cool_warm(s):
+    """Equation 3: k_cool = (0, 0, b) + alpha k_d, k_warm = (y, y, 0) + beta k_d."""
+    kd = np.asarray(s.color, dtype=np.float64)
+    return np.array([0.0, 0.0, s.b]) + s.alpha * kd, np.array([s.y, s.y, 0.0]) + s.beta * kd
+
+
 def gooch_colors(t, s):
     """Equations 2-3 (warm toward the light) for tone parameters t (N,)."""
-    kd = np.asarray(s.color, dtype=np.float64)
-    k_cool = np.array([0.0, 0.0, s.b]) + s.alpha * kd
-    k_warm = np.array([s.y, s.y, 0.0]) + s.beta * kd
+    k_cool, k_warm = cool_warm(s)
     t = np.asarray(t, dtype=np.float64)[..., None]
     return t * k_warm + (1.0 - t) * k_cool
 
@@ -44,22 +51,6 @@ def specular(normals, view_dirs, light, h):
     return h.strength * nh ** h.exponent
 
 
-def shade(normals, view_dirs, style):
-    """One RGB colour in [0, 1] per face from unit view-space normals facing the viewer."""
-    s = style.shading
-    light = style.light.direction
-    if s.model == "gooch":
-        c = gooch_colors(tone_parameter(normals, light), s)
-    elif s.model == "phong":
-        c = phong_colors(normals, light, s)
-    else:
-        c = np.broadcast_to(np.asarray(s.color, dtype=np.float64), normals.shape).copy()
-    if style.highlight.enabled and style.highlight.strength > 0:
-        sp = specular(normals, view_dirs, light, style.highlight)[:, None]
-        c = c + sp * (1.0 - c)
-    return np.clip(c, 0.0, 1.0)
-
-
 def two_light_colors(normals, light, s, negative_lights=True):
     """Section 4.4's approximation with ordinary (clamped) diffuse lights on a white object.
 
@@ -68,9 +59,7 @@ def two_light_colors(normals, light, s, negative_lights=True):
     is clamped to [0, 1] as a frame buffer would. Where nothing clamps it equals Equation 2
     with warm toward the light: (k_c + k_w)/2 + (k_w - k_c)/2 l.n = t k_w + (1 - t) k_c.
     """
-    kd = np.asarray(s.color, dtype=np.float64)
-    k_cool = np.array([0.0, 0.0, s.b]) + s.alpha * kd
-    k_warm = np.array([s.y, s.y, 0.0]) + s.beta * kd
+    k_cool, k_warm = cool_warm(s)
     ln = normals @ unit(np.asarray(light, dtype=np.float64))
     ambient = (k_cool + k_warm) / 2
     front, back = (k_warm - k_cool) / 2, (k_cool - k_warm) / 2
