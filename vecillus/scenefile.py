@@ -89,21 +89,10 @@ def flatten_set(mapping, source, key):
     for k, v in mapping.items():
         if isinstance(v, dict):
             for k2, v2 in v.items():
-                out[f"{k}.{k2}"] = _hex_to_rgb(v2)
+                out[f"{k}.{k2}"] = v2
         else:
-            out[str(k)] = _hex_to_rgb(v)
+            out[str(k)] = v
     return out
-
-
-def _hex_to_rgb(v):
-    # `apply_overrides` re-reads string values as YAML, where "#rrggbb" is a comment (None):
-    # hand it colours as [r, g, b] instead.
-    if isinstance(v, str) and len(v.strip()) == 7 and v.strip()[0] == "#":
-        try:
-            return [int(v.strip()[i:i + 2], 16) / 255.0 for i in (1, 3, 5)]
-        except ValueError:
-            return v
-    return v
 
 
 def check_overrides(style, overrides, source, key):
