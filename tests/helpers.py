@@ -39,3 +39,9 @@ def build_status(r):
         if m:
             out[m.group(2)] = m.group(1)
     return out, r.stdout.strip().splitlines()[-1] if r.stdout.strip() else ""
+
+
+def snapshot(folder):
+    """{relative path: bytes} of every file below `folder` (to show nothing was touched)."""
+    folder = Path(folder)
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in folder.rglob("*") if p.is_file()}

@@ -26,6 +26,7 @@ import pytest
 import trimesh
 
 import vecillus
+from tests.helpers import snapshot
 
 TIME_LIMIT_S = 10.0
 RSS_LIMIT_KB = 1024 * 1024  # 1 GiB
@@ -264,9 +265,6 @@ CASES = [
 ]
 
 
-def _snapshot(d: Path):
-    return {p.relative_to(d).as_posix(): p.read_bytes() for p in d.rglob("*") if p.is_file()}
-
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
@@ -278,7 +276,7 @@ def results(tmp_path_factory):
         if "-o" not in args:
             args = [*args, "-o", case.out]
         case.args = ["render", *args]
-        case.before = _snapshot(d)
+        case.before = snapshot(d)
     with ThreadPoolExecutor(2) as pool:
         futures = {case.id: pool.submit(run_cli, case.args, case.dir) for case in CASES}
         for case in CASES:
@@ -308,7 +306,7 @@ def test_clean_error(results, case_id):
     assert lines[0].startswith("vecillus: error: "), info
     for name in case.names:
         assert name in lines[0], f"the error line must name {name!r}" + info
-    after = _snapshot(case.dir)
+    after = snapshot(case.dir)
     assert after.keys() == case.before.keys(), f"files changed: {sorted(after.keys() ^ case.before.keys())}" + info
     assert after == case.before, "an input or the existing output was modified" + info
 

@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import os
 import re
-import subprocess
-import sys
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from tests.helpers import cli, snapshot
 
 # Known bytes that no renderer would ever write.
 ORIGINAL = {
@@ -29,19 +28,6 @@ ORIGINAL = {
     ".pdf": b"%PDF-original pdf bytes, must survive\n",
 }
 
-
-def _cli(args, cwd, timeout=120):
-    env = dict(os.environ)
-    env.pop("PYTHONWARNINGS", None)
-    return subprocess.run(
-        [sys.executable, "-m", "vecillus", *args],
-        cwd=cwd,
-        stdin=subprocess.DEVNULL,
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        env=env,
-    )
 
 
 # ---------------------------------------------------------------- input files
@@ -235,9 +221,6 @@ CASES = [
 ]
 
 
-def _snapshot(d: Path):
-    return {p.relative_to(d).as_posix(): p.read_bytes() for p in d.rglob("*") if p.is_file()}
-
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
@@ -251,10 +234,10 @@ def results(tmp_path_factory):
         if "-o" not in args:
             args = [*args, "-o", case.out]
         case.args = ["render", *args]
-        case.before = _snapshot(d)
+        case.before = snapshot(d)
     workers = max(2, min(4, (os.cpu_count() or 2) + 1))
     with ThreadPoolExecutor(workers) as pool:
-        futures = {case.id: pool.submit(_cli, case.args, case.dir) for case in CASES}
+        futures = {case.id: pool.submit(cli, case.args, case.dir) for case in CASES}
         for case in CASES:
             case.result = futures[case.id].result()
     return {case.id: case for case in CASES}
@@ -283,7 +266,7 @@ def _check_clean_error(case):
     for rx in case.regex:
         assert re.search(rx, line), f"error line must match {rx!r}" + info
     # the existing output is untouched and nothing was left beside it
-    after = _snapshot(case.dir)
+    after = snapshot(case.dir)
     assert after.keys() == case.before.keys(), f"files changed: {sorted(after.keys() ^ case.before.keys())}" + info
     assert after[case.out] == ORIGINAL[Path(case.out).suffix], "existing output was modified" + info
     assert after == case.before, "an input or output file was modified" + info
@@ -308,7 +291,7 @@ def test_face_index_out_of_range_with_a_good_face(results):
     assert lines, "dropping a face must be reported" + info
     assert all(ln.startswith("vecillus: warning: ") for ln in lines), info
     assert any(re.search(r"\b1\b", ln) for ln in lines), "the warning must give the count (1)" + info
-    after = _snapshot(case.dir)
+    after = snapshot(case.dir)
     assert set(after) == set(case.before), f"files changed: {sorted(set(after) ^ set(case.before))}" + info
     svg = after["out.svg"]
     assert svg != ORIGINAL[".svg"] and b"<svg" in svg, info

@@ -10,8 +10,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import subprocess
-import sys
 import time
 import xml.etree.ElementTree as ET
 from concurrent.futures import ThreadPoolExecutor
@@ -21,6 +19,7 @@ import numpy as np
 import pytest
 import shapely
 import trimesh
+from tests.helpers import cli
 
 SVG_NS = "{http://www.w3.org/2000/svg}"
 ISO_TOWARD_CAMERA = np.array([1.0, -1.0, 1.0]) / np.sqrt(3.0)
@@ -28,20 +27,6 @@ ISO_TOWARD_CAMERA = np.array([1.0, -1.0, 1.0]) / np.sqrt(3.0)
 
 # ---------------------------------------------------------------- helpers
 
-
-def cli(args, cwd, env_extra=None, timeout=120):
-    env = dict(os.environ)
-    if env_extra:
-        env.update(env_extra)
-    return subprocess.run(
-        [sys.executable, "-m", "vecillus", *map(str, args)],
-        cwd=cwd,
-        stdin=subprocess.DEVNULL,
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        env=env,
-    )
 
 
 def cli_many(jobs):
