@@ -102,6 +102,23 @@ def _gradient(gid, a, b, stops, prec):
     return head + body + "</linearGradient>"
 
 
+def _two_stop_gradients(paint, f, grad, smin, smax):
+    """{fragment: stops} for the gradients whose span holds no knot of their ramp (the
+    common case: two stops, the ramp at both ends), computed for all of them at once."""
+    out = {}
+    idx = np.nonzero(grad)[0]
+    rid = paint.ramp[f[idx]]
+    for r in np.unique(rid):  # a loop over ramps (parts)
+        ramp = paint.ramps[r]
+        sel = idx[rid == r]
+        inner = ((ramp.knots[None, :] > smin[sel, None]) & (ramp.knots[None, :] < smax[sel, None])).any(axis=1)
+        sel = sel[~inner]
+        lo, hi = hex_colors(ramp(smin[sel])).tolist(), hex_colors(ramp(smax[sel])).tolist()
+        for i, a, b in zip(sel.tolist(), lo, hi):
+            out[i] = [(0.0, f"#{a:06x}", None), (1.0, f"#{b:06x}", None)]
+    return out
+
+
 def _fill_paths(ill, seam, prec, defs):
     """Fill-layer markup: flat fragments merged by colour, visible gradients one per face."""
     fr, paint = ill.fragments, ill.paint
@@ -148,11 +165,11 @@ def _fill_paths(ill, seam, prec, defs):
     if flat_pieces:
         st = np.stack([p[3] for _, _, p in flat_pieces])  # (m, samples, 3)
         hx = hex_colors(st.reshape(-1, 3)).reshape(st.shape[:2])
-        offs = np.linspace(0, 1, st.shape[1])
+        offs = np.linspace(0, 1, st.shape[1]).tolist()
+        keep = _thin_stops(st, 0.5 / 255)
         for j, (n, k, _) in enumerate(flat_pieces):
-            o, _ = _thin_stops(st[j], 0.5 / 255)
-            idx = np.rint(o * (st.shape[1] - 1)).astype(int)
-            piece_hex[(n, k)] = (piece_d[j], [(float(offs[i]), f"#{hx[j, i]:06x}", None) for i in idx])
+            piece_hex[(n, k)] = (piece_d[j], [(offs[i], f"#{hx[j, i]:06x}", None) for i in np.nonzero(keep[j])[0]])
+    two_stop = _two_stop_gradients(paint, f, grad, smin, smax)
     for n, (key, d) in enumerate(zip(ukeys.tolist(), path_strings(geoms, prec))):
         i = face_of_key.get(key)
         if n in pieces:
@@ -169,8 +186,12 @@ def _fill_paths(ill, seam, prec, defs):
             ref = f"#{key:06x}"
         elif grad[i]:
             ref = f"url(#g{n})"
-            stops = gradient_stops(paint.ramps[paint.ramp[f[i]]], smin[i], smax[i])
-            defs.append(_gradient(f"g{n}", A[i], B[i], [(o, hex_color(c), None) for o, c in stops], prec))
+            if i in two_stop:
+                stop_list = two_stop[i]
+            else:
+                stops = gradient_stops(paint.ramps[paint.ramp[f[i]]], smin[i], smax[i])
+                stop_list = [(o, hex_color(c), None) for o, c in stops]
+            defs.append(_gradient(f"g{n}", A[i], B[i], stop_list, prec))
         else:
             ref = hex_color(flat_color[i])
         s = f' stroke="{ref}"{stroke}' if seam > 0 else ""
@@ -254,20 +275,27 @@ def _highlighted_gradients(ramp, tri, S, Wc, exponent, strength, samples=12):
 
 
 def _thin_stops(stops, tol):
-    """Drop interior stops that linear interpolation between their neighbours reproduces
-    within `tol` (greedy, keeps both ends): most highlight gradients need only a few."""
-    offs = np.linspace(0.0, 1.0, len(stops))
-    keep = [0]
-    for k in range(1, len(stops) - 1):
-        a = keep[-1]
+    """Which of the evenly spaced stops (m, n, 3) to keep: greedily drop an interior stop
+    while linear interpolation from the last kept stop to the next one reproduces every
+    stop in between within `tol` (both ends kept). Most highlight gradients need only a
+    few. Vectorised over the m gradients; the loop runs over the n stops."""
+    m, n, _ = stops.shape
+    offs = np.linspace(0.0, 1.0, n)
+    keep = np.zeros((m, n), dtype=bool)
+    keep[:, 0] = keep[:, -1] = True
+    last = np.zeros(m, dtype=np.int64)
+    rows = np.arange(m)
+    j = np.arange(n)
+    for k in range(1, n - 1):
         # can the span from the last kept stop to k + 1 skip every stop in between?
-        seg = np.arange(a + 1, k + 1)
-        u = (offs[seg] - offs[a]) / (offs[k + 1] - offs[a])
-        interp = stops[a] + u[:, None] * (stops[k + 1] - stops[a])
-        if np.abs(interp - stops[seg]).max() > tol:
-            keep.append(k)
-    keep.append(len(stops) - 1)
-    return offs[keep], stops[keep]
+        u = (offs[None, :] - offs[last][:, None]) / (offs[k + 1] - offs[last])[:, None]
+        interp = stops[rows, last][:, None, :] + u[..., None] * (stops[:, k + 1] - stops[rows, last])[:, None, :]
+        between = (j[None, :] > last[:, None]) & (j[None, :] <= k)
+        err = np.where(between[..., None], np.abs(interp - stops), 0.0).max(axis=(1, 2))
+        need = err > tol
+        keep[need, k] = True
+        last[need] = k
+    return keep
 
 
 def _split4(tri, S, W):
