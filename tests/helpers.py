@@ -45,3 +45,24 @@ def snapshot(folder):
     """{relative path: bytes} of every file below `folder` (to show nothing was touched)."""
     folder = Path(folder)
     return {p.relative_to(folder).as_posix(): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+
+
+def run_cases(cases, tmp_path_factory, original, runner, workers=2):
+    """Set up every error case in its own folder, beside an existing output with known bytes
+    (`original[suffix]`), snapshot the folder, and run `runner(args, cwd)` for all, a few at a
+    time. Each case gets .dir, .args, .before and .result; returns {case.id: case}."""
+    from concurrent.futures import ThreadPoolExecutor
+    for case in cases:
+        d = tmp_path_factory.mktemp(case.id)
+        case.dir = d
+        args = case.setup(d)
+        (d / case.out).write_bytes(original[Path(case.out).suffix])
+        if "-o" not in args:
+            args = [*args, "-o", case.out]
+        case.args = ["render", *args]
+        case.before = snapshot(d)
+    with ThreadPoolExecutor(workers) as pool:
+        futures = {case.id: pool.submit(runner, case.args, case.dir) for case in cases}
+        for case in cases:
+            case.result = futures[case.id].result()
+    return {case.id: case for case in cases}

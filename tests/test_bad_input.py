@@ -17,7 +17,6 @@ import resource
 import subprocess
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -26,7 +25,7 @@ import pytest
 import trimesh
 
 import vecillus
-from tests.helpers import snapshot
+from tests.helpers import run_cases, snapshot
 
 TIME_LIMIT_S = 10.0
 RSS_LIMIT_KB = 1024 * 1024  # 1 GiB
@@ -268,20 +267,8 @@ CASES = [
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
-    for case in CASES:
-        d = tmp_path_factory.mktemp(case.id)
-        case.dir = d
-        args = case.setup(d)
-        (d / case.out).write_bytes(ORIGINAL[Path(case.out).suffix])
-        if "-o" not in args:
-            args = [*args, "-o", case.out]
-        case.args = ["render", *args]
-        case.before = snapshot(d)
-    with ThreadPoolExecutor(2) as pool:
-        futures = {case.id: pool.submit(run_cli, case.args, case.dir) for case in CASES}
-        for case in CASES:
-            case.result = futures[case.id].result()
-    return {case.id: case for case in CASES}
+    """Every case in its own folder, all run a few at a time."""
+    return run_cases(CASES, tmp_path_factory, ORIGINAL, run_cli, workers=2)
 
 
 def _describe(case):

@@ -12,14 +12,13 @@ from __future__ import annotations
 
 import os
 import re
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
-from tests.helpers import cli, snapshot
+from tests.helpers import cli, run_cases, snapshot
 
 # Known bytes that no renderer would ever write.
 ORIGINAL = {
@@ -224,23 +223,8 @@ CASES = [
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
-    """Set up every case in its own folder and run them all, two or three at a time."""
-    for case in CASES:
-        d = tmp_path_factory.mktemp(case.id)
-        case.dir = d
-        args = case.setup(d)
-        out_path = d / case.out
-        out_path.write_bytes(ORIGINAL[out_path.suffix])
-        if "-o" not in args:
-            args = [*args, "-o", case.out]
-        case.args = ["render", *args]
-        case.before = snapshot(d)
-    workers = max(2, min(4, (os.cpu_count() or 2) + 1))
-    with ThreadPoolExecutor(workers) as pool:
-        futures = {case.id: pool.submit(cli, case.args, case.dir) for case in CASES}
-        for case in CASES:
-            case.result = futures[case.id].result()
-    return {case.id: case for case in CASES}
+    """Every case in its own folder, all run a few at a time."""
+    return run_cases(CASES, tmp_path_factory, ORIGINAL, cli, workers=max(2, min(4, (os.cpu_count() or 2) + 1)))
 
 
 def _describe(case):

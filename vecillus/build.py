@@ -81,7 +81,8 @@ def _check_settings(fig, src, key):
 def load_manifest(path):
     """The figures of a manifest as plain dicts (absolute paths), ready for `build_figure`."""
     from vecillus import export
-    from vecillus.scenefile import is_scene, read_yaml_mapping, resolve_style
+    from vecillus.scenefile import is_scene, resolve_style
+    from vecillus.yamlfile import read_yaml_mapping
     path = Path(path)
     _, data = read_yaml_mapping(path, "manifest")
     src, base = path, path.resolve().parent
