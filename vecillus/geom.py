@@ -28,7 +28,7 @@ def polygons_from_padded(V, n):
     return shapely.polygons(rings)
 
 
-def grouped_union(geoms, groups, grid_size=GRID, coverage=False):
+def grouped_union(geoms, groups, grid_size=GRID, coverage=False, repair="collect"):
     """Union of `geoms` per group id; returns (unique group ids, one geometry each).
 
     Groups of one are passed through; larger groups are unioned in buckets of similar size,
@@ -36,7 +36,8 @@ def grouped_union(geoms, groups, grid_size=GRID, coverage=False):
     coverage=True is for non-overlapping pieces (visible fragments): GEOS's coverage union
     dissolves shared edges some 20x faster than a general union; where the pieces' edges do
     not match exactly (a clipped fragment beside a whole one) the result can be invalid, and
-    that group is kept as the plain collection of its pieces instead, which paints the same.
+    that group is kept as the plain collection of its pieces instead, which paints the same
+    (repair="collect"), or is unioned in full (repair="union", when the geometry must be true).
     """
     geoms = np.asarray(geoms, dtype=object)
     groups = np.asarray(groups)
@@ -58,20 +59,25 @@ def grouped_union(geoms, groups, grid_size=GRID, coverage=False):
             src = np.repeat(start[sel], counts[sel]) + cols
             pad[rows, cols] = geoms[order[src]]
             if coverage:
-                out[sel] = _coverage_union(pad)
+                out[sel] = _coverage_union(pad, repair)
             else:
                 out[sel] = shapely.union_all(pad, grid_size=grid_size, axis=1)
     return uniq, out
 
 
-def _coverage_union(pad):
-    """Row-wise coverage union of a None-padded 2D array, invalid rows kept as collections."""
+def _coverage_union(pad, repair="collect"):
+    """Row-wise coverage union of a None-padded 2D array; invalid rows kept as collections
+    or unioned in full (see grouped_union)."""
     try:
         u = shapely.coverage_union_all(pad, axis=1)
         bad = ~shapely.is_valid(u)
     except shapely.errors.GEOSException:
         u = np.empty(len(pad), dtype=object)
         bad = np.ones(len(pad), dtype=bool)
+    if repair == "union":
+        if bad.any():
+            u[bad] = shapely.union_all(pad[bad], grid_size=None, axis=1)
+        return u
     for r in np.nonzero(bad)[0]:
         row = pad[r][~shapely.is_missing(pad[r])]
         parts = shapely.get_parts(row)

@@ -9,6 +9,15 @@ pairs come from an STRtree over the triangles' boxes; the convex pieces are clip
 pairs at once in numpy (clip.py); shapely, snap-rounded to geom.GRID, does only the final
 union and difference for the triangles that have occluders.
 
+Two shortcuts give the same region with less work, and are taken only where their reasoning
+holds. (1) Where every occluder of a triangle lies wholly in front of it and no two of them
+overlap on the page, hidden(i) = tri_i ∩ ⋃ tri_j, and the occluders are a coverage (mesh
+neighbours share bit-identical snapped corners): visible(i) = tri_i - coverage_union(tri_j),
+with no clipping (GEOS's coverage union is some 20x faster than a general one; a result that
+is not valid, as at a T-junction, is unioned in full). (2) Among the rest, a triangle whose
+occluders do not overlap each other and whose pieces leave less than the smallest area shown
+uncovered is hidden, by adding up areas, with no overlay.
+
 Coplanar overlapping faces (z-fighting) are decided by index: where depths agree within eps
 the face with the lower index is in front. The two half-planes of a pair are built from the
 same coefficients with opposite signs, so each point is hidden for exactly one of them.
@@ -134,7 +143,7 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None):
     area = polygon_area(tri, np.full(T, 3))
     ok = np.abs(area) > area_eps
     idx = np.nonzero(ok)[0]
-    tri, depth, rank, exact_tri = tri[ok], depth[ok], rank[ok], exact_tri[ok]
+    tri, depth, rank, exact_tri, area = tri[ok], depth[ok], rank[ok], exact_tri[ok], np.abs(area[ok])
     if len(tri) == 0:
         return np.empty(0, dtype=object), idx, np.empty(0), (idx, idx)
     # depth planes from the unsnapped corners: snapping moves a corner by up to 3e-8 px, which
@@ -144,8 +153,25 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None):
     drange = max(float(depth.max() - depth.min()), 1e-300)
     eps = DEPTH_EPS * max(drange, float(np.abs(depth).max()))
     ui, uj = overlapping_pairs(tri, lines)
-    i, j = ordered_pairs(ui, uj, depth.min(axis=1), depth.max(axis=1), eps)
-    pieces, owner = [], []
+    dmin, dmax = depth.min(axis=1), depth.max(axis=1)
+    i, j = ordered_pairs(ui, uj, dmin, dmax, eps)
+    T = len(tri)
+    polys = shapely.polygons(tri)
+    # shortcut (1) of the module docstring: nearly every triangle (99 % of the occluded ones
+    # on tori at 100k faces); only the others get convex pieces
+    clash = clashing_owners(i, j, ui, uj, T)
+    general = clash.copy()
+    general[i[dmax[j] + eps >= dmin[i]]] = True
+    simple = ~general[i]
+    if simple.any():
+        try:
+            owned, cover = grouped_union(polys[j[simple]], i[simple], coverage=True, repair="union")
+            polys[owned] = shapely.difference(polys[owned], cover, grid_size=GRID)
+        except shapely.errors.GEOSException:  # near-degenerate input: all by the sure path
+            polys = shapely.polygons(tri)
+            simple[:] = False
+    i, j = i[~simple], j[~simple]
+    pieces, owner, piece_area = [], [], []
     for s in range(0, len(i), CHUNK):
         ii, jj = i[s:s + CHUNK], j[s:s + CHUNK]
         V, n = hidden_pieces(tri, planes, lines, ii, jj, eps, rank)
@@ -159,10 +185,15 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None):
             ok = shapely.get_type_id(hull) == 3
             pieces.append(hull[ok])
             owner.append(ii[keep][ok])
-    polys = shapely.polygons(tri)
+            piece_area.append(a[keep][ok])
     if pieces:
-        pieces = np.concatenate(pieces)
-        owner = np.concatenate(owner)
+        pieces, owner, piece_area = (np.concatenate(x) for x in (pieces, owner, piece_area))
+        # shortcut (2): many of these are hidden whole, shown by area with no overlay
+        gone = hidden_by_area(area, owner, piece_area, clash, area_eps)
+        polys[gone] = shapely.Polygon()
+        rest = ~np.isin(owner, gone)
+        pieces, owner = pieces[rest], owner[rest]
+    if len(pieces):
         # the union of a face's convex pieces needs no fixed grid (OverlayNG's own snapping
         # copes); the difference that makes the fragment is snap-rounded
         try:
@@ -178,6 +209,40 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None):
     pl = planes[src]
     dep = pl[:, 0] * pt[:, 0] + pl[:, 1] * pt[:, 1] + pl[:, 2]
     return parts, idx[src], dep, (idx[ui], idx[uj])
+
+
+def clashing_owners(i, j, ui, uj, T):
+    """Per render triangle: True where two of the triangles that may hide part of it (the
+    ordered pairs (i, j): j may hide i) overlap each other on the page, by the overlapping
+    pairs (ui, uj). Where no two occluders of a triangle overlap, the parts of it they hide
+    are interior-disjoint, and the occluders themselves form a coverage."""
+    occ = np.zeros(T, dtype=bool)
+    occ[j] = True
+    both = occ[ui] & occ[uj]
+    a, b = ui[both], uj[both]
+    order = np.argsort(j, kind="stable")
+    js, owners = j[order], i[order]
+    lo, hi = np.searchsorted(js, a, "left"), np.searchsorted(js, a, "right")
+    count = hi - lo
+    start = np.repeat(lo, count) + np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+    owner, other = owners[start], np.repeat(b, count)  # every owner of a, with a's partner b
+    keys = np.unique(i.astype(np.int64) * T + j)
+    probe = owner.astype(np.int64) * T + other
+    pos = np.minimum(np.searchsorted(keys, probe), len(keys) - 1)
+    clash = np.zeros(T, dtype=bool)
+    if len(keys):
+        clash[owner[keys[pos] == probe]] = True
+    return clash
+
+
+def hidden_by_area(area, owner, piece_area, clash, area_eps):
+    """Triangles shown hidden without an overlay: no two of their occluders overlap (so the
+    pieces are interior-disjoint and their union's area is the sum of theirs) and the pieces
+    leave less than `area_eps` uncovered (a remainder that small is dropped as too small to
+    show anyway). Returns the triangle indices."""
+    groups, inv = np.unique(owner, return_inverse=True)
+    covered = np.bincount(inv, weights=piece_area, minlength=len(groups))
+    return groups[(area[groups] - covered <= area_eps) & ~clash[groups]]
 
 
 def _careful_difference(polys, pieces, owner):
