@@ -103,20 +103,37 @@ def _gradient(gid, a, b, stops, prec):
 
 
 def _two_stop_gradients(paint, f, grad, smin, smax):
-    """{fragment: stops} for the gradients whose span holds no knot of their ramp (the
-    common case: two stops, the ramp at both ends), computed for all of them at once."""
-    out = {}
+    """The gradients whose span holds no knot of their ramp (the common case: two stops, the
+    ramp at both ends), computed for all of them at once: (fragment indices, start colour,
+    end colour as 0xrrggbb)."""
     idx = np.nonzero(grad)[0]
     rid = paint.ramp[f[idx]]
+    sel_all, lo_all, hi_all = [], [], []
     for r in np.unique(rid):  # a loop over ramps (parts)
         ramp = paint.ramps[r]
         sel = idx[rid == r]
         inner = ((ramp.knots[None, :] > smin[sel, None]) & (ramp.knots[None, :] < smax[sel, None])).any(axis=1)
         sel = sel[~inner]
-        lo, hi = hex_colors(ramp(smin[sel])).tolist(), hex_colors(ramp(smax[sel])).tolist()
-        for i, a, b in zip(sel.tolist(), lo, hi):
-            out[i] = [(0.0, f"#{a:06x}", None), (1.0, f"#{b:06x}", None)]
-    return out
+        sel_all.append(sel)
+        lo_all.append(hex_colors(ramp(smin[sel])))
+        hi_all.append(hex_colors(ramp(smax[sel])))
+    if not sel_all:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    return np.concatenate(sel_all), np.concatenate(lo_all), np.concatenate(hi_all)
+
+
+def _two_stop_markup(gid, A, B, lo, hi, prec):
+    """_gradient's markup for many two-stop gradients at once (one %-format over one
+    template): gradient numbers gid, end points A, B (n, 2), colours lo, hi (0xrrggbb)."""
+    if len(gid) == 0:
+        return []
+    c = f"%.{prec + 1}f"
+    tpl = (f'<linearGradient gradientUnits="userSpaceOnUse" id="g%d" x1="{c}" x2="{c}" y1="{c}" '
+           f'y2="{c}"><stop offset="0" stop-color="#%06x" /><stop offset="1" stop-color="#%06x" />'
+           '</linearGradient>')
+    cols = [np.asarray(gid).tolist(), A[:, 0].tolist(), B[:, 0].tolist(), A[:, 1].tolist(), B[:, 1].tolist(),
+            np.asarray(lo).tolist(), np.asarray(hi).tolist()]
+    return ("\x00".join([tpl] * len(gid)) % tuple(v for row in zip(*cols) for v in row)).split("\x00")
 
 
 def _fill_paths(ill, seam, prec, defs):
@@ -169,33 +186,59 @@ def _fill_paths(ill, seam, prec, defs):
         keep = _thin_stops(st, 0.5 / 255)
         for j, (n, k, _) in enumerate(flat_pieces):
             piece_hex[(n, k)] = (piece_d[j], [(offs[i], f"#{hx[j, i]:06x}", None) for i in np.nonzero(keep[j])[0]])
-    two_stop = _two_stop_gradients(paint, f, grad, smin, smax)
-    for n, (key, d) in enumerate(zip(ukeys.tolist(), path_strings(geoms, prec))):
-        i = face_of_key.get(key)
-        if n in pieces:
-            for k, (_, a, b, _) in enumerate(pieces[n]):
-                dk, stop_list = piece_hex[(n, k)]
-                gid = f"g{n}" + (f"-{k}" if k else "")
-                defs.append(_gradient(gid, a, b, stop_list, prec))
-                ref = f"url(#{gid})"
-                s = f' stroke="{ref}"{stroke}' if seam > 0 else ""
-                pid = f"fill-{n}" + (f"-{k}" if k else "")
-                out.append(f'<path class="fill" d="{dk}" fill="{ref}" id="{pid}"{s} />')
-            continue
-        if i is None:
-            ref = f"#{key:06x}"
-        elif grad[i]:
-            ref = f"url(#g{n})"
-            if i in two_stop:
-                stop_list = two_stop[i]
-            else:
-                stops = gradient_stops(paint.ramps[paint.ramp[f[i]]], smin[i], smax[i])
-                stop_list = [(o, hex_color(c), None) for o, c in stops]
-            defs.append(_gradient(f"g{n}", A[i], B[i], stop_list, prec))
-        else:
-            ref = hex_color(flat_color[i])
-        s = f' stroke="{ref}"{stroke}' if seam > 0 else ""
-        out.append(f'<path class="fill" d="{d}" fill="{ref}" id="fill-{n}"{s} />')
+    # one markup string per merged fill n (a highlighted face: one path per piece) and its
+    # gradient definitions, in the order of n
+    N = len(ukeys)
+    d_all = path_strings(geoms, prec)
+    face = np.full(N, -1, dtype=np.int64)  # the fragment painted alone as fill n, or -1
+    if face_of_key:
+        ak = np.array(sorted(face_of_key))
+        pos = np.minimum(np.searchsorted(ak, ukeys), len(ak) - 1)
+        hit = ak[pos] == ukeys
+        face[hit] = np.array([face_of_key[k] for k in ak.tolist()])[pos[hit]]
+    alone_n = face >= 0
+    grad_n = np.zeros(N, dtype=bool)
+    grad_n[alone_n] = grad[face[alone_n]]
+    hl = np.zeros(N, dtype=bool)
+    hl[list(pieces)] = True
+    grad_n &= ~hl
+    refs = np.empty(N, dtype=object)
+    m = ~alone_n
+    refs[m] = [f"#{k:06x}" for k in ukeys[m].tolist()]
+    m = alone_n & ~grad_n
+    refs[m] = [f"#{k:06x}" for k in hex_colors(flat_color[face[m]]).tolist()]
+    gn = np.nonzero(grad_n)[0]
+    refs[gn] = [f"url(#g{n})" for n in gn.tolist()]
+    row_defs = [""] * N
+    two_idx, two_lo, two_hi = _two_stop_gradients(paint, f, grad, smin, smax)
+    is_two = np.zeros(len(f), dtype=bool)
+    is_two[two_idx] = True
+    gi = face[gn]
+    two = is_two[gi]
+    col = np.full(len(f), -1, dtype=np.int64)
+    col[two_idx] = np.arange(len(two_idx))
+    k2 = col[gi[two]]
+    for n, mk in zip(gn[two].tolist(), _two_stop_markup(gn[two], A[gi[two]], B[gi[two]], two_lo[k2], two_hi[k2], prec)):
+        row_defs[n] = mk
+    for n, i in zip(gn[~two].tolist(), gi[~two].tolist()):
+        stops = gradient_stops(paint.ramps[paint.ramp[f[i]]], smin[i], smax[i])
+        row_defs[n] = _gradient(f"g{n}", A[i], B[i], [(o, hex_color(c), None) for o, c in stops], prec)
+    seam_on = seam > 0
+    out = [f'<path class="fill" d="{d}" fill="{r}" id="fill-{n}" stroke="{r}" />' if seam_on else
+           f'<path class="fill" d="{d}" fill="{r}" id="fill-{n}" />' for n, (d, r) in enumerate(zip(d_all, refs.tolist()))]
+    for n in pieces:
+        markup, gdefs = [], []
+        for k, (_, a, b, _) in enumerate(pieces[n]):
+            dk, stop_list = piece_hex[(n, k)]
+            gid = f"g{n}" + (f"-{k}" if k else "")
+            gdefs.append(_gradient(gid, a, b, stop_list, prec))
+            ref = f"url(#{gid})"
+            s = f' stroke="{ref}"{stroke}' if seam_on else ""
+            pid = f"fill-{n}" + (f"-{k}" if k else "")
+            markup.append(f'<path class="fill" d="{dk}" fill="{ref}" id="{pid}"{s} />')
+        out[n] = "".join(markup)
+        row_defs[n] = "".join(gdefs)
+    defs.extend(x for x in row_defs if x)
     return out
 
 
