@@ -39,6 +39,7 @@ from vecillus.geom import GRID, grouped_union, polygons_from_padded, snap
 # in perspective differs by ~3e-10 in depth)
 DEPTH_EPS = 1e-11
 CHUNK = 400_000  # triangle pairs clipped per numpy pass (bounds peak memory)
+SAT_CHUNK = 50_000  # candidate pairs per separating-axis pass (small enough to stay in cache)
 
 
 @dataclass(frozen=True)
@@ -74,19 +75,22 @@ def edge_halfplanes(tri):
     return np.stack([A, B, C], axis=-1) * s[:, None, None]
 
 
-def overlapping_pairs(tri, lines):
+def overlapping_pairs(tri, lines, polys=None):
     """Unordered pairs (i < j) of triangles whose interiors may overlap on the page: boxes
     from an STRtree, then the separating-axis test. Visibility and intersection lines both
-    start from these, so they are found once per render."""
-    lo = tri.min(axis=1)
-    hi = tri.max(axis=1)
-    boxes = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
-    i, j = shapely.STRtree(boxes).query(boxes)
+    start from these, so they are found once per render. `polys`, the triangles as shapely
+    polygons if the caller has them (a tree and a query without a predicate use only the
+    envelopes, so they serve as the boxes)."""
+    if polys is None:
+        lo, hi = tri.min(axis=1), tri.max(axis=1)
+        polys = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
+    i, j = shapely.STRtree(polys).query(polys)
     k = i < j
     i, j = i[k], j[k]
     keep = np.zeros(len(i), dtype=bool)
-    for s in range(0, len(i), CHUNK):
-        keep[s:s + CHUNK] = overlapping(tri, lines, i[s:s + CHUNK], j[s:s + CHUNK])
+    sat = _SeparatingAxes(tri, lines)
+    for s in range(0, len(i), SAT_CHUNK):
+        keep[s:s + SAT_CHUNK] = sat.overlapping(i[s:s + SAT_CHUNK], j[s:s + SAT_CHUNK])
     return i[keep], j[keep]
 
 
@@ -97,19 +101,32 @@ def ordered_pairs(i, j, dmin, dmax, eps):
     return np.concatenate([i[a], j[b]]), np.concatenate([j[a], i[b]])
 
 
-def overlapping(tri, lines, i, j):
-    """Separating-axis test on the page: False where an edge line of one triangle has the
-    whole other triangle on its outside (within 1e-9 px: pieces that thin are dropped anyway).
-    Most candidate pairs are neighbours that only touch, so this cheap test saves most of
-    the clipping."""
-    keep = np.ones(len(i), dtype=bool)
-    for a, b in ((i, j), (j, i)):
-        L = lines[b]  # (M, 3, 3)
-        v = tri[a]  # (M, 3, 2)
-        f = L[:, :, None, 0] * v[:, None, :, 0] + L[:, :, None, 1] * v[:, None, :, 1] + L[:, :, None, 2]
-        length = np.hypot(L[..., 0], L[..., 1])
-        keep &= ~(f.max(axis=2) <= 1e-9 * length).any(axis=1)
-    return keep
+class _SeparatingAxes:
+    """Separating-axis test on the page: pairs are apart where an edge line of one triangle
+    has the whole other triangle on its outside (within 1e-9 px: pieces that thin are dropped
+    anyway). Most candidate pairs are neighbours that only touch, so this cheap test saves
+    most of the clipping. The coordinates and line coefficients are kept as separate
+    contiguous arrays, and the second direction is tested only on the pairs the first leaves
+    (a neighbour across an edge is always caught by the first)."""
+
+    def __init__(self, tri, lines):
+        self.x, self.y = np.ascontiguousarray(tri[..., 0]), np.ascontiguousarray(tri[..., 1])
+        self.A, self.B, self.C = (np.ascontiguousarray(lines[..., k]) for k in range(3))
+        self.tol = 1e-9 * np.hypot(self.A, self.B)
+
+    def overlapping(self, i, j):
+        keep = np.ones(len(i), dtype=bool)
+        for a, b in ((i, j), (j, i)):
+            at = np.nonzero(keep)[0]
+            a, b = a[at], b[at]
+            x, y = self.x[a], self.y[a]  # (M, 3): the corners of one triangle
+            A, B, C, tol = self.A[b], self.B[b], self.C[b], self.tol[b]  # (M, 3): the other's lines
+            apart = np.zeros(len(at), dtype=bool)
+            for k in range(3):
+                f = x * A[:, k, None] + y * B[:, k, None] + C[:, k, None]
+                apart |= f.max(axis=1) <= tol[:, k]
+            keep[at[apart]] = False
+        return keep
 
 
 def hidden_pieces(tri, planes, lines, i, j, eps, rank):
@@ -152,11 +169,11 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None):
     lines = edge_halfplanes(tri)
     drange = max(float(depth.max() - depth.min()), 1e-300)
     eps = DEPTH_EPS * max(drange, float(np.abs(depth).max()))
-    ui, uj = overlapping_pairs(tri, lines)
+    polys = shapely.polygons(tri)
+    ui, uj = overlapping_pairs(tri, lines, polys)
     dmin, dmax = depth.min(axis=1), depth.max(axis=1)
     i, j = ordered_pairs(ui, uj, dmin, dmax, eps)
     T = len(tri)
-    polys = shapely.polygons(tri)
     # shortcut (1) of the module docstring: nearly every triangle (99 % of the occluded ones
     # on tori at 100k faces); only the others get convex pieces
     clash = clashing_owners(i, j, ui, uj, T)
