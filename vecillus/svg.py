@@ -136,6 +136,38 @@ def _two_stop_markup(gid, A, B, lo, hi, prec):
     return ("\x00".join([tpl] * len(gid)) % tuple(v for row in zip(*cols) for v in row)).split("\x00")
 
 
+def _piece_markup(flat_pieces, prec, seam_on):
+    """{fill n: (paths, gradient definitions)} for the highlight pieces [(n, k, (geometry,
+    a, b, stops))]: piece k of fill n is path fill-n-k painted with gradient g<n>-<k> (k = 0
+    without the suffix); the stops thinned by _thin_stops. Path data, gradient heads and
+    stops are each formatted in one pass over all pieces."""
+    if not flat_pieces:
+        return {}
+    d = path_strings(np.array([p[0] for _, _, p in flat_pieces], dtype=object), prec)
+    st = np.stack([p[3] for _, _, p in flat_pieces])  # (m, samples, 3)
+    hx = hex_colors(st.reshape(-1, 3)).reshape(st.shape[:2])
+    keep = _thin_stops(st, 0.5 / 255)
+    stop_tpl = [f'<stop offset="{o:.5g}" stop-color="#%06x" />' for o in np.linspace(0, 1, st.shape[1]).tolist()]
+    rows, cols = np.nonzero(keep)  # per piece, in offset order
+    stops = [stop_tpl[c] % h for c, h in zip(cols.tolist(), hx[rows, cols].tolist())]
+    bounds = np.concatenate([[0], np.cumsum(keep.sum(axis=1))]).tolist()
+    suffix = [f"{n}-{k}" if k else f"{n}" for n, k, _ in flat_pieces]
+    A = np.array([p[1] for _, _, p in flat_pieces], dtype=float)
+    B = np.array([p[2] for _, _, p in flat_pieces], dtype=float)
+    c = f"%.{prec + 1}f"
+    head = f'<linearGradient gradientUnits="userSpaceOnUse" id="g%s" x1="{c}" x2="{c}" y1="{c}" y2="{c}">'
+    values = zip(suffix, A[:, 0].tolist(), B[:, 0].tolist(), A[:, 1].tolist(), B[:, 1].tolist())
+    heads = ("\x00".join([head] * len(suffix)) % tuple(v for row in values for v in row)).split("\x00")
+    out = {}
+    for j, (n, _, _) in enumerate(flat_pieces):
+        paths, gdefs = out.setdefault(n, ([], []))
+        gdefs.append(heads[j] + "".join(stops[bounds[j]:bounds[j + 1]]) + "</linearGradient>")
+        ref = f"url(#g{suffix[j]})"
+        stroke = f' stroke="{ref}"' if seam_on else ""
+        paths.append(f'<path class="fill" d="{d[j]}" fill="{ref}" id="fill-{suffix[j]}"{stroke} />')
+    return {n: ("".join(p), "".join(g)) for n, (p, g) in out.items()}
+
+
 def _fill_paths(ill, seam, prec, defs):
     """Fill-layer markup: flat fragments merged by colour, visible gradients one per face."""
     fr, paint = ill.fragments, ill.paint
@@ -160,8 +192,6 @@ def _fill_paths(ill, seam, prec, defs):
     keys = np.where(alone, (1 << 24) + (f if fr.exact else np.arange(len(f))), hex_colors(flat_color))
     face_of_key = dict(zip(keys[alone].tolist(), np.nonzero(alone)[0].tolist()))
     ukeys, geoms = merged_fills(fr, keys)
-    out = []
-    stroke = ""  # the seam stroke's width and join are set once, on the fills layer
     # all highlighted faces' gradients at once, per ramp
     pieces = {}
     hi_n = [n for n, key in enumerate(ukeys.tolist()) if key in face_of_key and soft[face_of_key[key]]]
@@ -175,17 +205,6 @@ def _fill_paths(ill, seam, prec, defs):
                     paint.ramps[r], ill.face_page[f[ii]], paint.scalar[f[ii]], w[ii],
                     geoms[np.array(hi_n)[sel]], exps[ii], strength[ii], tol):
                 pieces.setdefault(hi_n[sel[k]], []).append((g, a, b, stops))
-    # path data and stop colours of all highlight pieces in one pass each
-    flat_pieces = [(n, k, p) for n in sorted(pieces) for k, p in enumerate(pieces[n])]
-    piece_d = path_strings(np.array([p[0] for _, _, p in flat_pieces], dtype=object), prec)
-    piece_hex = {}
-    if flat_pieces:
-        st = np.stack([p[3] for _, _, p in flat_pieces])  # (m, samples, 3)
-        hx = hex_colors(st.reshape(-1, 3)).reshape(st.shape[:2])
-        offs = np.linspace(0, 1, st.shape[1]).tolist()
-        keep = _thin_stops(st, 0.5 / 255)
-        for j, (n, k, _) in enumerate(flat_pieces):
-            piece_hex[(n, k)] = (piece_d[j], [(offs[i], f"#{hx[j, i]:06x}", None) for i in np.nonzero(keep[j])[0]])
     # one markup string per merged fill n (a highlighted face: one path per piece) and its
     # gradient definitions, in the order of n
     N = len(ukeys)
@@ -226,18 +245,9 @@ def _fill_paths(ill, seam, prec, defs):
     seam_on = seam > 0
     out = [f'<path class="fill" d="{d}" fill="{r}" id="fill-{n}" stroke="{r}" />' if seam_on else
            f'<path class="fill" d="{d}" fill="{r}" id="fill-{n}" />' for n, (d, r) in enumerate(zip(d_all, refs.tolist()))]
-    for n in pieces:
-        markup, gdefs = [], []
-        for k, (_, a, b, _) in enumerate(pieces[n]):
-            dk, stop_list = piece_hex[(n, k)]
-            gid = f"g{n}" + (f"-{k}" if k else "")
-            gdefs.append(_gradient(gid, a, b, stop_list, prec))
-            ref = f"url(#{gid})"
-            s = f' stroke="{ref}"{stroke}' if seam_on else ""
-            pid = f"fill-{n}" + (f"-{k}" if k else "")
-            markup.append(f'<path class="fill" d="{dk}" fill="{ref}" id="{pid}"{s} />')
-        out[n] = "".join(markup)
-        row_defs[n] = "".join(gdefs)
+    flat_pieces = [(n, k, p) for n in sorted(pieces) for k, p in enumerate(pieces[n])]
+    for n, (markup, gdefs) in _piece_markup(flat_pieces, prec, seam_on).items():
+        out[n], row_defs[n] = markup, gdefs
     defs.extend(x for x in row_defs if x)
     return out
 
