@@ -22,7 +22,7 @@ import numpy as np
 import shapely
 import svgwrite
 
-from vecillus.geom import GRID, grouped_union, polygonal
+from vecillus.geom import GRID, grouped_union, polygonal, triangle_polygons
 from vecillus.lines import KINDS
 from vecillus.paint import affine_on_page, gradient_stops, highlight_shapes, ramp_span
 
@@ -383,7 +383,7 @@ def _highlighted_pieces(ramp, tri, S, W, geoms, exponent, strength, tol, depth=2
         owner = np.repeat(owner[split], 4)
         exponent, strength = np.repeat(exponent[split], 4), np.repeat(strength[split], 4)
         parent = np.repeat(np.array([polygonal(g) for g in geoms[split]], dtype=object), 4)
-        geoms = shapely.intersection(parent, shapely.polygons(tri), grid_size=GRID)
+        geoms = shapely.intersection(parent, triangle_polygons(tri), grid_size=GRID)
         keep = shapely.area(geoms) > 1e-9
         tri, S, W, owner, exponent, strength, geoms = (x[keep] for x in (tri, S, W, owner, exponent, strength, geoms))
     return out

@@ -32,13 +32,14 @@ import shapely
 
 from vecillus.clip import clip_halfspace, polygon_area
 from vecillus.errors import VecillusError
-from vecillus.geom import GRID, grouped_union, polygons_from_padded, snap
+from vecillus.geom import GRID, grouped_union, polygons_from_padded, snap, triangle_polygons
 
 # Depth tolerance, relative to the scene's depth range: far above the rounding of plane
 # evaluations (~1e-15), far below any real separation (a shell 1e-9 of the model thick seen
 # in perspective differs by ~3e-10 in depth)
 DEPTH_EPS = 1e-11
 CHUNK = 400_000  # triangle pairs clipped per numpy pass (bounds peak memory)
+FEW = 32  # occluders up to which a triangle is first tested for being hidden whole by area
 SAT_CHUNK = 50_000  # candidate pairs per separating-axis pass (small enough to stay in cache)
 
 
@@ -129,15 +130,21 @@ class _SeparatingAxes:
         return keep
 
 
-def hidden_pieces(tri, planes, lines, i, j, eps, rank):
-    """Convex pieces tri_i ∩ tri_j ∩ {j in front}, as padded polygons (M, 7, 2) and counts.
-    `rank` orders coplanar ties (the face index: the lower one is in front)."""
+def overlap_pieces(tri, lines, i, j):
+    """Convex pieces tri_i ∩ tri_j, as padded polygons (M, 6, 2) and counts."""
     V = tri[i]
     n = np.full(len(i), 3)
     for k in range(3):
         L = lines[j, k]
         f = V[..., 0] * L[:, None, 0] + V[..., 1] * L[:, None, 1] + L[:, None, 2]
         V, n = clip_halfspace(V, n, f)
+    return V, n
+
+
+def hidden_pieces(tri, planes, lines, i, j, eps, rank):
+    """Convex pieces tri_i ∩ tri_j ∩ {j in front}, as padded polygons (M, 7, 2) and counts.
+    `rank` orders coplanar ties (the face index: the lower one is in front)."""
+    V, n = overlap_pieces(tri, lines, i, j)
     # depth_i - depth_j > e, with e = +eps if i < j, -eps if j < i (lower index wins ties)
     D = planes[i] - planes[j]
     e = np.where(rank[i] < rank[j], eps, -eps)
@@ -169,7 +176,7 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None):
     lines = edge_halfplanes(tri)
     drange = max(float(depth.max() - depth.min()), 1e-300)
     eps = DEPTH_EPS * max(drange, float(np.abs(depth).max()))
-    polys = shapely.polygons(tri)
+    polys = triangle_polygons(tri)
     ui, uj = overlapping_pairs(tri, lines, polys)
     dmin, dmax = depth.min(axis=1), depth.max(axis=1)
     i, j = ordered_pairs(ui, uj, dmin, dmax, eps)
@@ -180,12 +187,25 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None):
     general = clash.copy()
     general[i[dmax[j] + eps >= dmin[i]]] = True
     simple = ~general[i]
+    # shortcut (2) first where it is cheap (few occluders): most of these triangles are
+    # hidden whole, and the areas of their pieces say so with no overlay
+    few = np.nonzero(simple & (np.bincount(i, minlength=T)[i] <= FEW))[0]
+    if len(few):
+        fi, fj = i[few], j[few]
+        # (these occluders are wholly in front: the depth clip would keep every piece whole)
+        a = np.concatenate([np.abs(polygon_area(*overlap_pieces(tri, lines, fi[s:s + CHUNK], fj[s:s + CHUNK])))
+                            for s in range(0, len(fi), CHUNK)])
+        gone = hidden_by_area(area, fi, a, clash, area_eps)
+        polys[gone] = shapely.Polygon()
+        hidden = np.zeros(T, dtype=bool)
+        hidden[gone] = True
+        simple &= ~hidden[i]
     if simple.any():
         try:
             owned, cover = grouped_union(polys[j[simple]], i[simple], coverage=True, repair="union")
             polys[owned] = shapely.difference(polys[owned], cover, grid_size=GRID)
         except shapely.errors.GEOSException:  # near-degenerate input: all by the sure path
-            polys = shapely.polygons(tri)
+            polys = triangle_polygons(tri)
             simple[:] = False
     i, j = i[~simple], j[~simple]
     pieces, owner, piece_area = [], [], []
@@ -288,7 +308,7 @@ def painter_fragments(tri, depth, area_eps):
     overlaps come out wrong). Returns (polygons, triangle index, depth)."""
     area = polygon_area(tri, np.full(len(tri), 3))
     idx = np.nonzero(np.abs(area) > area_eps)[0]
-    return shapely.polygons(tri[idx]), idx, depth[idx].mean(axis=1)
+    return triangle_polygons(tri[idx]), idx, depth[idx].mean(axis=1)
 
 
 def on_page(tri, width, height):
