@@ -44,10 +44,45 @@ def _rounded(xy, precision):
 def path_strings(geoms, precision):
     """SVG path data for an array of (Multi)Polygons: every ring 'Mx,y x,y ... Z'.
 
-    All coordinates are formatted by one %-operation over one template."""
+    All coordinates are formatted by one %-operation over one template. Polygons and
+    MultiPolygons are read by to_ragged_array (no shapely object per part or ring);
+    anything else (collections that overlays leave) by _path_strings_by_parts."""
     geoms = np.asarray(geoms, dtype=object)
-    if len(geoms) == 0:
+    G = len(geoms)
+    if G == 0:
         return []
+    try:
+        typ, coords, offsets = shapely.to_ragged_array(geoms)
+    except ValueError:
+        return _path_strings_by_parts(geoms, precision)
+    if typ == shapely.GeometryType.POLYGON:
+        ring_off, geom_off = offsets
+        ring_geom = np.repeat(np.arange(G), np.diff(geom_off))
+    elif typ == shapely.GeometryType.MULTIPOLYGON:
+        ring_off, poly_off, geom_off = offsets
+        ring_geom = np.repeat(np.repeat(np.arange(G), np.diff(geom_off)), np.diff(poly_off))
+    else:
+        return _path_strings_by_parts(geoms, precision)
+    n_ring = np.diff(ring_off) - 1  # each ring's closing point is dropped
+    mask = np.ones(len(coords), dtype=bool)
+    mask[ring_off[1:] - 1] = False
+    pair = f"%.{precision}f,%.{precision}f"
+    # one template per ring, preceded by a separator for each geometry it starts
+    gaps = np.diff(np.concatenate([[0], ring_geom])).tolist()
+    cache, tpl = {}, []
+    for k, gap in zip(n_ring.tolist(), gaps):
+        t = cache.get((k, gap))
+        if t is None:
+            t = cache[(k, gap)] = "\x00" * gap + "M" + " ".join([pair] * k) + "Z"
+        tpl.append(t)
+    tail = G - 1 - (int(ring_geom[-1]) if len(ring_geom) else 0)
+    text = ("".join(tpl) + "\x00" * tail) % tuple(_rounded(coords[mask], precision))
+    return text.split("\x00")
+
+
+def _path_strings_by_parts(geoms, precision):
+    """path_strings for any geometries: their polygon parts (zero-area overlay by-products
+    dropped)."""
     polys, pidx = shapely.get_parts(geoms, return_index=True)
     keep = shapely.get_type_id(polys) == 3  # polygons only: drop zero-area overlay by-products
     polys, pidx = polys[keep], pidx[keep]
