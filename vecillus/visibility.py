@@ -14,9 +14,10 @@ holds. (1) Where every occluder of a triangle lies wholly in front of it and no 
 overlap on the page, hidden(i) = tri_i ∩ ⋃ tri_j, and the occluders are a coverage (mesh
 neighbours share bit-identical snapped corners): visible(i) = tri_i - coverage_union(tri_j),
 with no clipping (GEOS's coverage union is some 20x faster than a general one; a result that
-is not valid, as at a T-junction, is unioned in full). (2) Among the rest, a triangle whose
-occluders do not overlap each other and whose pieces leave less than the smallest area shown
-uncovered is hidden, by adding up areas, with no overlay.
+is not valid, as at a T-junction, is unioned in full). (2) A triangle whose occluders do not
+overlap each other and whose pieces leave less than the smallest area shown uncovered is
+hidden, by adding up areas, with no overlay; tried first on the triangles of (1) with few
+occluders (most of them are hidden whole), and on every triangle that gets convex pieces.
 
 Coplanar overlapping faces (z-fighting) are decided by index: where depths agree within eps
 the face with the lower index is in front. The two half-planes of a pair are built from the
@@ -181,8 +182,8 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None):
     dmin, dmax = depth.min(axis=1), depth.max(axis=1)
     i, j = ordered_pairs(ui, uj, dmin, dmax, eps)
     T = len(tri)
-    # shortcut (1) of the module docstring: nearly every triangle (99 % of the occluded ones
-    # on tori at 100k faces); only the others get convex pieces
+    # shortcut (1) of the module docstring, for most occluded triangles (on a torus at 100k
+    # faces, 99 % of the occluding pairs lie wholly in front); only the others get pieces
     clash = clashing_owners(i, j, ui, uj, T)
     general = clash.copy()
     general[i[dmax[j] + eps >= dmin[i]]] = True
