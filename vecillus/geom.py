@@ -9,6 +9,7 @@ import numpy as np
 import shapely
 
 GRID = 2.0 ** -24
+UNION_BATCH = 1_000_000  # geometries unioned per GEOS call in grouped_union
 
 
 def snap(a):
@@ -48,7 +49,8 @@ def grouped_union(geoms, groups, grid_size=GRID, coverage=False, repair="collect
     """Union of `geoms` per group id; returns (unique group ids, one geometry each).
 
     Groups of one are passed through; larger groups are unioned in buckets of similar size,
-    each bucket one vectorised `union_all(axis=1)` call over a None-padded 2D array.
+    each bucket (in batches) one vectorised `union_all(axis=1)` call over a None-padded 2D
+    array.
     coverage=True is for non-overlapping pieces (visible fragments): GEOS's coverage union
     dissolves shared edges some 20x faster than a general union; where the pieces' edges do
     not match exactly (a clipped fragment beside a whole one) the result can be invalid, and
@@ -67,18 +69,27 @@ def grouped_union(geoms, groups, grid_size=GRID, coverage=False, repair="collect
     if len(multi):
         bucket = np.ceil(np.log2(counts[multi])).astype(int)
         for b in np.unique(bucket):
-            sel = multi[bucket == b]
-            width = int(counts[sel].max())
-            pad = np.full((len(sel), width), None, dtype=object)
-            rows = np.repeat(np.arange(len(sel)), counts[sel])
-            cols = np.arange(counts[sel].sum()) - np.repeat(np.cumsum(counts[sel]) - counts[sel], counts[sel])
-            src = np.repeat(start[sel], counts[sel]) + cols
-            pad[rows, cols] = geoms[order[src]]
-            if coverage:
-                out[sel] = _coverage_union(pad, repair)
-            else:
-                out[sel] = shapely.union_all(pad, grid_size=grid_size, axis=1)
+            # a bucket's rows in batches of about UNION_BATCH members: GEOS copies every
+            # member into a collection per row, so this bounds the memory of the copies
+            members = multi[bucket == b]
+            step = max(1, UNION_BATCH // int(2 ** b))
+            for k in range(0, len(members), step):
+                sel = members[k:k + step]
+                _union_rows(geoms, order, start, counts, sel, out, grid_size, coverage, repair)
     return uniq, out
+
+
+def _union_rows(geoms, order, start, counts, sel, out, grid_size, coverage, repair):
+    """grouped_union for the groups `sel` of one bucket: one padded 2D array, one call."""
+    n = counts[sel]
+    pad = np.full((len(sel), int(n.max())), None, dtype=object)
+    rows = np.repeat(np.arange(len(sel)), n)
+    cols = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
+    pad[rows, cols] = geoms[order[np.repeat(start[sel], n) + cols]]
+    if coverage:
+        out[sel] = _coverage_union(pad, repair)
+    else:
+        out[sel] = shapely.union_all(pad, grid_size=grid_size, axis=1)
 
 
 def _coverage_union(pad, repair="collect"):

@@ -41,6 +41,8 @@ from vecillus.geom import GRID, grouped_union, polygons_from_padded, snap, trian
 DEPTH_EPS = 1e-11
 CHUNK = 400_000  # triangle pairs clipped per numpy pass (bounds peak memory)
 FEW = 32  # occluders up to which a triangle is first tested for being hidden whole by area
+EXPAND = 4_000_000  # (owner, occluder) pairs probed at a time in clashing_owners
+QUERY_CHUNK = 20_000  # triangles whose box pairs are found and tested at a time (bounds memory)
 SAT_CHUNK = 50_000  # candidate pairs per separating-axis pass (small enough to stay in cache)
 
 
@@ -86,14 +88,22 @@ def overlapping_pairs(tri, lines, polys=None):
     if polys is None:
         lo, hi = tri.min(axis=1), tri.max(axis=1)
         polys = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
-    i, j = shapely.STRtree(polys).query(polys)
-    k = i < j
-    i, j = i[k], j[k]
-    keep = np.zeros(len(i), dtype=bool)
+    tree = shapely.STRtree(polys)
     sat = _SeparatingAxes(tri, lines)
-    for s in range(0, len(i), SAT_CHUNK):
-        keep[s:s + SAT_CHUNK] = sat.overlapping(i[s:s + SAT_CHUNK], j[s:s + SAT_CHUNK])
-    return i[keep], j[keep]
+    out_i, out_j = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
+    # the tree is queried a block of triangles at a time, so the box pairs (most of them
+    # touching neighbours) never all exist at once; the pairs come out in the same order
+    for s in range(0, len(polys), QUERY_CHUNK):
+        i, j = tree.query(polys[s:s + QUERY_CHUNK])
+        i += s
+        k = i < j
+        i, j = i[k], j[k]
+        keep = np.zeros(len(i), dtype=bool)
+        for t in range(0, len(i), SAT_CHUNK):
+            keep[t:t + SAT_CHUNK] = sat.overlapping(i[t:t + SAT_CHUNK], j[t:t + SAT_CHUNK])
+        out_i.append(i[keep])
+        out_j.append(j[keep])
+    return np.concatenate(out_i), np.concatenate(out_j)
 
 
 def ordered_pairs(i, j, dmin, dmax, eps):
@@ -262,13 +272,20 @@ def clashing_owners(i, j, ui, uj, T):
     js, owners = j[order], i[order]
     lo, hi = np.searchsorted(js, a, "left"), np.searchsorted(js, a, "right")
     count = hi - lo
-    start = np.repeat(lo, count) + np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
-    owner, other = owners[start], np.repeat(b, count)  # every owner of a, with a's partner b
-    keys = np.unique(i.astype(np.int64) * T + j)
-    probe = owner.astype(np.int64) * T + other
-    pos = np.minimum(np.searchsorted(keys, probe), len(keys) - 1)
+    keys = np.sort(i.astype(np.int64) * T + j)  # the ordered pairs are distinct
     clash = np.zeros(T, dtype=bool)
-    if len(keys):
+    if len(keys) == 0:
+        return clash
+    # every owner of a, with a's partner b: in blocks of about EXPAND entries (bounds memory)
+    csum = np.cumsum(count)
+    cuts = np.searchsorted(csum, np.arange(EXPAND, int(csum[-1]) if len(csum) else 0, EXPAND))
+    bounds = np.unique(np.concatenate([[0], cuts, [len(a)]]))
+    for s, e in zip(bounds[:-1].tolist(), bounds[1:].tolist()):
+        c = count[s:e]
+        start = np.repeat(lo[s:e], c) + np.arange(c.sum()) - np.repeat(np.cumsum(c) - c, c)
+        owner, other = owners[start], np.repeat(b[s:e], c)
+        probe = owner.astype(np.int64) * T + other
+        pos = np.minimum(np.searchsorted(keys, probe), len(keys) - 1)
         clash[owner[keys[pos] == probe]] = True
     return clash
 
