@@ -119,6 +119,18 @@ def _interval(h0, h1):
     return lo, hi
 
 
+def _inside_triangle(lines, t, q0, q1, lo, hi):
+    """The parameter interval [lo, hi] of the segments q0 -> q1, narrowed to where they lie
+    inside triangles t (whose edge lines are lines[t])."""
+    for e in range(3):
+        L = lines[t, e]
+        h0 = L[:, 0] * q0[:, 0] + L[:, 1] * q0[:, 1] + L[:, 2]
+        h1 = L[:, 0] * q1[:, 0] + L[:, 1] * q1[:, 1] + L[:, 2]
+        a, b = _interval(h0, h1)
+        lo, hi = np.maximum(lo, a), np.minimum(hi, b)
+    return lo, hi
+
+
 def _edge_segments(scene, projected, crease_angle):
     """Feature edges as page segments: (p0, p1, z0, z1, kind, own (segment, face) pairs)."""
     seg, kind, inc_e, inc_f = feature_edges(scene, projected, crease_angle)
@@ -173,12 +185,7 @@ def _intersection_segments(scene, projected, planes, lines, eps, pairs=None):
     q1 = p + (t_c + span)[:, None] * d
     lo, hi = np.zeros(len(i)), np.ones(len(i))
     for t in (i, j):
-        for e in range(3):
-            L = lines[t, e]
-            h0 = L[:, 0] * q0[:, 0] + L[:, 1] * q0[:, 1] + L[:, 2]
-            h1 = L[:, 0] * q1[:, 0] + L[:, 1] * q1[:, 1] + L[:, 2]
-            a_, b_ = _interval(h0, h1)
-            lo, hi = np.maximum(lo, a_), np.minimum(hi, b_)
+        lo, hi = _inside_triangle(lines, t, q0, q1, lo, hi)
     hit = (hi - lo) * 2 * span > 1e-6
     i, j, q0, q1, lo, hi = i[hit], j[hit], q0[hit], q1[hit], lo[hit], hi[hit]
     a = q0 + lo[:, None] * (q1 - q0)
@@ -254,15 +261,8 @@ def _hidden_line_removal(scene, projected, planes, lines, eps, p0, p1, z0, z1, i
     H_lo, H_hi, H_seg = [np.zeros(0)], [np.zeros(0)], [np.zeros(0, dtype=np.int64)]
     for s in range(0, len(si), CHUNK):
         ii, jj = si[s:s + CHUNK], tj[s:s + CHUNK]
-        lo = np.zeros(len(ii))
-        hi = np.ones(len(ii))
         q0, q1 = p0[ii], p1[ii]
-        for e in range(3):
-            L = lines[jj, e]
-            h0 = L[:, 0] * q0[:, 0] + L[:, 1] * q0[:, 1] + L[:, 2]
-            h1 = L[:, 0] * q1[:, 0] + L[:, 1] * q1[:, 1] + L[:, 2]
-            a_, b_ = _interval(h0, h1)
-            lo, hi = np.maximum(lo, a_), np.minimum(hi, b_)
+        lo, hi = _inside_triangle(lines, jj, q0, q1, np.zeros(len(ii)), np.ones(len(ii)))
         P = planes[jj]
         g0 = z0[ii] - (P[:, 0] * q0[:, 0] + P[:, 1] * q0[:, 1] + P[:, 2]) - eps
         g1 = z1[ii] - (P[:, 0] * q1[:, 0] + P[:, 1] * q1[:, 1] + P[:, 2]) - eps
