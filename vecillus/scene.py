@@ -7,16 +7,14 @@ faces concatenated. Degenerate faces are dropped but every kept face remembers i
 
 from __future__ import annotations
 
-import logging
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import trimesh
 
 from vecillus.errors import VecillusError
-
-logging.getLogger("trimesh").setLevel(logging.ERROR)
+from vecillus.stlfile import read_stl
 
 # Relative area below which a face counts as degenerate: area <= DEGENERATE * diag**2.
 DEGENERATE = 1e-14
@@ -40,6 +38,15 @@ class Scene:
         return len(self.closed)
 
 
+def import_trimesh():
+    """trimesh, imported on first use (it costs ~0.5 s of start-up), its logging quietened."""
+    import logging
+
+    import trimesh
+    logging.getLogger("trimesh").setLevel(logging.ERROR)
+    return trimesh
+
+
 def _read(path):
     path = Path(path)
     if not path.exists():
@@ -47,13 +54,18 @@ def _read(path):
     if path.is_dir():
         raise VecillusError(path, "is a directory, not a mesh file")
     ext = path.suffix.lower().lstrip(".")
-    formats = set(trimesh.available_formats())
-    if ext not in formats:
-        known = ", ".join(sorted(f for f in formats if "." not in f and f != "stl_ascii"))
-        raise VecillusError(path, f"unknown mesh format '.{ext}' (readable: {known})")
+    if ext != "stl":  # STL is read here (vecillus.stlfile), so a render need not import trimesh
+        formats = set(import_trimesh().available_formats())
+        if ext not in formats:
+            known = ", ".join(sorted(f for f in formats if "." not in f and f != "stl_ascii"))
+            raise VecillusError(path, f"unknown mesh format '.{ext}' (readable: {known})")
     try:
         if path.stat().st_size == 0:
             raise VecillusError(path, "file is empty")
+        arrays = read_stl(path) if ext == "stl" else None
+        if arrays is not None:
+            return [arrays]
+        trimesh = import_trimesh()  # other formats, and the STL files read_stl leaves to trimesh
         loaded = trimesh.load_scene(str(path), process=False)
     except VecillusError:
         raise
@@ -69,9 +81,10 @@ def _read(path):
 def _parts_of(obj):
     if isinstance(obj, (str, Path)):
         return _read(obj), str(obj)
-    if isinstance(obj, trimesh.Trimesh):
+    trimesh = sys.modules.get("trimesh")  # a trimesh object means trimesh is imported already
+    if trimesh is not None and isinstance(obj, trimesh.Trimesh):
         return [(np.asarray(obj.vertices, np.float64), np.asarray(obj.faces))], "<trimesh>"
-    if isinstance(obj, trimesh.Scene):
+    if trimesh is not None and isinstance(obj, trimesh.Scene):
         parts = [g for g in obj.dump() if isinstance(g, trimesh.Trimesh)]
         return [(np.asarray(g.vertices, np.float64), np.asarray(g.faces)) for g in parts], "<scene>"
     if isinstance(obj, (tuple, list)) and len(obj) == 2:

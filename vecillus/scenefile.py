@@ -331,7 +331,8 @@ def input_files(scene):
 
 
 def _load_part(part, source, key):
-    import trimesh
+    from vecillus.scene import import_trimesh
+    trimesh = import_trimesh()
     p = part.mesh
     if not p.exists():
         raise VecillusError(source, f"'{key}.mesh': no such file {str(p)!r}")
@@ -379,10 +380,10 @@ def render_scene(path, style=None, view=None, size=None, perspective=None, azimu
     `style` replaces the scene's style; the scene's `light`, `page.margin` and `style.set`
     still apply, then `overrides` (like `--set`) on top.
     """
-    import trimesh
-
     import vecillus
+    from vecillus.scene import import_trimesh
     from vecillus.style import load_style
+    trimesh = import_trimesh()
 
     scene = load_scene_file(path)
     src = scene.path
