@@ -32,6 +32,7 @@ import numpy as np
 import shapely
 
 from vecillus.clip import clip_halfspace, polygon_area
+from vecillus.cull import hidden_by_cells
 from vecillus.errors import VecillusError
 from vecillus.geom import GRID, grouped_union, polygons_from_padded, snap, triangle_polygons
 
@@ -63,7 +64,7 @@ def depth_planes(tri, depth):
     with np.errstate(divide="ignore", invalid="ignore"):  # edge-on triangles: inf, filtered
         a = -N[:, 0] / N[:, 2]
         b = -N[:, 1] / N[:, 2]
-    c = depth[:, 0] - a * tri[:, 0, 0] - b * tri[:, 0, 1]
+        c = depth[:, 0] - a * tri[:, 0, 0] - b * tri[:, 0, 1]
     return np.stack([a, b, c], axis=1)
 
 
@@ -164,7 +165,7 @@ def hidden_pieces(tri, planes, lines, i, j, eps, rank):
     return V, n
 
 
-def visible_fragments(tri, depth, area_eps, rank, piece_eps=None):
+def visible_fragments(tri, depth, area_eps, rank, piece_eps=None, page=None):
     """The visible part of each render triangle. Returns (polygons, triangle index, depth,
     and the overlapping pairs as triangle indices).
 
@@ -187,6 +188,13 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None):
     lines = edge_halfplanes(tri)
     drange = max(float(depth.max() - depth.min()), 1e-300)
     eps = DEPTH_EPS * max(drange, float(np.abs(depth).max()))
+    if page is not None:
+        # triangles the conservative z-buffer proves hidden never reach the exact stage, as
+        # faces or as occluders (cull.py says why both are safe)
+        kept = ~hidden_by_cells(tri, planes, lines, eps, page[0], page[1], drange)
+        idx, tri, depth, rank, area, planes, lines = (x[kept] for x in (idx, tri, depth, rank, area, planes, lines))
+        if len(tri) == 0:
+            return np.empty(0, dtype=object), idx, np.empty(0), (idx, idx)
     polys = triangle_polygons(tri)
     ui, uj = overlapping_pairs(tri, lines, polys)
     dmin, dmax = depth.min(axis=1), depth.max(axis=1)
@@ -344,7 +352,8 @@ def compute_fragments(projected, area_eps, mode="exact", piece_eps=None):
         polys, t, dep = painter_fragments(tri, depth, area_eps)
         pairs = None
     elif mode == "exact":
-        polys, t, dep, (pi, pj) = visible_fragments(tri, depth, area_eps, projected.tri_face[keep], piece_eps)
+        polys, t, dep, (pi, pj) = visible_fragments(tri, depth, area_eps, projected.tri_face[keep], piece_eps,
+                                                       (projected.width, projected.height))
         pairs = (keep[pi], keep[pj])
     else:
         raise VecillusError(f"visibility={mode!r}", "visibility mode must be exact or fast")

@@ -1,0 +1,359 @@
+"""Conservative occlusion culling: render triangles proved hidden before the exact stage.
+
+A z-pyramid after Greene, Kass & Miller's hierarchical z-buffer (SIGGRAPH 1993), built so
+that its proof is sound rather than sampled. Level 0 cuts the page into square cells (1 px on
+an ordinary page); each level above has cells twice the size.
+
+Covering. A *panel* is a set of render triangles whose depth planes agree to PLANE_TOL (a
+planar CAD face cut into slivers and fans is one panel; on a smooth mesh each triangle is its
+own). A cell counts as covered by a panel only where the panel covers all of it:
+    the cell's centre lies inside one of the panel's triangles, and no boundary edge of the
+    panel (an edge without a panel triangle on its other side) meets the closed cell.
+A cell is connected, so an interior point and no boundary inside mean it lies wholly in the
+panel's union. Over the cell the panel's depth is at most its reference plane's largest value
+at the cell's corners plus the panel's slack (how far its triangles' planes stray from the
+reference over the page). A cell's *far depth* is the least such bound over the panels that
+cover it, or over those that cover a cell above it; a cell whose four children all have a far
+depth has the largest of theirs.
+
+Testing. A triangle is hidden whole if every cell its closed footprint meets has, at some
+level, a far depth that its own plane's least value over that cell exceeds by more than 2 eps.
+It is tested from the level where it spans a few cells, and only cells that fail are split.
+
+Why this is exact, not an approximation: every point of such a triangle has a panel triangle
+in front of it by more than 2 eps, so the exact stage would find it hidden too (it hides at a
+margin of eps). Culled triangles can also be dropped as occluders: whatever a culled triangle c
+hides at a point, the panel triangle in front of c there hides too (by 2 eps - eps >= eps, the
+most any tie rule asks); if that one is culled as well, the one in front of it does, and so on
+toward the viewer, each step nearer by 2 eps, until a kept triangle. A face hidden only by
+slivers that belong to no common panel, or seen through a gap narrower than a cell, meets cells
+the proof cannot use, and is left to the exact stage.
+
+Cost: every triangle starts at its own level, and splitting follows the panels' boundaries
+and the outlines of what is partly hidden, so the work grows with the triangles and the drawn
+outlines, not with the area the triangles cover (a stack of 1,000 page-sized plates costs no
+more than its outlines).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+MAX_CELLS = 2_000_000  # cells of level 0: one px each, coarser on very large pages
+DELTA = 1e-7  # px: touch tests are widened by this much, so rounding never loses a cell
+PLANE_TOL = 1e-9  # panel key: planes equal to this fraction of the depth range over the page
+START_SPAN = 2.0  # a triangle or edge starts at the finest level where it spans <= 2 cells
+
+
+class _Grid:
+    """Cell geometry of every level: cell side, columns and rows."""
+
+    def __init__(self, width, height):
+        self.s = max(1.0, float(np.sqrt(width * height / MAX_CELLS)))
+        nx, ny = int(np.ceil(width / self.s)), int(np.ceil(height / self.s))
+        self.nx, self.ny, self.side = [nx], [ny], [self.s]
+        while self.nx[-1] > 2 or self.ny[-1] > 2:
+            self.nx.append((self.nx[-1] + 1) // 2)
+            self.ny.append((self.ny[-1] + 1) // 2)
+            self.side.append(self.side[-1] * 2)
+        self.top = len(self.nx) - 1
+
+    def size(self, l):
+        return self.nx[l] * self.ny[l]
+
+    def box(self, l, cell):
+        """Corners (x0, y0, x1, y1) of cells, page units."""
+        S = self.side[l]
+        x0 = (cell % self.nx[l]).astype(float) * S
+        y0 = (cell // self.nx[l]).astype(float) * S
+        return x0, y0, x0 + S, y0 + S
+
+    def start_level(self, extent):
+        """The finest level where an extent (page units) spans at most START_SPAN cells."""
+        ratio = np.maximum(extent / (self.s * START_SPAN), 1.0)
+        return np.minimum(np.ceil(np.log2(ratio)).astype(np.int64), self.top)
+
+    def children(self, l, cell):
+        """(index into `cell`, child cell at level l - 1) for every child inside the grid."""
+        nx, cx, cy = self.nx[l], self.nx[l - 1], self.ny[l - 1]
+        r, c = cell // nx, cell % nx
+        k = np.repeat(np.arange(len(cell)), 4)
+        rr = 2 * r[k] + np.tile([0, 0, 1, 1], len(cell))
+        cc = 2 * c[k] + np.tile([0, 1, 0, 1], len(cell))
+        ok = (rr < cy) & (cc < cx)
+        return k[ok], rr[ok] * cx + cc[ok]
+
+    def parent(self, l, cell):
+        return (cell // self.nx[l] // 2) * self.nx[l + 1] + (cell % self.nx[l]) // 2
+
+    def bbox_cells(self, l, lo, hi):
+        """(item, cell) for the cells at level l of each item's box [lo, hi] (a few each)."""
+        S = self.side[l]
+        c0 = np.clip(np.floor((lo[:, 0] - DELTA) / S), 0, self.nx[l] - 1).astype(np.int64)
+        c1 = np.clip(np.floor((hi[:, 0] + DELTA) / S), 0, self.nx[l] - 1).astype(np.int64)
+        r0 = np.clip(np.floor((lo[:, 1] - DELTA) / S), 0, self.ny[l] - 1).astype(np.int64)
+        r1 = np.clip(np.floor((hi[:, 1] + DELTA) / S), 0, self.ny[l] - 1).astype(np.int64)
+        w, h = c1 - c0 + 1, r1 - r0 + 1
+        n = w * h
+        item = np.repeat(np.arange(len(lo)), n)
+        k = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
+        col = c0[item] + k % w[item]
+        row = r0[item] + k // w[item]
+        return item, row * self.nx[l] + col
+
+
+def _tri_touches(tri, lines, x0, y0, x1, y1):
+    """Closed triangle meets closed box (within DELTA): no separating axis among the box's two
+    and the triangle's three edge normals."""
+    lo, hi = tri.min(axis=1), tri.max(axis=1)
+    ok = (lo[:, 0] <= x1 + DELTA) & (hi[:, 0] >= x0 - DELTA) & (lo[:, 1] <= y1 + DELTA) & (hi[:, 1] >= y0 - DELTA)
+    for k in range(3):
+        A, B, C = lines[:, k, 0], lines[:, k, 1], lines[:, k, 2]
+        best = A * np.where(A > 0, x1, x0) + B * np.where(B > 0, y1, y0) + C
+        ok &= best >= -DELTA * np.hypot(A, B)
+    return ok
+
+
+def _seg_touches(p0, p1, x0, y0, x1, y1):
+    """Closed segment meets closed box (within DELTA): boxes overlap and the box's corners do
+    not all lie strictly on one side of the segment's line."""
+    lo, hi = np.minimum(p0, p1), np.maximum(p0, p1)
+    ok = (lo[:, 0] <= x1 + DELTA) & (hi[:, 0] >= x0 - DELTA) & (lo[:, 1] <= y1 + DELTA) & (hi[:, 1] >= y0 - DELTA)
+    d = p1 - p0
+    A, B = -d[:, 1], d[:, 0]
+    C = -(A * p0[:, 0] + B * p0[:, 1])
+    fmax = A * np.where(A > 0, x1, x0) + B * np.where(B > 0, y1, y0) + C
+    fmin = A * np.where(A > 0, x0, x1) + B * np.where(B > 0, y0, y1) + C
+    tol = DELTA * np.hypot(A, B)
+    return ok & (fmax >= -tol) & (fmin <= tol)
+
+
+def _plane_range(planes, x0, y0, x1, y1):
+    """Least and greatest value of each plane over its box (the corners its slopes pick)."""
+    a, b, c = planes[:, 0], planes[:, 1], planes[:, 2]
+    lo = a * np.where(a > 0, x0, x1) + b * np.where(b > 0, y0, y1) + c
+    hi = a * np.where(a > 0, x1, x0) + b * np.where(b > 0, y1, y0) + c
+    return lo, hi
+
+
+def panels(planes, width, height, drange):
+    """Panel id per triangle, each panel's reference plane and slack. Triangles whose planes
+    agree to PLANE_TOL of the depth range over the page share a panel; non-finite planes
+    (edge-on triangles) get none (-1)."""
+    q = PLANE_TOL * drange
+    with np.errstate(over="ignore", invalid="ignore"):  # edge-on planes: inf, no panel
+        key = np.stack([planes[:, 0] * width / q, planes[:, 1] * height / q, planes[:, 2] / q], axis=1)
+        good = np.isfinite(key).all(axis=1) & (np.abs(key) < 2.0 ** 62).all(axis=1)
+    pid = np.full(len(planes), -1, dtype=np.int64)
+    if not good.any():
+        return pid, np.zeros((0, 3)), np.zeros(0)
+    _, inv = np.unique(np.round(key[good]), axis=0, return_inverse=True)
+    pid[good] = inv.reshape(-1)
+    n = int(pid.max()) + 1
+    first = np.full(n, len(planes))
+    np.minimum.at(first, pid[good], np.nonzero(good)[0])
+    ref = planes[first]
+    d = planes[good] - ref[pid[good]]
+    stray = np.abs(d[:, 2]) + np.abs(d[:, 0]) * width + np.abs(d[:, 1]) * height
+    slack = np.zeros(n)
+    np.maximum.at(slack, pid[good], stray)
+    return pid, ref, slack
+
+
+def boundary_edges(tri, pid):
+    """Per triangle edge (T*3,): True unless a second triangle of the same panel shares it (the
+    same two corners, bit for bit) from the other side on the page."""
+    T = len(tri)
+    p = tri.reshape(-1, 2)
+    q = np.roll(tri, -1, axis=1).reshape(-1, 2)
+    third = np.roll(tri, -2, axis=1).reshape(-1, 2)
+    swap = (p[:, 0] > q[:, 0]) | ((p[:, 0] == q[:, 0]) & (p[:, 1] > q[:, 1]))
+    a = np.where(swap[:, None], q, p)
+    b = np.where(swap[:, None], p, q)
+    owner = np.repeat(np.arange(T), 3)
+    key = np.stack([pid[owner].astype(float), a[:, 0], a[:, 1], b[:, 0], b[:, 1]], axis=1)
+    order = np.lexsort(key.T[::-1])
+    ks = key[order]
+    same = (ks[1:] == ks[:-1]).all(axis=1)
+    # exactly two in a run: positions k, k+1 with same[k] and neither neighbour run-equal
+    prev_same = np.concatenate([[False], same[:-1]])
+    next_same = np.concatenate([same[1:], [False]])
+    pair = same & ~prev_same & ~next_same & (pid[owner[order[:-1]]] >= 0)
+    e0, e1 = order[:-1][pair], order[1:][pair]
+    d = b[e0] - a[e0]
+
+    def side(v):
+        return np.sign(d[:, 0] * (v[:, 1] - a[e0, 1]) - d[:, 1] * (v[:, 0] - a[e0, 0]))
+
+    opposite = side(third[e0]) * side(third[e1]) < 0
+    out = np.ones(len(p), dtype=bool)
+    out[e0[opposite]] = False
+    out[e1[opposite]] = False
+    return out
+
+
+def hidden_by_cells(tri, planes, lines, eps, width, height, drange):
+    """Boolean per render triangle: proved hidden by the z-pyramid (module docstring). `tri`
+    (T, 3, 2) page corners, `planes` (T, 3) depth planes, `lines` (T, 3, 3) inside-positive edge
+    lines, `eps` the depth tolerance, `drange` the depth range (for the panel key)."""
+    T = len(tri)
+    if T < 2:
+        return np.zeros(T, dtype=bool)
+    g = _Grid(width, height)
+    pid, ref, slack = panels(planes, width, height, drange)
+    good = pid >= 0
+    lo, hi = tri.min(axis=1), tri.max(axis=1)
+    t_level = g.start_level((hi - lo).max(axis=1))
+    far, least = _build(g, tri, lines, planes, pid, ref, slack, t_level, eps)
+    return _test(g, tri, lines, planes, t_level, far, least, eps, width, height) & good
+
+
+def _build(g, tri, lines, planes, pid, ref, slack, t_level, eps):
+    """The far depth of every cell of every level (inf where nothing is proved)."""
+    T = len(tri)
+    npanel = np.bincount(pid[pid >= 0], minlength=len(ref))
+    # boundary edges, rasterised at every level from 0 up to where they are needed: their
+    # triangle's own level for a panel of one triangle, the top for larger panels (a key at
+    # any level must see every boundary edge of its panel that meets the cell)
+    bnd = boundary_edges(tri, np.where(pid >= 0, pid, -1 - np.arange(T)))
+    e_all = np.repeat(np.arange(T), 3)
+    e_keep = bnd & (pid[e_all] >= 0)
+    e_own = e_all[e_keep]
+    bnd_p = tri.reshape(-1, 2)[e_keep]
+    bnd_q = np.roll(tri, -1, axis=1).reshape(-1, 2)[e_keep]
+    e_pid = pid[e_own]
+    e_top = np.where(npanel[e_pid] > 1, g.top, t_level[e_own])
+    e_lo, e_hi = np.minimum(bnd_p, bnd_q), np.maximum(bnd_p, bnd_q)
+    anc = [np.full(g.size(l), np.inf) for l in range(g.top + 1)]
+    carry_t = np.zeros(0, np.int64)
+    carry_c = np.zeros(0, np.int64)
+    members = np.nonzero(pid >= 0)[0]
+    for l in range(g.top, -1, -1):
+        if l < g.top:
+            anc[l] = np.minimum(anc[l], anc[l + 1][g.parent(l, np.arange(g.size(l)))])
+        # member pairs at this level: the triangles that start here, and those split from above
+        new = members[t_level[members] == l]
+        it, ic = g.bbox_cells(l, lo_of(tri[new]), hi_of(tri[new]))
+        t = np.concatenate([new[it], carry_t])
+        c = np.concatenate([ic, carry_c])
+        x0, y0, x1, y1 = g.box(l, c)
+        keep = _tri_touches(tri[t], lines[t], x0, y0, x1, y1)
+        t, c, x0, y0, x1, y1 = t[keep], c[keep], x0[keep], y0[keep], x1[keep], y1[keep]
+        if len(t) == 0:
+            carry_t, carry_c = t, c
+            continue
+        n = g.size(l)
+        key = pid[t] * n + c
+        # the panel's boundary edges at this level, where they reach a cell of a live key
+        sel = np.nonzero((e_top >= l))[0]
+        sel = sel[np.isin(e_pid[sel], np.unique(pid[t]))]
+        crossed = np.zeros(0, np.int64)
+        if len(sel):
+            ei, ec = _segment_cells(g, l, bnd_p[sel], bnd_q[sel], e_lo[sel], e_hi[sel])
+            crossed = np.unique(e_pid[sel][ei] * n + ec)
+        cxm, cym = (x0 + x1) * 0.5, (y0 + y1) * 0.5
+        L = lines[t]
+        centre_in = ((L[:, :, 0] * cxm[:, None] + L[:, :, 1] * cym[:, None] + L[:, :, 2]) > 0).all(axis=1)
+        ukey, inv = np.unique(key, return_inverse=True)
+        inv = inv.reshape(-1)
+        has_centre = np.zeros(len(ukey), dtype=bool)
+        has_centre[inv[centre_in]] = True
+        if len(crossed):
+            pos = np.minimum(np.searchsorted(crossed, ukey), len(crossed) - 1)
+            hit = crossed[pos] == ukey
+        else:
+            hit = np.zeros(len(ukey), dtype=bool)
+        cov = has_centre & ~hit
+        upid, ucell = ukey // n, ukey % n
+        bx0, by0, bx1, by1 = g.box(l, ucell)
+        _, top = _plane_range(ref[upid], bx0, by0, bx1, by1)
+        bound = top + slack[upid]
+        np.minimum.at(anc[l], ucell[cov], bound[cov])
+        if l == 0:
+            break
+        # split what is not covered, unless it is already deeper than a proved far depth
+        zlo, _ = _plane_range(planes[t], x0, y0, x1, y1)
+        split = ~cov[inv] & ~(zlo > anc[l][c] + 2.0 * eps)
+        k, child = g.children(l, c[split])
+        carry_t, carry_c = t[split][k], child
+    # bottom-up: a cell whose children all have a far depth has the largest of theirs
+    far = [anc[0]]
+    for l in range(1, g.top + 1):
+        n = g.size(l)
+        kids = np.full(n, -np.inf)
+        below = far[l - 1]
+        cells = np.arange(len(below))
+        np.maximum.at(kids, g.parent(l - 1, cells), below)
+        # a parent with fewer than four children inside the grid: the missing ones are off the
+        # page, where nothing is covered
+        count = np.bincount(g.parent(l - 1, cells), minlength=n)
+        kids[count < 4] = np.inf
+        far.append(np.minimum(anc[l], kids))
+    # and the least far depth anywhere inside each cell: a triangle that is not behind it even
+    # at its deepest point over the cell cannot pass any cell below
+    least = [far[0]]
+    for l in range(1, g.top + 1):
+        m = far[l].copy()
+        np.minimum.at(m, g.parent(l - 1, np.arange(g.size(l - 1))), least[l - 1])
+        least.append(m)
+    return far, least
+
+
+def lo_of(tri):
+    return tri.min(axis=1)
+
+
+def hi_of(tri):
+    return tri.max(axis=1)
+
+
+def _segment_cells(g, l, p0, p1, lo, hi):
+    """(segment, cell) at level l for every cell each closed segment meets: its box's cells,
+    kept where the segment's line passes through them. Long segments are cut into pieces of
+    at most START_SPAN cells first, so the boxes stay small."""
+    S = g.side[l]
+    length = (hi - lo).max(axis=1)
+    parts = np.maximum(np.ceil(length / (S * START_SPAN)), 1).astype(np.int64)
+    seg = np.repeat(np.arange(len(p0)), parts)
+    k = np.arange(parts.sum()) - np.repeat(np.cumsum(parts) - parts, parts)
+    t0 = k / parts[seg]
+    t1 = (k + 1) / parts[seg]
+    a = p0[seg] + t0[:, None] * (p1 - p0)[seg]
+    b = p0[seg] + t1[:, None] * (p1 - p0)[seg]
+    # the pieces' ends are rounded: each piece's box is widened a little; the touch test is
+    # against the whole segment, and exact (separating axes of a box and a segment)
+    it, ic = g.bbox_cells(l, np.minimum(a, b) - DELTA, np.maximum(a, b) + DELTA)
+    x0, y0, x1, y1 = g.box(l, ic)
+    ok = _seg_touches(p0[seg[it]], p1[seg[it]], x0, y0, x1, y1)
+    return seg[it][ok], ic[ok]
+
+
+def _test(g, tri, lines, planes, t_level, far, least, eps, width, height):
+    """Per triangle: every cell its footprint meets is, at some level, behind a far depth."""
+    T = len(tri)
+    inside_page = ((tri[:, :, 0] >= 0).all(axis=1) & (tri[:, :, 0] <= width).all(axis=1)
+                   & (tri[:, :, 1] >= 0).all(axis=1) & (tri[:, :, 1] <= height).all(axis=1))
+    alive = inside_page & np.isfinite(planes).all(axis=1)
+    carry_t = np.zeros(0, np.int64)
+    carry_c = np.zeros(0, np.int64)
+    for l in range(g.top, -1, -1):
+        new = np.nonzero(alive & (t_level == l))[0]
+        it, ic = g.bbox_cells(l, lo_of(tri[new]), hi_of(tri[new]))
+        t = np.concatenate([new[it], carry_t])
+        c = np.concatenate([ic, carry_c])
+        keep = alive[t]
+        t, c = t[keep], c[keep]
+        x0, y0, x1, y1 = g.box(l, c)
+        touch = _tri_touches(tri[t], lines[t], x0, y0, x1, y1)
+        t, c, x0, y0, x1, y1 = t[touch], c[touch], x0[touch], y0[touch], x1[touch], y1[touch]
+        zlo, zhi = _plane_range(planes[t], x0, y0, x1, y1)
+        fail = ~(zlo > far[l][c] + 2.0 * eps)
+        # hopeless: not behind even the least far depth inside the cell
+        alive[t[fail & ~(zhi > least[l][c] + 2.0 * eps)]] = False
+        if l == 0:
+            alive[t[fail]] = False
+            break
+        fail &= alive[t]
+        k, child = g.children(l, c[fail])
+        carry_t, carry_c = t[fail][k], child
+    return alive
