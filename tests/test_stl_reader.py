@@ -177,7 +177,7 @@ def test_malformed_stl_one_line_error_exit_2(tmp_path):
         assert not (tmp_path / (name + ".svg")).exists(), info
 
 
-HEAVY = ("trimesh", "scipy", "cairosvg", "cairocffi", "dask", "distributed", "sphinx", "docutils")
+HEAVY = ("trimesh", "scipy", "cairosvg", "cairocffi", "svgwrite", "dask", "distributed", "sphinx", "docutils")
 
 
 def _imported_by_cli(args, cwd):

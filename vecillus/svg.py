@@ -10,17 +10,16 @@ are painted far to near, a stroke that spills across an occlusion boundary is co
 the nearer fill, so no hidden colour shows through. Coordinates are rounded to
 `page.precision` decimals of a px.
 
-svgwrite builds the document (root, viewBox, defs, layer groups). The bulk elements (tens of
-thousands of paths, gradients and stops) are serialised here as text into their layer, since
-building one svgwrite element each costs ~15 us and dominated the run time at 100k faces;
-the text is the same markup svgwrite would write.
+The whole document is written here as text, in the markup svgwrite wrote (attributes sorted
+by name, `<x ... />` for empty elements): building one svgwrite element per path cost ~15 us
+and dominated the run time at 100k faces, and importing svgwrite alone cost ~0.04 s of every
+run's start-up (issue 9).
 """
 
 from __future__ import annotations
 
 import numpy as np
 import shapely
-import svgwrite
 
 from vecillus.geom import GRID, grouped_union, polygonal, triangle_polygons
 from vecillus.lines import KINDS
@@ -441,25 +440,39 @@ def precision_of(setting, page):
     return int(min(6, max(0, np.ceil(-np.log10(2e-5 * diag)))))
 
 
+_NAMESPACES = {"xmlns": "http://www.w3.org/2000/svg", "xmlns:ev": "http://www.w3.org/2001/xml-events",
+               "xmlns:xlink": "http://www.w3.org/1999/xlink"}
+_ESCAPES = str.maketrans({"&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "\r": "&#13;",
+                          "\n": "&#10;", "\t": "&#09;"})
+
+
+def _attrs(attrs):
+    """' name="value"' for each attribute, as svgwrite wrote them: sorted by name, values by
+    str(), empty ones left out, escaped as xml.etree escapes attribute values."""
+    out = []
+    for name, value in sorted(attrs.items()):
+        value = "" if value is None else str(value)
+        if value:
+            out.append(f' {name}="{value.translate(_ESCAPES)}"')
+    return "".join(out)
+
+
 def to_svg(ill, device_scale=1.0):
     """The SVG text; `device_scale` is device pixels per px, to size the seam strokes."""
     style = ill.style
     page = ill.page
     prec = precision_of(style.page.precision, page)
-    dwg = svgwrite.Drawing(size=(page.attr(page.width), page.attr(page.height)), profile="full", debug=False)
-    dwg.viewbox(0, 0, round(page.width, 6), round(page.height, 6))
-    dwg.attribs["class"] = "vecillus"
-    bulk = {}
+    root = {"width": page.attr(page.width), "height": page.attr(page.height), "baseProfile": "full",
+            "version": "1.1", **_NAMESPACES, "class": "vecillus",
+            "viewBox": ",".join(str(v) for v in (0, 0, round(page.width, 6), round(page.height, 6)))}
+    body = []
 
-    def layer(group, key, markup):
-        group.add(dwg.g(id=f"__bulk_{key}__"))
-        bulk[f'<g id="__bulk_{key}__" />'] = "".join(markup)
-        dwg.add(group)
+    def layer(attrs, markup):
+        body.append(f"<g{_attrs(attrs)}>{''.join(markup)}</g>")
 
     defs = []
-    dwg.defs.add(dwg.g(id="__bulk_defs__"))
     if ill.face_ids:
-        dwg.attribs["shape-rendering"] = "crispEdges"
+        root["shape-rendering"] = "crispEdges"
         fr = ill.fragments
         if fr.exact:
             keys, geoms = grouped_union(fr.geometry, fr.face + 1, coverage=True)
@@ -471,28 +484,25 @@ def to_svg(ill, device_scale=1.0):
         highlights = []
     else:
         if style.page.background is not None:
-            dwg.add(dwg.rect((0, 0), (page.width, page.height), fill=hex_color(style.page.background),
-                             id="background", class_="background"))
+            rect = {"x": 0, "y": 0, "width": page.width, "height": page.height,
+                    "fill": hex_color(style.page.background), "id": "background", "class": "background"}
+            body.append(f"<rect{_attrs(rect)} />")
         fills = _fill_paths(ill, round(style.page.seam_width / device_scale, 6), prec, defs)
         highlights = _highlight_shape_paths(ill, prec)
     # fill paths never overlap, so evenodd is exact for shells, holes and undissolved groups
-    fill_attrs = {"fill_rule": "evenodd"}
+    fill_attrs = {"id": "fills", "class": "fills", "fill-rule": "evenodd"}
     seam = round(style.page.seam_width / device_scale, 6)
     if not ill.face_ids and seam > 0:
-        fill_attrs.update(stroke_width=f"{seam:g}", stroke_linejoin="round")
-    layer(dwg.g(id="fills", class_="fills", **fill_attrs), "fills", fills)
-    layer(dwg.g(id="highlights", class_="highlights"), "highlights", highlights)
+        fill_attrs.update({"stroke-width": f"{seam:g}", "stroke-linejoin": "round"})
+    layer(fill_attrs, fills)
+    layer({"id": "highlights", "class": "highlights"}, highlights)
     if not ill.face_ids and style.lines.enabled:
         color = hex_color(style.lines.color)
         for kind in KINDS:
             width = getattr(style.lines, f"{kind}_width")
-            g = dwg.g(id=f"lines-{kind}", class_=f"lines {kind}", fill="none", stroke=color,
-                      stroke_width=width, stroke_linecap="round", stroke_linejoin="round")
+            g = {"id": f"lines-{kind}", "class": f"lines {kind}", "fill": "none", "stroke": color,
+                 "stroke-width": width, "stroke-linecap": "round", "stroke-linejoin": "round"}
             paths = [f'<path class="line {kind}" d="{d}" id="{kind}-{n}" />'
                      for n, d in enumerate(line_strings(ill.lines.get(kind, []), prec))]
-            layer(g, kind, paths)
-    bulk['<g id="__bulk_defs__" />'] = "".join(defs)
-    text = dwg.tostring()
-    for marker, markup in bulk.items():
-        text = text.replace(marker, markup, 1)
-    return text
+            layer(g, paths)
+    return f"<svg{_attrs(root)}><defs>{''.join(defs)}</defs>{''.join(body)}</svg>"
