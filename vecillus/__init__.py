@@ -28,19 +28,24 @@ AREA_EPS = 1e-12  # hidden pieces smaller than this fraction of the page are ign
 
 def render(mesh=None, style="gooch", view="iso", size="800x600", perspective=None, azimuth=None,
            elevation=None, distance=None, up="z", overrides=None, face_ids=False,
-           materials=None, transforms=None, visibility="exact"):
+           materials=None, transforms=None, visibility="exact", progress=None):
     """Render a mesh (path, trimesh object or (vertices, faces)) to an Illustration.
 
     materials: one `vecillus.style.Material` (or None) per part; transforms: one 4x4 (or
     None) per part, applied to its vertices before anything else. visibility: "exact"
     (every fragment clipped to what shows) or "fast" (whole faces in depth order).
+    progress: None (default: report nothing) or an object told of the stages, such as
+    `vecillus.progress.Progress(sys.stderr)` (its methods: expect(*names), start(name), end(name)).
     """
-    clock = _Clock()
+    clock = _Clock(progress)
     if mesh is None:
         from vecillus.samples import demo_model
         mesh = demo_model()
     st = apply_overrides(load_style(style), overrides)
     page = parse_size(size)
+    draw_lines = st.lines.enabled and not face_ids
+    if progress is not None:
+        progress.expect("load", "project", "shade", "visibility", *(["lines"] if draw_lines else []))
     scene = clock("load", load_scene, mesh, transforms)
     cam = make_camera(scene.vertices[np.unique(scene.faces)], page, view=view, azimuth=azimuth,
                       elevation=elevation, perspective=perspective, distance=distance, up=up,
@@ -51,7 +56,7 @@ def render(mesh=None, style="gooch", view="iso", size="800x600", perspective=Non
     min_area = max(piece_eps, st.page.min_area)
     frags = clock("visibility", compute_fragments, proj, min_area, visibility, piece_eps)
     lines = {}
-    if st.lines.enabled and not face_ids:
+    if draw_lines:
         lines = clock("lines", visible_lines, scene, proj, st.lines.crease_angle, st.lines.intersections,
                       frags.pairs)
     fills = Fills(geometry=frags.geometry, face=scene.face_index[frags.face],
@@ -88,11 +93,18 @@ def _counts(scene, proj, frags, min_area):
 
 
 class _Clock:
-    def __init__(self):
+    """Times each stage into `times`; tells `progress` (if any) when a stage starts and ends."""
+
+    def __init__(self, progress=None):
         self.times = {}
+        self.progress = progress
 
     def __call__(self, name, fn, *args):
+        if self.progress is not None:
+            self.progress.start(name)
         t = time.perf_counter()
         out = fn(*args)
         self.times[name] = time.perf_counter() - t
+        if self.progress is not None:
+            self.progress.end(name)
         return out

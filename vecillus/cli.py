@@ -45,6 +45,18 @@ def _parser():
 
 
 def _render(args):
+    progress = None
+    if not args.quiet and sys.stderr.isatty():  # one progress line, if the render takes a while
+        from vecillus.progress import Progress
+        progress = Progress(sys.stderr)
+    try:
+        return _render_with(args, progress)
+    finally:
+        if progress is not None:
+            progress.close()  # erased: nothing is left before an error or the next prompt
+
+
+def _render_with(args, progress):
     import vecillus
     from vecillus import export
 
@@ -60,21 +72,31 @@ def _render(args):
             raise VecillusError(cam_out, "output folder does not exist")
     if args.scale <= 0 or args.scale != args.scale:
         raise VecillusError(f"--scale {args.scale}", "scale must be a positive number")
+    suffix = out.suffix.lower()
+    if progress is not None:
+        progress.expect("svg", *([suffix[1:]] if suffix != ".svg" else []))
     from vecillus import scenefile
     if scenefile.is_scene(mesh):  # a scene file: parts, transforms, materials (README "Scene files")
-        ill = scenefile.render_scene(mesh, **scenefile.cli_overrides(args))
+        ill = scenefile.render_scene(mesh, **scenefile.cli_overrides(args), progress=progress)
     else:
         ill = vecillus.render(mesh, style=args.style, view=args.view, size=args.size,
                               perspective=args.perspective, azimuth=args.azimuth,
                               elevation=args.elevation, distance=args.distance, up=args.up,
-                              overrides=args.set, face_ids=args.face_ids, visibility=args.visibility)
+                              overrides=args.set, face_ids=args.face_ids, visibility=args.visibility,
+                              progress=progress)
     if not args.quiet:
+        if progress is not None and ill.warnings:
+            progress.clear()
         for w in ill.warnings:
             print(f"vecillus: warning: {w}", file=sys.stderr)
-    png = out.suffix.lower() == ".png"
+    png = suffix == ".png"
     if png:
         export.check_png_size(out, ill.width, ill.height, args.scale)
-    data = export.encode(ill.to_svg(args.scale if png else 1.0), out.suffix.lower(), args.scale)
+    svg = _stage(progress, "svg", ill.to_svg, args.scale if png else 1.0)
+    if suffix == ".svg":
+        data = export.encode(svg, suffix, args.scale)
+    else:
+        data = _stage(progress, suffix[1:], export.encode, svg, suffix, args.scale)
     camera_bytes = None
     if cam_out:
         camera_bytes = (json.dumps(ill.camera.to_json(), indent=1) + "\n").encode()
@@ -82,6 +104,15 @@ def _render(args):
     if cam_out:
         export.write_atomic(cam_out, camera_bytes)
     return 0
+
+
+def _stage(progress, name, fn, *args):
+    if progress is None:
+        return fn(*args)
+    progress.start(name)
+    out = fn(*args)
+    progress.end(name)
+    return out
 
 
 def _styles(_args):

@@ -372,13 +372,13 @@ def _materials(scene, style):
 
 
 def render_scene(path, style=None, view=None, size=None, perspective=None, azimuth=None,
-                 elevation=None, distance=None, up=None, overrides=None, face_ids=False):
+                 elevation=None, distance=None, up=None, overrides=None, face_ids=False, progress=None):
     """Render a scene file to an Illustration.
 
     Every argument left None keeps the scene's value (or the library default). `view`
     replaces the scene's view and angles; `azimuth`/`elevation` replace single angles.
     `style` replaces the scene's style; the scene's `light`, `page.margin` and `style.set`
-    still apply, then `overrides` (like `--set`) on top.
+    still apply, then `overrides` (like `--set`) on top. `progress` as for `vecillus.render`.
     """
     import vecillus
     from vecillus.scene import import_trimesh
@@ -404,13 +404,18 @@ def render_scene(path, style=None, view=None, size=None, perspective=None, azimu
             cam[k] = v
 
     meshes = trimesh.Scene()
+    if progress is not None:
+        progress.start("read parts")
     for i, part in enumerate(scene.parts):
         meshes.add_geometry(_load_part(part, src, f"parts[{i}]"), geom_name=f"{i}:{part.name}")
+    if progress is not None:
+        progress.end("read parts")
     return vecillus.render(meshes, style=st, view=cam.get("view", "iso"), size=size or scene.size or "800x600",
                            perspective=cam.get("perspective"), azimuth=cam.get("azimuth"),
                            elevation=cam.get("elevation"), distance=cam.get("distance"),
                            up=cam.get("up", "z"), overrides=overrides, face_ids=face_ids,
-                           materials=_materials(scene, st), transforms=[p.matrix for p in scene.parts])
+                           materials=_materials(scene, st), transforms=[p.matrix for p in scene.parts],
+                           progress=progress)
 
 
 def cli_overrides(args):
