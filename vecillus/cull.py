@@ -41,7 +41,7 @@ import numpy as np
 
 MAX_CELLS = 2_000_000  # cells of level 0: one px each, coarser on very large pages
 DELTA = 1e-7  # px: touch tests are widened by this much, so rounding never loses a cell
-PLANE_TOL = 1e-9  # panel key: planes equal to this fraction of the depth range over the page
+PLANE_TOL = 1e-9  # neighbours join a panel where their planes agree to this fraction of the depth range
 START_SPAN = 2.0  # a triangle or edge starts at the finest level where it spans <= 2 cells
 
 
@@ -136,33 +136,10 @@ def _plane_range(planes, x0, y0, x1, y1):
     return lo, hi
 
 
-def panels(planes, width, height, drange):
-    """Panel id per triangle, each panel's reference plane and slack. Triangles whose planes
-    agree to PLANE_TOL of the depth range over the page share a panel; non-finite planes
-    (edge-on triangles) get none (-1)."""
-    q = PLANE_TOL * drange
-    with np.errstate(over="ignore", invalid="ignore"):  # edge-on planes: inf, no panel
-        key = np.stack([planes[:, 0] * width / q, planes[:, 1] * height / q, planes[:, 2] / q], axis=1)
-        good = np.isfinite(key).all(axis=1) & (np.abs(key) < 2.0 ** 62).all(axis=1)
-    pid = np.full(len(planes), -1, dtype=np.int64)
-    if not good.any():
-        return pid, np.zeros((0, 3)), np.zeros(0)
-    _, inv = np.unique(np.round(key[good]), axis=0, return_inverse=True)
-    pid[good] = inv.reshape(-1)
-    n = int(pid.max()) + 1
-    first = np.full(n, len(planes))
-    np.minimum.at(first, pid[good], np.nonzero(good)[0])
-    ref = planes[first]
-    d = planes[good] - ref[pid[good]]
-    stray = np.abs(d[:, 2]) + np.abs(d[:, 0]) * width + np.abs(d[:, 1]) * height
-    slack = np.zeros(n)
-    np.maximum.at(slack, pid[good], stray)
-    return pid, ref, slack
-
-
-def boundary_edges(tri, pid):
-    """Per triangle edge (T*3,): True unless a second triangle of the same panel shares it (the
-    same two corners, bit for bit) from the other side on the page."""
+def shared_edges(tri):
+    """Edges that two triangles share from opposite sides on the page: pairs (h0, h1) of
+    half-edge indices (triangle * 3 + corner; the edge runs from that corner to the next), where
+    the two triangles' corners agree bit for bit and their third corners lie on either side."""
     T = len(tri)
     p = tri.reshape(-1, 2)
     q = np.roll(tri, -1, axis=1).reshape(-1, 2)
@@ -170,25 +147,81 @@ def boundary_edges(tri, pid):
     swap = (p[:, 0] > q[:, 0]) | ((p[:, 0] == q[:, 0]) & (p[:, 1] > q[:, 1]))
     a = np.where(swap[:, None], q, p)
     b = np.where(swap[:, None], p, q)
-    owner = np.repeat(np.arange(T), 3)
-    key = np.stack([pid[owner].astype(float), a[:, 0], a[:, 1], b[:, 0], b[:, 1]], axis=1)
+    key = np.stack([a[:, 0], a[:, 1], b[:, 0], b[:, 1]], axis=1)
     order = np.lexsort(key.T[::-1])
     ks = key[order]
-    same = (ks[1:] == ks[:-1]).all(axis=1)
-    # exactly two in a run: positions k, k+1 with same[k] and neither neighbour run-equal
+    same = (ks[1:] == ks[:-1]).all(axis=1) if len(ks) > 1 else np.zeros(0, bool)
+    # exactly two half-edges in a run
     prev_same = np.concatenate([[False], same[:-1]])
     next_same = np.concatenate([same[1:], [False]])
-    pair = same & ~prev_same & ~next_same & (pid[owner[order[:-1]]] >= 0)
-    e0, e1 = order[:-1][pair], order[1:][pair]
-    d = b[e0] - a[e0]
+    pair = same & ~prev_same & ~next_same
+    h0, h1 = order[:-1][pair], order[1:][pair]
+    d = b[h0] - a[h0]
 
     def side(v):
-        return np.sign(d[:, 0] * (v[:, 1] - a[e0, 1]) - d[:, 1] * (v[:, 0] - a[e0, 0]))
+        return np.sign(d[:, 0] * (v[:, 1] - a[h0, 1]) - d[:, 1] * (v[:, 0] - a[h0, 0]))
 
-    opposite = side(third[e0]) * side(third[e1]) < 0
-    out = np.ones(len(p), dtype=bool)
-    out[e0[opposite]] = False
-    out[e1[opposite]] = False
+    opposite = side(third[h0]) * side(third[h1]) < 0
+    opposite &= (h0 // 3) != (h1 // 3)
+    return h0[opposite], h1[opposite]
+
+
+def components(n, a, b):
+    """Connected components of n nodes joined by edges (a, b): the least node of each node's
+    component (hooking of roots and pointer jumping, all edges at once)."""
+    p = np.arange(n)
+    while len(a):
+        pa, pb = p[a], p[b]
+        lo, hi = np.minimum(pa, pb), np.maximum(pa, pb)
+        moved = lo != hi
+        if not moved.any():
+            break
+        np.minimum.at(p, hi[moved], lo[moved])
+        while True:
+            q = p[p]
+            if (q == p).all():
+                break
+            p = q
+    return p
+
+
+def panels(tri, planes, width, height, drange, shared=None):
+    """Panel id per triangle (-1 for edge-on triangles, whose planes are not finite), each
+    panel's reference plane (its first triangle's) and slack (how far its triangles' planes
+    stray from the reference anywhere on the page). A panel is a set of triangles joined
+    across shared edges (shared_edges) where the two planes agree to PLANE_TOL of the depth
+    range over the page: a planar CAD face cut into slivers and fans is one panel."""
+    T = len(planes)
+    h0, h1 = shared_edges(tri) if shared is None else shared
+    with np.errstate(over="ignore", invalid="ignore"):  # edge-on planes: inf
+        good = np.isfinite(planes).all(axis=1) & (np.abs(planes) < 1e300).all(axis=1)
+        t0, t1 = h0 // 3, h1 // 3
+        d = planes[t0] - planes[t1]
+        gap = np.abs(d[:, 0]) * width + np.abs(d[:, 1]) * height + np.abs(d[:, 2])
+        join = good[t0] & good[t1] & (gap <= PLANE_TOL * drange)
+    root = components(T, t0[join], t1[join])
+    pid = np.full(T, -1, dtype=np.int64)
+    _, pid_good = np.unique(root[good], return_inverse=True)
+    pid[good] = pid_good.reshape(-1)
+    n = int(pid.max()) + 1
+    first = np.full(n, T)
+    np.minimum.at(first, pid[good], np.nonzero(good)[0])
+    ref = planes[first] if n else np.zeros((0, 3))
+    dd = planes[good] - ref[pid[good]]
+    stray = np.abs(dd[:, 2]) + np.abs(dd[:, 0]) * width + np.abs(dd[:, 1]) * height
+    slack = np.zeros(n)
+    np.maximum.at(slack, pid[good], stray)
+    return pid, ref, slack
+
+
+def boundary_edges(pid, shared):
+    """Per half-edge (T*3,): True unless it is shared (shared_edges) with a triangle of the same
+    panel."""
+    h0, h1 = shared
+    out = np.ones(len(pid) * 3, dtype=bool)
+    inner = (pid[h0 // 3] == pid[h1 // 3]) & (pid[h0 // 3] >= 0)
+    out[h0[inner]] = False
+    out[h1[inner]] = False
     return out
 
 
@@ -200,34 +233,48 @@ def hidden_by_cells(tri, planes, lines, eps, width, height, drange):
     if T < 2:
         return np.zeros(T, dtype=bool)
     g = _Grid(width, height)
-    pid, ref, slack = panels(planes, width, height, drange)
+    shared = shared_edges(tri)
+    pid, ref, slack = panels(tri, planes, width, height, drange, shared)
     good = pid >= 0
     lo, hi = tri.min(axis=1), tri.max(axis=1)
     t_level = g.start_level((hi - lo).max(axis=1))
-    far, least = _build(g, tri, lines, planes, pid, ref, slack, t_level, eps)
+    far, least = _build(g, tri, lines, planes, pid, ref, slack, t_level, eps, shared)
     return _test(g, tri, lines, planes, t_level, far, least, eps, width, height) & good
 
 
-def _build(g, tri, lines, planes, pid, ref, slack, t_level, eps):
+def _build(g, tri, lines, planes, pid, ref, slack, t_level, eps, shared):
     """The far depth of every cell of every level (inf where nothing is proved)."""
     T = len(tri)
     npanel = np.bincount(pid[pid >= 0], minlength=len(ref))
     # boundary edges, rasterised at every level from 0 up to where they are needed: their
     # triangle's own level for a panel of one triangle, the top for larger panels (a key at
     # any level must see every boundary edge of its panel that meets the cell)
-    bnd = boundary_edges(tri, np.where(pid >= 0, pid, -1 - np.arange(T)))
+    bnd = boundary_edges(pid, shared)
     e_all = np.repeat(np.arange(T), 3)
     e_keep = bnd & (pid[e_all] >= 0)
     e_own = e_all[e_keep]
     bnd_p = tri.reshape(-1, 2)[e_keep]
     bnd_q = np.roll(tri, -1, axis=1).reshape(-1, 2)[e_keep]
     e_pid = pid[e_own]
+    # a panel too thin to hold a whole cell covers none: a triangle that holds a square of side
+    # s has an inscribed radius r >= s/2, and 2 area / perimeter = 2r; a strip that does is s
+    # wide, and 2 area / perimeter is about its width. The test only saves work, it is no part
+    # of the proof (leaving a panel out proves less), so it is applied to every panel: slivers,
+    # strips and most triangles of a fine mesh drop out
+    e_len = np.hypot(*(bnd_q - bnd_p).T)
+    perim = np.bincount(e_pid, weights=e_len, minlength=len(ref))
+    d1, d2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    t_area = 0.5 * np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+    p_area = np.bincount(pid[pid >= 0], weights=t_area[pid >= 0], minlength=len(ref))
+    thick = 2.0 * p_area >= g.s * perim
+    e_own, bnd_p, bnd_q, e_pid = (x[thick[e_pid]] for x in (e_own, bnd_p, bnd_q, e_pid))
     e_top = np.where(npanel[e_pid] > 1, g.top, t_level[e_own])
     e_lo, e_hi = np.minimum(bnd_p, bnd_q), np.maximum(bnd_p, bnd_q)
     anc = [np.full(g.size(l), np.inf) for l in range(g.top + 1)]
     carry_t = np.zeros(0, np.int64)
     carry_c = np.zeros(0, np.int64)
     members = np.nonzero(pid >= 0)[0]
+    members = members[thick[pid[members]]]
     for l in range(g.top, -1, -1):
         if l < g.top:
             anc[l] = np.minimum(anc[l], anc[l + 1][g.parent(l, np.arange(g.size(l)))])
@@ -357,3 +404,39 @@ def _test(g, tri, lines, planes, t_level, far, least, eps, width, height):
         k, child = g.children(l, c[fail])
         carry_t, carry_c = t[fail][k], child
     return alive
+
+
+def depth_complexity(tri, width, height, area):
+    """How many triangles lie over a point of the drawing, on average: their total area over
+    the area they cover, this counted in cells of a coarse grid (about 50 across the page): a
+    cell counts if a triangle contains its centre or has a corner in it. Cheap (a few cells
+    per triangle), and enough to tell a scene of one layer from a deep one."""
+    step = max(width, height) / 50.0
+    nx, ny = int(np.ceil(width / step)), int(np.ceil(height / step))
+    x = tri[:, :, 0] / step - 0.5
+    y = tri[:, :, 1] / step - 0.5
+    r0 = np.clip(np.ceil(y.min(axis=1)), 0, ny).astype(np.int64)
+    r1 = np.clip(np.floor(y.max(axis=1)), -1, ny - 1).astype(np.int64)
+    n = np.maximum(r1 - r0 + 1, 0)
+    t = np.repeat(np.arange(len(tri)), n)
+    row = np.repeat(r0, n) + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n))
+    # the triangle's x-extent on the sample row: where its edges cross it
+    xa, ya = x[t], y[t]
+    xb, yb = np.roll(xa, -1, axis=1), np.roll(ya, -1, axis=1)
+    yr = row[:, None].astype(float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = (yr - ya) / (yb - ya)
+    on = (s >= 0) & (s <= 1) & (ya != yb)
+    xs = np.where(on, xa + s * (xb - xa), 0.0)
+    lo = np.where(on, xs, np.inf).min(axis=1)
+    hi = np.where(on, xs, -np.inf).max(axis=1)
+    c0 = np.clip(np.ceil(lo), 0, nx).astype(np.int64)
+    c1 = np.clip(np.floor(hi), -1, nx - 1).astype(np.int64)
+    m = np.maximum(c1 - c0 + 1, 0)
+    cells = np.repeat(row * nx + c0, m) + (np.arange(m.sum()) - np.repeat(np.cumsum(m) - m, m))
+    cx = np.clip(np.floor(tri[:, :, 0] / step), 0, nx - 1).astype(np.int64)
+    cy = np.clip(np.floor(tri[:, :, 1] / step), 0, ny - 1).astype(np.int64)
+    seen = np.zeros(nx * ny, dtype=bool)
+    seen[cells] = True
+    seen[(cy * nx + cx).reshape(-1)] = True
+    return float(np.sum(area) / (seen.sum() * step * step))

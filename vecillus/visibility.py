@@ -26,15 +26,17 @@ same coefficients with opposite signs, so each point is hidden for exactly one o
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 import shapely
 
 from vecillus.clip import clip_halfspace, polygon_area
-from vecillus.cull import hidden_by_cells
+from vecillus.cull import depth_complexity, hidden_by_cells
 from vecillus.errors import VecillusError
 from vecillus.geom import GRID, grouped_union, polygons_from_padded, snap, triangle_polygons
+from vecillus.panels import flat_tiles, tile_pairs
 
 # Depth tolerance, relative to the scene's depth range: far above the rounding of plane
 # evaluations (~1e-15), far below any real separation (a shell 1e-9 of the model thick seen
@@ -45,6 +47,8 @@ FEW = 32  # occluders up to which a triangle is first tested for being hidden wh
 EXPAND = 4_000_000  # (owner, occluder) pairs probed at a time in clashing_owners
 QUERY_CHUNK = 20_000  # triangles whose box pairs are found and tested at a time (bounds memory)
 SAT_CHUNK = 50_000  # candidate pairs per separating-axis pass (small enough to stay in cache)
+DEEP = 2.0  # mean triangles over a covered point from which a scene is culled before any pair
+CULL_WORTH = 0.25  # fraction of triangles with an occluder wholly in front, from which culling pays
 
 
 @dataclass(frozen=True)
@@ -80,16 +84,19 @@ def edge_halfplanes(tri):
     return np.stack([A, B, C], axis=-1) * s[:, None, None]
 
 
-def overlapping_pairs(tri, lines, polys=None):
+def overlapping_pairs(tri, lines, polys=None, among=None):
     """Unordered pairs (i < j) of triangles whose interiors may overlap on the page: boxes
     from an STRtree, then the separating-axis test. Visibility and intersection lines both
     start from these, so they are found once per render. `polys`, the triangles as shapely
     polygons if the caller has them (a tree and a query without a predicate use only the
-    envelopes, so they serve as the boxes)."""
+    envelopes, so they serve as the boxes). `among` (bool per triangle): only pairs with at
+    least one triangle among these; each such pair comes as (i, j) with j among them, and
+    i < j where both are."""
     if polys is None:
         lo, hi = tri.min(axis=1), tri.max(axis=1)
         polys = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
-    tree = shapely.STRtree(polys)
+    sub = np.arange(len(polys)) if among is None else np.nonzero(among)[0]
+    tree = shapely.STRtree(polys[sub])
     sat = _SeparatingAxes(tri, lines)
     out_i, out_j = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
     # the tree is queried a block of triangles at a time, so the box pairs (most of them
@@ -97,7 +104,8 @@ def overlapping_pairs(tri, lines, polys=None):
     for s in range(0, len(polys), QUERY_CHUNK):
         i, j = tree.query(polys[s:s + QUERY_CHUNK])
         i += s
-        k = i < j
+        j = sub[j]
+        k = (i < j) if among is None else ((i < j) | ~among[i]) & (i != j)
         i, j = i[k], j[k]
         keep = np.zeros(len(i), dtype=bool)
         for t in range(0, len(i), SAT_CHUNK):
@@ -107,10 +115,14 @@ def overlapping_pairs(tri, lines, polys=None):
     return np.concatenate(out_i), np.concatenate(out_j)
 
 
-def ordered_pairs(i, j, dmin, dmax, eps):
-    """From unordered overlapping pairs, the ordered (i, j) where j may hide part of i."""
+def ordered_pairs(i, j, dmin, dmax, eps, occluder=None):
+    """From unordered overlapping pairs, the ordered (i, j) where j may hide part of i (and
+    j is an `occluder`, if a mask is given)."""
     a = dmin[j] < dmax[i] + eps
     b = dmin[i] < dmax[j] + eps
+    if occluder is not None:
+        a &= occluder[j]
+        b &= occluder[i]
     return np.concatenate([i[a], j[b]]), np.concatenate([j[a], i[b]])
 
 
@@ -188,21 +200,48 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None, page=None):
     lines = edge_halfplanes(tri)
     drange = max(float(depth.max() - depth.min()), 1e-300)
     eps = DEPTH_EPS * max(drange, float(np.abs(depth).max()))
-    if page is not None:
-        # triangles the conservative z-buffer proves hidden never reach the exact stage, as
-        # faces or as occluders (cull.py says why both are safe)
+    culled = False
+    if page is not None and depth_complexity(tri, page[0], page[1], area) >= DEEP:
+        # a deep scene (stacked parts): cull before any pair is made
         kept = ~hidden_by_cells(tri, planes, lines, eps, page[0], page[1], drange)
         idx, tri, depth, rank, area, planes, lines = (x[kept] for x in (idx, tri, depth, rank, area, planes, lines))
-        if len(tri) == 0:
-            return np.empty(0, dtype=object), idx, np.empty(0), (idx, idx)
+        culled = True
+    if len(tri) == 0:
+        return np.empty(0, dtype=object), idx, np.empty(0), (idx, idx)
     polys = triangle_polygons(tri)
-    ui, uj = overlapping_pairs(tri, lines, polys)
     dmin, dmax = depth.min(axis=1), depth.max(axis=1)
-    i, j = ordered_pairs(ui, uj, dmin, dmax, eps)
+    # flat panels (panels.py) occlude as tiles in place of their triangles
+    tiles = flat_tiles(tri, planes, polys, area, rank, eps, page[0], page[1], drange) if page is not None else None
+    occluder = None if tiles is None else ~tiles.member
+    ui, uj = overlapping_pairs(tri, lines, polys, occluder)
+    ti = tk = np.zeros(0, dtype=np.int64)
+    if tiles is not None:
+        ti, tk = tile_pairs(tiles, polys, dmax, eps)
+    if page is not None and not culled:
+        # where many triangles have something wholly in front of them, the z-buffer may prove
+        # them hidden (cull.py says why that is safe for them as faces and as occluders)
+        front = np.zeros(len(tri), dtype=bool)
+        front[ui[dmax[uj] + 2 * eps < dmin[ui]]] = True
+        if occluder is None:
+            front[uj[dmax[ui] + 2 * eps < dmin[uj]]] = True
+        else:
+            front[uj[occluder[ui] & (dmax[ui] + 2 * eps < dmin[uj])]] = True
+        if tiles is not None:
+            front[ti[tiles.dmax[tk] + 2 * eps < dmin[ti]]] = True
+        if front.mean() >= CULL_WORTH:
+            kept = ~hidden_by_cells(tri, planes, lines, eps, page[0], page[1], drange)
+            (idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax,
+             occluder, ui, uj, ti, tk, tiles) = _drop_culled(kept, idx, tri, depth, rank, area, planes, lines, polys,
+                                                            dmin, dmax, occluder, ui, uj, ti, tk, tiles)
     T = len(tri)
+    i, j = ordered_pairs(ui, uj, dmin, dmax, eps, occluder)
     # shortcut (1) of the module docstring, for most occluded triangles (on a torus at 100k
     # faces, 99 % of the occluding pairs lie wholly in front); only the others get pieces
     clash = clashing_owners(i, j, ui, uj, T)
+    tile_cut = [_tile_pieces(tri, planes, tiles, ti[s:s + CHUNK], tk[s:s + CHUNK], eps, rank, piece_eps)
+                for s in range(0, len(ti), CHUNK)]
+    for _, o, _ in tile_cut:
+        clash[o] = True  # (the shortcuts know only triangles: owners of tile pieces go the general way)
     general = clash.copy()
     general[i[dmax[j] + eps >= dmin[i]]] = True
     simple = ~general[i]
@@ -242,13 +281,17 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None, page=None):
             pieces.append(hull[ok])
             owner.append(ii[keep][ok])
             piece_area.append(a[keep][ok])
+    for p, o, a in tile_cut:
+        pieces.append(p)
+        owner.append(o)
+        piece_area.append(a)
     if pieces:
         pieces, owner, piece_area = (np.concatenate(x) for x in (pieces, owner, piece_area))
         # shortcut (2): many of these are hidden whole, shown by area with no overlay
         gone = hidden_by_area(area, owner, piece_area, clash, area_eps)
         polys[gone] = shapely.Polygon()
         rest = ~np.isin(owner, gone)
-        pieces, owner = pieces[rest], owner[rest]
+        pieces, owner, piece_area = pieces[rest], owner[rest], piece_area[rest]
     if len(pieces):
         # the union of a face's convex pieces needs no fixed grid (OverlayNG's own snapping
         # copes); the difference that makes the fragment is snap-rounded
@@ -265,6 +308,46 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None, page=None):
     pl = planes[src]
     dep = pl[:, 0] * pt[:, 0] + pl[:, 1] * pt[:, 1] + pl[:, 2]
     return parts, idx[src], dep, (idx[ui], idx[uj])
+
+
+def _drop_culled(kept, idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax, occluder, ui, uj, ti, tk,
+                 tiles):
+    """Everything indexed by render triangle, with the culled ones gone and the pairs renumbered
+    (the tiles stay whole: a panel's culled triangles are hidden surface, right as occluders)."""
+    new = np.cumsum(kept) - 1
+    both = kept[ui] & kept[uj]
+    ui, uj = new[ui[both]], new[uj[both]]
+    own = kept[ti]
+    ti, tk = new[ti[own]], tk[own]
+    if tiles is not None:
+        tiles = dataclasses.replace(tiles, member=tiles.member[kept], panel=tiles.panel[kept])
+        occluder = occluder[kept]
+    idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax = (
+        x[kept] for x in (idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax))
+    return idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax, occluder, ui, uj, ti, tk, tiles
+
+
+def _tile_pieces(tri, planes, tiles, i, k, eps, rank, piece_eps):
+    """Pieces tri_i ∩ tile_k ∩ {the tile in front}: the triangle clipped by the depth
+    half-plane in numpy (the tile's panel is one plane), then cut by the tile in GEOS.
+    Returns (pieces, owner, area)."""
+    V, n = tri[i], np.full(len(i), 3)
+    D = planes[i] - tiles.plane[k]
+    tol = eps + tiles.slack[k]
+    e = np.where(rank[i] < tiles.rank[k], tol, -tol)
+    f = V[..., 0] * D[:, None, 0] + V[..., 1] * D[:, None, 1] + (D[:, 2] - e)[:, None]
+    V, n = clip_halfspace(V, n, f)
+    ok = (n >= 3) & (np.abs(polygon_area(V, n)) > piece_eps)
+    if not ok.any():
+        return np.empty(0, dtype=object), np.zeros(0, dtype=np.int64), np.zeros(0)
+    half = shapely.convex_hull(polygons_from_padded(V[ok], n[ok]))
+    cut = shapely.intersection(half, tiles.geometry[k[ok]])
+    parts, src = shapely.get_parts(cut, return_index=True)
+    poly = shapely.get_type_id(parts) == 3
+    parts, src = parts[poly], src[poly]
+    a = shapely.area(parts)
+    big = a > piece_eps
+    return parts[big], i[ok][src[big]], a[big]
 
 
 def clashing_owners(i, j, ui, uj, T):

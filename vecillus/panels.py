@@ -1,0 +1,120 @@
+"""Flat panels: the coplanar triangles of one CAD face, merged into one occluder and cut into tiles.
+
+CAD exports cut every planar face into long slivers and fans. Seen from the front, the walls
+behind such a face (through its holes, past its edges) overlap dozens of its slivers each, and
+exact visibility triangle by triangle pays for every one of those pairs. Merged, the face is
+one polygon (holes allowed); cut by a grid of square tiles it becomes a few small polygons,
+and a triangle behind it meets only the tiles it touches.
+
+A panel (cull.panels: neighbouring triangles whose depth planes agree to a tiny fraction of the
+depth range)
+is used this way only where it is *flat*: all its triangles' planes lie within its slack of its
+reference plane everywhere on the page, and the slack is at most FLAT of the depth range (the
+rounding of a float32 CAD export, ~1e-7 relative in the corners, gives panel slacks of 1e-12 to
+1e-10); and its triangles do not overlap one another on the page (their areas add up to the area
+of their union), so the union is exactly the set of points they cover. The reference plane then
+stands for all of them: a face nearer or farther than the panel by more than eps + slack is in
+front or behind, as it is with each triangle's own plane; one that comes within eps + slack is a
+tie, decided by rank as everywhere else (the panel ranks as its first triangle), so a face lying
+on a panel never shows through it in specks. A tie band of 1e-9 of the depth range is a band of
+about 1e-9 of the page on the page, far below what any output resolves.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+from vecillus.cull import panels
+from vecillus.geom import GRID, grouped_union
+
+TILE = 32.0  # px: side of the tiles a panel is cut into (small enough that a tile has few vertices)
+FEW_VERTICES = 64  # a panel with no more vertices than this is not cut
+FLAT = 1e-9  # a panel is flat if its planes stray from its reference by at most FLAT of the depth range
+MIN_MEMBERS = 3  # smaller panels gain nothing from merging
+OVERLAP_TOL = 1e-9  # relative: member areas may exceed their union's by this much (rounding)
+
+
+@dataclass(frozen=True)
+class Tiles:
+    member: np.ndarray  # (T,) bool: the triangle belongs to a flat panel (its tiles occlude for it)
+    panel: np.ndarray  # (T,) panel id of each triangle (-1: none)
+    geometry: np.ndarray  # (K,) shapely (Multi)Polygons, page units
+    tile_panel: np.ndarray  # (K,) panel of each tile
+    plane: np.ndarray  # (K, 3) the panel's reference depth plane
+    dmin: np.ndarray  # (K,) least depth over the tile (less the panel's slack)
+    dmax: np.ndarray  # (K,) greatest depth over the tile (plus the slack)
+    rank: np.ndarray  # (K,) tie rank: the panel's first triangle's
+    slack: np.ndarray  # (K,) the panel's slack: depths within eps + slack of it tie
+
+
+def flat_tiles(tri, planes, polys, area, rank, eps, width, height, drange):
+    """The flat panels' tiles, or None where there are none."""
+    pid, ref, slack = panels(tri, planes, width, height, drange)
+    if len(ref) == 0:
+        return None
+    count = np.bincount(pid[pid >= 0], minlength=len(ref))
+    flat = (count >= MIN_MEMBERS) & (slack <= FLAT * drange)
+    member = (pid >= 0) & flat[np.maximum(pid, 0)]
+    if not member.any():
+        return None
+    mi = np.nonzero(member)[0]
+    ids, union = grouped_union(polys[mi], pid[mi], coverage=True, repair="union")
+    # members that overlap one another: their union is smaller than their sum
+    total = np.bincount(pid[mi], weights=area[mi], minlength=len(ref))[ids]
+    ok = shapely.area(union) >= total * (1.0 - OVERLAP_TOL) - 1e-12
+    ids, union = ids[ok], union[ok]
+    member &= np.isin(pid, ids)
+    if not member.any():
+        return None
+    first = np.full(len(ref), len(rank))
+    np.minimum.at(first, pid[member], np.nonzero(member)[0])
+    # a panel with few vertices is one tile; the others are cut by the grid tiles over their box
+    simple = shapely.get_num_coordinates(union) <= FEW_VERTICES
+    whole, whole_p = union[simple], np.nonzero(simple)[0]
+    cut_p = np.nonzero(~simple)[0]
+    b = shapely.bounds(union[cut_p])
+    lo, hi = b[:, :2], b[:, 2:]
+    c0, c1 = np.floor(lo[:, 0] / TILE).astype(np.int64), np.floor(hi[:, 0] / TILE).astype(np.int64)
+    r0, r1 = np.floor(lo[:, 1] / TILE).astype(np.int64), np.floor(hi[:, 1] / TILE).astype(np.int64)
+    w, h = c1 - c0 + 1, r1 - r0 + 1
+    n = w * h
+    q = np.repeat(np.arange(len(cut_p)), n)
+    k = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
+    x0 = (c0[q] + k % w[q]) * TILE
+    y0 = (r0[q] + k // w[q]) * TILE
+    boxes = shapely.box(x0, y0, x0 + TILE, y0 + TILE)
+    p = cut_p[q]
+    shapely.prepare(union[cut_p])
+    meet = shapely.intersects(union[p], boxes)
+    boxes, p = boxes[meet], p[meet]
+    pieces = shapely.intersection(union[p], boxes, grid_size=GRID)
+    keep = shapely.area(pieces) > 0
+    pieces = np.concatenate([whole, pieces[keep]])
+    p = np.concatenate([whole_p, p[keep]])
+    tp = ids[p]
+    pl = ref[tp]
+    xy, which = shapely.get_coordinates(pieces, return_index=True)
+    z = pl[which, 0] * xy[:, 0] + pl[which, 1] * xy[:, 1] + pl[which, 2]
+    dmin = np.full(len(pieces), np.inf)
+    dmax = np.full(len(pieces), -np.inf)
+    np.minimum.at(dmin, which, z)
+    np.maximum.at(dmax, which, z)
+    s = slack[tp]
+    return Tiles(member=member, panel=pid, geometry=pieces, tile_panel=tp, plane=pl,
+                 dmin=dmin - s, dmax=dmax + s, rank=rank[first[tp]], slack=s)
+
+
+def tile_pairs(tiles, polys, dmax, eps):
+    """(owner triangle, tile) pairs where the tile may hide part of the triangle: their
+    interiors meet on the page (GEOS's exact tests), the tile is of another panel, and it
+    reaches in front of the triangle's deepest point."""
+    tree = shapely.STRtree(tiles.geometry)
+    i, k = tree.query(polys, predicate="intersects")
+    keep = (tiles.tile_panel[k] != tiles.panel[i]) & (tiles.dmin[k] < dmax[i] + eps)
+    i, k = i[keep], k[keep]
+    # neighbours that only touch the panel (along its edges) have no piece: interiors must meet
+    inner = shapely.relate_pattern(polys[i], tiles.geometry[k], "T********")
+    return i[inner], k[inner]
