@@ -1,0 +1,147 @@
+"""Occlusion culling (cull.py) and flat panels (panels.py) against answers computed directly.
+
+The culling may only drop a triangle that is hidden at every point, and the panels may only
+change how the exact stage gets its answer, not the answer. Each scene is built in page
+coordinates (px, depth per corner) and checked against shapely's plain difference of a face
+and the union of what lies in front of it, or, for culling, against a brute-force point test
+over every other triangle.
+"""
+
+import numpy as np
+import shapely
+
+from vecillus.cull import hidden_by_cells
+from vecillus.visibility import DEPTH_EPS, depth_planes, edge_halfplanes, visible_fragments
+
+PAGE = (100.0, 100.0)
+BACK = [(20.0, 20.0), (80.0, 20.0), (50.0, 75.0)]
+
+
+def _fragments(tri, depth, page=PAGE):
+    parts, idx, _, _ = visible_fragments(tri, depth, 1e-9, np.arange(len(tri)), page=page)
+    out = {}
+    for p, t in zip(parts, idx):
+        out[int(t)] = shapely.union_all([out[int(t)], p]) if int(t) in out else p
+    return out
+
+
+def _culled(tri, depth):
+    planes = depth_planes(tri, depth)
+    drange = float(depth.max() - depth.min())
+    eps = DEPTH_EPS * max(drange, float(np.abs(depth).max()))
+    return hidden_by_cells(tri, planes, edge_halfplanes(tri), eps, PAGE[0], PAGE[1], drange)
+
+
+def _fan(n, centre=(50.0, 45.0), radius=45.0):
+    """n slivers from a centre, counter-clockwise, covering a disc of the radius."""
+    a = np.linspace(0, 2 * np.pi, n + 1)
+    ring = np.stack([centre[0] + radius * np.cos(a), centre[1] + radius * np.sin(a)], axis=1)
+    ring[-1] = ring[0]  # the last sliver closes on the first one's corner, bit for bit
+    c = np.broadcast_to(np.asarray(centre, float), (n, 2))
+    return np.stack([c, ring[:-1], ring[1:]], axis=1)
+
+
+def _scene(front, front_depth, back=BACK, back_depth=1.0):
+    tri = np.concatenate([np.asarray([back], float), np.asarray(front, float)])
+    depth = np.concatenate([np.full((1, 3), back_depth), np.asarray(front_depth, float)])
+    return tri, depth
+
+
+def _same(a, b, tol=1e-5):
+    a = a if a is not None else shapely.Polygon()
+    return shapely.symmetric_difference(a, b).area <= tol
+
+
+def test_a_coplanar_fan_of_slivers_is_one_panel_and_culls_what_it_covers():
+    fan = _fan(400)  # slivers far thinner than a pixel near the centre
+    tri, depth = _scene(fan, np.zeros((len(fan), 3)))
+    culled = _culled(tri, depth)
+    assert culled[0], "the face behind a coplanar fan that covers it is proved hidden"
+    assert not culled[1:].any()
+    out = _fragments(tri, depth)
+    assert 0 not in out
+    assert _same(shapely.union_all(list(out.values())), shapely.union_all(shapely.polygons(fan)))
+
+
+def test_a_face_hidden_only_by_slivers_of_no_common_panel_is_left_to_the_exact_stage():
+    # every sliver in its own depth plane (each wholly in front of the face): no panel holds a
+    # whole pixel, so the proof has nothing to stand on; the exact stage still hides the face
+    fan = _fan(400)
+    d = np.linspace(0.0, 0.5, len(fan))
+    front_depth = np.stack([d, d + 0.01, d + 0.02], axis=1)
+    tri, depth = _scene(fan, front_depth)
+    assert not _culled(tri, depth)[0]
+    out = _fragments(tri, depth)
+    assert 0 not in out or out[0].area < 1e-6
+
+
+def test_a_face_seen_through_a_sub_pixel_gap_keeps_exactly_that_strip():
+    # two coplanar plates (two triangles each) with a slit 0.2 px wide between them
+    g = 0.2
+    left = [[(0, 0), (50 - g / 2, 0), (50 - g / 2, 100)], [(0, 0), (50 - g / 2, 100), (0, 100)]]
+    right = [[(50 + g / 2, 0), (100, 0), (100, 100)], [(50 + g / 2, 0), (100, 100), (50 + g / 2, 100)]]
+    front = left + right
+    tri, depth = _scene(front, np.zeros((4, 3)))
+    assert not _culled(tri, depth)[0]
+    out = _fragments(tri, depth)
+    want = shapely.Polygon(BACK).difference(shapely.union_all(shapely.polygons(np.asarray(front, float))))
+    assert want.area > 0.5 * g * 50
+    assert _same(out.get(0), want)
+
+
+def test_a_panel_behind_another_face_is_cut_exactly_where_the_face_crosses_it_in_depth():
+    # a tilted face passes through a flat panel of slivers: the panel's tiles stand in for its
+    # triangles as occluders, and the half of the face behind the panel must go, exactly
+    fan = _fan(300)
+    tri = np.concatenate([np.asarray([BACK], float), fan])
+    depth = np.concatenate([[[-1.0, 1.0, 0.0]], np.zeros((len(fan), 3))])
+    out = _fragments(tri, depth)
+    # the face's depth is 0 where x = 50 (it runs from -1 at x = 20 to +1 at x = 80, y-free)
+    nearer = shapely.Polygon(BACK).intersection(shapely.box(0, 0, 50, 100))
+    want = shapely.Polygon(BACK).difference(shapely.union_all(shapely.polygons(fan))).union(nearer)
+    assert _same(out.get(0), want, tol=1e-4)
+
+
+def _inside(tri, p):
+    """Point p (2,) inside each closed triangle (T, 3, 2)."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+
+    def cross(u, v, w):
+        return (v[:, 0] - u[:, 0]) * (w[1] - u[:, 1]) - (v[:, 1] - u[:, 1]) * (w[0] - u[:, 0])
+
+    s1, s2, s3 = cross(a, b, p), cross(b, c, p), cross(c, a, p)
+    return ((s1 >= 0) & (s2 >= 0) & (s3 >= 0)) | ((s1 <= 0) & (s2 <= 0) & (s3 <= 0))
+
+
+def test_every_culled_triangle_of_a_jittered_stack_is_hidden_at_every_sample():
+    rng = np.random.default_rng(7)
+    tris, depths = [], []
+    for k in range(60):  # 60 plates (two triangles each), jittered, nearer as k grows
+        cx, cy = 50 + rng.uniform(-6, 6), 50 + rng.uniform(-6, 6)
+        a = rng.uniform(-0.3, 0.3)
+        R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        box = np.array([(-30, -20), (30, -20), (30, 20), (-30, 20)]) @ R.T + (cx, cy)
+        tris += [box[[0, 1, 2]], box[[0, 2, 3]]]
+        d = 1.0 - k / 60 + rng.uniform(-0.002, 0.002, 3)  # slightly tilted, distinct planes
+        depths += [d, d[[0, 2, 1]]]
+    tri, depth = np.asarray(tris), np.asarray(depths)
+    culled = _culled(tri, depth)
+    assert culled.sum() > 20
+    planes = depth_planes(tri, depth)
+    eps = DEPTH_EPS * float(np.abs(depth).max())
+    for t in np.nonzero(culled)[0]:
+        w = rng.dirichlet([1, 1, 1], 300)
+        pts = np.concatenate([w @ tri[t], tri[t], 0.5 * (tri[t] + np.roll(tri[t], -1, axis=0))])
+        for p in pts:
+            z = planes[:, 0] * p[0] + planes[:, 1] * p[1] + planes[:, 2]
+            front = _inside(tri, p) & (z < z[t] - eps)
+            front[t] = False
+            assert front.any(), f"culled triangle {t} shows at {p}"
+    # and the whole answer is the direct one: each face less the union of the faces in front
+    out = _fragments(tri, depth)
+    order = np.argsort(depth.mean(axis=1))
+    cover = shapely.Polygon()
+    for t in order:  # nearest first; these plates never cross in depth
+        mine = shapely.Polygon(tri[t]).difference(cover)
+        assert _same(out.get(int(t)), mine, tol=1e-4), t
+        cover = cover.union(shapely.Polygon(tri[t]))
