@@ -1,19 +1,35 @@
 #!/usr/bin/env python3
-"""Speed against error (issue 4): vecillus in every visibility mode, matplotlib's
+"""Speed against error (issues 4 and 9): vecillus in every visibility mode, matplotlib's
 Poly3DCollection and polyhedral, on the same meshes and the same camera, in one run.
 
     pip install matplotlib polyhedral          # benchmark-only; a missing one is skipped
     pip install -e '.[test]'                   # the error measures reuse tests/ helpers
-    python benchmarks/speed_vs_error.py [--sizes 1000,10000,100000,1000000] [--quick]
+    python benchmarks/speed_vs_error.py [--set all|smooth|cad] [--sizes 1000,10000,...]
+        [--models a,b] [--timeout S] [--out DIR] [--quick] [--list]
 
-Writes benchmarks/results/speed_vs_error.md (a Markdown table) and speed_vs_error.png (time
-against error, log scales; needs matplotlib).
+Writes to benchmarks/results/ (or --out DIR): speed_vs_error.md (a Markdown table per job, then
+growth exponents per family and the CAD set against matplotlib), speed_vs_error.png (time
+against error, log scales) and speed_vs_faces.png (time against faces, log-log, one line per
+family); the plots need matplotlib.
 
-Models (seeded, built here with numpy/trimesh at about each face count): a UV sphere, a torus,
-two interlocking tori (a Hopf link), a CAD-like plate with drilled holes (our own annulus
-triangulation, extruded: no boolean or triangulation engine needed), and a dense organic blob
-(a cube-sphere displaced by seeded Gaussian bumps and dents). Camera: azimuth 30, elevation
-25, orthographic, page 800x600 px.
+Meshes (benchmarks/models.py: seeded, deterministic, numpy/trimesh only; `--list` shows a run's
+jobs), in two sets:
+  smooth  a UV sphere, a torus, two interlocking tori (a Hopf link) and a dense organic blob (a
+          cube-sphere displaced by seeded Gaussian bumps and dents), at about each of --sizes
+          faces (default 1k, 10k, 100k, 1M).
+  cad     the STL files in ../shared/models/cad/ beside the repository (angle_block, busted,
+          counter.unitsmm, featuretype, idler_riser, plate_holes: copied unchanged from the
+          models/ folder of the public trimesh repository, github.com/mikedh/trimesh, MIT);
+          a plate with drilled holes (our own annulus triangulation, extruded; long slivers
+          seen through holes) at 10k, 100k and 1M faces; a 2,000-sided capped cylinder (side
+          quads as two long thin triangles, caps as fans of slivers); 250, 500, 1,000 and 4,000
+          open triangles and 250 and 1,000 thin closed boxes stacked over one spot with seeded
+          jitter, both seen from the top; an open, scan-like bowl of 80k faces (noisy, bumpy,
+          ragged rim and drop-out holes: inside and outside both show). An explicit --sizes
+          replaces the plate's and the bowl's face counts too (the file meshes, the cylinder
+          and the stacks keep theirs).
+Camera: azimuth 30, elevation 25 (the stacks: the top view, azimuth 0, elevation 90, looking
+down -Z), orthographic, page 800x600 px.
 
 Renderers (each job in its own forked process with a time limit, default 300 s):
   vecillus MODE  every entry of MODES; a mode whose keyword `render` rejects with TypeError
@@ -35,7 +51,8 @@ Errors, against the independent reference in tests/reference.py:
                  the same rule; isolates visibility from the SVG's coordinate rounding, which
                  dominates once faces are smaller than a pixel.
   line P / R     visible-line precision and recall within 1.5 px of the reference's visible
-                 feature-edge samples (test_accuracy.line_metrics); R* re-checks the samples
+                 feature-edge samples (test_accuracy.line_metrics; samples every 0.25 px, or
+                 sparser where that would exceed MAX_EDGE_SAMPLES); R* re-checks the samples
                  we miss with an exact point-in-triangle depth test against every triangle
                  (the reference finds occluders only among the triangles its z-buffer shows
                  near a sample, so behind sub-pixel faces it calls hidden samples visible).
@@ -49,6 +66,11 @@ Peak memory: each job runs in a child forked from a per-renderer "zygote" proces
 imported only that renderer (so the import footprint counts, as in a fresh process); the child
 reads its own ru_maxrss right after the timed part (the untimed error-measurement outputs come
 after). Jobs run one at a time.
+
+Growth: per family and renderer, k = log(t_b / t_a) / log(n_b / n_a) between consecutive sizes
+(t ~ faces^k; a job that hit the time limit counts as the limit: a lower bound), with the step
+from the 100k- to the 1M-face mesh in a column of its own. mpl ÷ exact: matplotlib's total time
+over vecillus exact's on the same mesh (above 1: vecillus is faster).
 """
 
 from __future__ import annotations
@@ -83,138 +105,57 @@ SIZE = f"{W}x{H}"
 MODES = {"exact": {}, "fast": {"visibility": "fast"}}
 COMPETITORS = ("matplotlib", "polyhedral")
 CREASE_DEG = 30.0  # the reference's and vecillus's default crease angle (polyhedral: 20)
+MAX_EDGE_SAMPLES = 4_000_000  # the reference's feature-edge samples: ~0.4 kB each at its peak
 
 
 # ============================================================================ models
 
-def _merge(v, f, digits=9):
-    """Merge coincident vertices (rounded to `digits` decimals); unused vertices dropped."""
-    key = np.round(v, digits)
-    _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    return v[first], inv.reshape(-1)[f]
+sys.path.insert(0, str(HERE))
+import models as M  # noqa: E402  (benchmarks/models.py: the generators, shared with tests/)
+
+TOP = (0.0, 90.0)  # the "top" view: camera above, looking down -Z
 
 
-def _orient_outward(v, f):
-    """Flip all faces if the signed volume is negative (closed meshes built here)."""
-    t = v[f]
-    vol = np.einsum("ij,ij->i", t[:, 0], np.cross(t[:, 1], t[:, 2])).sum()
-    return f if vol >= 0 else f[:, ::-1].copy()
+@dataclasses.dataclass(frozen=True)
+class Family:
+    """One kind of mesh. make(size) -> (vertices, faces); sizes in the family's own unit."""
+    name: str
+    set: str  # "smooth" or "cad"
+    make: object
+    sizes: tuple  # default sizes; () = the smooth set's --sizes
+    unit: str = "faces"  # what a size counts: faces (then --sizes applies), or sides/triangles/plates/file
+    view: tuple = (AZIMUTH, ELEVATION)
+    estimate: object = None  # size -> about how many faces (ordering the jobs)
+
+    def faces_about(self, size):
+        return self.estimate(size) if self.estimate else size
 
 
-def sphere(n):
-    import trimesh
-    best = None
-    k = max(3, int(round(math.sqrt(n / 7.5))))
-    for a in range(max(3, k - 3), k + 4):
-        m = trimesh.creation.uv_sphere(radius=1.0, count=[a, 2 * a])
-        if best is None or abs(len(m.faces) - n) < abs(len(best.faces) - n):
-            best = m
-    return np.asarray(best.vertices, np.float64), np.asarray(best.faces, np.int64)
+def _cad_family(name):
+    path = M.cad_path(name)
+    est = path.stat().st_size // 50 if path.exists() else 0  # binary STL: 50 bytes a face
+    return Family(f"{name}.STL", "cad", lambda _size, _n=name: M.load_cad(_n), (0,), "file",
+                  estimate=lambda _size, _e=est: _e)
 
 
-def _torus(n, minor):
-    import trimesh
-    a = max(3, int(round(math.sqrt(n / 2 * 3))))
-    b = max(3, int(round(n / 2 / a)))
-    m = trimesh.creation.torus(1.0, minor, major_sections=a, minor_sections=b)
-    return np.asarray(m.vertices, np.float64), np.asarray(m.faces, np.int64)
-
-
-def torus(n):
-    return _torus(n, 0.35)
-
-
-def two_tori(n):
-    """A Hopf link: centre lines 1 apart, tubes 0.25 thick, no contact."""
-    v, f = _torus(n // 2, 0.25)
-    c, s = 0.0, 1.0  # rotate the second by 90 degrees about x, then shift by +x
-    v2 = np.stack([v[:, 0] + 1.0, c * v[:, 1] - s * v[:, 2], s * v[:, 1] + c * v[:, 2]], axis=1)
-    return np.concatenate([v, v2]), np.concatenate([f, f + len(v)])
-
-
-def plate_with_holes(n):
-    """A plate of gx x gy unit cells, each drilled with a round hole (two hole sizes).
-
-    Each cell's top is the annulus between its square and its circle, triangulated by joining
-    the circle's m points to the square's points on the same rays (m a multiple of 8, so the
-    square's corners are among them); the top is copied to the bottom, and every boundary edge
-    of the top (the outer rim and the holes) is extruded into a wall. Watertight.
-    """
-    gy = max(1, int(round(1.5 * (n / 1000) ** 0.25)))
-    gx = 2 * gy
-    m = max(16, int(round(n / (6 * gx * gy) / 8)) * 8)
-    th = 2 * np.pi * np.arange(m) / m
-    cs, sn = np.cos(th), np.sin(th)
-    ring_sq = np.stack([cs, sn], 1) * (0.5 / np.maximum(np.abs(cs), np.abs(sn)))[:, None]
-    pts, tris = [], []
-    for i in range(gx):
-        for j in range(gy):
-            c = np.array([i + 0.5, j + 0.5])
-            r = 0.32 if (i + j) % 2 == 0 else 0.2
-            base = sum(len(p) for p in pts)
-            pts.append(np.concatenate([c + ring_sq, c + r * np.stack([cs, sn], 1)]))
-            k = np.arange(m)
-            k1 = (k + 1) % m
-            s0, s1, c0, c1 = base + k, base + k1, base + m + k, base + m + k1
-            tris.append(np.concatenate([np.stack([s0, s1, c1], 1), np.stack([s0, c1, c0], 1)]))
-    p2 = np.concatenate(pts)
-    t2 = np.concatenate(tris)
-    p2, t2 = _merge(np.concatenate([p2, np.zeros((len(p2), 1))], 1), t2)
-    p2 = p2[:, :2]
-    e = p2[t2]
-    if ((e[:, 1, 0] - e[:, 0, 0]) * (e[:, 2, 1] - e[:, 0, 1])
-            - (e[:, 2, 0] - e[:, 0, 0]) * (e[:, 1, 1] - e[:, 0, 1])).mean() < 0:
-        t2 = t2[:, ::-1]  # counter-clockwise from above
-    thick = 0.3
-    nv = len(p2)
-    v = np.concatenate([np.c_[p2, np.full(nv, thick)], np.c_[p2, np.zeros(nv)]])
-    # directed boundary edges of the top: those whose reverse is not an edge
-    a = t2.reshape(-1)
-    b = t2[:, [1, 2, 0]].reshape(-1)
-    key = a.astype(np.int64) * nv + b
-    rev = b.astype(np.int64) * nv + a
-    bd = ~np.isin(key, rev)
-    a, b = a[bd], b[bd]
-    walls = np.concatenate([np.stack([b, a, a + nv], 1), np.stack([b, a + nv, b + nv], 1)])
-    f = np.concatenate([t2, t2[:, ::-1] + nv, walls])
-    return v, _orient_outward(v, f)
-
-
-def blob(n, seed=1998):
-    """A cube-sphere displaced radially by seeded Gaussian bumps and dents."""
-    k = max(2, int(round(math.sqrt(n / 12))))
-    s = np.linspace(-1, 1, k + 1)
-    gu, gv = np.meshgrid(s, s, indexing="ij")
-    gu, gv = gu.ravel(), gv.ravel()
-    one = np.ones_like(gu)
-    faces_pts = []
-    for axis in range(3):
-        for sign in (-1.0, 1.0):
-            p = np.empty((len(gu), 3))
-            p[:, axis] = sign
-            p[:, (axis + 1) % 3] = gu * (one if sign > 0 else -one)
-            p[:, (axis + 2) % 3] = gv
-            faces_pts.append(p)
-    idx = np.arange((k + 1) ** 2).reshape(k + 1, k + 1)
-    q = np.stack([idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]], -1).reshape(-1, 4)
-    quad_f = np.concatenate([q[:, [0, 1, 2]], q[:, [0, 2, 3]]])
-    v = np.concatenate(faces_pts)
-    f = np.concatenate([quad_f + i * len(gu) for i in range(6)])
-    v, f = _merge(v, f)
-    d = v / np.linalg.norm(v, axis=1, keepdims=True)
-    rng = np.random.default_rng(seed)
-    c = rng.normal(size=(24, 3))
-    c /= np.linalg.norm(c, axis=1, keepdims=True)
-    amp = rng.uniform(-0.22, 0.35, 24)
-    width = rng.uniform(0.02, 0.2, 24)
-    r = 1.0 + (amp * np.exp(-(1.0 - d @ c.T) / width)).sum(axis=1)
-    r += 0.04 * np.sin(9 * d[:, 0] + 2) * np.sin(7 * d[:, 1] + 1) * np.sin(8 * d[:, 2])
-    v = d * r[:, None]
-    return v, _orient_outward(v, f)
-
-
-MODELS = {"sphere": sphere, "torus": torus, "two_tori": two_tori, "plate_holes": plate_with_holes,
-          "blob": blob}
+FAMILIES = {f.name: f for f in [
+    Family("sphere", "smooth", M.sphere, ()),
+    Family("torus", "smooth", M.torus, ()),
+    Family("two_tori", "smooth", M.two_tori, ()),
+    Family("blob", "smooth", M.blob, ()),
+    *[_cad_family(name) for name in M.CAD_FILES],
+    Family("drilled_plate", "cad", M.plate_with_holes, (10_000, 100_000, 1_000_000)),
+    Family("capped_cylinder", "cad", M.capped_cylinder, (2000,), "sides", estimate=lambda s: 4 * s),
+    Family("stacked_triangles", "cad", M.stacked_triangles, (250, 500, 1000, 4000), "triangles",
+           view=TOP),
+    Family("stacked_plates", "cad", M.stacked_plates, (250, 1000), "plates", view=TOP,
+           estimate=lambda s: 12 * s),
+    Family("scan_shell", "cad", M.scan_shell, (80_000,)),
+]}
+SETS = {"smooth": [k for k, f in FAMILIES.items() if f.set == "smooth"],
+        "cad": [k for k, f in FAMILIES.items() if f.set == "cad"]}
+SETS["all"] = SETS["smooth"] + SETS["cad"]
+DEFAULT_SIZES = (1000, 10_000, 100_000, 1_000_000)
 
 
 # ============================================================================ camera
@@ -228,10 +169,10 @@ def view_basis(az_deg=AZIMUTH, el_deg=ELEVATION):
     return r, u / np.linalg.norm(u), d
 
 
-def bench_mvp(v):
+def bench_mvp(v, view=(AZIMUTH, ELEVATION)):
     """vecillus's own camera for this mesh (the mvp `render` would report)."""
     from vecillus.camera import make_camera, parse_size
-    return np.asarray(make_camera(v, parse_size(SIZE), azimuth=AZIMUTH, elevation=ELEVATION).mvp)
+    return np.asarray(make_camera(v, parse_size(SIZE), azimuth=view[0], elevation=view[1]).mvp)
 
 
 def page_of(v, mvp):
@@ -247,10 +188,10 @@ def fit_affine(src, dst):
     return A.T, float(np.abs(X @ A - dst).max())
 
 
-def mvp_from_page_map(A, v):
+def mvp_from_page_map(A, v, view=(AZIMUTH, ELEVATION)):
     """An orthographic mvp whose page mapping is the affine A (2x4: model -> page) and whose
     depth runs along our view direction (nearer = smaller), z within [-1, 1] over the model."""
-    _, _, d = view_basis()
+    _, _, d = view_basis(*view)
     c = (v.min(0) + v.max(0)) / 2
     R = max(float(np.linalg.norm(v - c, axis=1).max()), 1e-300) * 1.01
     e3 = np.array([0.0, 0.0, 0.0, 1.0])
@@ -266,7 +207,7 @@ def _rss_mb():
 
 def job_vecillus(job):
     import vecillus
-    kw = dict(azimuth=AZIMUTH, elevation=ELEVATION, size=SIZE, **job["mode_kw"])
+    kw = dict(azimuth=job["view"][0], elevation=job["view"][1], size=SIZE, **job["mode_kw"])
     out = Path(job["dir"])
     t0 = time.perf_counter()
     try:
@@ -301,12 +242,12 @@ def job_vecillus(job):
     return res
 
 
-def _mpl_figure(v):
+def _mpl_figure(v, view):
     import matplotlib.pyplot as plt
     fig = plt.figure(figsize=(W / 72.0, H / 72.0), dpi=72)
     ax = fig.add_axes([0, 0, 1, 1], projection="3d")
     ax.set_proj_type("ortho")
-    ax.view_init(elev=ELEVATION, azim=AZIMUTH - 90.0, roll=0)
+    ax.view_init(elev=view[1], azim=view[0] - 90.0, roll=0)
     lo, hi = v.min(0), v.max(0)
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
@@ -327,11 +268,11 @@ def job_matplotlib(job):
     v, f = data["v"], data["f"]
     out = Path(job["dir"])
     t0 = time.perf_counter()
-    fig, ax = _mpl_figure(v)
+    fig, ax = _mpl_figure(v, job["view"])
     tri = v[f]
     n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-    r, u, d = view_basis()
+    r, u, d = view_basis(*job["view"])
     light = (r + u) / np.linalg.norm(r + u)
     lam = np.abs(n @ light) * 0.7 + 0.3  # flat two-sided Lambert, grey
     colors = np.c_[np.repeat(lam[:, None] * 0.75, 3, axis=1), np.ones(len(f))]
@@ -344,7 +285,7 @@ def job_matplotlib(job):
            "stages": {}}
     plt.close(fig)
     # untimed: the face-id figure, and where matplotlib put every vertex on the page
-    fig, ax = _mpl_figure(v)
+    fig, ax = _mpl_figure(v, job["view"])
     code = np.arange(1, len(f) + 1)
     ids = np.c_[(code >> 16) & 255, (code >> 8) & 255, code & 255] / 255.0
     coll = Poly3DCollection(tri, facecolors=np.c_[ids, np.ones(len(f))], edgecolors="none",
@@ -369,7 +310,7 @@ def job_polyhedral(job):
     c = (v.min(0) + v.max(0)) / 2
     scale = 100.0 / max(float(np.linalg.norm(v - c, axis=1).max()), 1e-300)  # ~100 mm radius
     vm = (v - c) * scale
-    r, u, d = view_basis()
+    r, u, d = view_basis(*job["view"])
     out = Path(job["dir"])
     t0 = time.perf_counter()
     solid = polyhedral.Solid.from_polyhedron(vm.tolist(), f.tolist())
@@ -476,6 +417,46 @@ class Zygote:
 
 # ============================================================================ error measures
 
+def sample_fragments(geoms, face, depth=None, budget=4_000_000):
+    """Face ids of fragments point-sampled at pixel centres, (H, W), -1 where none: where
+    fragments overlap, the nearest (smallest depth, then lower index) shows. Fragments are taken
+    nearest first, in runs whose bounding boxes cover at most `budget` pixels, and each run is
+    tested only at the pixels no nearer fragment took."""
+    import shapely
+    geoms = np.asarray(geoms, dtype=object)
+    img = np.full((H, W), -1, dtype=np.int64)
+    n = len(geoms)
+    if n:
+        d = np.zeros(n) if depth is None else np.asarray(depth, np.float64)
+        order = np.lexsort((np.arange(n), d))
+        face = np.asarray(face)[order]
+        geoms = geoms[order]
+        b = shapely.bounds(geoms)  # pixel centre c + 0.5 within [minx, maxx], likewise rows
+        c0 = np.clip(np.ceil(b[:, 0] - 0.5), 0, W).astype(np.int64)
+        c1 = np.clip(np.floor(b[:, 2] - 0.5) + 1, 0, W).astype(np.int64)
+        r0 = np.clip(np.ceil(b[:, 1] - 0.5), 0, H).astype(np.int64)
+        r1 = np.clip(np.floor(b[:, 3] - 0.5) + 1, 0, H).astype(np.int64)
+        cum = np.cumsum(np.maximum(c1 - c0, 0) * np.maximum(r1 - r0, 0))
+        s0 = 0
+        while s0 < n:
+            base = cum[s0 - 1] if s0 else 0
+            s1 = max(int(np.searchsorted(cum, base + budget, side="right")), s0 + 1)
+            R0, R1 = int(r0[s0:s1].min()), int(r1[s0:s1].max())
+            C0, C1 = int(c0[s0:s1].min()), int(c1[s0:s1].max())
+            if R1 > R0 and C1 > C0:
+                sub = img[R0:R1, C0:C1]  # a view: written through
+                rr, cc = np.nonzero(sub < 0)
+                if len(rr):
+                    pts = shapely.points(cc + C0 + 0.5, rr + R0 + 0.5)
+                    pi, gi = shapely.STRtree(geoms[s0:s1]).query(pts, predicate="intersects")
+                    o = np.lexsort((gi, pi))
+                    pi, gi = pi[o], gi[o]
+                    first = np.r_[True, pi[1:] != pi[:-1]] if len(pi) else np.zeros(0, bool)
+                    sub[rr[pi[first]], cc[pi[first]]] = face[s0 + gi[first]]
+            s0 = s1
+    return img
+
+
 class Measures:
     """The reference z-buffer and visible-edge samples per (mesh, mvp), and our comparisons."""
 
@@ -491,8 +472,14 @@ class Measures:
         if k not in self._cache:
             self._cache = {kk: vv for kk, vv in self._cache.items() if kk[0] == key}  # bound memory
             raster = self.R.rasterize(v, f, mvp, W, H)
-            self._cache[k] = {"raster": raster, "samples": None}
+            self._cache[k] = {"raster": raster, "samples": None, "step": None}
         return self._cache[k]
+
+    def step_note(self, key, mvp):
+        """A note when the reference sampled the edges more sparsely than every 0.25 px."""
+        c = self._cache.get((key, np.asarray(mvp, np.float64).tobytes()), {})
+        st = c.get("step")
+        return f"reference edge samples every {st:.2f} px" if st and st > 0.25 else ""
 
     def face_ids(self, key, v, f, mvp, svg_bytes):
         ref = self._ref(key, v, f, mvp)["raster"].face
@@ -504,30 +491,32 @@ class Measures:
         mask = float(self.A.id_disagreement(np.where(ours >= 0, 0, -1), np.where(ref >= 0, 0, -1))[0])
         return frac, mask
 
-    def fragments(self, key, v, f, mvp, geoms, face, depth=None):
-        """Fragments point-sampled at pixel centres (no SVG, no rounding) against the reference.
-        Where fragments overlap (a depth-sorted mode draws whole faces), the nearest shows."""
-        import shapely
+    def fragments(self, key, v, f, mvp, geoms, face, depth=None, budget=4_000_000):
+        """Fragments point-sampled at pixel centres (no SVG, no rounding) against the reference
+        (sample_fragments: a stack of page-sized faces costs about one page per run of
+        fragments, not one page per face)."""
         ref = self._ref(key, v, f, mvp)["raster"].face
-        geoms = np.asarray(geoms, dtype=object)
-        img = np.full(W * H, -1, dtype=np.int64)
-        if len(geoms):
-            cy, cx = np.mgrid[0:H, 0:W]
-            pts = shapely.points(cx.ravel() + 0.5, cy.ravel() + 0.5)
-            pi, gi = shapely.STRtree(geoms).query(pts, predicate="intersects")
-            d = np.zeros(len(gi)) if depth is None else np.asarray(depth, np.float64)[gi]
-            o = np.lexsort((gi, d, pi))
-            pi, gi = pi[o], gi[o]
-            first = np.r_[True, pi[1:] != pi[:-1]]
-            img[pi[first]] = np.asarray(face)[gi[first]]
-        return float(self.A.id_disagreement(img.reshape(H, W), ref)[0])
+        return float(self.A.id_disagreement(sample_fragments(geoms, face, depth, budget), ref)[0])
+
+    def edge_step(self, v, f, mvp, step=0.25):
+        """The reference's spacing of feature-edge samples: 0.25 px, or wider so that there are
+        at most MAX_EDGE_SAMPLES of them (its memory and time go with their number; stacks of
+        page-sized faces would want tens of millions). Estimated from the edges' page lengths."""
+        fe = self.R.feature_edges(v, f, mvp, CREASE_DEG)
+        sel = np.nonzero(fe.any)[0]
+        if not len(sel):
+            return step
+        pa, pb = (np.clip(page_of(x, mvp), [0, 0], [W, H]) for x in (fe.a[sel], fe.b[sel]))
+        n = float((np.linalg.norm(pb - pa, axis=1) / step + 1).sum())
+        return step * max(1.0, n / MAX_EDGE_SAMPLES)
 
     def lines(self, key, v, f, mvp, lines):
         """(precision, recall, recall with disputed samples re-checked)."""
         c = self._ref(key, v, f, mvp)
         if c["samples"] is None:
+            c["step"] = self.edge_step(v, f, mvp)
             c["samples"] = self.R.visible_edge_samples(v, f, mvp, W, H, raster=c["raster"],
-                                                       crease_deg=CREASE_DEG)
+                                                       step=c["step"], crease_deg=CREASE_DEG)
         S = c["samples"]
         pts = S.points(visible=True)
         p, r, _ = self.A.line_metrics(lines, pts, W, H)
@@ -564,23 +553,27 @@ class Measures:
         P = tris.page
         lo, hi = P.min(1), P.max(1)
         tree = shapely.STRtree(shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]))
-        si, ti = tree.query(shapely.points(xy))
-        own = (S.edges.faces[e[si]] == tris.face[ti][:, None]).any(axis=1)
-        si, ti = si[~own], ti[~own]
-        x, y = xy[si, 0], xy[si, 1]
-        (x0, y0), (x1, y1), (x2, y2) = P[ti, 0].T, P[ti, 1].T, P[ti, 2].T
-        den = (y1 - y2) * (x0 - x2) + (x2 - x1) * (y0 - y2)
-        ok = den != 0
-        den = np.where(ok, den, 1.0)
-        l0 = ((y1 - y2) * (x - x2) + (x2 - x1) * (y - y2)) / den
-        l1 = ((y2 - y0) * (x - x2) + (x0 - x2) * (y - y2)) / den
-        l2 = 1 - l0 - l1
-        inside = ok & (np.minimum(np.minimum(l0, l1), l2) >= -1e-9)
-        Z = tris.ndc_z[ti]
-        z = l0 * Z[:, 0] + l1 * Z[:, 1] + l2 * Z[:, 2]
         tol = rel_tol * max(float(np.ptp(tris.ndc_z)), 1e-12)
         hid = np.zeros(len(idx), dtype=bool)
-        hid[si[inside & (z < ze[si] - tol)]] = True
+        pts = shapely.points(xy)
+        step = 1000  # samples per query: a sample over a stack of faces meets every one of them
+        for k in range(0, len(idx), step):
+            si, ti = tree.query(pts[k:k + step])
+            si += k
+            own = (S.edges.faces[e[si]] == tris.face[ti][:, None]).any(axis=1)
+            si, ti = si[~own], ti[~own]
+            x, y = xy[si, 0], xy[si, 1]
+            (x0, y0), (x1, y1), (x2, y2) = P[ti, 0].T, P[ti, 1].T, P[ti, 2].T
+            den = (y1 - y2) * (x0 - x2) + (x2 - x1) * (y0 - y2)
+            ok = den != 0
+            den = np.where(ok, den, 1.0)
+            l0 = ((y1 - y2) * (x - x2) + (x2 - x1) * (y - y2)) / den
+            l1 = ((y2 - y0) * (x - x2) + (x0 - x2) * (y - y2)) / den
+            l2 = 1 - l0 - l1
+            inside = ok & (np.minimum(np.minimum(l0, l1), l2) >= -1e-9)
+            Z = tris.ndc_z[ti]
+            z = l0 * Z[:, 0] + l1 * Z[:, 1] + l2 * Z[:, 2]
+            hid[si[inside & (z < ze[si] - tol)]] = True
         return hid
 
 
@@ -603,6 +596,10 @@ class Row:
     line_r2: float | None = None
     note: str = ""
     seconds_shown: str = ""
+    set: str = ""  # "smooth" or "cad"
+    size: int = 0  # the size asked of the family's generator (its own unit)
+    view: tuple = (AZIMUTH, ELEVATION)
+    timed_out: bool = False
 
 
 def _available(renderer):
@@ -619,21 +616,134 @@ def _pct(x):
     return "0" if x == 0 else f"{100 * x:.3g} %"
 
 
-def write_table(rows, stage_names, meta, path):
+def _short(n):
+    return f"{n / 1e6:.3g}M" if n >= 1e6 else f"{n / 1e3:.3g}k" if n >= 1e4 else str(n)
+
+
+def _mpl_over_exact(rows):
+    """(model, faces) -> matplotlib's total time / vecillus exact's, where both finished."""
+    t = {(r.model, r.faces, r.renderer): r.total for r in rows if r.total is not None}
+    return {(m, n): t[(m, n, "matplotlib")] / t[(m, n, "vecillus exact")]
+            for (m, n, rend) in t if rend == "matplotlib" and (m, n, "vecillus exact") in t
+            and t[(m, n, "vecillus exact")] > 0}
+
+
+def growth(rows, timeout):
+    """{(model, renderer): [(faces_a, faces_b, exponent, is_lower_bound, size_a, size_b)]} for
+    consecutive sizes of one family: log(t_b / t_a) / log(n_b / n_a). A job that timed out
+    counts as taking the time limit, which makes the exponent a lower bound."""
+    out = {}
+    for r in rows:
+        out.setdefault((r.model, r.renderer), []).append(r)
+    res = {}
+    for key, rs in out.items():
+        pts = [(r.faces, r.total, False, r.size) for r in rs if r.total is not None]
+        pts += [(r.faces, timeout, True, r.size) for r in rs if r.timed_out]
+        pts.sort()
+        steps = []
+        for (na, ta, la, sa), (nb, tb, lb, sb) in zip(pts, pts[1:]):
+            if la or nb <= na or ta <= 0:
+                break
+            steps.append((na, nb, math.log(tb / ta) / math.log(nb / na), lb, sa, sb))
+        if steps:
+            res[key] = steps
+    return res
+
+
+def write_table(rows, stage_names, meta, path, timeout=300.0):
+    ratio = _mpl_over_exact(rows)
     head = (["model", "faces", "renderer"] + stage_names
             + ["total s", "peak MB", "output kB", "face-id err", "frag err", "mask err", "line P",
-               "line R", "line R*", "note"])
+               "line R", "line R*", "mpl ÷ exact", "note"])
     out = ["# Speed against error\n", meta, "",
            "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         cells = [r.model, str(r.faces), r.renderer]
         cells += [_fmt(r.stages.get(s), ".3f") for s in stage_names]
         total = r.seconds_shown or _fmt(r.total, ".2f")
+        rat = ratio.get((r.model, r.faces)) if r.renderer == "matplotlib" else None
         cells += [total, _fmt(r.rss_mb, ".0f"), _fmt(None if r.bytes is None else r.bytes / 1000, ".0f"),
                   _pct(r.face_err), _pct(r.frag_err), _pct(r.mask_err), _fmt(r.line_p, ".4f"),
-                  _fmt(r.line_r, ".4f"), _fmt(r.line_r2, ".4f"), r.note]
+                  _fmt(r.line_r, ".4f"), _fmt(r.line_r2, ".4f"), _fmt(rat, ".2f"), r.note]
         out.append("| " + " | ".join(cells) + " |")
+
+    # growth with size, per generated family
+    g = growth([r for r in rows if not r.model.endswith(".STL")], timeout)
+    if g:
+        out += ["", "## Growth with size", "",
+                "Exponent k in t ~ faces^k between consecutive sizes of one family, "
+                "log(t_b / t_a) / log(n_b / n_a) (1 = linear, 2 = quadratic); '>' where the "
+                f"larger job hit the {timeout:g} s limit (taken as its time: a lower bound). "
+                "*100k → 1M* is the step between the families' 100k- and 1M-face meshes.", "",
+                "| model | renderer | k per step | 100k → 1M |", "|---|---|---|---|"]
+        for (model, rend), steps in g.items():
+            cells = "; ".join(f"{_short(na)} → {_short(nb)}: {'> ' if lb else ''}{k:.2f}"
+                              for na, nb, k, lb, _, _ in steps)
+            big = [f"{'> ' if lb else ''}{k:.2f}" for _, _, k, lb, sa, sb in steps
+                   if (sa, sb) == (100_000, 1_000_000)]
+            out.append(f"| {model} | {rend} | {cells} | {big[0] if big else '–'} |")
+
+    # the CAD set beside matplotlib
+    cad = [r for r in rows if r.set == "cad"]
+    if cad:
+        out += ["", "## CAD set: vecillus against matplotlib", "",
+                "*mpl ÷ exact* = matplotlib's total time / vecillus exact's (above 1: vecillus is "
+                "faster); errors as in the table above.", "",
+                "| model | faces | view | exact s | fast s | matplotlib s | mpl ÷ exact "
+                "| face-id err exact | face-id err fast | face-id err mpl | line P / R* exact |",
+                "|---|---|---|---|---|---|---|---|---|---|---|"]
+        by = {(r.model, r.faces, r.renderer): r for r in cad}
+        names = list(FAMILIES)
+        seen = sorted({(r.model, r.faces) for r in cad},
+                      key=lambda mn: (names.index(mn[0]) if mn[0] in names else len(names), mn[1]))
+        for m, n in seen:
+            ex, fa, mp = (by.get((m, n, k)) for k in ("vecillus exact", "vecillus fast", "matplotlib"))
+            view = next(r.view for r in cad if (r.model, r.faces) == (m, n))
+            vname = "top" if tuple(view) == TOP else f"{view[0]:g}/{view[1]:g}"
+
+            def sec(x):
+                return "–" if x is None else (x.seconds_shown or _fmt(x.total, ".2f"))
+
+            lines = "–" if ex is None or ex.line_p is None else f"{ex.line_p:.4f} / {ex.line_r2:.4f}"
+            out.append(f"| {m} | {n} | {vname} | {sec(ex)} | {sec(fa)} | {sec(mp)} | "
+                       f"{_fmt(ratio.get((m, n)), '.2f')} | {_pct(ex and ex.face_err)} | "
+                       f"{_pct(fa and fa.face_err)} | {_pct(mp and mp.face_err)} | {lines} |")
     path.write_text("\n".join(out) + "\n")
+
+
+_FILLED = "osD^v<>ph*XP8"
+_HOLLOW = "osD^<>v"
+
+
+def _marker_styles(models):
+    """model -> (marker, hollow): filled markers for generated meshes, hollow for the CAD files;
+    fixed by the order of FAMILIES, so that a family looks the same in every run and plot."""
+    styles, nf, nh = {}, 0, 0
+    for m in list(FAMILIES) + [m for m in models if m not in FAMILIES]:
+        if m.endswith(".STL"):
+            styles[m] = (_HOLLOW[nh % len(_HOLLOW)], True)
+            nh += 1
+        else:
+            styles[m] = (_FILLED[nf % len(_FILLED)], False)
+            nf += 1
+    return {m: styles[m] for m in models}
+
+
+def _family_order(models):
+    """The models in the order of FAMILIES (others after them)."""
+    names = list(FAMILIES)
+    return sorted(dict.fromkeys(models), key=lambda m: (names.index(m) if m in names else len(names), m))
+
+
+def _family_colors(models):
+    """model -> colour, fixed by the order of FAMILIES, generated families before the CAD files
+    (those have hollow markers too): tab20's ten strong hues first, then its ten light ones."""
+    import matplotlib.pyplot as plt
+    cmap = plt.get_cmap("tab20")
+    hues = [cmap(i) for i in range(0, 20, 2)] + [cmap(i) for i in range(1, 20, 2)]
+    names = _family_order(list(FAMILIES) + list(models))
+    names = [m for m in names if not m.endswith(".STL")] + [m for m in names if m.endswith(".STL")]
+    return {m: hues[names.index(m) % len(hues)] for m in models}
 
 
 def write_plot(rows, path):
@@ -646,8 +756,9 @@ def write_plot(rows, path):
     floor = 1e-6
     colors = {}
     palette = ["#1f77b4", "#2ca02c", "#d62728", "#9467bd", "#ff7f0e", "#8c564b"]
-    markers = dict(zip(MODELS, "osD^v"))
-    fig, axes = plt.subplots(1, 2, figsize=(12, 5))
+    models = _family_order(r.model for r in rows)
+    styles = _marker_styles(models)
+    fig, axes = plt.subplots(1, 2, figsize=(13, 6))
     for ax, (label, fn) in zip(axes, [
             ("face-id mismatch (fraction of covered px)", lambda r: r.face_err),
             ("line error 1 - min(precision, recall*)",
@@ -657,8 +768,10 @@ def write_plot(rows, path):
             if r.total is None or e is None or r.seconds_shown:
                 continue
             c = colors.setdefault(r.renderer, palette[len(colors) % len(palette)])
-            ax.scatter(r.total, max(e, floor), color=c, marker=markers.get(r.model, "o"),
-                       s=14 + 10 * math.log10(max(r.faces, 10)), alpha=0.8, edgecolors="none")
+            mk, hollow = styles[r.model]
+            ax.scatter(r.total, max(e, floor), marker=mk, s=14 + 10 * math.log10(max(r.faces, 10)),
+                       alpha=0.8, facecolors="none" if hollow else c,
+                       edgecolors=c if hollow else "none", linewidths=1.0)
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.axhline(floor, color="#999", lw=0.8, ls="--")
@@ -668,10 +781,66 @@ def write_plot(rows, path):
         ax.set_ylabel(label + " (log)")
         ax.grid(True, which="both", lw=0.3, alpha=0.5)
     handles = [plt.Line2D([], [], color=c, marker="o", ls="", label=k) for k, c in colors.items()]
-    handles += [plt.Line2D([], [], color="#444", marker=m, ls="", label=k) for k, m in markers.items()]
-    fig.legend(handles=handles, loc="upper center", ncol=len(handles), fontsize=8, frameon=False)
-    fig.suptitle("Speed against error (marker size ~ log faces)", y=0.02, fontsize=9)
-    fig.tight_layout(rect=(0, 0.04, 1, 0.93))
+    handles += [plt.Line2D([], [], color="#444", marker=mk, ls="", label=k,
+                           markerfacecolor="none" if hollow else "#444")
+                for k, (mk, hollow) in styles.items()]
+    fig.legend(handles=handles, loc="upper center", ncol=min(len(handles), 7), fontsize=8, frameon=False)
+    fig.suptitle("Speed against error (marker size ~ log faces; hollow markers: the CAD files)",
+                 y=0.02, fontsize=9)
+    nrow = math.ceil(len(handles) / 7)
+    fig.tight_layout(rect=(0, 0.04, 1, 1 - 0.035 * nrow - 0.01))
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return ""
+
+
+def write_faces_plot(rows, path, timeout=300.0):
+    """Time against faces (log-log), one panel per renderer, one line per mesh family."""
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return "plot not written: matplotlib is not importable"
+    renderers = [k for k in ("vecillus exact", "vecillus fast", "matplotlib")
+                 if any(r.renderer == k and (r.total is not None or r.timed_out) for r in rows)]
+    if not renderers:
+        return "no timings to plot"
+    models = _family_order(r.model for r in rows)
+    styles = _marker_styles(models)
+    color = _family_colors(models)
+    fig, axes = plt.subplots(1, len(renderers), figsize=(5 * len(renderers) + 1, 5.5),
+                             sharex=True, sharey=True, squeeze=False)
+    axes = axes[0]
+    for ax, rend in zip(axes, renderers):
+        for m in models:
+            rs = sorted((r for r in rows if r.model == m and r.renderer == rend), key=lambda r: r.faces)
+            done = [(r.faces, r.total) for r in rs if r.total is not None]
+            late = [(r.faces, timeout) for r in rs if r.timed_out]
+            mk, hollow = styles[m]
+            if done:
+                x, y = zip(*done)
+                ax.plot(x, y, color=color[m], marker=mk, ms=5, lw=1.2,
+                        markerfacecolor="none" if hollow else color[m])
+            if late:
+                if done:
+                    ax.plot([done[-1][0], late[0][0]], [done[-1][1], late[0][1]], color=color[m],
+                            lw=1.0, ls=":")
+                ax.plot(*zip(*late), color=color[m], marker=mk, ms=7, ls="", markerfacecolor="none")
+        ax.axhline(timeout, color="#999", lw=0.8, ls="--")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_title(rend, fontsize=10)
+        ax.set_xlabel("faces (log)")
+        ax.grid(True, which="both", lw=0.3, alpha=0.5)
+    axes[0].set_ylabel("total time, s (log)")
+    axes[0].text(axes[0].get_xlim()[0], timeout * 1.08, f" time limit {timeout:g} s (hollow, dotted: timed out)",
+                 fontsize=7, color="#666")
+    handles = [plt.Line2D([], [], color=color[m], marker=styles[m][0], label=m,
+                          markerfacecolor="none" if styles[m][1] else color[m]) for m in models]
+    fig.legend(handles=handles, loc="center right", fontsize=8, frameon=False)
+    fig.suptitle("Time against faces, one line per mesh family", fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1 - 1.6 / (5 * len(renderers) + 1), 1))
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return ""
@@ -709,9 +878,16 @@ def write_ply(path, v, f):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--sizes", default="1000,10000,100000,1000000", help="face counts, comma separated")
-    ap.add_argument("--quick", action="store_true", help="1k and 10k faces only, short time limit")
-    ap.add_argument("--models", default=",".join(MODELS))
+    ap.add_argument("--set", dest="set_", choices=list(SETS), default="all",
+                    help="which meshes: the smooth set, the CAD set, or both (default)")
+    ap.add_argument("--sizes", default=None,
+                    help="face counts, comma separated, for every family sized by faces: the smooth "
+                         "set (default 1000,10000,100000,1000000) and the CAD set's drilled plate "
+                         "(default 10000,100000,1000000) and scan shell (default 80000)")
+    ap.add_argument("--quick", action="store_true",
+                    help="--sizes 1000,10000, the stacks at their smallest count, a 20 s time limit")
+    ap.add_argument("--models", default="", help="only these families of the set, comma separated")
+    ap.add_argument("--list", action="store_true", help="list the families of the set and exit")
     ap.add_argument("--modes", default=",".join(MODES), help="vecillus visibility modes")
     ap.add_argument("--competitors", default=",".join(COMPETITORS))
     ap.add_argument("--competitors-up-to", type=int, default=100_000,
@@ -726,8 +902,26 @@ def main(argv=None):
     if args.quick:
         args.sizes = "1000,10000"
         args.timeout = min(args.timeout, 20.0)
-    sizes = [int(s) for s in args.sizes.split(",") if s]
-    models = [m for m in args.models.split(",") if m]
+    sizes = None if args.sizes is None else [int(s) for s in args.sizes.split(",") if s]
+    models = [m for m in args.models.split(",") if m] or SETS[args.set_]
+    unknown = [m for m in models if m not in SETS[args.set_]]
+    if unknown:
+        sys.exit(f"not in --set {args.set_}: {', '.join(unknown)} (it has: {', '.join(SETS[args.set_])})")
+    plan_jobs = []  # (family, size), smallest meshes first so that a family's time-outs come last
+    for m in models:
+        fam = FAMILIES[m]
+        fam_sizes = sizes if sizes is not None and fam.unit == "faces" else fam.sizes or DEFAULT_SIZES
+        if args.quick and fam.unit != "faces":
+            fam_sizes = fam_sizes[:1]
+        for size in fam_sizes:
+            plan_jobs.append((fam, size))
+    plan_jobs.sort(key=lambda j: j[0].faces_about(j[1]))
+    if args.list:
+        for fam, size in plan_jobs:
+            unit = "" if fam.unit == "file" else f" {size} {fam.unit}"
+            view = "top" if fam.view == TOP else f"azimuth {fam.view[0]:g}, elevation {fam.view[1]:g}"
+            print(f"{fam.set:6s} {fam.name}{unit}: about {fam.faces_about(size)} faces; {view}")
+        return
     modes = [m for m in args.modes.split(",") if m]
     competitors = [c for c in args.competitors.split(",") if c]
     outdir = Path(args.out)
@@ -756,80 +950,90 @@ def main(argv=None):
         d.mkdir(parents=True, exist_ok=True)
         return d
 
-    for n in sizes:
-        for model in models:
-            v, f = MODELS[model](n)
-            key = f"{model}-{n}"
-            d = job_dir(key)
-            write_ply(d / "mesh.ply", v, f)
-            np.savez(d / "mesh.npz", v=v, f=f)
-            mvp = bench_mvp(v)
-            print(f"[{time.perf_counter() - started:7.1f} s] {model}: {len(f)} faces", flush=True)
-            plan = [("vecillus", m) for m in modes] + [(c, None) for c in competitors if c in zygotes]
-            for renderer, mode in plan:
-                name = renderer if mode is None else f"{renderer} {mode}"
-                row = Row(model, len(f), name)
-                rows.append(row)
-                if mode is not None and mode in skipped_modes:
-                    row.note = skipped_modes[mode]
-                    continue
-                if mode is None and n > args.competitors_up_to:
-                    row.note = f"not run (over --competitors-up-to {args.competitors_up_to})"
-                    continue
-                if (name, model) in timed_out_at:
-                    row.seconds_shown = f"> {args.timeout:.0f} s"
-                    row.note = f"not run: timed out at {timed_out_at[(name, model)]} faces"
-                    continue
-                jd = job_dir(key, name.replace(" ", "_"))
-                job = {"ply": str(d / "mesh.ply"), "npz": str(d / "mesh.npz"), "dir": str(jd),
-                       "result": str(jd / "result.json"), "timeout": args.timeout,
-                       "mode_kw": MODES.get(mode, {}), "mvp": mvp.tolist()}
-                res = zygotes[renderer].run(job)
-                reply = res.pop("_reply")
-                if reply["timed_out"]:
-                    row.seconds_shown = f"> {args.timeout:.0f} s"
-                    row.note = "timed out"
-                    timed_out_at[(name, model)] = len(f)
-                    print(f"    {name}: timed out", flush=True)
-                    continue
-                if "skipped" in res:
-                    skipped_modes[mode] = f"skipped: {res['skipped']}"
-                    row.note = skipped_modes[mode]
-                    print(f"    {name}: {row.note}", flush=True)
-                    continue
-                if "error" in res or reply["exit"] != 0:
-                    row.note = f"failed: {res.get('error', 'exit ' + str(reply['exit']))}"
-                    print(f"    {name}: {row.note}", flush=True)
-                    continue
-                row.stages, row.total, row.rss_mb, row.bytes = res["stages"], res["total"], res["rss_mb"], res["bytes"]
-                if renderer == "vecillus":
-                    ill_mvp = np.asarray(res["mvp"])
-                    row.face_err, row.mask_err = measures.face_ids(key, v, f, ill_mvp, (jd / "ids.svg").read_bytes())
-                    with open(jd / "fragments.pkl", "rb") as fh:
-                        row.frag_err = measures.fragments(key, v, f, ill_mvp, *pickle.load(fh))
-                    with open(jd / "lines.pkl", "rb") as fh:
-                        row.line_p, row.line_r, row.line_r2 = measures.lines(key, v, f, ill_mvp, pickle.load(fh))
-                    if not np.allclose(ill_mvp, mvp, rtol=1e-9, atol=1e-12):
-                        row.note = "camera differs from make_camera's"
-                elif renderer == "matplotlib":
-                    page = np.load(jd / "page.npy")
-                    A, resid = fit_affine(v, page)
-                    mvp_mpl = mvp_from_page_map(A, v)
-                    row.face_err, row.mask_err = measures.face_ids(key + "-mpl", v, f, mvp_mpl,
-                                                                   (jd / "ids.svg").read_bytes())
-                    kern = np.cross(A[0, :3], A[1, :3])
-                    ang = math.degrees(math.acos(min(1.0, abs(kern @ view_basis()[2]) / np.linalg.norm(kern))))
-                    row.note = f"camera fit residual {resid:.1e} px, view axis off by {ang:.1e} deg; no feature lines"
-                elif renderer == "polyhedral":
-                    with open(jd / "lines.pkl", "rb") as fh:
-                        row.line_p, row.line_r, row.line_r2 = measures.lines(key, v, f, mvp, pickle.load(fh))
-                    s = res["stages"]
-                    row.note = (f"from_polyhedron {s['from_polyhedron']:.2f} s + render {s['render']:.2f} s; "
-                                f"lines only (SVG written by the benchmark); fit residual {res['fit_residual_px']:.1e} px")
-                    row.stages = {}
-                print(f"    {name}: {row.total:.2f} s, {row.rss_mb:.0f} MB, face-id err {_pct(row.face_err)} "
-                      f"(fragments {_pct(row.frag_err)}), lines P {_fmt(row.line_p, '.4f')} "
-                      f"R {_fmt(row.line_r, '.4f')} R* {_fmt(row.line_r2, '.4f')}", flush=True)
+    for fam, n in plan_jobs:
+        model = fam.name
+        try:
+            v, f = fam.make(n)
+        except OSError as e:  # a CAD file that is not there
+            notes.append(f"- {model}: not run ({e}).")
+            print(f"    {model}: not run ({e})", flush=True)
+            continue
+        key = f"{model}-{n}"
+        d = job_dir(key)
+        write_ply(d / "mesh.ply", v, f)
+        np.savez(d / "mesh.npz", v=v, f=f)
+        mvp = bench_mvp(v, fam.view)
+        print(f"[{time.perf_counter() - started:7.1f} s] {model}: {len(f)} faces", flush=True)
+        plan = [("vecillus", m) for m in modes] + [(c, None) for c in competitors if c in zygotes]
+        for renderer, mode in plan:
+            name = renderer if mode is None else f"{renderer} {mode}"
+            row = Row(model, len(f), name, set=fam.set, size=n, view=tuple(fam.view))
+            rows.append(row)
+            if mode is not None and mode in skipped_modes:
+                row.note = skipped_modes[mode]
+                continue
+            if mode is None and fam.faces_about(n) > args.competitors_up_to:
+                row.note = f"not run (over --competitors-up-to {args.competitors_up_to})"
+                continue
+            if (name, model) in timed_out_at:
+                row.seconds_shown = f"> {args.timeout:.0f} s"
+                row.note = f"not run: timed out at {timed_out_at[(name, model)]} faces"
+                continue
+            jd = job_dir(key, name.replace(" ", "_"))
+            job = {"ply": str(d / "mesh.ply"), "npz": str(d / "mesh.npz"), "dir": str(jd),
+                   "result": str(jd / "result.json"), "timeout": args.timeout,
+                   "mode_kw": MODES.get(mode, {}), "mvp": mvp.tolist(), "view": list(fam.view)}
+            res = zygotes[renderer].run(job)
+            reply = res.pop("_reply")
+            if reply["timed_out"]:
+                row.seconds_shown = f"> {args.timeout:.0f} s"
+                row.note = "timed out"
+                row.timed_out = True
+                timed_out_at[(name, model)] = len(f)
+                print(f"    {name}: timed out", flush=True)
+                continue
+            if "skipped" in res:
+                skipped_modes[mode] = f"skipped: {res['skipped']}"
+                row.note = skipped_modes[mode]
+                print(f"    {name}: {row.note}", flush=True)
+                continue
+            if "error" in res or reply["exit"] != 0:
+                row.note = f"failed: {res.get('error', 'exit ' + str(reply['exit']))}"
+                print(f"    {name}: {row.note}", flush=True)
+                continue
+            row.stages, row.total, row.rss_mb, row.bytes = res["stages"], res["total"], res["rss_mb"], res["bytes"]
+            if renderer == "vecillus":
+                ill_mvp = np.asarray(res["mvp"])
+                row.face_err, row.mask_err = measures.face_ids(key, v, f, ill_mvp, (jd / "ids.svg").read_bytes())
+                with open(jd / "fragments.pkl", "rb") as fh:
+                    row.frag_err = measures.fragments(key, v, f, ill_mvp, *pickle.load(fh))
+                with open(jd / "lines.pkl", "rb") as fh:
+                    row.line_p, row.line_r, row.line_r2 = measures.lines(key, v, f, ill_mvp, pickle.load(fh))
+                notes_row = [measures.step_note(key, ill_mvp)]
+                if not np.allclose(ill_mvp, mvp, rtol=1e-9, atol=1e-12):
+                    notes_row.append("camera differs from make_camera's")
+                row.note = "; ".join(x for x in notes_row if x)
+            elif renderer == "matplotlib":
+                page = np.load(jd / "page.npy")
+                A, resid = fit_affine(v, page)
+                mvp_mpl = mvp_from_page_map(A, v, fam.view)
+                row.face_err, row.mask_err = measures.face_ids(key, v, f, mvp_mpl,
+                                                               (jd / "ids.svg").read_bytes())
+                kern = np.cross(A[0, :3], A[1, :3])
+                ang = math.degrees(math.acos(min(1.0, abs(kern @ view_basis(*fam.view)[2]) / np.linalg.norm(kern))))
+                row.note = f"camera fit residual {resid:.1e} px, view axis off by {ang:.1e} deg; no feature lines"
+            elif renderer == "polyhedral":
+                with open(jd / "lines.pkl", "rb") as fh:
+                    row.line_p, row.line_r, row.line_r2 = measures.lines(key, v, f, mvp, pickle.load(fh))
+                s = res["stages"]
+                row.note = (f"from_polyhedron {s['from_polyhedron']:.2f} s + render {s['render']:.2f} s; "
+                            f"lines only (SVG written by the benchmark); fit residual {res['fit_residual_px']:.1e} px")
+                if measures.step_note(key, mvp):
+                    row.note += "; " + measures.step_note(key, mvp)
+                row.stages = {}
+            print(f"    {name}: {row.total:.2f} s, {row.rss_mb:.0f} MB, face-id err {_pct(row.face_err)} "
+                  f"(fragments {_pct(row.frag_err)}), lines P {_fmt(row.line_p, '.4f')} "
+                  f"R {_fmt(row.line_r, '.4f')} R* {_fmt(row.line_r2, '.4f')}", flush=True)
     for z in zygotes.values():
         z.close()
 
@@ -853,7 +1057,8 @@ def main(argv=None):
         f"on {platform.platform()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
         + ", ".join(versions) + ".",
         "",
-        f"Camera: azimuth {AZIMUTH:g}, elevation {ELEVATION:g}, orthographic, page {SIZE} px. "
+        f"Camera: azimuth {AZIMUTH:g}, elevation {ELEVATION:g}, orthographic, page {SIZE} px; the "
+        "stacked triangles and plates from the top (azimuth 0, elevation 90: looking down, along -Z). "
         f"Time limit {args.timeout:g} s per job. Stage columns are vecillus's `ill.stats['seconds']` "
         "plus `svg` = `ill.save(out.svg)`; *total* is wall time from the call to the written file "
         "(matplotlib: figure + `savefig(svg)`; polyhedral: `Solid.from_polyhedron` + `render`). "
@@ -873,13 +1078,28 @@ def main(argv=None):
         "the reference rendered through matplotlib's own camera (fitted exactly from the vertex "
         "positions it reports); it draws no feature lines. polyhedral draws lines only "
         f"(crease angle set to {CREASE_DEG:g} deg to match).",
+        "",
+        "Meshes (benchmarks/models.py, seeded): the smooth set is a UV sphere, a torus, two "
+        "interlocking tori and an organic blob; the CAD set is the STL files of "
+        "../shared/models/cad/ (copied unchanged from the models/ folder of the public trimesh "
+        "repository, MIT: angle_block, busted, counter.unitsmm, featuretype, idler_riser, "
+        "plate_holes), a drilled plate, a 2,000-sided capped cylinder (side quads as two long "
+        "thin triangles, caps as fans of slivers), N open triangles and N thin closed boxes "
+        "stacked over one spot with seeded jitter, and an open, scan-like bowl (a noisy, bumpy "
+        "lower part of a sphere with a ragged rim and holes: inside and outside both show). "
+        "*mpl ÷ exact* = matplotlib's total time / vecillus exact's on the same mesh. The "
+        f"reference samples feature edges every 0.25 px, or sparser where that would make over "
+        f"{MAX_EDGE_SAMPLES:,} samples (the stacks; noted per row).",
         *([""] + notes if notes else []),
         "",
         f"Run took {time.perf_counter() - started:.0f} s.",
     ])
-    write_table(rows, stage_names, meta, outdir / "speed_vs_error.md")
-    plot_note = write_plot(rows, outdir / "speed_vs_error.png")
-    print(f"wrote {outdir / 'speed_vs_error.md'}" + (f" ({plot_note})" if plot_note else f" and {outdir / 'speed_vs_error.png'}"))
+    write_table(rows, stage_names, meta, outdir / "speed_vs_error.md", args.timeout)
+    wrote = [outdir / "speed_vs_error.md"]
+    for name, note in [("speed_vs_error.png", write_plot(rows, outdir / "speed_vs_error.png")),
+                       ("speed_vs_faces.png", write_faces_plot(rows, outdir / "speed_vs_faces.png", args.timeout))]:
+        wrote.append(f"{outdir / name}" if not note else f"no {name} ({note})")
+    print("wrote " + ", ".join(map(str, wrote)))
     import shutil
     shutil.rmtree(tmp, ignore_errors=True)
 
