@@ -180,17 +180,22 @@ def test_malformed_stl_one_line_error_exit_2(tmp_path):
 HEAVY = ("trimesh", "scipy", "cairosvg", "cairocffi", "svgwrite", "dask", "distributed", "sphinx", "docutils")
 
 
+OWN = ("vecillus.build", "vecillus.sphinx")  # for `vecillus build` and Sphinx only
+
+
 def _imported_by_cli(args, cwd):
     code = ("import sys\nfrom vecillus.cli import main\n"
             f"assert main({args!r}) == 0\n"
-            f"print(' '.join(sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r}))))")
+            f"heavy = {{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r})\n"
+            f"print(' '.join(sorted(heavy | (set(sys.modules) & set({OWN!r})))))")
     r = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     return set(r.stdout.split())
 
 
 def test_rendering_an_stl_imports_no_heavy_module(tmp_path):
-    """Start-up (issue 9): an STL to SVG needs neither trimesh, scipy nor cairosvg."""
+    """Start-up (issue 9): an STL to SVG needs neither trimesh, scipy, svgwrite, cairosvg nor
+    the build, Sphinx and Dask modules."""
     (tmp_path / "one.stl").write_bytes(_triangles(1))
     assert _imported_by_cli(["render", "one.stl", "-o", "x.svg"], tmp_path) == set()
     assert _imported_by_cli(["render", "one.stl", "-o", "x.png"], tmp_path) <= {"cairosvg", "cairocffi"}

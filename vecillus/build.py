@@ -457,20 +457,6 @@ def build(manifest, jobs=None, scheduler=None, force=False, stream=None, warn=No
 # ------------------------------------------------------------------ CLI
 
 
-def add_parser(subparsers):
-    b = subparsers.add_parser("build", help="build the figures of a manifest (parallel, incremental)",
-                              description="Render every figure of a YAML manifest; unchanged figures "
-                              "are skipped (cache: .vecillus-cache.json beside the manifest).")
-    b.add_argument("manifest", help="manifest file (YAML) listing the figures")
-    b.add_argument("-j", "--jobs", type=int, default=None, metavar="N",
-                   help="parallel worker processes (default: the number of CPUs)")
-    b.add_argument("--scheduler", metavar="tcp://HOST:PORT",
-                   help="build on this dask.distributed scheduler instead (needs vecillus[dask])")
-    b.add_argument("--force", action="store_true", help="rebuild every figure, even if up to date")
-    b.add_argument("-q", "--quiet", action="store_true", help="no warnings")
-    return b
-
-
 def run(args):
     """`vecillus build`: exit 0 if every figure is built or up to date, 1 if any failed."""
     def warn(text):

@@ -7,7 +7,6 @@ import json
 import sys
 from pathlib import Path
 
-import vecillus.build
 from vecillus.errors import VecillusError
 
 
@@ -40,7 +39,16 @@ def _parser():
     r.add_argument("--camera-out", metavar="FILE.json", help="write the camera (mvp, width, height) as JSON")
     r.add_argument("-q", "--quiet", action="store_true", help="no warnings")
     sub.add_parser("styles", help="list the bundled styles")
-    vecillus.build.add_parser(sub)
+    b = sub.add_parser("build", help="build the figures of a manifest (parallel, incremental)",
+                       description="Render every figure of a YAML manifest; unchanged figures "
+                       "are skipped (cache: .vecillus-cache.json beside the manifest).")
+    b.add_argument("manifest", help="manifest file (YAML) listing the figures")
+    b.add_argument("-j", "--jobs", type=int, default=None, metavar="N",
+                   help="parallel worker processes (default: the number of CPUs)")
+    b.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="build on this dask.distributed scheduler instead (needs vecillus[dask])")
+    b.add_argument("--force", action="store_true", help="rebuild every figure, even if up to date")
+    b.add_argument("-q", "--quiet", action="store_true", help="no warnings")
     return p
 
 
@@ -115,6 +123,11 @@ def _stage(progress, name, fn, *args):
     return out
 
 
+def _build(args):
+    from vecillus.build import run  # only here: a render need not import it (start-up)
+    return run(args)
+
+
 def _styles(_args):
     from vecillus.style import available_styles
     for name, desc in available_styles():
@@ -129,7 +142,7 @@ def main(argv=None):
     except SystemExit as e:
         return int(e.code or 0)
     try:
-        return {"render": _render, "styles": _styles, "build": vecillus.build.run}[args.command](args)
+        return {"render": _render, "styles": _styles, "build": _build}[args.command](args)
     except VecillusError as e:
         print(f"vecillus: error: {e}", file=sys.stderr)
         return 2
