@@ -84,14 +84,16 @@ def edge_halfplanes(tri):
     return np.stack([A, B, C], axis=-1) * s[:, None, None]
 
 
-def overlapping_pairs(tri, lines, polys=None, among=None):
+def overlapping_pairs(tri, lines, polys=None, among=None, reach=None):
     """Unordered pairs (i < j) of triangles whose interiors may overlap on the page: boxes
     from an STRtree, then the separating-axis test. Visibility and intersection lines both
     start from these, so they are found once per render. `polys`, the triangles as shapely
     polygons if the caller has them (a tree and a query without a predicate use only the
     envelopes, so they serve as the boxes). `among` (bool per triangle): only pairs with at
     least one triangle among these; each such pair comes as (i, j) with j among them, and
-    i < j where both are."""
+    i < j where both are. `reach` (dmin, dmax, eps): pairs (i, j) with i not among them are
+    kept only where j reaches in front of i's deepest point (no other use is made of them:
+    such an i hides nothing, and two faces apart in depth cannot cross)."""
     if polys is None:
         lo, hi = tri.min(axis=1), tri.max(axis=1)
         polys = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
@@ -106,6 +108,9 @@ def overlapping_pairs(tri, lines, polys=None, among=None):
         i += s
         j = sub[j]
         k = (i < j) if among is None else ((i < j) | ~among[i]) & (i != j)
+        if reach is not None:
+            dmin, dmax, eps = reach
+            k &= among[i] | (dmin[j] < dmax[i] + eps)
         i, j = i[k], j[k]
         keep = np.zeros(len(i), dtype=bool)
         for t in range(0, len(i), SAT_CHUNK):
@@ -213,7 +218,7 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None, page=None):
     # flat panels (panels.py) occlude as tiles in place of their triangles
     tiles = flat_tiles(tri, planes, polys, area, rank, eps, page[0], page[1], drange) if page is not None else None
     occluder = None if tiles is None else ~tiles.member
-    ui, uj = overlapping_pairs(tri, lines, polys, occluder)
+    ui, uj = overlapping_pairs(tri, lines, polys, occluder, None if occluder is None else (dmin, dmax, eps))
     ti = tk = np.zeros(0, dtype=np.int64)
     if tiles is not None:
         ti, tk = tile_pairs(tiles, polys, dmax, eps)
