@@ -176,6 +176,16 @@ def _missing_dir(d):
     return [_box_obj(d), "-o", "nodir/out.svg"]
 
 
+def _visibility_fast(d):  # fast mode was removed (issue 9)
+    return [_box_obj(d), "--visibility", "fast"]
+
+
+def _visibility_fast_scene(d):  # with a scene file too (it was silently ignored there)
+    mesh = _box_obj(d)
+    (d / "scene.yaml").write_text(f"parts:\n  - mesh: {mesh}\n")
+    return ["scene.yaml", "--visibility", "fast"]
+
+
 RANGE_0_1 = r"0(\.0+)?\s*(,|\.\.|to|-|–|and|<=?|≤)\s*1(\.0+)?"
 
 CASES = [
@@ -217,6 +227,9 @@ CASES = [
     Case("size-garbage", _size_garbage, names=("abc",), any_of=(("size", "Size", "SIZE"),)),
     Case("unknown-view", _unknown_view, names=("sideways", "iso", "front")),
     Case("output-dir-missing", _missing_dir, names=("nodir",)),
+    Case("visibility-fast", _visibility_fast, names=("--visibility fast", "removed", "exact")),
+    Case("visibility-fast-scene", _visibility_fast_scene, out="out.png",
+         names=("--visibility fast", "removed", "exact")),
 ]
 
 

@@ -32,11 +32,12 @@ def render(mesh=None, style="gooch", view="iso", size="800x600", perspective=Non
     """Render a mesh (path, trimesh object or (vertices, faces)) to an Illustration.
 
     materials: one `vecillus.style.Material` (or None) per part; transforms: one 4x4 (or
-    None) per part, applied to its vertices before anything else. visibility: "exact"
-    (every fragment clipped to what shows) or "fast" (whole faces in depth order).
+    None) per part, applied to its vertices before anything else. visibility: "exact", the
+    only mode (every fragment clipped to what shows); accepted so older calls keep working.
     progress: None (default: report nothing) or an object told of the stages, such as
     `vecillus.progress.Progress(sys.stderr)` (its methods: expect(*names), start(name), end(name)).
     """
+    _check_visibility(visibility, f"visibility={visibility!r}")
     clock = _Clock(progress)
     if mesh is None:
         from vecillus.samples import demo_model
@@ -54,19 +55,28 @@ def render(mesh=None, style="gooch", view="iso", size="800x600", perspective=Non
     paint = clock("shade", paint_faces, scene, proj, st, materials)
     piece_eps = AREA_EPS * page.width * page.height
     min_area = max(piece_eps, st.page.min_area)
-    frags = clock("visibility", compute_fragments, proj, min_area, visibility, piece_eps)
+    frags = clock("visibility", compute_fragments, proj, min_area, piece_eps)
     lines = {}
     if draw_lines:
         lines = clock("lines", visible_lines, scene, proj, st.lines.crease_angle, st.lines.intersections,
                       frags.pairs)
     fills = Fills(geometry=frags.geometry, face=scene.face_index[frags.face],
-                  color=paint.color[frags.face], depth=frags.depth, ordinal=frags.face,
-                  exact=frags.exact)
+                  color=paint.color[frags.face], depth=frags.depth, ordinal=frags.face)
     stats = _counts(scene, proj, frags, min_area)
     stats["seconds"] = clock.times
     return Illustration(fragments=fills, lines=lines, camera=cam, page=page, style=st,
                         face_ids=face_ids, warnings=scene.warnings, stats=stats, paint=paint,
                         face_page=proj.face_page, face_whole=proj.face_whole)
+
+
+def _check_visibility(value, source):
+    """`exact` is the only visibility mode; `fast` (a depth sort) was removed (issue 9)."""
+    if value == "exact":
+        return
+    if str(value).lower() == "fast":
+        raise VecillusError(source, "fast mode was removed (exact visibility is about as fast, and the "
+                            "depth sort overdrew and was wrong where faces cross); exact is the only mode")
+    raise VecillusError(source, "unknown visibility mode (exact is the only mode)")
 
 
 def _counts(scene, proj, frags, min_area):

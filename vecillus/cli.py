@@ -33,8 +33,8 @@ def _parser():
     r.add_argument("--up", default="z", choices=["z", "y"], help="world up axis of the model (default z)")
     r.add_argument("--size", default="800x600", help="page size: 800x600 (px), 120mmx90mm, 300ptx200pt")
     r.add_argument("--scale", type=float, default=1.0, help="PNG pixels per px (default 1)")
-    r.add_argument("--visibility", default="exact", choices=["exact", "fast"],
-                   help="exact: every fragment clipped to what shows (default); fast: faces in depth order")
+    # exact is the only mode; the option is still accepted (ignored) so old scripts keep working
+    r.add_argument("--visibility", default="exact", help=argparse.SUPPRESS)
     r.add_argument("--face-ids", action="store_true", help="fill each visible fragment with #RRGGBB = face index + 1")
     r.add_argument("--camera-out", metavar="FILE.json", help="write the camera (mvp, width, height) as JSON")
     r.add_argument("-q", "--quiet", action="store_true", help="no warnings")
@@ -68,6 +68,7 @@ def _render_with(args, progress):
     import vecillus
     from vecillus import export
 
+    vecillus._check_visibility(args.visibility, f"--visibility {args.visibility}")
     mesh = args.mesh
     out = args.output or (Path(mesh).stem if mesh else "demo") + ".svg"
     out, _ = export.check_output_path(out)
@@ -90,7 +91,7 @@ def _render_with(args, progress):
         ill = vecillus.render(mesh, style=args.style, view=args.view, size=args.size,
                               perspective=args.perspective, azimuth=args.azimuth,
                               elevation=args.elevation, distance=args.distance, up=args.up,
-                              overrides=args.set, face_ids=args.face_ids, visibility=args.visibility,
+                              overrides=args.set, face_ids=args.face_ids,
                               progress=progress)
     if not args.quiet:
         if progress is not None and ill.warnings:

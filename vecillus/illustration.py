@@ -18,7 +18,6 @@ class Fills:
     color: np.ndarray  # (n, 3) RGB in [0, 1]
     depth: np.ndarray  # representative depth, nearer = smaller (painting order)
     ordinal: np.ndarray = None  # index of the fragment's face among the scene's kept faces
-    exact: bool = True  # False (fast mode): whole faces that overlap, painted far to near
 
 
 @dataclass(frozen=True)

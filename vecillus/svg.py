@@ -221,9 +221,7 @@ def _fill_paths(ill, seam, prec, defs):
     tol = 2 * ill.style.page.gradient_tolerance / 255
     # faces with a gradient or a highlight are painted alone; the rest merge by colour
     alone = grad | soft
-    if not fr.exact:  # fast mode: whole faces overlap, so each is painted alone, far to near
-        alone = np.ones(len(f), dtype=bool)
-    keys = np.where(alone, (1 << 24) + (f if fr.exact else np.arange(len(f))), hex_colors(flat_color))
+    keys = np.where(alone, (1 << 24) + f, hex_colors(flat_color))
     face_of_key = dict(zip(keys[alone].tolist(), np.nonzero(alone)[0].tolist()))
     ukeys, geoms = merged_fills(fr, keys)
     # all highlighted faces' gradients at once, per ramp
@@ -474,11 +472,7 @@ def to_svg(ill, device_scale=1.0):
     if ill.face_ids:
         root["shape-rendering"] = "crispEdges"
         fr = ill.fragments
-        if fr.exact:
-            keys, geoms = grouped_union(fr.geometry, fr.face + 1, coverage=True)
-        else:  # fast mode: whole faces, far to near
-            order = np.lexsort((fr.face, -fr.depth))
-            keys, geoms = fr.face[order] + 1, fr.geometry[order]
+        keys, geoms = grouped_union(fr.geometry, fr.face + 1, coverage=True)
         fills = [f'<path class="fill" d="{d}" fill="#{int(k):06x}" id="fill-{n}" />'
                  for n, (k, d) in enumerate(zip(keys.tolist(), path_strings(geoms, prec)))]
         highlights = []

@@ -34,7 +34,6 @@ import shapely
 
 from vecillus.clip import clip_halfspace, polygon_area
 from vecillus.cull import depth_complexity, hidden_by_cells
-from vecillus.errors import VecillusError
 from vecillus.geom import GRID, grouped_union, polygons_from_padded, snap, triangle_polygons
 from vecillus.panels import flat_tiles, tile_pairs
 
@@ -56,8 +55,7 @@ class Fragments:
     geometry: np.ndarray  # shapely Polygons, page units
     face: np.ndarray  # scene face ordinal of each fragment
     depth: np.ndarray  # depth at each fragment's representative point, nearer = smaller
-    exact: bool = True  # False: whole triangles that overlap, to be painted in depth order
-    pairs: tuple = None  # unordered overlapping render-triangle pairs (i < j), exact mode
+    pairs: tuple = None  # unordered overlapping render-triangle pairs (i < j)
 
 
 def depth_planes(tri, depth):
@@ -416,34 +414,17 @@ def _careful_difference(polys, pieces, owner):
     return occluded, out
 
 
-def painter_fragments(tri, depth, area_eps):
-    """The fast mode: every triangle whole, to be painted far to near by its mean depth (a
-    depth sort, as most Python tools do: it overdraws, and cyclic or interpenetrating
-    overlaps come out wrong). Returns (polygons, triangle index, depth)."""
-    area = polygon_area(tri, np.full(len(tri), 3))
-    idx = np.nonzero(np.abs(area) > area_eps)[0]
-    return triangle_polygons(tri[idx]), idx, depth[idx].mean(axis=1)
-
-
 def on_page(tri, width, height):
     """Render triangles that reach the page at all (the rest can hide nothing on it)."""
     lo, hi = tri.min(axis=1), tri.max(axis=1)
     return (hi[:, 0] >= 0) & (lo[:, 0] <= width) & (hi[:, 1] >= 0) & (lo[:, 1] <= height)
 
 
-def compute_fragments(projected, area_eps, mode="exact", piece_eps=None):
-    """Visible fragments: `exact` (clipped to exactly what shows) or `fast` (depth sort).
-    Triangles off the page or smaller than `area_eps` never get this far."""
+def compute_fragments(projected, area_eps, piece_eps=None):
+    """Visible fragments, each clipped to exactly what shows. Triangles off the page or
+    smaller than `area_eps` never get this far."""
     keep = np.nonzero(on_page(projected.tri, projected.width, projected.height))[0]
     tri, depth = projected.tri[keep], projected.depth[keep]
-    if mode == "fast":
-        polys, t, dep = painter_fragments(tri, depth, area_eps)
-        pairs = None
-    elif mode == "exact":
-        polys, t, dep, (pi, pj) = visible_fragments(tri, depth, area_eps, projected.tri_face[keep], piece_eps,
-                                                       (projected.width, projected.height))
-        pairs = (keep[pi], keep[pj])
-    else:
-        raise VecillusError(f"visibility={mode!r}", "visibility mode must be exact or fast")
-    return Fragments(geometry=polys, face=projected.tri_face[keep[t]], depth=dep, exact=mode != "fast",
-                     pairs=pairs)
+    polys, t, dep, (pi, pj) = visible_fragments(tri, depth, area_eps, projected.tri_face[keep], piece_eps,
+                                                (projected.width, projected.height))
+    return Fragments(geometry=polys, face=projected.tri_face[keep[t]], depth=dep, pairs=(keep[pi], keep[pj]))
