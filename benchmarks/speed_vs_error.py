@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Speed against error (issues 4 and 9): vecillus in every visibility mode, matplotlib's
+"""Speed against error (issues 4 and 9): vecillus (exact visibility), matplotlib's
 Poly3DCollection and polyhedral, on the same meshes and the same camera, in one run.
 
     pip install matplotlib polyhedral          # benchmark-only; a missing one is skipped
@@ -32,8 +32,9 @@ Camera: azimuth 30, elevation 25 (the stacks: the top view, azimuth 0, elevation
 down -Z), orthographic, page 800x600 px.
 
 Renderers (each job in its own forked process with a time limit, default 300 s):
-  vecillus MODE  every entry of MODES; a mode whose keyword `render` rejects with TypeError
-                 (e.g. visibility="fast" before it exists) is skipped with a note.
+  vecillus MODE  every entry of MODES: exact, the only visibility mode (fast mode, a depth
+                 sort, was removed: issue 9); a mode whose keyword `render` rejects with
+                 TypeError (an older vecillus) is skipped with a note.
                  Times: ill.stats["seconds"] per stage, plus `ill.save(...svg)`.
   matplotlib     Poly3DCollection (depth-sorted polygons) in an orthographic 3D axes with the
                  same view angles (matplotlib azim = our azimuth - 90), saved as SVG.
@@ -46,9 +47,8 @@ Errors, against the independent reference in tests/reference.py:
                  a pixel is wrong only if its id is none of the reference ids in its 3x3
                  neighbourhood; fraction of covered pixels.
   mask err       the same for the covered region alone (object vs background).
-  frag err       vecillus only: its fragments point-sampled at pixel centres (no SVG; where
-                 fragments overlap, as in a depth-sorted mode, the nearest by its depth shows),
-                 the same rule; isolates visibility from the SVG's coordinate rounding, which
+  frag err       vecillus only: its fragments point-sampled at pixel centres (no SVG; were
+                 two to overlap, the nearest by its depth would show), the same rule; isolates visibility from the SVG's coordinate rounding, which
                  dominates once faces are smaller than a pixel.
   line P / R     visible-line precision and recall within 1.5 px of the reference's visible
                  feature-edge samples (test_accuracy.line_metrics; samples every 0.25 px, or
@@ -102,7 +102,7 @@ AZIMUTH, ELEVATION = 30.0, 25.0
 W, H = 800, 600
 SIZE = f"{W}x{H}"
 # name -> keyword arguments for vecillus.render
-MODES = {"exact": {}, "fast": {"visibility": "fast"}}
+MODES = {"exact": {}}
 COMPETITORS = ("matplotlib", "polyhedral")
 CREASE_DEG = 30.0  # the reference's and vecillus's default crease angle (polyhedral: 20)
 MAX_EDGE_SAMPLES = 4_000_000  # the reference's feature-edge samples: ~0.4 kB each at its peak
@@ -689,15 +689,15 @@ def write_table(rows, stage_names, meta, path, timeout=300.0):
         out += ["", "## CAD set: vecillus against matplotlib", "",
                 "*mpl ÷ exact* = matplotlib's total time / vecillus exact's (above 1: vecillus is "
                 "faster); errors as in the table above.", "",
-                "| model | faces | view | exact s | fast s | matplotlib s | mpl ÷ exact "
-                "| face-id err exact | face-id err fast | face-id err mpl | line P / R* exact |",
-                "|---|---|---|---|---|---|---|---|---|---|---|"]
+                "| model | faces | view | exact s | matplotlib s | mpl ÷ exact "
+                "| face-id err exact | face-id err mpl | line P / R* exact |",
+                "|---|---|---|---|---|---|---|---|---|"]
         by = {(r.model, r.faces, r.renderer): r for r in cad}
         names = list(FAMILIES)
         seen = sorted({(r.model, r.faces) for r in cad},
                       key=lambda mn: (names.index(mn[0]) if mn[0] in names else len(names), mn[1]))
         for m, n in seen:
-            ex, fa, mp = (by.get((m, n, k)) for k in ("vecillus exact", "vecillus fast", "matplotlib"))
+            ex, mp = (by.get((m, n, k)) for k in ("vecillus exact", "matplotlib"))
             view = next(r.view for r in cad if (r.model, r.faces) == (m, n))
             vname = "top" if tuple(view) == TOP else f"{view[0]:g}/{view[1]:g}"
 
@@ -705,9 +705,9 @@ def write_table(rows, stage_names, meta, path, timeout=300.0):
                 return "–" if x is None else (x.seconds_shown or _fmt(x.total, ".2f"))
 
             lines = "–" if ex is None or ex.line_p is None else f"{ex.line_p:.4f} / {ex.line_r2:.4f}"
-            out.append(f"| {m} | {n} | {vname} | {sec(ex)} | {sec(fa)} | {sec(mp)} | "
+            out.append(f"| {m} | {n} | {vname} | {sec(ex)} | {sec(mp)} | "
                        f"{_fmt(ratio.get((m, n)), '.2f')} | {_pct(ex and ex.face_err)} | "
-                       f"{_pct(fa and fa.face_err)} | {_pct(mp and mp.face_err)} | {lines} |")
+                       f"{_pct(mp and mp.face_err)} | {lines} |")
     path.write_text("\n".join(out) + "\n")
 
 
@@ -802,7 +802,7 @@ def write_faces_plot(rows, path, timeout=300.0):
         import matplotlib.pyplot as plt
     except ImportError:
         return "plot not written: matplotlib is not importable"
-    renderers = [k for k in ("vecillus exact", "vecillus fast", "matplotlib")
+    renderers = [k for k in ("vecillus exact", "matplotlib")
                  if any(r.renderer == k and (r.total is not None or r.timed_out) for r in rows)]
     if not renderers:
         return "no timings to plot"
@@ -888,7 +888,7 @@ def main(argv=None):
                     help="--sizes 1000,10000, the stacks at their smallest count, a 20 s time limit")
     ap.add_argument("--models", default="", help="only these families of the set, comma separated")
     ap.add_argument("--list", action="store_true", help="list the families of the set and exit")
-    ap.add_argument("--modes", default=",".join(MODES), help="vecillus visibility modes")
+    ap.add_argument("--modes", default=",".join(MODES), help="vecillus modes (of MODES; exact is the only one)")
     ap.add_argument("--competitors", default=",".join(COMPETITORS))
     ap.add_argument("--competitors-up-to", type=int, default=100_000,
                     help="run matplotlib and polyhedral only up to this many faces")
