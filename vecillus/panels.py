@@ -28,10 +28,11 @@ import numpy as np
 import shapely
 
 from vecillus.cull import panels
-from vecillus.geom import GRID, grouped_union
+from vecillus.geom import grouped_union
 
 TILE = 32.0  # px: side of the tiles a panel is cut into (small enough that a tile has few vertices)
-FEW_VERTICES = 64  # a panel with no more vertices than this is not cut
+FEW_VERTICES = 32  # a panel or tile with no more vertices than this is not cut (further)
+MIN_TILE = 1.0  # px: the smallest tile
 FLAT = 1e-9  # a panel is flat if its planes stray from its reference by at most FLAT of the depth range
 MIN_MEMBERS = 3  # smaller panels gain nothing from merging
 OVERLAP_TOL = 1e-9  # relative: member areas may exceed their union's by this much (rounding)
@@ -90,10 +91,9 @@ def flat_tiles(tri, planes, polys, area, rank, eps, width, height, drange):
     shapely.prepare(union[cut_p])
     meet = shapely.intersects(union[p], boxes)
     boxes, p = boxes[meet], p[meet]
-    pieces = shapely.intersection(union[p], boxes, grid_size=GRID)
-    keep = shapely.area(pieces) > 0
-    pieces = np.concatenate([whole, pieces[keep]])
-    p = np.concatenate([whole_p, p[keep]])
+    pieces, p = _cut(union, p, x0[meet], y0[meet], TILE)
+    pieces = np.concatenate([whole, pieces])
+    p = np.concatenate([whole_p, p])
     tp = ids[p]
     pl = ref[tp]
     xy, which = shapely.get_coordinates(pieces, return_index=True)
@@ -107,14 +107,37 @@ def flat_tiles(tri, planes, polys, area, rank, eps, width, height, drange):
                  dmin=dmin - s, dmax=dmax + s, rank=rank[first[tp]], slack=s)
 
 
+def _cut(union, p, x0, y0, side):
+    """The panels `union[p]` cut by the squares (x0, y0, side); a piece with more than
+    FEW_VERTICES vertices is cut again by the four quarters of its square (a quadtree, down to
+    MIN_TILE), so that no tile carries much of a panel's outline. Returns (pieces, panel index)."""
+    out, out_p = [np.empty(0, dtype=object)], [np.zeros(0, dtype=np.int64)]
+    src = union[p]  # each square is cut from its parent's piece, not from the whole panel
+    while len(p):
+        # (no fixed grid: tiles only occlude, and the difference that makes a fragment snap-rounds)
+        pieces = shapely.intersection(src, shapely.box(x0, y0, x0 + side, y0 + side))
+        keep = shapely.area(pieces) > 0
+        pieces, p, x0, y0 = pieces[keep], p[keep], x0[keep], y0[keep]
+        busy = (shapely.get_num_coordinates(pieces) > FEW_VERTICES) & (side / 2 >= MIN_TILE)
+        out.append(pieces[~busy])
+        out_p.append(p[~busy])
+        side = side / 2
+        src = np.repeat(pieces[busy], 4)
+        p = np.repeat(p[busy], 4)
+        x0 = np.repeat(x0[busy], 4) + np.tile([0.0, side, 0.0, side], int(busy.sum()))
+        y0 = np.repeat(y0[busy], 4) + np.tile([0.0, 0.0, side, side], int(busy.sum()))
+    return np.concatenate(out), np.concatenate(out_p)
+
+
 def tile_pairs(tiles, polys, dmax, eps):
     """(owner triangle, tile) pairs where the tile may hide part of the triangle: their
     interiors meet on the page (GEOS's exact tests), the tile is of another panel, and it
     reaches in front of the triangle's deepest point."""
     tree = shapely.STRtree(tiles.geometry)
-    i, k = tree.query(polys, predicate="intersects")
+    i, k = tree.query(polys)
     keep = (tiles.tile_panel[k] != tiles.panel[i]) & (tiles.dmin[k] < dmax[i] + eps)
     i, k = i[keep], k[keep]
-    # neighbours that only touch the panel (along its edges) have no piece: interiors must meet
+    # boxes that overlap, and interiors that meet (neighbours that only touch a panel along its
+    # edges have no piece)
     inner = shapely.relate_pattern(polys[i], tiles.geometry[k], "T********")
     return i[inner], k[inner]
