@@ -83,8 +83,19 @@ class _Grid:
         ok = (rr < cy) & (cc < cx)
         return k[ok], rr[ok] * cx + cc[ok]
 
-    def parent(self, l, cell):
-        return (cell // self.nx[l] // 2) * self.nx[l + 1] + (cell % self.nx[l]) // 2
+    def pool(self, l, values, reduce, pad):
+        """Per cell of level l + 1, `reduce` over its four children's values at level l (cells
+        beyond the grid's edge count as `pad`)."""
+        nx, ny = self.nx[l], self.ny[l]
+        a = np.full((2 * self.ny[l + 1], 2 * self.nx[l + 1]), pad)
+        a[:ny, :nx] = values.reshape(ny, nx)
+        return reduce(a.reshape(self.ny[l + 1], 2, self.nx[l + 1], 2), axis=(1, 3)).reshape(-1)
+
+    def spread(self, l, values):
+        """Per cell of level l - 1, the value of its parent at level l."""
+        a = values.reshape(self.ny[l], self.nx[l])
+        a = np.repeat(np.repeat(a, 2, axis=0), 2, axis=1)
+        return a[:self.ny[l - 1], :self.nx[l - 1]].reshape(-1)
 
     def bbox_cells(self, l, lo, hi):
         """(item, cell) for the cells at level l of each item's box [lo, hi] (a few each)."""
@@ -277,7 +288,7 @@ def _build(g, tri, lines, planes, pid, ref, slack, t_level, eps, shared):
     members = members[thick[pid[members]]]
     for l in range(g.top, -1, -1):
         if l < g.top:
-            anc[l] = np.minimum(anc[l], anc[l + 1][g.parent(l, np.arange(g.size(l)))])
+            anc[l] = np.minimum(anc[l], g.spread(l + 1, anc[l + 1]))
         # member pairs at this level: the triangles that start here, and those split from above
         new = members[t_level[members] == l]
         it, ic = g.bbox_cells(l, lo_of(tri[new]), hi_of(tri[new]))
@@ -323,26 +334,16 @@ def _build(g, tri, lines, planes, pid, ref, slack, t_level, eps, shared):
         split = ~cov[inv] & ~(zlo > anc[l][c] + 2.0 * eps)
         k, child = g.children(l, c[split])
         carry_t, carry_c = t[split][k], child
-    # bottom-up: a cell whose children all have a far depth has the largest of theirs
+    # bottom-up: a cell whose children all have a far depth has the largest of theirs (a
+    # child off the grid is off the page, where nothing is covered: it counts as inf)
     far = [anc[0]]
     for l in range(1, g.top + 1):
-        n = g.size(l)
-        kids = np.full(n, -np.inf)
-        below = far[l - 1]
-        cells = np.arange(len(below))
-        np.maximum.at(kids, g.parent(l - 1, cells), below)
-        # a parent with fewer than four children inside the grid: the missing ones are off the
-        # page, where nothing is covered
-        count = np.bincount(g.parent(l - 1, cells), minlength=n)
-        kids[count < 4] = np.inf
-        far.append(np.minimum(anc[l], kids))
+        far.append(np.minimum(anc[l], g.pool(l - 1, far[l - 1], np.max, np.inf)))
     # and the least far depth anywhere inside each cell: a triangle that is not behind it even
     # at its deepest point over the cell cannot pass any cell below
     least = [far[0]]
     for l in range(1, g.top + 1):
-        m = far[l].copy()
-        np.minimum.at(m, g.parent(l - 1, np.arange(g.size(l - 1))), least[l - 1])
-        least.append(m)
+        least.append(np.minimum(far[l], g.pool(l - 1, least[l - 1], np.min, np.inf)))
     return far, least
 
 

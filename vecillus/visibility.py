@@ -48,6 +48,8 @@ QUERY_CHUNK = 20_000  # triangles whose box pairs are found and tested at a time
 SAT_CHUNK = 50_000  # candidate pairs per separating-axis pass (small enough to stay in cache)
 DEEP = 2.0  # mean triangles over a covered point from which a scene is culled before any pair
 CULL_WORTH = 0.25  # fraction of triangles with an occluder wholly in front, from which culling pays
+CULL_MIN = 10_000  # render triangles below which the z-pyramid's fixed cost (a pass over every
+# cell of the page) outweighs what it saves, unless the scene is deep
 
 
 @dataclass(frozen=True)
@@ -220,17 +222,23 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None, page=None):
     ti = tk = np.zeros(0, dtype=np.int64)
     if tiles is not None:
         ti, tk = tile_pairs(tiles, polys, dmax, eps)
-    if page is not None and not culled:
-        # where many triangles have something wholly in front of them, the z-buffer may prove
-        # them hidden (cull.py says why that is safe for them as faces and as occluders)
+    if page is not None and not culled and len(tri) >= CULL_MIN:
+        # where many triangles lie wholly behind something whose box holds theirs, the z-buffer
+        # may prove them hidden (cull.py says why that is safe for them as faces and as
+        # occluders); a triangle that reaches out of every such box is seldom hidden whole
+        lo, hi = tri.min(axis=1), tri.max(axis=1)
+
+        def behind(a, b, b_dmax, b_lo, b_hi):
+            return ((b_dmax + 2 * eps < dmin[a]) & (b_lo[:, 0] <= lo[a, 0]) & (b_lo[:, 1] <= lo[a, 1])
+                    & (b_hi[:, 0] >= hi[a, 0]) & (b_hi[:, 1] >= hi[a, 1]))
+
         front = np.zeros(len(tri), dtype=bool)
-        front[ui[dmax[uj] + 2 * eps < dmin[ui]]] = True
-        if occluder is None:
-            front[uj[dmax[ui] + 2 * eps < dmin[uj]]] = True
-        else:
-            front[uj[occluder[ui] & (dmax[ui] + 2 * eps < dmin[uj])]] = True
+        front[ui[behind(ui, uj, dmax[uj], lo[uj], hi[uj])]] = True
+        back = behind(uj, ui, dmax[ui], lo[ui], hi[ui])
+        front[uj[back if occluder is None else back & occluder[ui]]] = True
         if tiles is not None:
-            front[ti[tiles.dmax[tk] + 2 * eps < dmin[ti]]] = True
+            b = shapely.bounds(tiles.geometry[tk])
+            front[ti[behind(ti, tk, tiles.dmax[tk], b[:, :2], b[:, 2:])]] = True
         if front.mean() >= CULL_WORTH:
             kept = ~hidden_by_cells(tri, planes, lines, eps, page[0], page[1], drange)
             (idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax,
