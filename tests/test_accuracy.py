@@ -132,9 +132,27 @@ def write_mesh(name, folder: Path) -> Path:
     elif name == "sphere":
         p = folder / "sphere.ply"
         trimesh.creation.icosphere(subdivisions=3).export(p)
+    elif name in CAD_FILES:  # real CAD exports: slivers, fans, hidden interiors
+        p = CAD / f"{name}.STL"
+    elif name == "stacked_plates":
+        p = folder / "stacked_plates.stl"
+        _stacked_plates(80).export(p)
     else:
         raise KeyError(name)
     return p
+
+
+def _stacked_plates(n, seed=3):
+    """n thin boxes stacked with gaps, each shifted and turned a little (seeded)."""
+    rng = np.random.default_rng(seed)
+    parts = []
+    for k in range(n):
+        b = trimesh.creation.box(extents=(1.6, 1.0, 0.02))
+        T = trimesh.transformations.rotation_matrix(rng.uniform(-0.05, 0.05), [0, 0, 1])
+        T[:3, 3] = [rng.uniform(-0.03, 0.03), rng.uniform(-0.03, 0.03), 0.04 * k]
+        b.apply_transform(T)
+        parts.append(b)
+    return trimesh.util.concatenate(parts)
 
 
 OPEN_CASES = {"open_box_iso", "bowl_el40", "open_box_persp50_d08"}  # must show inner (back-facing) faces
@@ -153,7 +171,14 @@ CASES = {
     # the camera just above the open box's rim, inside its bounding sphere: the right wall
     # and its rim run from in front of the eye to behind it, so they cross the near plane
     "open_box_persp50_d08": ("open_box", dict(view="iso", perspective=50, distance=0.8)),
+    # CAD exports: flat panels of slivers occlude as tiles (featuretype), and the z-pyramid
+    # culls the hidden insides of the counter's holes; a deep stack is culled before any pair
+    "featuretype_cad": ("featuretype", dict(azimuth=30, elevation=25)),
+    "counter_cad": ("counter.unitsmm", dict(azimuth=30, elevation=25)),
+    "stacked_plates_top": ("stacked_plates", dict(azimuth=10, elevation=70)),
 }
+CAD = REPO.parent / "shared" / "models" / "cad"
+CAD_FILES = {"featuretype", "counter.unitsmm"}
 
 
 def cli_args(cam: dict):
@@ -411,7 +436,13 @@ def test_face_ids_match_reference(cases, name):
 
 # ----------------------------------------------------------------------------- lines
 
-@pytest.mark.parametrize("name", CASE_NAMES)
+# the reference's visible-edge samples misjudge edges seen past sub-pixel slivers (it looks for
+# occluders only among the faces its z-buffer shows near a sample), which real CAD exports are
+# full of: there the benchmark re-checks the missed samples exactly (its R* column)
+LINE_CASES = [n for n in CASE_NAMES if CASES[n][0] not in CAD_FILES]
+
+
+@pytest.mark.parametrize("name", LINE_CASES)
 def test_lines_match_reference(cases, name):
     c = cases(name)
     ill = c.api
