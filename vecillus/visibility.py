@@ -19,6 +19,11 @@ overlap each other and whose pieces leave less than the smallest area shown unco
 hidden, by adding up areas, with no overlay; tried first on the triangles of (1) with few
 occluders (most of them are hidden whole), and on every triangle that gets convex pieces.
 
+Before that, two steps cut the pairs down to those that matter, without changing the answer:
+flat panels (panels.py: the coplanar slivers of one CAD face occlude as a few tiles of their
+union), and occlusion culling (cull.py: a conservative z-pyramid drops triangles proved hidden
+at every point, as faces and as occluders), where the scene is deep enough for it to pay.
+
 Coplanar overlapping faces (z-fighting) are decided by index: where depths agree within eps
 the face with the lower index is in front. The two half-planes of a pair are built from the
 same coefficients with opposite signs, so each point is hidden for exactly one of them.
@@ -222,28 +227,11 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None, page=None):
     ti = tk = np.zeros(0, dtype=np.int64)
     if tiles is not None:
         ti, tk = tile_pairs(tiles, polys, dmax, eps)
-    if page is not None and not culled and len(tri) >= CULL_MIN:
-        # where many triangles lie wholly behind something whose box holds theirs, the z-buffer
-        # may prove them hidden (cull.py says why that is safe for them as faces and as
-        # occluders); a triangle that reaches out of every such box is seldom hidden whole
-        lo, hi = tri.min(axis=1), tri.max(axis=1)
-
-        def behind(a, b, b_dmax, b_lo, b_hi):
-            return ((b_dmax + 2 * eps < dmin[a]) & (b_lo[:, 0] <= lo[a, 0]) & (b_lo[:, 1] <= lo[a, 1])
-                    & (b_hi[:, 0] >= hi[a, 0]) & (b_hi[:, 1] >= hi[a, 1]))
-
-        front = np.zeros(len(tri), dtype=bool)
-        front[ui[behind(ui, uj, dmax[uj], lo[uj], hi[uj])]] = True
-        back = behind(uj, ui, dmax[ui], lo[ui], hi[ui])
-        front[uj[back if occluder is None else back & occluder[ui]]] = True
-        if tiles is not None:
-            b = shapely.bounds(tiles.geometry[tk])
-            front[ti[behind(ti, tk, tiles.dmax[tk], b[:, :2], b[:, 2:])]] = True
-        if front.mean() >= CULL_WORTH:
-            kept = ~hidden_by_cells(tri, planes, lines, eps, page[0], page[1], drange)
-            (idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax,
-             occluder, ui, uj, ti, tk, tiles) = _drop_culled(kept, idx, tri, depth, rank, area, planes, lines, polys,
-                                                            dmin, dmax, occluder, ui, uj, ti, tk, tiles)
+    if page is not None and not culled and _cull_pays(tri, dmin, dmax, eps, ui, uj, occluder, ti, tk, tiles):
+        kept = ~hidden_by_cells(tri, planes, lines, eps, page[0], page[1], drange)
+        (idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax,
+         occluder, ui, uj, ti, tk, tiles) = _drop_culled(kept, idx, tri, depth, rank, area, planes, lines, polys,
+                                                        dmin, dmax, occluder, ui, uj, ti, tk, tiles)
     T = len(tri)
     i, j = ordered_pairs(ui, uj, dmin, dmax, eps, occluder)
     # shortcut (1) of the module docstring, for most occluded triangles (on a torus at 100k
@@ -319,6 +307,29 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None, page=None):
     pl = planes[src]
     dep = pl[:, 0] * pt[:, 0] + pl[:, 1] * pt[:, 1] + pl[:, 2]
     return parts, idx[src], dep, (idx[ui], idx[uj])
+
+
+def _cull_pays(tri, dmin, dmax, eps, ui, uj, occluder, ti, tk, tiles):
+    """Whether to run the z-pyramid (cull.py says why what it drops is safe to drop): from
+    CULL_MIN triangles, where a quarter of them lie wholly behind an occluder (a triangle or
+    a tile) whose box holds theirs. A triangle that reaches out of every such box is seldom
+    hidden whole, and the pyramid's fixed cost is a pass over every cell of the page."""
+    if len(tri) < CULL_MIN:
+        return False
+    lo, hi = tri.min(axis=1), tri.max(axis=1)
+
+    def behind(a, b_dmax, b_lo, b_hi):
+        return ((b_dmax + 2 * eps < dmin[a]) & (b_lo[:, 0] <= lo[a, 0]) & (b_lo[:, 1] <= lo[a, 1])
+                & (b_hi[:, 0] >= hi[a, 0]) & (b_hi[:, 1] >= hi[a, 1]))
+
+    front = np.zeros(len(tri), dtype=bool)
+    front[ui[behind(ui, dmax[uj], lo[uj], hi[uj])]] = True
+    back = behind(uj, dmax[ui], lo[ui], hi[ui])
+    front[uj[back if occluder is None else back & occluder[ui]]] = True
+    if tiles is not None:
+        b = shapely.bounds(tiles.geometry[tk])
+        front[ti[behind(ti, tiles.dmax[tk], b[:, :2], b[:, 2:])]] = True
+    return front.mean() >= CULL_WORTH
 
 
 def _drop_culled(kept, idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax, occluder, ui, uj, ti, tk,
