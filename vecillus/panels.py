@@ -53,6 +53,8 @@ class Tiles:
 
 def flat_tiles(tri, planes, polys, area, rank, eps, width, height, drange):
     """The flat panels' tiles, or None where there are none."""
+    if not _may_share_planes(planes, width, height, drange):
+        return None
     pid, ref, slack = panels(tri, planes, width, height, drange)
     if len(ref) == 0:
         return None
@@ -105,6 +107,20 @@ def flat_tiles(tri, planes, polys, area, rank, eps, width, height, drange):
     s = slack[tp]
     return Tiles(member=member, panel=pid, geometry=pieces, tile_panel=tp, plane=pl,
                  dmin=dmin - s, dmax=dmax + s, rank=rank[first[tp]], slack=s)
+
+
+def _may_share_planes(planes, width, height, drange):
+    """Whether MIN_MEMBERS triangles may lie in one plane: their planes rounded coarsely (to
+    1e-6 of the depth range over the page) and counted. A smooth mesh, where no two triangles
+    share a plane, skips the panels at the cost of one sort of T numbers."""
+    q = 1e-6 * drange
+    with np.errstate(over="ignore", invalid="ignore"):
+        k = np.round(np.stack([planes[:, 0] * width / q, planes[:, 1] * height / q, planes[:, 2] / q], axis=1))
+        ok = np.isfinite(k).all(axis=1) & (np.abs(k) < 2.0 ** 40).all(axis=1)
+    k = k[ok].astype(np.int64)
+    key = (k[:, 0] * 1_000_003 + k[:, 1]) * 998_244_353 + k[:, 2]  # wraps: a hash, collisions only err toward yes
+    _, count = np.unique(key, return_counts=True)
+    return bool(len(count)) and int(count.max()) >= MIN_MEMBERS
 
 
 def _cut(union, p, x0, y0, side):
