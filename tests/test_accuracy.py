@@ -137,9 +137,24 @@ def write_mesh(name, folder: Path) -> Path:
     elif name == "stacked_plates":
         p = folder / "stacked_plates.stl"
         _stacked_plates(80).export(p)
+    elif name == "stacked_triangles":
+        p = folder / "stacked_triangles.stl"
+        _stacked_triangles(300).export(p)
     else:
         raise KeyError(name)
     return p
+
+
+def _stacked_triangles(n, seed=5):
+    """n open triangles over one spot at increasing heights, each shifted and turned a little."""
+    rng = np.random.default_rng(seed)
+    base = np.array([[-1.0, -0.8, 0.0], [1.0, -0.8, 0.0], [0.0, 1.0, 0.0]])
+    v = []
+    for k in range(n):
+        a = rng.uniform(-0.1, 0.1)
+        R = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+        v.append(base @ R.T + [rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05), 0.01 * k])
+    return trimesh.Trimesh(np.concatenate(v), np.arange(3 * n).reshape(-1, 3), process=False)
 
 
 def _stacked_plates(n, seed=3):
@@ -176,6 +191,10 @@ CASES = {
     "featuretype_cad": ("featuretype", dict(azimuth=30, elevation=25)),
     "counter_cad": ("counter.unitsmm", dict(azimuth=30, elevation=25)),
     "stacked_plates_top": ("stacked_plates", dict(azimuth=10, elevation=70)),
+    # seen along the stack, the same plates and a stack of open triangles fall into depth
+    # layers, resolved front to back by halving (layers.py)
+    "stacked_plates_layered": ("stacked_plates", dict(view="top")),
+    "stacked_triangles_layered": ("stacked_triangles", dict(view="top")),
 }
 CAD = REPO.parent / "shared" / "models" / "cad"
 CAD_FILES = {"featuretype", "counter.unitsmm"}

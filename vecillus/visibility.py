@@ -40,6 +40,7 @@ import shapely
 from vecillus.clip import clip_halfspace, polygon_area
 from vecillus.cull import depth_complexity, hidden_by_cells
 from vecillus.geom import GRID, grouped_union, polygons_from_padded, snap, triangle_polygons
+from vecillus.layers import layered_visible
 from vecillus.panels import flat_tiles, tile_pairs
 
 # Depth tolerance, relative to the scene's depth range: far above the rounding of plane
@@ -212,7 +213,12 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None, page=None):
     eps = DEPTH_EPS * max(drange, float(np.abs(depth).max()))
     culled = False
     if page is not None and depth_complexity(tri, page[0], page[1], area) >= DEEP:
-        # a deep scene (stacked parts): cull before any pair is made
+        # a deep scene (stacked parts): in layers that lie wholly one behind another if it can
+        # be cut so (layers.py), else culled before any pair is made
+        layered = layered_visible(tri, planes, lines, area, rank, depth, eps, area_eps, piece_eps)
+        if layered is not None:
+            polys, ui, uj = layered
+            return _fragments(polys, planes, idx, ui, uj, area_eps)
         kept = ~hidden_by_cells(tri, planes, lines, eps, page[0], page[1], drange)
         idx, tri, depth, rank, area, planes, lines = (x[kept] for x in (idx, tri, depth, rank, area, planes, lines))
         culled = True
@@ -232,6 +238,30 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None, page=None):
         (idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax,
          occluder, ui, uj, ti, tk, tiles) = _drop_culled(kept, idx, tri, depth, rank, area, planes, lines, polys,
                                                         dmin, dmax, occluder, ui, uj, ti, tk, tiles)
+    polys = resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occluder, tiles, ti, tk,
+                    area_eps, piece_eps)
+    return _fragments(polys, planes, idx, ui, uj, area_eps)
+
+
+def _fragments(polys, planes, idx, ui, uj, area_eps):
+    """visible_fragments' answer from each render triangle's visible polygon."""
+    parts, src = shapely.get_parts(polys, return_index=True)
+    keep = shapely.area(parts) > area_eps
+    parts, src = parts[keep], src[keep]
+    # representative depth, for painting order only
+    pt = shapely.get_coordinates(shapely.point_on_surface(parts))
+    pl = planes[src]
+    dep = pl[:, 0] * pt[:, 0] + pl[:, 1] * pt[:, 1] + pl[:, 2]
+    return parts, idx[src], dep, (idx[ui], idx[uj])
+
+
+def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occluder=None, tiles=None,
+            ti=None, tk=None, area_eps=0.0, piece_eps=0.0):
+    """The exact stage: each triangle's polygon (`polys`, changed in place and returned) less
+    what the overlapping pairs (ui, uj) and the tile pairs (ti, tk) hide of it, with the two
+    shortcuts of the module docstring."""
+    if ti is None:
+        ti = tk = np.zeros(0, dtype=np.int64)
     T = len(tri)
     i, j = ordered_pairs(ui, uj, dmin, dmax, eps, occluder)
     # shortcut (1) of the module docstring, for most occluded triangles (on a torus at 100k
@@ -299,14 +329,7 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None, page=None):
             polys[occluded] = shapely.difference(polys[occluded], occluder, grid_size=GRID)
         except shapely.errors.GEOSException:
             occluded, polys[occluded] = _careful_difference(polys, pieces, owner)
-    parts, src = shapely.get_parts(polys, return_index=True)
-    keep = shapely.area(parts) > area_eps
-    parts, src = parts[keep], src[keep]
-    # representative depth, for painting order only
-    pt = shapely.get_coordinates(shapely.point_on_surface(parts))
-    pl = planes[src]
-    dep = pl[:, 0] * pt[:, 0] + pl[:, 1] * pt[:, 1] + pl[:, 2]
-    return parts, idx[src], dep, (idx[ui], idx[uj])
+    return polys
 
 
 def _cull_pays(tri, dmin, dmax, eps, ui, uj, occluder, ti, tk, tiles):
