@@ -59,7 +59,7 @@ def render(mesh=None, style="gooch", view="iso", size="800x600", perspective=Non
     lines = {}
     if draw_lines:
         lines = clock("lines", visible_lines, scene, proj, st.lines.crease_angle, st.lines.intersections,
-                      frags.pairs)
+                      frags.pairs, frags.layering)
     fills = Fills(geometry=frags.geometry, face=scene.face_index[frags.face],
                   color=paint.color[frags.face], depth=frags.depth, ordinal=frags.face)
     stats = _counts(scene, proj, frags, min_area)

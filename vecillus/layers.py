@@ -20,12 +20,32 @@ that cross in depth, a layer larger than MAX_LAYER) is left to the general path.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import shapely
 
 from vecillus.geom import GRID, grouped_union, triangle_polygons
 
 MAX_LAYER = 32  # triangles at most in one layer (all its pairs are tried)
+
+
+@dataclass(frozen=True)
+class Layering:
+    """A scene's depth layers: `layer` per render triangle (-1: not in any, as the culled or
+    too small), and per halving step the union of each block's triangles (block b of a step
+    holds layers b * 2^step .. (b + 1) * 2^step - 1), so that whatever lies in a layer can take
+    away everything in front of it in log2(layers) differences (lines.py does so for edges)."""
+    layer: np.ndarray
+    steps: list
+
+    def in_front(self, layer):
+        """Per step, the index of the block in front of `layer`'s block to take away (-1: none)."""
+        out = []
+        for k in range(len(self.steps)):
+            b = layer >> k
+            out.append(np.where((layer >= 0) & (b % 2 == 1), b - 1, -1))
+        return out
 
 
 def layers_of(dmin, dmax, eps):
@@ -45,8 +65,8 @@ def layers_of(dmin, dmax, eps):
 
 
 def layered_visible(tri, planes, lines, area, rank, depth, eps, area_eps, piece_eps):
-    """Each triangle's visible polygon and the overlapping pairs (within layers), or None
-    where the scene has no layers (module docstring)."""
+    """Each triangle's visible polygon, the overlapping pairs (within layers) and the
+    Layering, or None where the scene has no layers (module docstring)."""
     from vecillus.visibility import _SeparatingAxes, resolve  # (visibility imports this module)
 
     dmin, dmax = depth.min(axis=1), depth.max(axis=1)
@@ -72,7 +92,9 @@ def layered_visible(tri, planes, lines, area, rank, depth, eps, area_eps, piece_
     ids, cover = grouped_union(whole, layer, grid_size=None)
     n = len(ids)  # (the layers are 0 .. n-1)
     blk = layer.copy()  # each triangle's block at this step; block 2m lies in front of 2m + 1
+    steps = []  # the unions of every step's blocks, for the lines (Layering)
     while n > 1:
+        steps.append(cover)
         t = np.nonzero((blk % 2 == 1) & ~shapely.is_empty(polys))[0]
         if len(t):
             front = cover[blk[t] - 1]
@@ -85,4 +107,4 @@ def layered_visible(tri, planes, lines, area, rank, depth, eps, area_eps, piece_
         joined = cover[first].copy()
         joined[pair] = shapely.union(cover[first[pair]], cover[first[pair] + 1])
         cover, n, blk = joined, m, blk // 2
-    return polys, ui, uj
+    return polys, ui, uj, Layering(layer=layer, steps=steps)

@@ -199,9 +199,10 @@ def _intersection_segments(scene, projected, planes, lines, eps, pairs=None):
     return a, b, za, zb, np.full(n, KINDS.index("intersection")), own_seg, own_face
 
 
-def visible_lines(scene, projected, crease_angle, intersections=True, pairs=None):
+def visible_lines(scene, projected, crease_angle, intersections=True, pairs=None, layering=None):
     """Visible feature lines per kind: dict kind -> list of shapely LineStrings (page units).
-    `pairs`: the overlapping render-triangle pairs visibility found, if it ran."""
+    `pairs`: the overlapping render-triangle pairs visibility found, if it ran; `layering`:
+    the depth layers it resolved the scene in, if it did (layers.py)."""
     out = {k: [] for k in KINDS}
     tri, dep = projected.tri, projected.depth
     planes = depth_planes(tri, dep)
@@ -221,8 +222,20 @@ def visible_lines(scene, projected, crease_angle, intersections=True, pairs=None
     p0, p1, z0, z1, kind, inc_e, inc_f = (np.concatenate(x) for x in zip(*parts))
     if len(tri) == 0:
         return _chain(out, kind, np.arange(len(p0)), p0, p1)
+    seg_layer = None
+    if layering is not None:
+        # a segment lies in the layer of the faces it belongs to (faces that share a point
+        # cannot be a layer apart); those of no layer are tried against every triangle
+        face_layer = np.full(len(scene.faces), np.iinfo(np.int64).max)
+        ok = layering.layer >= 0
+        np.minimum.at(face_layer, projected.tri_face[ok], layering.layer[ok])
+        seg_layer = np.full(len(p0), np.iinfo(np.int64).max)
+        np.minimum.at(seg_layer, inc_e, face_layer[inc_f])
+        seg_layer[seg_layer == np.iinfo(np.int64).max] = -1
     vis_seg, vis_lo, vis_hi = _hidden_line_removal(scene, projected, planes, lines, eps, p0, p1, z0, z1,
-                                                   inc_e, inc_f)
+                                                   inc_e, inc_f, layering, seg_layer)
+    if layering is not None:
+        vis_seg, vis_lo, vis_hi = _behind_layers(layering, seg_layer, p0, p1, vis_seg, vis_lo, vis_hi)
     q0 = p0[vis_seg] + vis_lo[:, None] * (p1 - p0)[vis_seg]
     q1 = p0[vis_seg] + vis_hi[:, None] * (p1 - p0)[vis_seg]
     # exact endpoints where a piece reaches an uncut vertex, so chains join bit-exactly
@@ -243,14 +256,80 @@ def _chain(out, kind, idx, q0, q1):
     return out
 
 
-def _hidden_line_removal(scene, projected, planes, lines, eps, p0, p1, z0, z1, inc_e, inc_f):
+def _candidates(tri, p0, p1, layering, seg_layer):
+    """(segment, triangle) pairs to test: boxes that overlap (an STRtree). With layers, a
+    segment of a layer meets only its own layer's triangles here (those in front of its layer
+    are taken away afterwards, _behind_layers), and the triangles of no layer as before."""
+    lo_t, hi_t = tri.min(axis=1), tri.max(axis=1)
+    slo, shi = np.minimum(p0, p1), np.maximum(p0, p1)
+    boxes = shapely.box(slo[:, 0], slo[:, 1], shi[:, 0], shi[:, 1])
+    if layering is None:
+        return shapely.STRtree(shapely.box(lo_t[:, 0], lo_t[:, 1], hi_t[:, 0], hi_t[:, 1])).query(boxes)
+    layer = layering.layer
+    out_s, out_t = [], []
+    for among, segs in ((layer < 0, np.arange(len(p0))), (layer >= 0, np.nonzero(seg_layer < 0)[0])):
+        sub = np.nonzero(among)[0]
+        if len(sub) and len(segs):
+            s, t = shapely.STRtree(shapely.box(lo_t[sub, 0], lo_t[sub, 1], hi_t[sub, 0], hi_t[sub, 1])).query(boxes[segs])
+            out_s.append(segs[s])
+            out_t.append(sub[t])
+    # a layer's own triangles, for each of its segments (layers are small)
+    order = np.argsort(layer, kind="stable")
+    ls = layer[order]
+    segs = np.nonzero(seg_layer >= 0)[0]
+    a = np.searchsorted(ls, seg_layer[segs], "left")
+    n = np.searchsorted(ls, seg_layer[segs], "right") - a
+    s = np.repeat(segs, n)
+    t = order[np.repeat(a, n) + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n))]
+    out_s.append(s)
+    out_t.append(t)
+    return np.concatenate(out_s), np.concatenate(out_t)
+
+
+def _behind_layers(layering, seg_layer, p0, p1, seg, lo, hi):
+    """The visible intervals of segments in layers, less what the layers in front cover: at
+    each halving step, the union of the block in front (Layering.in_front); the segments of
+    no layer as they are."""
+    fronts = layering.in_front(seg_layer[seg])
+    for k in range(len(fronts)):
+        m = np.nonzero(fronts[k] >= 0)[0]
+        if len(m) == 0:
+            continue
+        s = seg[m]
+        a = p0[s] + lo[m, None] * (p1 - p0)[s]
+        b = p0[s] + hi[m, None] * (p1 - p0)[s]
+        cut = shapely.difference(shapely.linestrings(np.stack([a, b], axis=1)), layering.steps[k][fronts[k][m]])
+        parts, src = shapely.get_parts(cut, return_index=True)
+        # (points where a cover only touches, and empty remainders, are dropped)
+        line = (shapely.get_type_id(parts) == 1) & ~shapely.is_empty(parts)
+        parts, src = parts[line], src[line]
+        xy, which = shapely.get_coordinates(parts, return_index=True)
+        d = (p1 - p0)[s[src]]
+        dd = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
+        t = np.einsum("ij,ij->i", xy - p0[s[src]][which], d[which]) / dd[which]
+        t_lo = np.full(len(parts), np.inf)
+        t_hi = np.full(len(parts), -np.inf)
+        np.minimum.at(t_lo, which, t)
+        np.maximum.at(t_hi, which, t)
+        # pieces the cover did not touch keep their exact ends
+        t_lo = np.where(np.abs(t_lo - lo[m][src]) < 1e-12, lo[m][src], t_lo)
+        t_hi = np.where(np.abs(t_hi - hi[m][src]) < 1e-12, hi[m][src], t_hi)
+        keep = np.ones(len(seg), dtype=bool)
+        keep[m] = False
+        seg = np.concatenate([seg[keep], s[src]])
+        lo = np.concatenate([lo[keep], np.clip(t_lo, 0.0, 1.0)])
+        hi = np.concatenate([hi[keep], np.clip(t_hi, 0.0, 1.0)])
+        fronts = [f if j <= k else np.concatenate([f[keep], f[m][src]]) for j, f in enumerate(fronts)]
+    o = np.lexsort((lo, seg))
+    return seg[o], lo[o], hi[o]
+
+
+def _hidden_line_removal(scene, projected, planes, lines, eps, p0, p1, z0, z1, inc_e, inc_f, layering=None,
+                         seg_layer=None):
     """Visible parameter intervals (segment, t0, t1) of page segments with affine depth."""
     tri, dep = projected.tri, projected.depth
     good = np.isfinite(planes).all(axis=1)
-    lo_t, hi_t = tri.min(axis=1), tri.max(axis=1)
-    tree = shapely.STRtree(shapely.box(lo_t[:, 0], lo_t[:, 1], hi_t[:, 0], hi_t[:, 1]))
-    slo, shi = np.minimum(p0, p1), np.maximum(p0, p1)
-    si, tj = tree.query(shapely.box(slo[:, 0], slo[:, 1], shi[:, 0], shi[:, 1]))
+    si, tj = _candidates(tri, p0, p1, layering, seg_layer)
     k = good[tj] & (dep.min(axis=1)[tj] < np.maximum(z0, z1)[si] - eps)
     si, tj = si[k], tj[k]
     # a face never hides its own edges (nor the intersection lines it makes)

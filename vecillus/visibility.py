@@ -64,6 +64,7 @@ class Fragments:
     face: np.ndarray  # scene face ordinal of each fragment
     depth: np.ndarray  # depth at each fragment's representative point, nearer = smaller
     pairs: tuple = None  # unordered overlapping render-triangle pairs (i < j)
+    layering: object = None  # layers.Layering of a scene resolved in depth layers, else None
 
 
 def depth_planes(tri, depth):
@@ -189,6 +190,12 @@ def hidden_pieces(tri, planes, lines, i, j, eps, rank):
 
 
 def visible_fragments(tri, depth, area_eps, rank, piece_eps=None, page=None):
+    """The visible part of each render triangle: (polygons, triangle index, depth, the
+    overlapping pairs as triangle indices); see _visible."""
+    return _visible(tri, depth, area_eps, rank, piece_eps, page)[:4]
+
+
+def _visible(tri, depth, area_eps, rank, piece_eps=None, page=None):
     """The visible part of each render triangle. Returns (polygons, triangle index, depth,
     and the overlapping pairs as triangle indices).
 
@@ -204,7 +211,7 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None, page=None):
     idx = np.nonzero(ok)[0]
     tri, depth, rank, exact_tri, area = tri[ok], depth[ok], rank[ok], exact_tri[ok], np.abs(area[ok])
     if len(tri) == 0:
-        return np.empty(0, dtype=object), idx, np.empty(0), (idx, idx)
+        return np.empty(0, dtype=object), idx, np.empty(0), (idx, idx), None
     # depth planes from the unsnapped corners: snapping moves a corner by up to 3e-8 px, which
     # would put coplanar faces ~1e-10 apart in depth, above the tie tolerance
     planes = depth_planes(exact_tri, depth)
@@ -217,13 +224,13 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None, page=None):
         # be cut so (layers.py), else culled before any pair is made
         layered = layered_visible(tri, planes, lines, area, rank, depth, eps, area_eps, piece_eps)
         if layered is not None:
-            polys, ui, uj = layered
-            return _fragments(polys, planes, idx, ui, uj, area_eps)
+            polys, ui, uj, lay = layered
+            return _fragments(polys, planes, idx, ui, uj, area_eps) + ((idx, lay),)
         kept = ~hidden_by_cells(tri, planes, lines, eps, page[0], page[1], drange)
         idx, tri, depth, rank, area, planes, lines = (x[kept] for x in (idx, tri, depth, rank, area, planes, lines))
         culled = True
     if len(tri) == 0:
-        return np.empty(0, dtype=object), idx, np.empty(0), (idx, idx)
+        return np.empty(0, dtype=object), idx, np.empty(0), (idx, idx), None
     polys = triangle_polygons(tri)
     dmin, dmax = depth.min(axis=1), depth.max(axis=1)
     # flat panels (panels.py) occlude as tiles in place of their triangles
@@ -240,7 +247,7 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None, page=None):
                                                         dmin, dmax, occluder, ui, uj, ti, tk, tiles)
     polys = resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occluder, tiles, ti, tk,
                     area_eps, piece_eps)
-    return _fragments(polys, planes, idx, ui, uj, area_eps)
+    return _fragments(polys, planes, idx, ui, uj, area_eps) + (None,)
 
 
 def _fragments(polys, planes, idx, ui, uj, area_eps):
@@ -467,6 +474,13 @@ def compute_fragments(projected, area_eps, piece_eps=None):
     smaller than `area_eps` never get this far."""
     keep = np.nonzero(on_page(projected.tri, projected.width, projected.height))[0]
     tri, depth = projected.tri[keep], projected.depth[keep]
-    polys, t, dep, (pi, pj) = visible_fragments(tri, depth, area_eps, projected.tri_face[keep], piece_eps,
-                                                (projected.width, projected.height))
-    return Fragments(geometry=polys, face=projected.tri_face[keep[t]], depth=dep, pairs=(keep[pi], keep[pj]))
+    polys, t, dep, (pi, pj), lay = _visible(tri, depth, area_eps, projected.tri_face[keep], piece_eps,
+                                            (projected.width, projected.height))
+    layering = None
+    if lay is not None:  # the layers, by render triangle of the projection
+        idx, lay = lay
+        layer = np.full(len(projected.tri), -1, dtype=np.int64)
+        layer[keep[idx]] = lay.layer
+        layering = dataclasses.replace(lay, layer=layer)
+    return Fragments(geometry=polys, face=projected.tri_face[keep[t]], depth=dep, pairs=(keep[pi], keep[pj]),
+                     layering=layering)
