@@ -22,7 +22,9 @@ occluders (most of them are hidden whole), and on every triangle that gets conve
 Before that, two steps cut the pairs down to those that matter, without changing the answer:
 flat panels (panels.py: the coplanar slivers of one CAD face occlude as a few tiles of their
 union), and occlusion culling (cull.py: a conservative z-pyramid drops triangles proved hidden
-at every point, as faces and as occluders), where the scene is deep enough for it to pay.
+at every point, as faces and as occluders), where the scene is deep enough for it to pay; a
+deep scene that falls into depth layers (layers.py: stacked parts seen along the stack) is
+resolved layer by layer instead, the union of the layers in front taken away by halving.
 
 Coplanar overlapping faces (z-fighting) are decided by index: where depths agree within eps
 the face with the lower index is in front. The two half-planes of a pair are built from the
