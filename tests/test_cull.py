@@ -138,6 +138,7 @@ def test_every_culled_triangle_of_a_jittered_stack_is_hidden_at_every_sample():
             front[t] = False
             assert front.any(), f"culled triangle {t} shows at {p}"
     # and the whole answer is the direct one: each face less the union of the faces in front
+    # (these plates lie in depth layers, so this is layers.py's answer)
     out = _fragments(tri, depth)
     order = np.argsort(depth.mean(axis=1))
     cover = shapely.Polygon()
