@@ -151,7 +151,6 @@ def shared_edges(tri):
     """Edges that two triangles share from opposite sides on the page: pairs (h0, h1) of
     half-edge indices (triangle * 3 + corner; the edge runs from that corner to the next), where
     the two triangles' corners agree bit for bit and their third corners lie on either side."""
-    T = len(tri)
     p = tri.reshape(-1, 2)
     q = np.roll(tri, -1, axis=1).reshape(-1, 2)
     third = np.roll(tri, -2, axis=1).reshape(-1, 2)
@@ -291,7 +290,7 @@ def _build(g, tri, lines, planes, pid, ref, slack, t_level, eps, shared):
             anc[l] = np.minimum(anc[l], g.spread(l + 1, anc[l + 1]))
         # member pairs at this level: the triangles that start here, and those split from above
         new = members[t_level[members] == l]
-        it, ic = g.bbox_cells(l, lo_of(tri[new]), hi_of(tri[new]))
+        it, ic = g.bbox_cells(l, tri[new].min(axis=1), tri[new].max(axis=1))
         t = np.concatenate([new[it], carry_t])
         c = np.concatenate([ic, carry_c])
         x0, y0, x1, y1 = g.box(l, c)
@@ -347,14 +346,6 @@ def _build(g, tri, lines, planes, pid, ref, slack, t_level, eps, shared):
     return far, least
 
 
-def lo_of(tri):
-    return tri.min(axis=1)
-
-
-def hi_of(tri):
-    return tri.max(axis=1)
-
-
 def _segment_cells(g, l, p0, p1, lo, hi):
     """(segment, cell) at level l for every cell each closed segment meets: its box's cells,
     kept where the segment's line passes through them. Long segments are cut into pieces of
@@ -378,7 +369,6 @@ def _segment_cells(g, l, p0, p1, lo, hi):
 
 def _test(g, tri, lines, planes, t_level, far, least, eps, width, height):
     """Per triangle: every cell its footprint meets is, at some level, behind a far depth."""
-    T = len(tri)
     inside_page = ((tri[:, :, 0] >= 0).all(axis=1) & (tri[:, :, 0] <= width).all(axis=1)
                    & (tri[:, :, 1] >= 0).all(axis=1) & (tri[:, :, 1] <= height).all(axis=1))
     alive = inside_page & np.isfinite(planes).all(axis=1)
@@ -386,7 +376,7 @@ def _test(g, tri, lines, planes, t_level, far, least, eps, width, height):
     carry_c = np.zeros(0, np.int64)
     for l in range(g.top, -1, -1):
         new = np.nonzero(alive & (t_level == l))[0]
-        it, ic = g.bbox_cells(l, lo_of(tri[new]), hi_of(tri[new]))
+        it, ic = g.bbox_cells(l, tri[new].min(axis=1), tri[new].max(axis=1))
         t = np.concatenate([new[it], carry_t])
         c = np.concatenate([ic, carry_c])
         keep = alive[t]
