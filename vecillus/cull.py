@@ -235,15 +235,16 @@ def boundary_edges(pid, shared):
     return out
 
 
-def hidden_by_cells(tri, planes, lines, eps, width, height, drange):
+def hidden_by_cells(tri, planes, lines, eps, width, height, drange, shared=None):
     """Boolean per render triangle: proved hidden by the z-pyramid (module docstring). `tri`
     (T, 3, 2) page corners, `planes` (T, 3) depth planes, `lines` (T, 3, 3) inside-positive edge
-    lines, `eps` the depth tolerance, `drange` the depth range (for the panel key)."""
+    lines, `eps` the depth tolerance, `drange` the depth range (for the panel key); `shared`,
+    the triangles' shared_edges if the caller has them."""
     T = len(tri)
     if T < 2:
         return np.zeros(T, dtype=bool)
     g = _Grid(width, height)
-    shared = shared_edges(tri)
+    shared = shared_edges(tri) if shared is None else shared
     pid, ref, slack = panels(tri, planes, width, height, drange, shared)
     good = pid >= 0
     lo, hi = tri.min(axis=1), tri.max(axis=1)

@@ -51,11 +51,12 @@ class Tiles:
     slack: np.ndarray  # (K,) the panel's slack: depths within eps + slack of it tie
 
 
-def flat_tiles(tri, planes, polys, area, rank, eps, width, height, drange):
-    """The flat panels' tiles, or None where there are none."""
-    if not _may_share_planes(planes, width, height, drange):
+def flat_tiles(tri, planes, polys, area, rank, eps, width, height, drange, shared=None):
+    """The flat panels' tiles, or None where there are none (`shared`: the triangles'
+    cull.shared_edges, if the caller has them)."""
+    if not may_share_planes(planes, width, height, drange):
         return None
-    pid, ref, slack = panels(tri, planes, width, height, drange)
+    pid, ref, slack = panels(tri, planes, width, height, drange, shared)
     if len(ref) == 0:
         return None
     count = np.bincount(pid[pid >= 0], minlength=len(ref))
@@ -109,7 +110,7 @@ def flat_tiles(tri, planes, polys, area, rank, eps, width, height, drange):
                  dmin=dmin - s, dmax=dmax + s, rank=rank[first[tp]], slack=s)
 
 
-def _may_share_planes(planes, width, height, drange):
+def may_share_planes(planes, width, height, drange):
     """Whether MIN_MEMBERS triangles may lie in one plane: their planes rounded coarsely (to
     1e-6 of the depth range over the page) and counted. A smooth mesh, where no two triangles
     share a plane, skips the panels at the cost of one sort of T numbers."""

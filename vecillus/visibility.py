@@ -40,10 +40,10 @@ import numpy as np
 import shapely
 
 from vecillus.clip import clip_halfspace, polygon_area
-from vecillus.cull import depth_complexity, hidden_by_cells
+from vecillus.cull import depth_complexity, hidden_by_cells, shared_edges
 from vecillus.geom import GRID, grouped_union, polygons_from_padded, snap, triangle_polygons
 from vecillus.layers import layered_visible
-from vecillus.panels import flat_tiles, tile_pairs
+from vecillus.panels import flat_tiles, may_share_planes, tile_pairs
 
 # Depth tolerance, relative to the scene's depth range: far above the rounding of plane
 # evaluations (~1e-15), far below any real separation (a shell 1e-9 of the model thick seen
@@ -236,14 +236,18 @@ def _visible(tri, depth, area_eps, rank, piece_eps=None, page=None):
     polys = triangle_polygons(tri)
     dmin, dmax = depth.min(axis=1), depth.max(axis=1)
     # flat panels (panels.py) occlude as tiles in place of their triangles
-    tiles = flat_tiles(tri, planes, polys, area, rank, eps, page[0], page[1], drange) if page is not None else None
+    # (the shared edges serve both the panels and the culling that may follow)
+    shared = None
+    if page is not None and not culled and len(tri) >= CULL_MIN and may_share_planes(planes, page[0], page[1], drange):
+        shared = shared_edges(tri)
+    tiles = flat_tiles(tri, planes, polys, area, rank, eps, page[0], page[1], drange, shared) if page is not None else None
     occluder = None if tiles is None else ~tiles.member
     ui, uj = overlapping_pairs(tri, lines, polys, occluder, None if occluder is None else (dmin, dmax, eps))
     ti = tk = np.zeros(0, dtype=np.int64)
     if tiles is not None:
         ti, tk = tile_pairs(tiles, polys, dmax, eps)
     if page is not None and not culled and _cull_pays(tri, dmin, dmax, eps, ui, uj, occluder, ti, tk, tiles):
-        kept = ~hidden_by_cells(tri, planes, lines, eps, page[0], page[1], drange)
+        kept = ~hidden_by_cells(tri, planes, lines, eps, page[0], page[1], drange, shared)
         (idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax,
          occluder, ui, uj, ti, tk, tiles) = _drop_culled(kept, idx, tri, depth, rank, area, planes, lines, polys,
                                                         dmin, dmax, occluder, ui, uj, ti, tk, tiles)
