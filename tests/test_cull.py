@@ -146,3 +146,34 @@ def test_every_culled_triangle_of_a_jittered_stack_is_hidden_at_every_sample():
         mine = shapely.Polygon(tri[t]).difference(cover)
         assert _same(out.get(int(t)), mine, tol=1e-4), t
         cover = cover.union(shapely.Polygon(tri[t]))
+
+
+def test_only_faces_wholly_behind_and_inside_one_panel_are_hidden_without_an_overlay(monkeypatch):
+    # behind a flat fan panel: a face inside its disc (hidden whole, no pieces), a face that
+    # reaches past the rim (its outer part shows) and one that pierces the panel in depth
+    # (its nearer half shows); the shortcut may take only the first, and the answer is exact
+    import vecillus.visibility as vis
+    taken = []
+    real = vis.covered_by_panels
+
+    def spy(*args):
+        out = real(*args)
+        taken.append(out)
+        return out
+
+    monkeypatch.setattr(vis, "covered_by_panels", spy)
+    fan = _fan(300)
+    inside = [(40.0, 40.0), (60.0, 40.0), (50.0, 55.0)]
+    rim = [(60.0, 40.0), (99.0, 45.0), (70.0, 60.0)]
+    pierce = [(30.0, 30.0), (45.0, 30.0), (38.0, 60.0)]
+    tri = np.concatenate([np.asarray([inside, rim, pierce], float), fan])
+    depth = np.concatenate([[[1.0] * 3, [1.0] * 3, [-1.0, 1.0, -1.0 + 2 * 8 / 15]], np.zeros((len(fan), 3))])
+    out = _fragments(tri, depth)
+    assert taken and set(np.concatenate(taken).tolist()) == {0}
+    disc = shapely.union_all(shapely.polygons(fan))
+    assert 0 not in out
+    assert _same(out.get(1), shapely.Polygon(rim).difference(disc))
+    # the piercing face's depth runs from -1 at x = 30 to +1 at x = 45, whatever y: it is in
+    # front of the panel for x < 37.5
+    nearer = shapely.Polygon(pierce).intersection(shapely.box(0, 0, 37.5, 100))
+    assert _same(out.get(2), nearer, tol=1e-4)

@@ -49,6 +49,7 @@ class Tiles:
     dmax: np.ndarray  # (K,) greatest depth over the tile (plus the slack)
     rank: np.ndarray  # (K,) tie rank: the panel's first triangle's
     slack: np.ndarray  # (K,) the panel's slack: depths within eps + slack of it tie
+    outline: np.ndarray  # (P,) each flat panel's whole polygon (prepared), by panel id (None: not flat)
 
 
 def flat_tiles(tri, planes, polys, area, rank, eps, width, height, drange, shared=None):
@@ -106,8 +107,11 @@ def flat_tiles(tri, planes, polys, area, rank, eps, width, height, drange, share
     np.minimum.at(dmin, which, z)
     np.maximum.at(dmax, which, z)
     s = slack[tp]
+    outline = np.full(len(ref), None, dtype=object)
+    outline[ids] = union
+    shapely.prepare(union)
     return Tiles(member=member, panel=pid, geometry=pieces, tile_panel=tp, plane=pl,
-                 dmin=dmin - s, dmax=dmax + s, rank=rank[first[tp]], slack=s)
+                 dmin=dmin - s, dmax=dmax + s, rank=rank[first[tp]], slack=s, outline=outline)
 
 
 def may_share_planes(planes, width, height, drange):
@@ -158,3 +162,26 @@ def tile_pairs(tiles, polys, dmax, eps):
     # edges have no piece)
     inner = shapely.relate_pattern(polys[i], tiles.geometry[k], "T********")
     return i[inner], k[inner]
+
+
+def covered_by_panels(tiles, polys, dmin, eps, ti, tk):
+    """Triangles that one flat panel hides whole, without an overlay: the panel's outline covers
+    the triangle on the page, and every tile of that panel that meets it (the tile pairs
+    (ti, tk)) lies, with its slack, more than eps in front of the triangle's nearest point.
+    Every point of the triangle is then covered by the panel (the points of its footprint lie in
+    those tiles or on their edges) and behind it beyond any tie. Returns the triangle indices.
+
+    This is the tile pairs' shortcut (2): most triangles behind a CAD face are hidden by that
+    one face, and the test costs a prepared point-and-edge check instead of cutting the triangle
+    by every tile and subtracting the union of the pieces."""
+    if len(ti) == 0:
+        return np.zeros(0, dtype=np.int64)
+    p = tiles.tile_panel[tk]
+    key = ti.astype(np.int64) * len(tiles.outline) + p
+    order = np.argsort(key, kind="stable")
+    key, front = key[order], (tiles.dmax[tk] + eps < dmin[ti])[order]
+    start = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+    ahead = np.logical_and.reduceat(front, start)
+    t, q = key[start][ahead] // len(tiles.outline), key[start][ahead] % len(tiles.outline)
+    hit = shapely.covers(tiles.outline[q], polys[t])
+    return np.unique(t[hit])

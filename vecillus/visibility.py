@@ -43,7 +43,7 @@ from vecillus.clip import clip_halfspace, polygon_area
 from vecillus.cull import depth_complexity, hidden_by_cells, shared_edges
 from vecillus.geom import GRID, grouped_union, polygons_from_padded, snap, triangle_polygons
 from vecillus.layers import layered_visible
-from vecillus.panels import flat_tiles, may_share_planes, tile_pairs
+from vecillus.panels import covered_by_panels, flat_tiles, may_share_planes, tile_pairs
 
 # Depth tolerance, relative to the scene's depth range: far above the rounding of plane
 # evaluations (~1e-15), far below any real separation (a shell 1e-9 of the model thick seen
@@ -277,6 +277,16 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
         ti = tk = np.zeros(0, dtype=np.int64)
     T = len(tri)
     i, j = ordered_pairs(ui, uj, dmin, dmax, eps, occluder)
+    if tiles is not None and len(ti):
+        # hidden whole behind one flat panel: no pieces (panels.covered_by_panels); as with
+        # shortcut (2) below, what such a triangle would hide of others is hidden by the panel
+        gone = covered_by_panels(tiles, polys, dmin, eps, ti, tk)
+        if len(gone):
+            polys[gone] = shapely.Polygon()
+            out = np.zeros(T, dtype=bool)
+            out[gone] = True
+            ti, tk = ti[~out[ti]], tk[~out[ti]]
+            i, j = i[~out[i]], j[~out[i]]
     # shortcut (1) of the module docstring, for most occluded triangles (on a torus at 100k
     # faces, 99 % of the occluding pairs lie wholly in front); only the others get pieces
     clash = clashing_owners(i, j, ui, uj, T)
