@@ -177,3 +177,35 @@ def test_only_faces_wholly_behind_and_inside_one_panel_are_hidden_without_an_ove
     # front of the panel for x < 37.5
     nearer = shapely.Polygon(pierce).intersection(shapely.box(0, 0, 37.5, 100))
     assert _same(out.get(2), nearer, tol=1e-4)
+
+
+def _strip_panel(x0, x1, n=40):
+    """A rectangle x0..x1 by 0..100 cut into 2n slivers (a flat panel of a CAD export)."""
+    y = np.linspace(0.0, 100.0, n + 1)
+    a = np.stack([np.full(n, x0), y[:-1]], axis=1)
+    b = np.stack([np.full(n, x1), y[:-1]], axis=1)
+    c = np.stack([np.full(n, x1), y[1:]], axis=1)
+    d = np.stack([np.full(n, x0), y[1:]], axis=1)
+    return np.concatenate([np.stack([a, b, c], axis=1), np.stack([a, c, d], axis=1)])
+
+
+def test_a_face_behind_the_seam_of_two_panels_is_hidden_by_their_union_and_a_gap_shows(monkeypatch):
+    # two flat panels at different depths meet at x = 50; behind them one face straddles the
+    # seam (hidden by the two together, by neither alone) and one straddles a 0.3 px gap
+    # between the second panel and a third (the strip in the gap shows)
+    import vecillus.visibility as vis
+    taken = []
+    real = vis.covered_by_panels
+    monkeypatch.setattr(vis, "covered_by_panels", lambda *a: taken.append(real(*a)) or taken[-1])
+    left, mid, right = _strip_panel(0.0, 50.0), _strip_panel(50.0, 70.0), _strip_panel(70.3, 100.0)
+    seam = [(40.0, 20.0), (60.0, 20.0), (50.0, 40.0)]
+    gap = [(65.0, 60.0), (80.0, 60.0), (72.0, 80.0)]
+    tri = np.concatenate([np.asarray([seam, gap], float), left, mid, right])
+    depth = np.concatenate([np.ones((2, 3)), np.zeros((len(left), 3)), np.full((len(mid), 3), 0.2),
+                            np.full((len(right), 3), 0.1)])
+    out = _fragments(tri, depth)
+    assert taken and set(np.concatenate(taken).tolist()) == {0}
+    assert 0 not in out
+    want = shapely.Polygon(gap).intersection(shapely.box(70.0, 0.0, 70.3, 100.0))
+    assert want.area > 0.5
+    assert _same(out.get(1), want)
