@@ -154,14 +154,14 @@ def test_only_faces_wholly_behind_and_inside_one_panel_are_hidden_without_an_ove
     # (its nearer half shows); the shortcut may take only the first, and the answer is exact
     import vecillus.visibility as vis
     taken = []
-    real = vis.covered_by_panels
+    real = vis.hidden_under
 
     def spy(*args):
         out = real(*args)
         taken.append(out)
         return out
 
-    monkeypatch.setattr(vis, "covered_by_panels", spy)
+    monkeypatch.setattr(vis, "hidden_under", spy)
     fan = _fan(300)
     inside = [(40.0, 40.0), (60.0, 40.0), (50.0, 55.0)]
     rim = [(60.0, 40.0), (99.0, 45.0), (70.0, 60.0)]
@@ -195,8 +195,8 @@ def test_a_face_behind_the_seam_of_two_panels_is_hidden_by_their_union_and_a_gap
     # between the second panel and a third (the strip in the gap shows)
     import vecillus.visibility as vis
     taken = []
-    real = vis.covered_by_panels
-    monkeypatch.setattr(vis, "covered_by_panels", lambda *a: taken.append(real(*a)) or taken[-1])
+    real = vis.hidden_under
+    monkeypatch.setattr(vis, "hidden_under", lambda *a: taken.append(real(*a)) or taken[-1])
     left, mid, right = _strip_panel(0.0, 50.0), _strip_panel(50.0, 70.0), _strip_panel(70.3, 100.0)
     seam = [(40.0, 20.0), (60.0, 20.0), (50.0, 40.0)]
     gap = [(65.0, 60.0), (80.0, 60.0), (72.0, 80.0)]
@@ -209,3 +209,76 @@ def test_a_face_behind_the_seam_of_two_panels_is_hidden_by_their_union_and_a_gap
     want = shapely.Polygon(gap).intersection(shapely.box(70.0, 0.0, 70.3, 100.0))
     assert want.area > 0.5
     assert _same(out.get(1), want)
+
+
+def _spiral(n, step_deg, radius=40.0, centre=(50.0, 50.0)):
+    """A ramp around a post seen from above: n triangles of step_deg each around the centre,
+    each sharing its radial edge with the next (bit for bit), climbing towards the viewer
+    (depth falls by 0.1 a step), so the turn above lies in front of the one below."""
+    a = np.radians(step_deg) * np.arange(n + 1)
+    ring = np.stack([centre[0] + radius * np.cos(a), centre[1] + radius * np.sin(a)], axis=1)
+    c = np.broadcast_to(np.asarray(centre, float), (n, 2))
+    tri = np.stack([c, ring[:-1], ring[1:]], axis=1)
+    d = 1.0 - 0.1 * np.arange(n + 1)
+    depth = np.stack([d[:-1] - 0.05, d[:-1], d[1:]], axis=1)
+    return tri, depth
+
+
+def test_a_surface_folding_over_itself_does_not_hide_its_own_triangles():
+    # 8 steps of 50 degrees: the last covers the first's 0-40 degrees, in front of it; a small
+    # face over that overlap makes the first triangle's occluders clash (the general way).
+    # The first triangle's own surface covers it, of course: that proves nothing, and the
+    # 40-50 degree strip must stay visible
+    tri, depth = _spiral(8, 50.0)
+    q = np.asarray([[(75.0, 55.0), (85.0, 55.0), (80.0, 62.0)]])
+    tri = np.concatenate([tri, q])
+    depth = np.concatenate([depth, np.full((1, 3), -5.0)])
+    out = _fragments(tri, depth)
+    polys = shapely.polygons(tri)
+    want = polys[0].difference(shapely.union_all([polys[7], polys[8]]))
+    assert want.area > 10
+    assert _same(out.get(0), want)
+
+
+def test_a_face_behind_overlapping_occluders_is_hidden_by_the_bound_and_one_past_them_shows(monkeypatch):
+    # a fan whose slivers are all tilted differently (no panel), and a face in front of it that
+    # overlaps it: the occluders of the two faces behind overlap one another, so adding up
+    # their pieces would count twice. The one inside the fan's rim is hidden (the bound on the
+    # union proves it); the one reaching past the rim keeps exactly what shows
+    import vecillus.visibility as vis
+    taken = []
+    real = vis.hidden_by_overlap_bound
+    monkeypatch.setattr(vis, "hidden_by_overlap_bound", lambda *a: taken.append(real(*a)) or taken[-1])
+    fan = _fan(12)  # (few pieces per face: the bound is tried up to cover.MAX_PIECES)
+    k = np.arange(len(fan))
+    fan_depth = np.stack([np.full(len(fan), -0.3), -0.3 + 0.05 * np.sin(k), -0.3 + 0.05 * np.sin(k + 1)], axis=1)
+    inside = [(40.0, 40.0), (60.0, 40.0), (50.0, 55.0)]
+    rim = [(60.0, 40.0), (99.0, 45.0), (70.0, 60.0)]
+    extra = [(45.0, 42.0), (75.0, 42.0), (60.0, 50.0)]  # in front of both, overlapping the fan
+    tri = np.concatenate([np.asarray([inside, rim, extra], float), fan])
+    depth = np.concatenate([[[1.0] * 3, [1.0] * 3, [-1.0] * 3], fan_depth])
+    out = _fragments(tri, depth)
+    hidden = set(np.concatenate(taken).tolist()) if taken else set()
+    assert 0 in hidden and 1 not in hidden
+    assert 0 not in out
+    front = shapely.union_all(shapely.polygons(np.concatenate([fan, [extra]])))
+    assert _same(out.get(1), shapely.Polygon(rim).difference(front))
+
+
+def test_occluders_whose_areas_add_up_past_a_face_but_leave_a_hole_do_not_hide_it():
+    # two overlapping faces in front cover 75 % of the square each (their areas add up to
+    # 150 %), yet leave one corner of it uncovered: the bound must see the overlap
+    square = [[(0, 0), (40, 0), (40, 40)], [(0, 0), (40, 40), (0, 40)]]
+    q1 = [(-1, -1), (41, -1), (41, 30)]
+    q1b = [(-1, -1), (41, 30), (-1, 30)]
+    q2 = [(-1, 10), (30, 10), (30, 41)]
+    q2b = [(-1, 10), (30, 41), (-1, 41)]
+    tri = np.asarray(square + [q1, q1b, q2, q2b], float)
+    depth = np.concatenate([np.ones((2, 3)), np.full((2, 3), -1.0), np.full((2, 3), -0.5)])
+    out = _fragments(tri, depth)
+    polys = shapely.polygons(tri)
+    front = shapely.union_all(polys[2:])
+    hole = shapely.union_all([out.get(0, shapely.Polygon()), out.get(1, shapely.Polygon())])
+    want = shapely.union_all(polys[:2]).difference(front)
+    assert want.area > 50
+    assert _same(hole, want)

@@ -153,58 +153,17 @@ def _cut(union, p, x0, y0, side):
 def tile_pairs(tiles, polys, dmax, eps):
     """(owner triangle, tile) pairs where the tile may hide part of the triangle: their
     interiors meet on the page (GEOS's exact tests), the tile is of another panel, and it
-    reaches in front of the triangle's deepest point."""
+    reaches in front of the triangle's deepest point. Also the distinct (triangle, panel) of the
+    pairs dropped for lying wholly behind the triangle, boxes overlapping (cover.py needs to
+    know where a panel is not wholly in front)."""
     tree = shapely.STRtree(tiles.geometry)
     i, k = tree.query(polys)
-    keep = (tiles.tile_panel[k] != tiles.panel[i]) & (tiles.dmin[k] < dmax[i] + eps)
-    i, k = i[keep], k[keep]
+    other = tiles.tile_panel[k] != tiles.panel[i]
+    reach = tiles.dmin[k] < dmax[i] + eps
+    P = len(tiles.outline)
+    b = np.unique(i[other & ~reach].astype(np.int64) * P + tiles.tile_panel[k[other & ~reach]])
+    i, k = i[other & reach], k[other & reach]
     # boxes that overlap, and interiors that meet (neighbours that only touch a panel along its
     # edges have no piece)
     inner = shapely.relate_pattern(polys[i], tiles.geometry[k], "T********")
-    return i[inner], k[inner]
-
-
-def covered_by_panels(tiles, polys, dmin, eps, ti, tk):
-    """Triangles that flat panels hide whole, without an overlay: for a triangle, take the
-    panels all of whose tiles that meet it (the tile pairs (ti, tk)) lie, with their slack,
-    more than eps in front of its nearest point; if the union of those panels' outlines covers
-    the triangle on the page, every point of it is covered by one of them (the points of its
-    footprint lie in those tiles or on their edges) and lies behind it beyond any tie. Returns
-    the triangle indices.
-
-    This is the tile pairs' shortcut (2): most triangles behind the flat faces of a CAD part
-    are hidden by one face or by two or three that meet at an edge, and the test costs one
-    prepared covers check instead of cutting the triangle by every tile and subtracting the
-    union of the pieces. Triangles with the same set of such panels share one union: few sets
-    occur, as a triangle's neighbours lie behind the same faces."""
-    if len(ti) == 0:
-        return np.zeros(0, dtype=np.int64)
-    P = len(tiles.outline)
-    key = ti.astype(np.int64) * P + tiles.tile_panel[tk]
-    order = np.argsort(key, kind="stable")
-    key, front = key[order], (tiles.dmax[tk] + eps < dmin[ti])[order]
-    start = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
-    ahead = np.logical_and.reduceat(front, start)
-    t, p = key[start][ahead] // P, key[start][ahead] % P  # sorted by t, then p
-    if len(t) == 0:
-        return t
-    first = np.flatnonzero(np.r_[True, t[1:] != t[:-1]])
-    owner, n = t[first], np.diff(np.r_[first, len(t)])
-    # the same panel set: grouped by count and two hashes of the set, then checked member by
-    # member against the group's first triangle (a collision only loses the shortcut)
-    rng = np.random.default_rng(0)
-    h1, h2 = (np.add.reduceat(rng.integers(0, 2 ** 62, P)[p], first) for _ in range(2))
-    _, rep, inv = np.unique(np.stack([n, h1, h2], axis=1), axis=0, return_index=True, return_inverse=True)
-    inv = inv.reshape(-1)
-    pos = np.arange(len(t)) - np.repeat(first, n)
-    same = p == p[np.repeat(first[rep[inv]], n) + pos]
-    exact = np.logical_and.reduceat(same, first)
-    sets = np.unique(inv[exact])
-    # one union of outlines per set, from its first triangle's panels
-    members = np.repeat(first[rep[sets]], n[rep[sets]])
-    members += np.arange(len(members)) - np.repeat(np.cumsum(n[rep[sets]]) - n[rep[sets]], n[rep[sets]])
-    _, cover = grouped_union(tiles.outline[p[members]], np.repeat(sets, n[rep[sets]]), grid_size=None)
-    shapely.prepare(cover)
-    which = np.searchsorted(sets, inv[exact])
-    hit = shapely.covers(cover[which], polys[owner[exact]])
-    return owner[exact][hit]
+    return i[inner], k[inner], (b // P, b % P)

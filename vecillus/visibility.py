@@ -18,6 +18,9 @@ is not valid, as at a T-junction, is unioned in full). (2) A triangle whose occl
 overlap each other and whose pieces leave less than the smallest area shown uncovered is
 hidden, by adding up areas, with no overlay; tried first on the triangles of (1) with few
 occluders (most of them are hidden whole), and on every triangle that gets convex pieces.
+Where occluders overlap one another, cover.py proves more triangles hidden whole without an
+overlay: behind flat panels whose outlines cover them, or by a lower bound on the union of
+their pieces.
 
 Before that, two steps cut the pairs down to those that matter, without changing the answer:
 flat panels (panels.py: the coplanar slivers of one CAD face occlude as a few tiles of their
@@ -43,7 +46,8 @@ from vecillus.clip import clip_halfspace, polygon_area
 from vecillus.cull import depth_complexity, hidden_by_cells, shared_edges
 from vecillus.geom import GRID, grouped_union, polygons_from_padded, snap, triangle_polygons
 from vecillus.layers import layered_visible
-from vecillus.panels import covered_by_panels, flat_tiles, may_share_planes, tile_pairs
+from vecillus.cover import hidden_by_overlap_bound, hidden_under, panel_candidates
+from vecillus.panels import flat_tiles, may_share_planes, tile_pairs
 
 # Depth tolerance, relative to the scene's depth range: far above the rounding of plane
 # evaluations (~1e-15), far below any real separation (a shell 1e-9 of the model thick seen
@@ -244,15 +248,17 @@ def _visible(tri, depth, area_eps, rank, piece_eps=None, page=None):
     occluder = None if tiles is None else ~tiles.member
     ui, uj = overlapping_pairs(tri, lines, polys, occluder, None if occluder is None else (dmin, dmax, eps))
     ti = tk = np.zeros(0, dtype=np.int64)
+    behind = (ti, ti)
     if tiles is not None:
-        ti, tk = tile_pairs(tiles, polys, dmax, eps)
+        ti, tk, behind = tile_pairs(tiles, polys, dmax, eps)
     if page is not None and not culled and _cull_pays(tri, dmin, dmax, eps, ui, uj, occluder, ti, tk, tiles):
         kept = ~hidden_by_cells(tri, planes, lines, eps, page[0], page[1], drange, shared)
         (idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax,
-         occluder, ui, uj, ti, tk, tiles) = _drop_culled(kept, idx, tri, depth, rank, area, planes, lines, polys,
-                                                        dmin, dmax, occluder, ui, uj, ti, tk, tiles)
+         occluder, ui, uj, ti, tk, tiles, behind) = _drop_culled(kept, idx, tri, depth, rank, area, planes, lines,
+                                                                polys, dmin, dmax, occluder, ui, uj, ti, tk, tiles,
+                                                                behind)
     polys = resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occluder, tiles, ti, tk,
-                    area_eps, piece_eps)
+                    area_eps, piece_eps, behind)
     return _fragments(polys, planes, idx, ui, uj, area_eps) + (None,)
 
 
@@ -269,27 +275,27 @@ def _fragments(polys, planes, idx, ui, uj, area_eps):
 
 
 def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occluder=None, tiles=None,
-            ti=None, tk=None, area_eps=0.0, piece_eps=0.0):
+            ti=None, tk=None, area_eps=0.0, piece_eps=0.0, behind=None):
     """The exact stage: each triangle's polygon (`polys`, changed in place and returned) less
     what the overlapping pairs (ui, uj) and the tile pairs (ti, tk) hide of it, with the two
-    shortcuts of the module docstring."""
+    shortcuts of the module docstring and the covers test of cover.py first (`behind`: the
+    (triangle, panel) pairs tile_pairs dropped as wholly behind)."""
     if ti is None:
         ti = tk = np.zeros(0, dtype=np.int64)
+    if behind is None:
+        behind = (np.zeros(0, dtype=np.int64),) * 2
     T = len(tri)
     i, j = ordered_pairs(ui, uj, dmin, dmax, eps, occluder)
-    if tiles is not None and len(ti):
-        # hidden whole behind one flat panel: no pieces (panels.covered_by_panels); as with
-        # shortcut (2) below, what such a triangle would hide of others is hidden by the panel
-        gone = covered_by_panels(tiles, polys, dmin, eps, ti, tk)
-        if len(gone):
-            polys[gone] = shapely.Polygon()
-            out = np.zeros(T, dtype=bool)
-            out[gone] = True
-            ti, tk = ti[~out[ti]], tk[~out[ti]]
-            i, j = i[~out[i]], j[~out[i]]
     # shortcut (1) of the module docstring, for most occluded triangles (on a torus at 100k
     # faces, 99 % of the occluding pairs lie wholly in front); only the others get pieces
     clash = clashing_owners(i, j, ui, uj, T)
+    gone = _covered(polys, dmin, eps, tiles, ti, tk, behind)
+    if len(gone):
+        polys[gone] = shapely.Polygon()
+        out = np.zeros(T, dtype=bool)
+        out[gone] = True
+        ti, tk = ti[~out[ti]], tk[~out[ti]]
+        i, j = i[~out[i]], j[~out[i]]
     tile_cut = [_tile_pieces(tri, planes, tiles, ti[s:s + CHUNK], tk[s:s + CHUNK], eps, rank, piece_eps)
                 for s in range(0, len(ti), CHUNK)]
     for _, o, _ in tile_cut:
@@ -319,6 +325,7 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
             simple[:] = False
     i, j = i[~simple], j[~simple]
     pieces, owner, piece_area = [], [], []
+    padded = []  # the triangle pieces as padded polygons, with their occluder (for the bound)
     for s in range(0, len(i), CHUNK):
         ii, jj = i[s:s + CHUNK], j[s:s + CHUNK]
         V, n = hidden_pieces(tri, planes, lines, ii, jj, eps, rank)
@@ -333,6 +340,7 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
             pieces.append(hull[ok])
             owner.append(ii[keep][ok])
             piece_area.append(a[keep][ok])
+            padded.append((V[keep][ok], n[keep][ok], ii[keep][ok], jj[keep][ok], a[keep][ok]))
     for p, o, a in tile_cut:
         pieces.append(p)
         owner.append(o)
@@ -341,6 +349,14 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
         pieces, owner, piece_area = (np.concatenate(x) for x in (pieces, owner, piece_area))
         # shortcut (2): many of these are hidden whole, shown by area with no overlay
         gone = hidden_by_area(area, owner, piece_area, clash, area_eps)
+        if padded:
+            # where occluders overlap, a lower bound of the pieces' union (cover.py)
+            tiled = np.zeros(T, dtype=bool)
+            for _, o, _ in tile_cut:
+                tiled[o] = True
+            V, n, o, q, a = (np.concatenate(x) for x in zip(*padded))
+            gone = np.union1d(gone, hidden_by_overlap_bound(tri, planes, lines, rank, eps, area, V, n, o, q, a,
+                                                            ui, uj, clash & ~tiled, area_eps))
         polys[gone] = shapely.Polygon()
         rest = ~np.isin(owner, gone)
         pieces, owner, piece_area = pieces[rest], owner[rest], piece_area[rest]
@@ -353,6 +369,15 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
         except shapely.errors.GEOSException:
             occluded, polys[occluded] = _careful_difference(polys, pieces, owner)
     return polys
+
+
+def _covered(polys, dmin, eps, tiles, ti, tk, behind):
+    """The triangles with tile pairs that flat panels hide whole (cover.py): they need no
+    pieces. Returns their indices."""
+    if tiles is None or len(ti) == 0:
+        return np.zeros(0, dtype=np.int64)
+    t, g, alone, together = panel_candidates(tiles, dmin, eps, ti, tk, behind)
+    return hidden_under(t, g, alone, together, tiles.outline, polys)
 
 
 def _cull_pays(tri, dmin, dmax, eps, ui, uj, occluder, ti, tk, tiles):
@@ -379,7 +404,7 @@ def _cull_pays(tri, dmin, dmax, eps, ui, uj, occluder, ti, tk, tiles):
 
 
 def _drop_culled(kept, idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax, occluder, ui, uj, ti, tk,
-                 tiles):
+                 tiles, behind):
     """Everything indexed by render triangle, with the culled ones gone and the pairs renumbered
     (the tiles stay whole: a panel's culled triangles are hidden surface, right as occluders)."""
     new = np.cumsum(kept) - 1
@@ -387,12 +412,14 @@ def _drop_culled(kept, idx, tri, depth, rank, area, planes, lines, polys, dmin, 
     ui, uj = new[ui[both]], new[uj[both]]
     own = kept[ti]
     ti, tk = new[ti[own]], tk[own]
+    own = kept[behind[0]]
+    behind = (new[behind[0][own]], behind[1][own])
     if tiles is not None:
         tiles = dataclasses.replace(tiles, member=tiles.member[kept], panel=tiles.panel[kept])
         occluder = occluder[kept]
     idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax = (
         x[kept] for x in (idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax))
-    return idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax, occluder, ui, uj, ti, tk, tiles
+    return idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax, occluder, ui, uj, ti, tk, tiles, behind
 
 
 def _tile_pieces(tri, planes, tiles, i, k, eps, rank, piece_eps):
