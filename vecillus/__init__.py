@@ -11,7 +11,7 @@ import time
 import numpy as np
 
 from vecillus.camera import make_camera, parse_size
-from vecillus.errors import VecillusError
+from vecillus.errors import VecillusError, quote
 from vecillus.illustration import Fills, Illustration
 from vecillus.lines import visible_lines
 from vecillus.projection import project
@@ -37,7 +37,7 @@ def render(mesh=None, style="gooch", view="iso", size="800x600", perspective=Non
     progress: None (default: report nothing) or an object told of the stages, such as
     `vecillus.progress.Progress(sys.stderr)` (its methods: expect(*names), start(name), end(name)).
     """
-    _check_visibility(visibility, f"visibility={visibility!r}")
+    _check_visibility(visibility, f"visibility={quote(visibility)}")
     clock = _Clock(progress)
     if mesh is None:
         from vecillus.samples import demo_model

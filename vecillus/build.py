@@ -34,7 +34,7 @@ import time
 import uuid
 from pathlib import Path
 
-from vecillus.errors import VecillusError
+from vecillus.errors import PATH_QUOTE_LIMIT, VecillusError, quote
 
 CACHE_NAME = ".vecillus-cache.json"
 CACHE_FORMAT = 1
@@ -65,13 +65,13 @@ def _check_settings(fig, src, key):
         if k in ("mesh", "scene", "style", "size", "name") and (not isinstance(v, str) or not v.strip()):
             raise VecillusError(src, f"'{where}' must be a non-empty string")
         if k == "view" and v not in VIEWS:
-            raise VecillusError(src, f"'{where}' must be one of {', '.join(VIEWS)}, got {v!r}")
+            raise VecillusError(src, f"'{where}' must be one of {', '.join(VIEWS)}, got {quote(v)}")
         if k in ("azimuth", "elevation", "perspective", "distance", "scale") and not _is_num(v):
-            raise VecillusError(src, f"'{where}' must be a number, got {v!r}")
+            raise VecillusError(src, f"'{where}' must be a number, got {quote(v)}")
         if k == "scale" and v <= 0:
-            raise VecillusError(src, f"'{where}' must be a positive number, got {v!r}")
+            raise VecillusError(src, f"'{where}' must be a positive number, got {quote(v)}")
         if k == "up" and v not in ("z", "y"):
-            raise VecillusError(src, f"'{where}' must be z or y, got {v!r}")
+            raise VecillusError(src, f"'{where}' must be z or y, got {quote(v)}")
         if k == "set":
             v = flatten_set(v, src, where)
         out[k] = v
@@ -88,7 +88,7 @@ def load_manifest(path):
     src, base = path, path.resolve().parent
     for k in data:
         if k not in _TOP_KEYS:
-            raise VecillusError(src, f"unknown key '{k}' (allowed: {', '.join(_TOP_KEYS)})")
+            raise VecillusError(src, f"unknown key {quote(k)} (allowed: {', '.join(_TOP_KEYS)})")
     out_dir = base
     if data.get("output_dir") is not None:
         if not isinstance(data["output_dir"], str) or not data["output_dir"].strip():
@@ -99,7 +99,7 @@ def load_manifest(path):
         raise VecillusError(src, "'defaults' must be a mapping of figure settings")
     for k in defaults:
         if k not in ("mesh", "scene", *_SETTINGS):
-            raise VecillusError(src, f"unknown key 'defaults.{k}' (allowed: "
+            raise VecillusError(src, f"unknown key {quote(f'defaults.{k}')} (allowed: "
                                 + ", ".join(f"defaults.{a}" for a in ("mesh", "scene", *_SETTINGS)) + ")")
     defaults = _check_settings(defaults, src, "defaults")
     figs = data.get("figures")
@@ -112,14 +112,14 @@ def load_manifest(path):
             raise VecillusError(src, f"'{key}' must be a mapping with name, mesh or scene, and outputs")
         for k in fig:
             if k not in _FIGURE_KEYS:
-                raise VecillusError(src, f"unknown key '{key}.{k}' (allowed: "
+                raise VecillusError(src, f"unknown key {quote(f'{key}.{k}')} (allowed: "
                                     + ", ".join(f"{key}.{a}" for a in _FIGURE_KEYS) + ")")
         own = _check_settings(fig, src, key)
         name = own.get("name")
         if name is None:
             raise VecillusError(src, f"'{key}.name' is missing")
         if name in names:
-            raise VecillusError(src, f"'{key}.name': another figure is already called '{name}'")
+            raise VecillusError(src, f"'{key}.name': another figure is already called {quote(name)}")
         names.add(name)
         if "mesh" in own and "scene" in own:
             raise VecillusError(src, f"'{key}' needs exactly one of 'mesh' and 'scene', not both")
@@ -136,10 +136,10 @@ def load_manifest(path):
         for o in outs:
             p = (out_dir / Path(o).expanduser()).resolve()
             if p.suffix.lower() not in export.FORMATS:
-                raise VecillusError(src, f"'{key}.outputs': unknown output format '{p.suffix}' of '{o}' "
+                raise VecillusError(src, f"'{key}.outputs': unknown output format {quote(p.suffix)} of {quote(o, PATH_QUOTE_LIMIT)} "
                                     "(use .svg, .pdf or .png)")
             if str(p) in outputs:
-                raise VecillusError(src, f"'{key}.outputs': '{o}' is also an output of '{outputs[str(p)]}'")
+                raise VecillusError(src, f"'{key}.outputs': {quote(o, PATH_QUOTE_LIMIT)} is also an output of {quote(outputs[str(p)])}")
             outputs[str(p)] = name
             resolved.append(str(p))
         kind = "scene" if "scene" in merged else "mesh"

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vecillus.errors import VecillusError
+from vecillus.errors import PATH_QUOTE_LIMIT, VecillusError, quote
 from vecillus.style import parse_color as style_color
 from vecillus.yamlfile import read_yaml_mapping
 
@@ -102,7 +102,7 @@ def check_overrides(style, overrides, source, key):
         try:
             style = apply_overrides(style, {dotted: value})
         except VecillusError as e:
-            raise VecillusError(source, f"{key}.{dotted}: {e.problem}") from None
+            raise VecillusError(source, f"{quote(f'{key}.{dotted}')}: {e.problem}") from None
     return style
 
 
@@ -116,13 +116,13 @@ def _is_num(v):
 def _vec3(v, source, key, what, nonzero=False):
     if not (isinstance(v, (list, tuple)) and len(v) == 3 and all(_is_num(c) for c in v)) \
             or (nonzero and not any(v)):
-        raise VecillusError(source, f"'{key}' must be {what}, got {v!r}")
+        raise VecillusError(source, f"'{key}' must be {what}, got {quote(v)}")
     return tuple(float(c) for c in v)
 
 
 def _number(v, source, key, lo=-math.inf, hi=math.inf, what=None, open_lo=False):
     if not _is_num(v) or not (lo < v if open_lo else lo <= v) or not v <= hi:
-        raise VecillusError(source, f"'{key}' must be {what or 'a number'}, got {v!r}")
+        raise VecillusError(source, f"'{key}' must be {what or 'a number'}, got {quote(v)}")
     return float(v)
 
 
@@ -130,13 +130,13 @@ def parse_color(v, source, key):
     """A colour as styles take it ("#rrggbb" or [r, g, b] in [0, 1]), or an error naming key."""
     c = style_color(v)
     if c is None:
-        raise VecillusError(source, f"'{key}' must be a colour \"#rrggbb\" or [r, g, b] in [0, 1], got {v!r}")
+        raise VecillusError(source, f"'{key}' must be a colour \"#rrggbb\" or [r, g, b] in [0, 1], got {quote(v)}")
     return c
 
 
 def _unknown(source, key, got, allowed):
-    raise VecillusError(source, f"unknown key '{key}.{got}' (allowed: {', '.join(allowed)})" if key
-                        else f"unknown key '{got}' (allowed: {', '.join(allowed)})")
+    raise VecillusError(source, f"unknown key {quote(f'{key}.{got}')} (allowed: {', '.join(allowed)})" if key
+                        else f"unknown key {quote(got)} (allowed: {', '.join(allowed)})")
 
 
 def _mapping(v, source, key):
@@ -164,7 +164,7 @@ def _part_matrix(p, source, key):
         ok = isinstance(m, (list, tuple)) and len(m) == 4 and all(
             isinstance(r, (list, tuple)) and len(r) == 4 and all(_is_num(c) for c in r) for r in m)
         if not ok:
-            raise VecillusError(source, f"'{key}.matrix' must be a 4x4 list of rows of numbers, got {m!r}")
+            raise VecillusError(source, f"'{key}.matrix' must be a 4x4 list of rows of numbers, got {quote(m)}")
         M = np.array(m, dtype=np.float64)
         if not np.allclose(M[3], [0, 0, 0, 1]):
             raise VecillusError(source, f"'{key}.matrix' must be affine: its last row must be [0, 0, 0, 1]")
@@ -180,9 +180,9 @@ def _part_matrix(p, source, key):
         elif isinstance(s, (list, tuple)) and len(s) == 3 and all(_is_num(c) for c in s):
             S = np.array(s, dtype=np.float64)
         else:
-            raise VecillusError(source, f"'{key}.scale' must be {what}, got {s!r}")
+            raise VecillusError(source, f"'{key}.scale' must be {what}, got {quote(s)}")
         if not S.all():
-            raise VecillusError(source, f"'{key}.scale' must be {what}, got {s!r}")
+            raise VecillusError(source, f"'{key}.scale' must be {what}, got {quote(s)}")
     R = rotation(_vec3(p["rotate"], source, f"{key}.rotate", "[rx, ry, rz] in degrees")) if "rotate" in p else np.eye(3)
     t = _vec3(p["translate"], source, f"{key}.translate", "[x, y, z]") if "translate" in p else (0.0, 0.0, 0.0)
     M = np.eye(4)
@@ -197,7 +197,7 @@ def _material(m, source, key):
     m = _mapping(m, source, key)
     kind = m.get("type")
     if kind not in _MATERIAL_KEYS:
-        raise VecillusError(source, f"'{key}.type' must be one of matte, metal, got {kind!r}")
+        raise VecillusError(source, f"'{key}.type' must be one of matte, metal, got {quote(kind)}")
     for k in m:
         if k not in _MATERIAL_KEYS[kind]:
             _unknown(source, key, k, [f"{key}.{a}" for a in _MATERIAL_KEYS[kind]])
@@ -220,7 +220,7 @@ def _camera(c, source):
             continue
         if k == "view":
             if v not in VIEWS:
-                raise VecillusError(source, f"'{key}' must be one of {', '.join(VIEWS)}, got {v!r}")
+                raise VecillusError(source, f"'{key}' must be one of {', '.join(VIEWS)}, got {quote(v)}")
         elif k == "azimuth":
             v = _number(v, source, key, what="a number of degrees")
         elif k == "elevation":
@@ -230,7 +230,7 @@ def _camera(c, source):
         elif k == "distance":
             v = _number(v, source, key, 0, math.inf, "a positive number of bounding radii", open_lo=True)
         elif k == "up" and v not in ("z", "y"):
-            raise VecillusError(source, f"'{key}' must be z or y, got {v!r}")
+            raise VecillusError(source, f"'{key}' must be z or y, got {quote(v)}")
         out[k] = v
     if "distance" in out and "perspective" not in out:
         raise VecillusError(source, "'camera.distance' needs 'camera.perspective'")
@@ -252,7 +252,7 @@ def load_scene_file(path):
     for i, p in enumerate(parts_in):  # explicit names first: they must be unique, defaults give way
         if isinstance(p, dict) and "name" in p and isinstance(p["name"], (str, int)) and not isinstance(p["name"], bool):
             if str(p["name"]) in explicit:
-                raise VecillusError(src, f"'parts[{i}].name': another part is already called '{p['name']}'")
+                raise VecillusError(src, f"'parts[{i}].name': another part is already called {quote(str(p['name']))}")
             explicit.add(str(p["name"]))
     for i, p in enumerate(parts_in):
         key = f"parts[{i}]"
@@ -335,19 +335,19 @@ def _load_part(part, source, key):
     trimesh = import_trimesh()
     p = part.mesh
     if not p.exists():
-        raise VecillusError(source, f"'{key}.mesh': no such file {str(p)!r}")
+        raise VecillusError(source, f"'{key}.mesh': no such file {quote(str(p), PATH_QUOTE_LIMIT)}")
     if p.is_dir():
-        raise VecillusError(source, f"'{key}.mesh': {str(p)!r} is a directory, not a mesh file")
+        raise VecillusError(source, f"'{key}.mesh': {quote(str(p), PATH_QUOTE_LIMIT)} is a directory, not a mesh file")
     ext = p.suffix.lower().lstrip(".")
     if ext not in set(trimesh.available_formats()):
-        raise VecillusError(source, f"'{key}.mesh': unknown mesh format '.{ext}' of {str(p)!r}")
+        raise VecillusError(source, f"'{key}.mesh': unknown mesh format '.{ext}' of {quote(str(p), PATH_QUOTE_LIMIT)}")
     try:
         mesh = trimesh.load(str(p), force="mesh", process=False)
     except Exception as e:  # trimesh raises many kinds for corrupt files
         msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise VecillusError(source, f"'{key}.mesh': cannot read {str(p)!r}: {msg}") from None
+        raise VecillusError(source, f"'{key}.mesh': cannot read {quote(str(p), PATH_QUOTE_LIMIT)}: {msg}") from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-        raise VecillusError(source, f"'{key}.mesh': {str(p)!r} has no triangles")
+        raise VecillusError(source, f"'{key}.mesh': {quote(str(p), PATH_QUOTE_LIMIT)} has no triangles")
     return mesh
 
 

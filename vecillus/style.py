@@ -13,10 +13,8 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
-
-from vecillus.errors import VecillusError
-from vecillus.yamlfile import read_yaml_mapping
+from vecillus.errors import VecillusError, quote
+from vecillus.yamlfile import parse_value, read_yaml_mapping
 
 
 def _num(lo, hi, doc=""):
@@ -251,15 +249,15 @@ def _check(value, spec):
 def _apply(style, section, key, value, source):
     cls = _SECTION_CLASSES.get(section)
     if cls is None:
-        raise VecillusError(source, f"unknown style section '{section}' (allowed: {', '.join(_SECTIONS)})")
+        raise VecillusError(source, f"unknown style section {quote(section)} (allowed: {', '.join(_SECTIONS)})")
     specs = {f.name: f.metadata for f in dataclasses.fields(cls)}
     if key not in specs:
-        raise VecillusError(source, f"unknown style key '{section}.{key}' (allowed: "
+        raise VecillusError(source, f"unknown style key {quote(f'{section}.{key}')} (allowed: "
                             + ", ".join(f"{section}.{k}" for k in specs) + ")")
     try:
         checked = _check(value, specs[key])
     except ValueError:
-        raise VecillusError(source, f"'{section}.{key}' must be {_allowed(specs[key])}, got {value!r}") from None
+        raise VecillusError(source, f"{quote(f'{section}.{key}')} must be {_allowed(specs[key])}, got {quote(value)}") from None
     sub = dataclasses.replace(getattr(style, section), **{key: checked})
     return dataclasses.replace(style, **{section: sub})
 
@@ -273,10 +271,10 @@ def style_from_mapping(data, source, name="custom"):
             style = dataclasses.replace(style, description=body)
             continue
         if section not in _SECTION_CLASSES:
-            raise VecillusError(source, f"unknown style section '{section}' (allowed: description, "
+            raise VecillusError(source, f"unknown style section {quote(section)} (allowed: description, "
                                 + ", ".join(_SECTIONS) + ")")
         if not isinstance(body, dict):
-            raise VecillusError(source, f"style section '{section}' must be a mapping of keys")
+            raise VecillusError(source, f"style section {quote(section)} must be a mapping of keys")
         for key, value in body.items():
             style = _apply(style, section, str(key), value, source)
     return style
@@ -307,10 +305,7 @@ def apply_overrides(style, overrides):
     for dotted, value in items:
         source = f"--set {dotted}"
         if isinstance(value, str) and not value.strip().startswith("#"):  # "#rrggbb" is a colour
-            try:
-                value = yaml.safe_load(value) if value.strip() else value
-            except yaml.YAMLError:
-                pass
+            value = parse_value(value, source) if value.strip() else value
         elif isinstance(value, str):
             value = value.strip()
         parts = str(dotted).split(".")
