@@ -9,6 +9,7 @@ d = (sin az cos el, -cos az cos el, sin el) from the model's centre, so azimuth 
 from __future__ import annotations
 
 import math
+import numbers
 import re
 from dataclasses import dataclass
 
@@ -60,14 +61,14 @@ def parse_size(text):
     m = re.fullmatch(r"\s*([0-9]*\.?[0-9]+)\s*(px|pt|mm|cm|in)?\s*x\s*([0-9]*\.?[0-9]+)\s*(px|pt|mm|cm|in)?\s*",
                      str(text))
     if not m:
-        raise VecillusError(f"--size {text}", "page size must look like 800x600, 120mmx90mm or 300ptx200pt")
+        raise VecillusError(source_of("size", text), "page size must look like 800x600, 120mmx90mm or 300ptx200pt")
     w, uw, h, uh = m.groups()
     unit = uw or uh or "px"
     if (uw or unit) != (uh or unit):
-        raise VecillusError(f"--size {text}", "both page dimensions must use the same unit")
+        raise VecillusError(source_of("size", text), "both page dimensions must use the same unit")
     W, H = float(w) * _UNITS[unit], float(h) * _UNITS[unit]
     if not (W >= 1 and H >= 1) or W > 1e6 or H > 1e6:
-        raise VecillusError(f"--size {text}", "page must be between 1 and 1e6 px on each side")
+        raise VecillusError(source_of("size", text), "page must be between 1 and 1e6 px on each side")
     return Page(W, H, unit)
 
 
@@ -89,20 +90,71 @@ class Camera:
                 "width": float(self.width), "height": float(self.height)}
 
 
+# The camera's ranges: one rule for the CLI, the API, scene files, manifests and Sphinx.
+FOV_MIN = 1e-3  # degrees; narrower puts the fitted camera farther than DISTANCE_MAX
+FOV_MAX = 180.0  # degrees, exclusive
+# Bounding radii. Beyond this a perspective picture differs from the orthographic one by
+# under 2e-6 of the model (0.002 px on an 800 px page), while depths seen from there differ
+# by under 2e-6 of their value: the precision the depth tests need would be gone (at 1e8
+# visibility goes wrong, and at 1e16 near and far are the same float).
+DISTANCE_MAX = 1e6
+
+_RULES = {
+    "azimuth": "azimuth must be a finite number of degrees",
+    "elevation": "elevation must be within [-90, 90] degrees",
+    "perspective": f"field of view must be at least {FOV_MIN:g} and less than {FOV_MAX:g} degrees",
+    "distance": f"camera distance must be a positive number of bounding radii, at most {DISTANCE_MAX:g} "
+                "(from farther, a perspective looks orthographic: leave the perspective out)",
+}
+
+
+def _shown(value, limit=40):
+    """`value` as text for a message, cut to `limit` characters."""
+    text = str(value) if isinstance(value, (str, numbers.Number)) else repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def source_of(key, value):
+    """How a camera setting is named in messages: `--azimuth abc`."""
+    return f"--{key} {_shown(value)}"
+
+
+def camera_number(key, value, source=None, prefix=""):
+    """The float value of camera setting `key` (azimuth, elevation, perspective, distance).
+
+    One rule for every front end: a real number (or numeric text) within the key's range;
+    anything else, a bool, a complex number or a list included, is a VecillusError(source,
+    prefix + problem). Scene files pass their own source and a prefix naming the key.
+    """
+    source = source_of(key, value) if source is None else source
+    v = None
+    if isinstance(value, (numbers.Real, str)) and not isinstance(value, bool):
+        try:
+            v = float(value)
+        except (TypeError, ValueError, OverflowError):
+            v = None
+    ok = v is not None and math.isfinite(v)
+    if ok and key == "elevation":
+        ok = abs(v) <= 90
+    elif ok and key == "perspective":
+        ok = FOV_MIN <= v < FOV_MAX
+    elif ok and key == "distance":
+        ok = 0 < v <= DISTANCE_MAX
+    if not ok:
+        raise VecillusError(source, prefix + _RULES[key])
+    return v
+
+
 def view_angles(view="iso", azimuth=None, elevation=None):
     if view is None:
         view = "iso"
-    if view not in VIEWS:
-        raise VecillusError(f"--view {view}", "unknown view (allowed: " + ", ".join(VIEWS) + ")")
+    if not isinstance(view, str) or view not in VIEWS:
+        raise VecillusError(source_of("view", view), "unknown view (allowed: " + ", ".join(VIEWS) + ")")
     az, el = VIEWS[view]
     if azimuth is not None:
-        az = float(azimuth)
-        if not math.isfinite(az):
-            raise VecillusError(f"--azimuth {azimuth}", "azimuth must be a finite number of degrees")
+        az = camera_number("azimuth", azimuth)
     if elevation is not None:
-        el = float(elevation)
-        if not (math.isfinite(el) and abs(el) <= 90):
-            raise VecillusError(f"--elevation {elevation}", "elevation must be within [-90, 90] degrees")
+        el = camera_number("elevation", elevation)
     return az, el
 
 
@@ -118,8 +170,8 @@ def look_matrix(az_deg, el_deg):
 def make_camera(vertices, page, view="iso", azimuth=None, elevation=None, perspective=None,
                 distance=None, up="z", margin=0.05):
     """A camera looking at `vertices` (the mesh's own coordinates) that fits them on the page."""
-    if up not in ("z", "y"):
-        raise VecillusError(f"--up {up}", "up axis must be z or y")
+    if not isinstance(up, str) or up not in ("z", "y"):
+        raise VecillusError(source_of("up", up), "up axis must be z or y")
     az, el = view_angles(view, azimuth, elevation)
     basis = np.eye(4) if up == "z" else _Y_UP
     pts = vertices @ basis[:3, :3].T
@@ -128,16 +180,11 @@ def make_camera(vertices, page, view="iso", azimuth=None, elevation=None, perspe
     radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-300)
     R = look_matrix(az, el)
     if perspective is not None:
-        fov = float(perspective)
-        if not (0 < fov < 180):
-            raise VecillusError(f"--perspective {perspective}", "field of view must be between 0 and 180 degrees")
-        half = math.radians(fov) / 2
-        dist = radius / math.sin(half) if distance is None else float(distance) * radius
-        if not (math.isfinite(dist) and dist > 0):
-            raise VecillusError(f"--distance {distance}", "camera distance must be a positive number")
+        half = math.radians(camera_number("perspective", perspective)) / 2
+        dist = radius / math.sin(half) if distance is None else camera_number("distance", distance) * radius
     else:
         if distance is not None:
-            raise VecillusError(f"--distance {distance}", "--distance needs --perspective")
+            raise VecillusError(source_of("distance", distance), "--distance needs --perspective")
         dist = 2.0 * radius
     eye = centre + dist * R[2]
     V = np.eye(4)
@@ -155,9 +202,20 @@ def make_camera(vertices, page, view="iso", azimuth=None, elevation=None, perspe
         near = dist - 1.01 * radius
         P = np.array([[1 / radius, 0, 0, 0], [0, 1 / radius, 0, 0],
                       [0, 0, -2 / (far - near), -(far + near) / (far - near)], [0, 0, 0, 1]])
+    _check_depth_range(P, near, far)
     P = _fit(P @ V, vertices, page, margin, inside=perspective is not None and dist <= 1.01 * radius) @ P
+    _check_depth_range(P, near, far)
     return Camera(view=V, proj=P, width=page.width, height=page.height,
                   perspective=perspective is not None, eye=eye @ basis[:3, :3])
+
+
+def _check_depth_range(P, near, far):
+    """The projection must resolve depth: near < far, apart by more than rounding, and every
+    entry finite. The camera ranges guarantee it for any model the loader accepts; this is the
+    net under them (a model whose size over- or underflows the products of near and far)."""
+    if not (np.isfinite(P).all() and 0 <= near < far and far - near > 1e-9 * far):
+        raise VecillusError("camera", "the model's size and the camera distance leave no depth "
+                            "precision (the projection is degenerate): scale the model or move the camera")
 
 
 def _fit(mv, vertices, page, margin, inside):
