@@ -172,14 +172,13 @@ def _file_digest(path, role):
 
 def _style_digest(style):
     """The style's text (a path, or a bundled name's file); None for the default."""
-    from vecillus.style import styles_dir
+    from vecillus.style import bundled_names, is_style_path, styles_dir
     if style is None:
         style = "gooch"
-    p = Path(style)
-    if p.is_absolute():
-        return ["file", _file_digest(p, "style")]
-    bundled = styles_dir() / f"{style}.yaml"
-    return ["bundled", style, _file_digest(bundled, "style") if bundled.exists() else None]
+    if is_style_path(style):  # the rule load_style follows, so the hash is of what is rendered
+        return ["file", _file_digest(Path(style), "style")]
+    known = style in bundled_names()
+    return ["bundled", style, _file_digest(styles_dir() / f"{style}.yaml", "style") if known else None]
 
 
 @functools.lru_cache(maxsize=1)

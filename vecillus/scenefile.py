@@ -70,10 +70,11 @@ def is_scene(path):
 def resolve_style(value, base_dir):
     """A style value as the library takes it: a bundled name, or a path resolved against base_dir.
 
-    Like `load_style`, a value ending in .yaml/.yml or holding a '/' is a path.
+    Which it is follows `vecillus.style.is_style_path`, as in `load_style`.
     """
+    from vecillus.style import is_style_path
     s = str(value)
-    if Path(s).suffix.lower() in SCENE_SUFFIXES or "/" in s or "\\" in s:
+    if is_style_path(s):
         p = Path(s).expanduser()
         return str(p if p.is_absolute() else (Path(base_dir) / p).resolve())
     return s
@@ -97,12 +98,16 @@ def flatten_set(mapping, source, key):
 
 def check_overrides(style, overrides, source, key):
     """`style` with `overrides` applied, each error re-labelled to name `source` and `key`."""
-    from vecillus.style import apply_overrides
+    from vecillus.style import apply_overrides, check_style
     for dotted, value in overrides.items():
         try:
-            style = apply_overrides(style, {dotted: value})
+            style = apply_overrides(style, {dotted: value}, check=False)
         except VecillusError as e:
             raise VecillusError(source, f"{key}.{dotted}: {e.problem}") from None
+    try:  # the rules between keys, once all are applied
+        check_style(style, source)
+    except VecillusError as e:
+        raise VecillusError(source, f"{key}: {e.problem}") from None
     return style
 
 
@@ -114,14 +119,16 @@ def _is_num(v):
 
 
 def _vec3(v, source, key, what, nonzero=False):
+    """[x, y, z] of finite numbers; `nonzero`: a direction, as styles take one (`vector3`)."""
+    from vecillus.style import vector3
     if not (isinstance(v, (list, tuple)) and len(v) == 3 and all(_is_num(c) for c in v)) \
-            or (nonzero and not any(v)):
+            or (nonzero and vector3(v) is None):
         raise VecillusError(source, f"'{key}' must be {what}, got {v!r}")
     return tuple(float(c) for c in v)
 
 
-def _number(v, source, key, lo=-math.inf, hi=math.inf, what=None, open_lo=False):
-    if not _is_num(v) or not (lo < v if open_lo else lo <= v) or not v <= hi:
+def _number(v, source, key, lo=-math.inf, hi=math.inf, what=None):
+    if not _is_num(v) or not lo <= v <= hi:
         raise VecillusError(source, f"'{key}' must be {what or 'a number'}, got {v!r}")
     return float(v)
 
@@ -204,12 +211,12 @@ def _material(m, source, key):
     color = parse_color(m["color"], source, f"{key}.color") if "color" in m else None
     axis = None
     if "axis" in m and m["axis"] is not None:
-        axis = _vec3(m["axis"], source, f"{key}.axis", "a non-zero vector [x, y, z]", nonzero=True)
+        axis = _vec3(m["axis"], source, f"{key}.axis", "a non-zero vector [x, y, z] of length 1e-100 to 1e100", nonzero=True)
     return {"type": kind, "color": color, "axis": axis}
 
 
 def _camera(c, source):
-    from vecillus.camera import VIEWS
+    from vecillus.camera import VIEWS, camera_number
     c = _mapping(c, source, "camera")
     out = {}
     for k, v in c.items():
@@ -221,14 +228,8 @@ def _camera(c, source):
         if k == "view":
             if v not in VIEWS:
                 raise VecillusError(source, f"'{key}' must be one of {', '.join(VIEWS)}, got {v!r}")
-        elif k == "azimuth":
-            v = _number(v, source, key, what="a number of degrees")
-        elif k == "elevation":
-            v = _number(v, source, key, -90, 90, "a number of degrees in [-90, 90]")
-        elif k == "perspective":
-            v = _number(v, source, key, 0, 179.999, "a field of view in degrees, between 0 and 180", open_lo=True)
-        elif k == "distance":
-            v = _number(v, source, key, 0, math.inf, "a positive number of bounding radii", open_lo=True)
+        elif k in ("azimuth", "elevation", "perspective", "distance"):  # the camera's own ranges
+            v = camera_number(k, _number(v, source, key), source, prefix=f"'{key}': ")
         elif k == "up" and v not in ("z", "y"):
             raise VecillusError(source, f"'{key}' must be z or y, got {v!r}")
         out[k] = v
@@ -284,7 +285,8 @@ def load_scene_file(path):
                 _unknown(src, "light", k, ["light.direction"])
         if "direction" in light:
             style_set["light.direction"] = list(_vec3(light["direction"], src, "light.direction",
-                                                      "a non-zero vector [x, y, z] in view space", nonzero=True))
+                                                      "a non-zero vector [x, y, z] in view space, of length 1e-100 to 1e100",
+                                                      nonzero=True))
     size = None
     if data.get("page") is not None:
         page = _mapping(data["page"], src, "page")

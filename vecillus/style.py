@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -130,10 +131,28 @@ class Style:
 
 @dataclass(frozen=True)
 class Material:
-    """Per-part material: overrides the style's shading model, colour and metal axis."""
+    """Per-part material: overrides the style's shading model, colour and metal axis.
+
+    Checked like style values when made: a colour must be "#rrggbb" or [r, g, b] in [0, 1]
+    (stored as an (r, g, b) tuple), an axis a finite non-zero vector."""
     model: str | None = None  # None keeps the style's model
     color: tuple | None = None  # k_d
     axis: tuple | None = None  # metal streak axis in the part's coordinates; None: estimate
+
+    def __post_init__(self):
+        models = dataclasses.fields(Shading)[0].metadata["options"]
+        if self.model is not None and (not isinstance(self.model, str) or self.model not in models):
+            raise VecillusError("Material", f"'model' must be None or one of {', '.join(models)}, got {_short(self.model)}")
+        if self.color is not None:
+            c = parse_color(self.color)
+            if c is None:
+                raise VecillusError("Material", f"'color' must be None or {_allowed(_COLOR)}, got {_short(self.color)}")
+            object.__setattr__(self, "color", c)
+        if self.axis is not None:
+            a = vector3(self.axis)
+            if a is None:
+                raise VecillusError("Material", f"'axis' must be None or {_allowed(_VEC3)}, got {_short(self.axis)}")
+            object.__setattr__(self, "axis", a)
 
 
 def style_for(style, material):
@@ -158,6 +177,24 @@ def styles_dir():
     here = Path(__file__).resolve().parent
     installed = here / "styles"
     return installed if installed.is_dir() else here.parent / "styles"
+
+
+def is_style_path(value):
+    """Is a style value a file path? The one rule wherever a style is named (CLI, API, scene
+    files, manifests, Sphinx, the build cache): a path object, or text holding a '/' (or the
+    system's separator) or ending in .yaml/.yml, is a file; any other text is the name of a
+    bundled style. So a file or folder that happens to be called `gooch` or `lines` in the
+    working folder never changes what a name means."""
+    if isinstance(value, os.PathLike):
+        return True
+    text = str(value)
+    seps = {"/", os.sep, os.altsep} - {None}
+    return any(c in text for c in seps) or text.lower().endswith((".yaml", ".yml"))
+
+
+def bundled_names():
+    """The names of the bundled styles."""
+    return {p.stem for p in styles_dir().glob("*.yaml")}
 
 
 def available_styles():
@@ -189,12 +226,33 @@ def _allowed(spec):
         extra = ' or "none"' if spec.get("none") else ""
         return f'a colour "#rrggbb" or [r, g, b] in [0, 1]{extra}'
     if k == "vec3":
-        return "a non-zero vector [x, y, z]" + (' or "none"' if spec.get("none") else "")
+        return ("a non-zero vector [x, y, z] of length 1e-100 to 1e100"
+                + (' or "none"' if spec.get("none") else ""))
     raise AssertionError(k)
 
 
 def _is_number(v):
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+# The lengths a direction may have: its squared components neither overflow nor vanish,
+# so normalising it (numpy squares them) is exact enough.
+VEC_MIN, VEC_MAX = 1e-100, 1e100
+
+
+def vector3(v):
+    """(x, y, z) floats of a finite direction of length VEC_MIN..VEC_MAX, else None."""
+    if not (isinstance(v, (list, tuple)) and len(v) == 3 and all(_is_number(c) for c in v)):
+        return None
+    if not VEC_MIN <= math.hypot(*v) <= VEC_MAX:
+        return None
+    return tuple(float(c) for c in v)
+
+
+def _short(value, limit=60):
+    """repr(value), cut to `limit` characters (a message must stay one short line)."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def parse_color(v):
@@ -240,11 +298,10 @@ def _check(value, spec):
     if k == "vec3":
         if spec.get("none") and (value is None or value == "none"):
             return None
-        if not (isinstance(value, (list, tuple)) and len(value) == 3 and all(_is_number(c) for c in value)):
+        v = vector3(value)
+        if v is None:
             raise ValueError
-        if math.hypot(*value) == 0:
-            raise ValueError
-        return tuple(float(c) for c in value)
+        return v
     raise AssertionError(k)
 
 
@@ -264,6 +321,42 @@ def _apply(style, section, key, value, source):
     return dataclasses.replace(style, **{section: sub})
 
 
+# Rules between keys: (keys, holds(style), problem). A style is checked against them once it
+# is complete (a file read, or all of one set of overrides applied), so overrides may pass
+# through a state that breaks a rule on their way to one that keeps it.
+CROSS_RULES = (
+    (("metal.low", "metal.high"), lambda s: s.metal.low <= s.metal.high,
+     lambda s: f"'metal.low' ({s.metal.low:g}) must not exceed 'metal.high' ({s.metal.high:g}): "
+               "the stripe intensities are drawn from [low, high]"),
+)
+
+
+def check_style(style, source, touched=()):
+    """Raise VecillusError unless `style` keeps every key's range and every rule between keys.
+
+    Styles read from files or overrides are checked key by key as they are applied; this
+    checks the whole, and also a `Style` built by hand in Python. `touched`: the dotted keys
+    the latest overrides set; a rule they break is reported as theirs (`--set metal.low`).
+    """
+    if not isinstance(style, Style):
+        raise VecillusError(source, f"a style must be a name, a path or a vecillus.style.Style, got {_short(style)}")
+    for section, cls in _SECTION_CLASSES.items():
+        body = getattr(style, section)
+        if not isinstance(body, cls):
+            raise VecillusError(source, f"style section '{section}' must be a {cls.__name__}, got {_short(body)}")
+        for f in dataclasses.fields(cls):
+            value = getattr(body, f.name)
+            try:
+                _check(value, f.metadata)
+            except ValueError:
+                raise VecillusError(source, f"'{section}.{f.name}' must be {_allowed(f.metadata)}, "
+                                    f"got {_short(value)}") from None
+    for keys, holds, problem in CROSS_RULES:
+        if not holds(style):
+            mine = [k for k in touched if k in keys]
+            raise VecillusError("--set " + ", ".join(mine) if mine else source, problem(style))
+
+
 def style_from_mapping(data, source, name="custom"):
     style = Style(name=name)
     for section, body in data.items():
@@ -279,31 +372,38 @@ def style_from_mapping(data, source, name="custom"):
             raise VecillusError(source, f"style section '{section}' must be a mapping of keys")
         for key, value in body.items():
             style = _apply(style, section, str(key), value, source)
+    check_style(style, source)
     return style
 
 
 def load_style(name_or_path="gooch"):
-    """A bundled style by name, or a style file by path."""
+    """A bundled style by name, or a style file by path (`is_style_path` tells which)."""
     if isinstance(name_or_path, Style):
         return name_or_path
-    s = str(name_or_path)
-    p = Path(s)
-    if p.suffix in (".yaml", ".yml") or p.exists() or "/" in s:
-        if not p.exists():
-            raise VecillusError(p, "style file not found")
+    if is_style_path(name_or_path):
+        p = Path(name_or_path)
         return style_from_mapping(_read_yaml(p), p, name=p.stem)
-    bundled = styles_dir() / f"{s}.yaml"
-    if not bundled.exists():
+    s = str(name_or_path)
+    if s not in bundled_names():
         names = ", ".join(n for n, _ in available_styles())
-        raise VecillusError(s, f"unknown style (bundled styles: {names}; or give a .yaml path)")
-    return style_from_mapping(_read_yaml(bundled), bundled, name=s)
+        raise VecillusError(_short(s) if not isinstance(name_or_path, str) else s,
+                            f"unknown style (bundled styles: {names}; or give a .yaml path)")
+    return style_from_mapping(_read_yaml(styles_dir() / f"{s}.yaml"), styles_dir() / f"{s}.yaml", name=s)
 
 
-def apply_overrides(style, overrides):
-    """Apply `{"section.key": value}` or a list of "section.key=value" strings."""
+def apply_overrides(style, overrides, check=True):
+    """Apply `{"section.key": value}` or a list of "section.key=value" strings.
+
+    With `check`, the result is then checked whole (`check_style`: every range, and the rules
+    between keys); without, the caller checks it once it has applied everything."""
     if not overrides:
+        if check:
+            check_style(style, "style")
         return style
+    if isinstance(overrides, str):
+        overrides = [overrides]
     items = overrides.items() if isinstance(overrides, dict) else [_split(o) for o in overrides]
+    touched = []
     for dotted, value in items:
         source = f"--set {dotted}"
         if isinstance(value, str) and not value.strip().startswith("#"):  # "#rrggbb" is a colour
@@ -317,11 +417,14 @@ def apply_overrides(style, overrides):
         if len(parts) != 2:
             raise VecillusError(source, "an override is SECTION.KEY=VALUE, e.g. shading.b=0.55")
         style = _apply(style, parts[0], parts[1], value, source)
+        touched.append(str(dotted))
+    if check:
+        check_style(style, "style", touched)
     return style
 
 
 def _split(text):
-    if "=" not in text:
-        raise VecillusError(f"--set {text}", "an override is SECTION.KEY=VALUE, e.g. shading.b=0.55")
+    if not isinstance(text, str) or "=" not in text:
+        raise VecillusError(f"--set {text if isinstance(text, str) else _short(text)}", "an override is SECTION.KEY=VALUE, e.g. shading.b=0.55")
     k, v = text.split("=", 1)
     return k.strip(), v
