@@ -15,37 +15,44 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"vecillus: error: {message} (see 'vecillus --help')\n")
 
 
+def _text(value):
+    """A text option's value: an empty one is refused, never read as "not given"."""
+    if not value.strip():
+        raise argparse.ArgumentTypeError("must not be empty")
+    return value
+
+
 def _parser():
     p = _Parser(prog="vecillus", description="Exact vector technical illustrations of 3D meshes "
                                 "(Gooch et al., SIGGRAPH 1998).")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("render", help="render a mesh to SVG, PDF or PNG")
-    r.add_argument("mesh", nargs="?", help="mesh file (STL, OBJ, PLY, OFF, GLB, glTF); default: the bundled demo")
-    r.add_argument("-o", "--output", help="output file, .svg/.pdf/.png (default: MESH-STEM.svg)")
-    r.add_argument("--style", default="gooch", help="bundled style name or a .yaml path (default: gooch)")
+    r.add_argument("mesh", nargs="?", type=_text, help="mesh file (STL, OBJ, PLY, OFF, GLB, glTF); default: the bundled demo")
+    r.add_argument("-o", "--output", type=_text, help="output file, .svg/.pdf/.png (default: MESH-STEM.svg)")
+    r.add_argument("--style", default="gooch", type=_text, help="bundled style name or a .yaml path (default: gooch)")
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a style setting, e.g. --set shading.b=0.55 (repeatable)")
-    r.add_argument("--view", default="iso", help="iso, dimetric, trimetric, front, back, left, right, top, bottom")
+    r.add_argument("--view", default="iso", type=_text, help="iso, dimetric, trimetric, front, back, left, right, top, bottom")
     r.add_argument("--azimuth", type=float, help="degrees; 0 = front, positive turns toward +X")
     r.add_argument("--elevation", type=float, help="degrees; positive looks from above")
     r.add_argument("--perspective", type=float, metavar="FOV", help="perspective with this field of view (degrees)")
     r.add_argument("--distance", type=float, help="perspective camera distance in bounding-sphere radii")
     r.add_argument("--up", default="z", choices=["z", "y"], help="world up axis of the model (default z)")
-    r.add_argument("--size", default="800x600", help="page size: 800x600 (px), 120mmx90mm, 300ptx200pt")
+    r.add_argument("--size", default="800x600", type=_text, help="page size: 800x600 (px), 120mmx90mm, 300ptx200pt")
     r.add_argument("--scale", type=float, default=1.0, help="PNG pixels per px (default 1)")
     # exact is the only mode; the option is still accepted (ignored) so old scripts keep working
     r.add_argument("--visibility", default="exact", help=argparse.SUPPRESS)
     r.add_argument("--face-ids", action="store_true", help="fill each visible fragment with #RRGGBB = face index + 1")
-    r.add_argument("--camera-out", metavar="FILE.json", help="write the camera (mvp, width, height) as JSON")
+    r.add_argument("--camera-out", metavar="FILE.json", type=_text, help="write the camera (mvp, width, height) as JSON")
     r.add_argument("-q", "--quiet", action="store_true", help="no warnings")
     sub.add_parser("styles", help="list the bundled styles")
     b = sub.add_parser("build", help="build the figures of a manifest (parallel, incremental)",
                        description="Render every figure of a YAML manifest; unchanged figures "
                        "are skipped (cache: .vecillus-cache.json beside the manifest).")
-    b.add_argument("manifest", help="manifest file (YAML) listing the figures")
+    b.add_argument("manifest", type=_text, help="manifest file (YAML) listing the figures")
     b.add_argument("-j", "--jobs", type=int, default=None, metavar="N",
                    help="parallel worker processes (default: the number of CPUs)")
-    b.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+    b.add_argument("--scheduler", metavar="tcp://HOST:PORT", type=_text,
                    help="build on this dask.distributed scheduler instead (needs vecillus[dask])")
     b.add_argument("--force", action="store_true", help="rebuild every figure, even if up to date")
     b.add_argument("-q", "--quiet", action="store_true", help="no warnings")
@@ -79,8 +86,7 @@ def _render_with(args, progress):
             raise VecillusError(cam_out, "camera file must end in .json")
         if not (cam_out.parent if str(cam_out.parent) else Path(".")).is_dir():
             raise VecillusError(cam_out, "output folder does not exist")
-    if args.scale <= 0 or args.scale != args.scale:
-        raise VecillusError(f"--scale {args.scale}", "scale must be a positive number")
+    export.check_scale(args.scale, f"--scale {args.scale}")
     suffix = out.suffix.lower()
     if progress is not None:
         progress.expect("svg", *([suffix[1:]] if suffix != ".svg" else []))

@@ -7,6 +7,7 @@ PDFs get a fixed creation date so that the same input gives the same bytes.
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -32,14 +33,33 @@ def _pdf_bytes(svg_text):
 
 
 MAX_PNG_PIXELS = 2 ** 28  # 268 Mpx: a 1 GiB RGBA buffer
+MAX_PNG_SIDE = 32767  # cairo's largest image surface side
+
+
+def check_scale(scale, source):
+    """The PNG scale (device pixels per px) as a float: a finite positive number, else a
+    VecillusError naming `source`. The one rule for the CLI, `Illustration.save`/`to_svg`
+    and builds."""
+    import numbers
+    value = math.nan
+    if isinstance(scale, numbers.Real) and not isinstance(scale, bool):
+        value = float(scale)
+    if not (math.isfinite(value) and value > 0):
+        shown = repr(scale)
+        raise VecillusError(source, "scale must be a finite positive number, got "
+                            + (shown if len(shown) <= 40 else shown[:37] + "..."))
+    return value
 
 
 def check_png_size(path, width, height, scale):
-    """A PNG must fit in memory: refuse one larger than MAX_PNG_PIXELS before drawing it."""
+    """A PNG must fit in memory and in cairo: refuse one larger than MAX_PNG_PIXELS, or with a
+    side over MAX_PNG_SIDE, before drawing it."""
+    scale = check_scale(scale, path)
     w, h = round(width * scale), round(height * scale)
-    if w < 1 or h < 1 or w * h > MAX_PNG_PIXELS:
+    if w < 1 or h < 1 or w * h > MAX_PNG_PIXELS or max(w, h) > MAX_PNG_SIDE:
         raise VecillusError(path, f"a PNG of {w}x{h} pixels is impossible or too large "
-                            f"(at most {MAX_PNG_PIXELS // 1_000_000} Mpx; lower --size or --scale, or write .svg/.pdf)")
+                            f"(at most {MAX_PNG_SIDE} px a side and {MAX_PNG_PIXELS // 1_000_000} Mpx; "
+                            "lower --size or --scale, or write .svg/.pdf)")
 
 
 def encode(svg_text, suffix, scale=1.0):

@@ -52,13 +52,14 @@ class Illustration:
     def to_svg(self, device_scale=1.0):
         """SVG text; device_scale = device pixels per px (PNG scale) sizes the seam strokes."""
         from vecillus.svg import to_svg
-        return to_svg(self, device_scale)
+        return to_svg(self, export.check_scale(device_scale, "device_scale"))
 
     def _repr_svg_(self):
         return self.to_svg()
 
     def save(self, path, scale=1.0):
         """Write SVG, PDF or PNG (by extension) atomically; returns the path."""
+        scale = export.check_scale(scale, path)
         if str(path).lower().endswith(".png"):
             export.check_png_size(path, self.width, self.height, scale)
         return export.save(self.to_svg(scale if str(path).lower().endswith(".png") else 1.0), path, scale=scale)
