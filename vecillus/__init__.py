@@ -52,6 +52,7 @@ def render(mesh=None, style="gooch", view="iso", size="800x600", perspective=Non
                       elevation=elevation, perspective=perspective, distance=distance, up=up,
                       margin=st.page.margin)
     proj = clock("project", project, scene, cam)
+    warnings = scene.warnings + _inside_warnings(scene, cam)
     paint = clock("shade", paint_faces, scene, proj, st, materials)
     piece_eps = AREA_EPS * page.width * page.height
     min_area = max(piece_eps, st.page.min_area)
@@ -65,8 +66,22 @@ def render(mesh=None, style="gooch", view="iso", size="800x600", perspective=Non
     stats = _counts(scene, proj, frags, min_area)
     stats["seconds"] = clock.times
     return Illustration(fragments=fills, lines=lines, camera=cam, page=page, style=st,
-                        face_ids=face_ids, warnings=scene.warnings, stats=stats, paint=paint,
+                        face_ids=face_ids, warnings=warnings, stats=stats, paint=paint,
                         face_page=proj.face_page, face_whole=proj.face_whole)
+
+
+def _inside_warnings(scene, cam):
+    """A warning for each closed part the (perspective) camera is inside: its faces are all
+    seen from behind, culled as back faces, so the part is missing from the drawing."""
+    from vecillus.scene import parts_around
+    if not cam.perspective:  # an orthographic camera is outside the bounding sphere
+        return ()
+    inside = parts_around(scene, cam.eye)
+    if not inside:
+        return ()
+    which = "the model" if scene.n_parts == 1 else "part " + ", ".join(str(k + 1) for k in inside) + f" of {scene.n_parts}"
+    return (f"{scene.source}: the camera is inside {which}, a closed solid: its faces are seen from "
+            "behind and culled as back faces, so it is not drawn; move the camera out (a larger distance)",)
 
 
 def _check_visibility(value, source):

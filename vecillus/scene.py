@@ -88,17 +88,26 @@ def _parts_of(obj):
         parts = [g for g in obj.dump() if isinstance(g, trimesh.Trimesh)]
         return [(np.asarray(g.vertices, np.float64), np.asarray(g.faces)) for g in parts], "<scene>"
     if isinstance(obj, (tuple, list)) and len(obj) == 2:
-        try:
-            v = np.asarray(obj[0], dtype=np.float64)
-            f = np.asarray(obj[1])
-        except (TypeError, ValueError):
-            raise VecillusError("<arrays>", "vertices must be numbers") from None
-        return [(v, f)], "<arrays>"
+        return [(real_array(obj[0], "<arrays>", "vertices"), np.asarray(obj[1]))], "<arrays>"
     raise VecillusError(repr(type(obj).__name__), "expected a path, a trimesh object or (vertices, faces)")
 
 
+def real_array(values, source, what):
+    """`values` as a float64 array; complex numbers (numpy would drop their imaginary parts
+    with only a warning) and anything not a number are a VecillusError."""
+    try:
+        raw = np.asarray(values)
+        if raw.dtype.kind == "c" or (raw.dtype.kind == "O" and any(isinstance(x, complex) for x in raw.flat)):
+            raise VecillusError(source, f"{what} must be real numbers, not complex ones")
+        return np.asarray(raw, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        if isinstance(e, VecillusError):
+            raise
+        raise VecillusError(source, f"{what} must be numbers") from None
+
+
 def _transform(v, T, source):
-    T = np.asarray(T, dtype=np.float64)
+    T = real_array(T, source, "a part transform")
     if T.shape != (4, 4) or not np.isfinite(T).all():
         raise VecillusError(source, "a part transform must be a finite 4x4 matrix")
     h = v @ T[:3, :3].T + T[:3, 3]
@@ -214,3 +223,42 @@ def load_scene(obj, transforms=None):
     return Scene(vertices=V, faces=F, face_index=face_index, part=P, closed=closed,
                  flip=flip, vertex_id=vid, source=source, warnings=tuple(warnings),
                  n_loaded=int(len(good)))
+
+
+def parts_around(scene, point, chunk=200_000):
+    """The closed parts that enclose `point` (world coordinates), as sorted part ids.
+
+    A part encloses a point when its winding number there is about +-1: the solid angles
+    its faces subtend at the point (Van Oosterom and Strackee's formula) sum to +-4 pi; a
+    point outside gives 0. Only the faces of closed parts whose bounding box holds the point
+    are summed, `chunk` faces at a time (faces are in part order, so boxes come by reduceat).
+    """
+    point = np.asarray(point, dtype=np.float64)
+    F, P = scene.faces, scene.part
+    if not scene.closed.any() or len(F) == 0:
+        return []
+    starts = np.flatnonzero(np.r_[True, P[1:] != P[:-1]])
+    corners = scene.vertices[F]  # (F, 3, 3)
+    a, b, c = corners[:, 0], corners[:, 1], corners[:, 2]
+    lo = np.minimum.reduceat(np.minimum(np.minimum(a, b), c), starts)
+    hi = np.maximum.reduceat(np.maximum(np.maximum(a, b), c), starts)
+    ids = P[starts]
+    near = scene.closed[ids] & ((lo <= point) & (point <= hi)).all(axis=1)
+    if not near.any():
+        return []
+    wanted = np.zeros(scene.n_parts, dtype=bool)
+    wanted[ids[near]] = True
+    faces = np.flatnonzero(wanted[P])
+    total = np.zeros(scene.n_parts)
+    for s0 in range(0, len(faces), chunk):
+        sel = faces[s0:s0 + chunk]
+        tri = corners[sel] - point
+        a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+        la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
+        num = np.einsum("ij,ij->i", a, np.cross(b, c))
+        den = (la * lb * lc + np.einsum("ij,ij->i", a, b) * lc
+               + np.einsum("ij,ij->i", a, c) * lb + np.einsum("ij,ij->i", b, c) * la)
+        omega = 2.0 * np.arctan2(num, den)
+        omega[scene.flip[sel]] *= -1
+        total += np.bincount(P[sel], weights=omega, minlength=scene.n_parts)
+    return [int(k) for k in np.flatnonzero(wanted & (np.abs(total) > 2.0 * np.pi))]  # winding > 1/2
