@@ -20,6 +20,7 @@ from __future__ import annotations
 import io
 import math
 import pickle
+import re
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -357,3 +358,19 @@ def test_camera_inside_a_closed_part_is_reported_in_warnings():
     assert outside.warnings == ()
     ring = trimesh.creation.annulus(0.5, 1.0, 1.0)  # the eye in the hole of a ring is outside it
     assert vecillus.render(ring, view="top", perspective=60, distance=0.05, size="80x60").warnings == ()
+
+
+@pytest.mark.parametrize("doc, key", [
+    ({"parts": [{"mesh": "box.stl"}], "camera": {"view": [1]}}, "camera.view"),
+    ({"parts": [{"mesh": "box.stl", "material": {"type": [1]}}]}, "material.type"),
+    ({"figures": [{"name": "a", "mesh": "box.stl", "view": [1], "outputs": ["a.svg"]}]}, "figures[0].view"),
+], ids=["scene-view", "scene-material-type", "manifest-view"])
+def test_wrong_typed_file_values_are_refused(tmp_path, doc, key):
+    """A list where a name belongs was an unhashable-key TypeError in scenes and manifests."""
+    from vecillus.build import load_manifest
+    from vecillus.scenefile import load_scene_file
+    _box(tmp_path)
+    f = tmp_path / "f.yaml"
+    f.write_text(yaml.safe_dump(doc))
+    with pytest.raises(VecillusError, match=re.escape(key)):
+        (load_manifest if "figures" in doc else load_scene_file)(f)

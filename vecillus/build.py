@@ -64,7 +64,7 @@ def _check_settings(fig, src, key):
             continue
         if k in ("mesh", "scene", "style", "size", "name") and (not isinstance(v, str) or not v.strip()):
             raise VecillusError(src, f"'{where}' must be a non-empty string")
-        if k == "view" and v not in VIEWS:
+        if k == "view" and (not isinstance(v, str) or v not in VIEWS):
             raise VecillusError(src, f"'{where}' must be one of {', '.join(VIEWS)}, got {v!r}")
         if k in ("azimuth", "elevation", "perspective", "distance", "scale") and not _is_num(v):
             raise VecillusError(src, f"'{where}' must be a number, got {v!r}")

@@ -203,7 +203,7 @@ def _material(m, source, key):
         return None
     m = _mapping(m, source, key)
     kind = m.get("type")
-    if kind not in _MATERIAL_KEYS:
+    if not isinstance(kind, str) or kind not in _MATERIAL_KEYS:
         raise VecillusError(source, f"'{key}.type' must be one of matte, metal, got {kind!r}")
     for k in m:
         if k not in _MATERIAL_KEYS[kind]:
@@ -226,7 +226,7 @@ def _camera(c, source):
         if v is None:
             continue
         if k == "view":
-            if v not in VIEWS:
+            if not isinstance(v, str) or v not in VIEWS:
                 raise VecillusError(source, f"'{key}' must be one of {', '.join(VIEWS)}, got {v!r}")
         elif k in ("azimuth", "elevation", "perspective", "distance"):  # the camera's own ranges
             v = camera_number(k, _number(v, source, key), source, prefix=f"'{key}': ")
