@@ -386,8 +386,8 @@ def load_style(name_or_path="gooch"):
     s = str(name_or_path)
     if s not in bundled_names():
         names = ", ".join(n for n, _ in available_styles())
-        raise VecillusError(_short(s) if not isinstance(name_or_path, str) else s,
-                            f"unknown style (bundled styles: {names}; or give a .yaml path)")
+        shown = s if isinstance(name_or_path, str) and len(s) <= 60 else _short(name_or_path)
+        raise VecillusError(shown, f"unknown style (bundled styles: {names}; or give a .yaml path)")
     return style_from_mapping(_read_yaml(styles_dir() / f"{s}.yaml"), styles_dir() / f"{s}.yaml", name=s)
 
 
@@ -425,6 +425,7 @@ def apply_overrides(style, overrides, check=True):
 
 def _split(text):
     if not isinstance(text, str) or "=" not in text:
-        raise VecillusError(f"--set {text if isinstance(text, str) else _short(text)}", "an override is SECTION.KEY=VALUE, e.g. shading.b=0.55")
+        shown = text if isinstance(text, str) else _short(text)
+        raise VecillusError(f"--set {shown}", "an override is SECTION.KEY=VALUE, e.g. shading.b=0.55")
     k, v = text.split("=", 1)
     return k.strip(), v
