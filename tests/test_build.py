@@ -105,7 +105,9 @@ def test_first_build_writes_every_output(built):
     w, h = struct.unpack(">II", (out / "pair.png").read_bytes()[16:24])
     assert (w, h) == (640, 400)
     cache = json.loads((d / ".vecillus-cache.json").read_text())
-    assert set(cache["figures"]) == {"ball", "box", "pair"}
+    figures = cache["manifests"]["figures.yaml"]  # per manifest file, then per figure
+    assert set(figures) == {"ball", "box", "pair"}
+    assert set(figures["ball"]["outputs"]) == {"out/ball.svg", "out/ball.png", "out/ball.pdf"}
 
 
 def test_unchanged_figures_are_skipped(built, tmp_path):

@@ -12,14 +12,21 @@
         scale: 2                      # PNG pixels per px
         outputs: [bushing-iso.svg, bushing-iso.pdf, bushing-iso.png]
 
-Each figure is rendered once and every output is written from that one Illustration. Builds
-are incremental: `.vecillus-cache.json` beside the manifest maps each figure's name to a hash
-of everything its picture depends on (`figure_key`: the bytes of every mesh, the scene and
-style texts, the overrides and settings, the vecillus version and source code); a figure
-whose hash is unchanged and whose outputs all exist is skipped. Figures are built in a process pool (`-j N`)
-or, with `--scheduler tcp://HOST:PORT`, as one task each on a dask.distributed cluster whose
-workers see the same files. A figure that fails is reported and the others are still built;
-the exit code is 1 if any failed, and 2 (a VecillusError) if the manifest itself is bad.
+Each figure is rendered once and every output is written from that one Illustration, all of
+them or none (`export.write_all`). Builds are incremental: `.vecillus-cache.json` beside the
+manifest keeps, per manifest file and figure name, a hash of everything its picture depends
+on (`figure_key`: the bytes of every mesh, the scene and style texts, the overrides and
+settings, the vecillus version and source code) and what the build wrote: each output's path
+(relative to the manifest's folder) and the sha256 of its bytes. A figure is skipped only if
+its hash is unchanged, its outputs are exactly the recorded paths, and each of them is still
+a regular file with the recorded digest; anything else rebuilds it. A cache that cannot be
+read counts as empty; one that cannot be written gives a warning and the build goes on.
+Figures are built in a process pool (`-j N`) or, with `--scheduler tcp://HOST:PORT`, as one
+task each on a dask.distributed cluster whose workers see the same files. A figure that fails
+is reported and the others are still built; the exit code is 1 if any failed, and 2 (a
+VecillusError) if the manifest itself is bad. On SIGINT, SIGTERM or SIGHUP the pool's workers
+are stopped (they remove their temporary files), the cache keeps the figures already built,
+the summary line says how many were not built, and the exit code is 128 + the signal.
 """
 
 from __future__ import annotations
@@ -37,7 +44,8 @@ from pathlib import Path
 from vecillus.errors import VecillusError
 
 CACHE_NAME = ".vecillus-cache.json"
-CACHE_FORMAT = 1
+CACHE_FORMAT = 2
+SCHEDULER_CONNECT_TIMEOUT = 10.0  # seconds; a lower distributed.comm.timeouts.connect wins
 _CAMERA = ("view", "azimuth", "elevation", "perspective", "distance", "up")
 _SETTINGS = ("style", "set", *_CAMERA, "size", "scale")
 _FIGURE_KEYS = ("name", "mesh", "scene", *_SETTINGS, "outputs")
@@ -234,23 +242,33 @@ def render_figure(spec):
                            overrides=spec.get("set") or None, **cam)
 
 
-def build_figure(spec):
-    """Render one figure and write all its outputs; never raises. Runs in workers too."""
+def build_figure(spec, replace_read_only=False):
+    """Render one figure and write all its outputs, all or none; never raises (but for
+    KeyboardInterrupt and signals). Runs in workers too. `ok` results carry `outputs`, the
+    sha256 of each file written, by path."""
     global figures_built_here
+    from vecillus import export
     t0 = time.perf_counter()
     result = {"name": spec["name"], "ok": False, "message": "", "warnings": [], "seconds": 0.0}
+    hint = "--replace-read-only"
     try:
+        for out in spec["outputs"]:  # before rendering: no time spent on a figure that cannot be written
+            if Path(out).parent.is_dir():
+                export.check_target(out, replace_read_only, hint)
         ill = render_figure(spec)
         scale = float(spec.get("scale") or 1.0)
+        files = [(out, ill.encoded(out, scale)) for out in spec["outputs"]]  # every one, before writing any
         for out in spec["outputs"]:
             Path(out).parent.mkdir(parents=True, exist_ok=True)
-            ill.save(out, scale=scale)
-        result.update(ok=True, warnings=[str(w) for w in ill.warnings])
+        result.update(ok=True, warnings=[str(w) for w in ill.warnings],
+                      outputs=export.write_all(files, replace_read_only, hint))
         figures_built_here += 1
     except VecillusError as e:
         result["message"] = str(e)
     except MemoryError:
         result["message"] = "out of memory"
+    except OSError as e:  # e.g. an output folder that cannot be made
+        result["message"] = f"{getattr(e, 'filename', None) or spec['name']}: {e.strerror or e}"
     except Exception as e:  # a bug: report it as this figure's failure, keep building the others
         result["message"] = f"internal error: {type(e).__name__}: {e}"
     result["seconds"] = time.perf_counter() - t0
@@ -264,17 +282,69 @@ def _failed(spec, message):
     return {"name": spec["name"], "ok": False, "message": message, "warnings": [], "seconds": 0.0}
 
 
-def _run_inline(specs):
+def _run_inline(specs, replace_read_only=False):
     for spec in specs:
-        yield spec, build_figure(spec)
+        yield spec, build_figure(spec, replace_read_only)
 
 
-def _run_pool(specs, jobs):
+_in_task = False  # in a pool worker: a figure is being built (a signal must clean up first)
+
+
+def _worker_signal(signum):
+    """SIGTERM/SIGHUP in a pool worker: mid-figure, unwind (the writer removes its temporary
+    files) and exit; idle, exit at once. Never back to the pool's loop, never a traceback."""
+    from vecillus.interrupt import _raise_once
+    if _in_task:
+        _raise_once(signum)
+    else:
+        os._exit(128 + signum)
+
+
+def _worker_init():
+    """Pool workers leave Ctrl-C to the parent (which stops them) and exit cleanly on SIGTERM."""
+    import signal
+    from vecillus import interrupt
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    interrupt.install(_worker_signal, [s for s in interrupt.SIGNALS if s != signal.SIGINT], respect_ignored=False)
+
+
+def _pool_task(spec, replace_read_only):
+    global _in_task
+    try:
+        _in_task = True
+        return build_figure(spec, replace_read_only)
+    except KeyboardInterrupt as e:  # vecillus.interrupt.Interrupted: stopped by the parent
+        os._exit(128 + getattr(e, "signum", 2))
+    finally:
+        _in_task = False
+
+
+def _stop_workers(pool, grace=5.0):
+    """Terminate the pool's worker processes (SIGTERM, then SIGKILL after `grace` s) and wait."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    for p in procs:
+        try:
+            p.terminate()
+        except (OSError, ValueError, AttributeError):
+            pass
+    deadline = time.monotonic() + grace
+    for p in procs:
+        try:
+            p.join(max(0.0, deadline - time.monotonic()))
+            if p.is_alive():
+                p.kill()
+                p.join(1.0)
+        except (OSError, ValueError, AttributeError, AssertionError):
+            pass
+
+
+def _run_pool(specs, jobs, replace_read_only=False):
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from concurrent.futures.process import BrokenProcessPool
-    pool = ProcessPoolExecutor(max_workers=jobs)
+    pool = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init)
+    finished = False
     try:
-        futures = {pool.submit(build_figure, spec): spec for spec in specs}
+        futures = {pool.submit(_pool_task, spec, replace_read_only): spec for spec in specs}
         for fut in as_completed(futures):
             spec = futures[fut]
             try:
@@ -284,71 +354,183 @@ def _run_pool(specs, jobs):
             except Exception as e:
                 res = _failed(spec, f"worker failed: {type(e).__name__}: {e}")
             yield spec, res
+        finished = True
     finally:
+        if not finished:  # interrupted, or the caller stopped early: no worker may go on writing
+            _stop_workers(pool)
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _run_dask(specs, address):
+def _one_line(text):
+    return " ".join(part.strip() for part in str(text).splitlines() if part.strip())
+
+
+def _first_line(e):
+    text = str(e).strip()
+    return text.splitlines()[0] if text else type(e).__name__
+
+
+def _scheduler_address(address):
+    """(host, port) of a tcp:// or tls:// scheduler address; anything else is refused at once."""
+    where = f"--scheduler {address}"
+    usage = "not a scheduler address like tcp://HOST:PORT"
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        raise VecillusError(where, f"{usage} (no scheme)")
+    if scheme not in ("tcp", "tls"):
+        raise VecillusError(where, f"{usage}: the scheme '{scheme}://' is not supported (use tcp:// or tls://)")
+    host, colon, port = rest.rpartition(":")
+    host = host[1:-1] if host.startswith("[") and host.endswith("]") else host
+    if not colon or not host or "/" in rest:
+        raise VecillusError(where, f"{usage} (no host and port)")
+    if not port.isdigit() or not 1 <= int(port) <= 65535:
+        raise VecillusError(where, f"{usage}: the port must be a number from 1 to 65535, got '{port}'")
+    return host, int(port)
+
+
+def _connect_timeout():
+    try:
+        import dask.config
+        from dask.utils import parse_timedelta
+        configured = parse_timedelta(dask.config.get("distributed.comm.timeouts.connect"), "s")
+        return min(float(configured), SCHEDULER_CONNECT_TIMEOUT)
+    except Exception:
+        return SCHEDULER_CONNECT_TIMEOUT
+
+
+def _run_dask(specs, address, replace_read_only=False):
+    import logging
+    import socket
+    host, port = _scheduler_address(address)
+    where = f"--scheduler {address}"
     try:
         from distributed import Client, as_completed
     except ImportError:
-        raise VecillusError(f"--scheduler {address}",
-                            "needs dask.distributed: pip install 'vecillus[dask]'") from None
-    from distributed.comm.addressing import parse_address, parse_host_port
+        raise VecillusError(where, "needs dask.distributed: pip install 'vecillus[dask]'") from None
+    timeout = _connect_timeout()
+    try:  # fail at once on a refused port rather than after dask's retries
+        socket.create_connection((host, port), timeout=timeout).close()
+    except OSError as e:
+        raise VecillusError(where, f"cannot connect to the dask scheduler: {e.strerror or e}") from None
+    # dask logs (and prints tracebacks for) a lost connection itself; our report says it once
+    names = [n for n in list(logging.Logger.manager.loggerDict)
+             if n.split(".")[0] in ("distributed", "dask", "tornado", "asyncio")]
+    quiet = [logging.getLogger(n) for n in {"distributed", "tornado", "asyncio", *names}]
+    levels = [lg.level for lg in quiet]
+    for lg in quiet:
+        lg.setLevel(logging.CRITICAL + 1)
     try:
-        scheme, where = parse_address(address)
-        from distributed.comm.registry import backends
-        if scheme not in backends:
-            raise ValueError(f"unknown scheme '{scheme}://'")
-        if scheme in ("tcp", "tls"):
-            parse_host_port(where)
-    except (ValueError, TypeError) as e:
-        raise VecillusError(f"--scheduler {address}", f"not a scheduler address like tcp://HOST:PORT ({e})") from None
-    try:  # the connect timeout is dask's: distributed.comm.timeouts.connect
-        client = Client(address, set_as_default=False)
-    except Exception as e:  # OSError, TimeoutError, ValueError for a malformed address, ...
-        msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise VecillusError(f"--scheduler {address}", f"cannot connect to the dask scheduler: {msg}") from None
-    token = uuid.uuid4().hex[:8]
-    done = set()
-    try:
-        futures = {client.submit(build_figure, spec, key=f"vecillus-{spec['name']}-{token}", pure=False): spec
-                   for spec in specs}
         try:
-            for fut in as_completed(list(futures), loop=client.loop):
-                spec = futures[fut]
+            client = Client(address, set_as_default=False, timeout=timeout)
+        except Exception as e:  # OSError, TimeoutError, ValueError for a malformed address, ...
+            raise VecillusError(where, f"cannot connect to the dask scheduler: {_first_line(e)}") from None
+        token = uuid.uuid4().hex[:8]
+        done = set()
+        futures = {}
+        finished = False
+        try:
+            futures = {client.submit(build_figure, spec, replace_read_only,
+                                     key=f"vecillus-{spec['name']}-{token}", pure=False): spec
+                       for spec in specs}
+            try:
+                for fut in as_completed(list(futures), loop=client.loop):
+                    spec = futures[fut]
+                    try:
+                        res = fut.result()
+                    except Exception as e:  # the worker died, the task could not run, the scheduler went away
+                        if "connection-lost" in str(e):
+                            res = _failed(spec, "lost the dask scheduler")
+                        else:
+                            res = _failed(spec, f"dask task failed: {type(e).__name__}: {_first_line(e)}")
+                    done.add(spec["name"])
+                    yield spec, res
+            except Exception as e:  # lost the scheduler: the figures not back yet fail
+                for spec in specs:
+                    if spec["name"] not in done:
+                        yield spec, _failed(spec, f"lost the dask scheduler: {_first_line(e)}")
+            finished = True
+        finally:
+            if not finished and futures:
                 try:
-                    res = fut.result()
-                except Exception as e:  # the worker died, or the task could not run there
-                    res = _failed(spec, f"dask task failed: {type(e).__name__}: {e}")
-                done.add(spec["name"])
-                yield spec, res
-        except Exception as e:  # lost the scheduler: the figures not back yet fail
-            msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-            for spec in specs:
-                if spec["name"] not in done:
-                    yield spec, _failed(spec, f"lost the dask scheduler: {msg}")
+                    client.cancel(list(futures), force=True)
+                except Exception:
+                    pass
+            try:
+                client.close(timeout=timeout)
+            except Exception:
+                pass
     finally:
-        client.close()
+        for lg, level in zip(quiet, levels):
+            lg.setLevel(level)
 
 
 # ------------------------------------------------------------------ cache and report
 
 
-def _load_cache(path):
+def _valid_entry(entry):
+    return (isinstance(entry, dict) and isinstance(entry.get("key"), str)
+            and isinstance(entry.get("outputs"), dict)
+            and all(isinstance(k, str) and isinstance(v, str) for k, v in entry["outputs"].items()))
+
+
+def _read_cache_file(path):
+    """The cache file's data if it is a readable cache of this format, else {}."""
     try:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
-        if data.get("format") == CACHE_FORMAT and isinstance(data.get("figures"), dict):
-            return data["figures"]
-    except (OSError, ValueError, AttributeError):
-        pass
-    return {}  # missing or unreadable: everything is rebuilt
+    except (OSError, ValueError, RecursionError, MemoryError):
+        return {}
+    if not isinstance(data, dict) or data.get("format") != CACHE_FORMAT or not isinstance(data.get("manifests"), dict):
+        return {}
+    return data
 
 
-def _save_cache(path, figures):
+def _load_cache(path, manifest_name):
+    """{figure name: entry} of one manifest; an entry that is not the expected mapping is dropped.
+
+    Missing, unreadable or malformed: nothing is cached and everything is rebuilt."""
+    figures = _read_cache_file(path).get("manifests", {}).get(manifest_name)
+    if not isinstance(figures, dict):
+        return {}
+    return {name: e for name, e in figures.items() if isinstance(name, str) and _valid_entry(e)}
+
+
+def _save_cache(path, manifest_name, figures):
+    """Write this manifest's entries, keeping other manifests' (re-read just before)."""
     from vecillus.export import write_atomic
-    text = json.dumps({"format": CACHE_FORMAT, "figures": figures}, indent=1, sort_keys=True) + "\n"
+    data = _read_cache_file(path) or {"format": CACHE_FORMAT, "manifests": {}}
+    data["manifests"][manifest_name] = figures
+    text = json.dumps(data, indent=1, sort_keys=True) + "\n"
     write_atomic(path, text.encode())
+
+
+def _file_sha256(path):
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _up_to_date(entry, key, outputs, base):
+    """The cache entry is for this key and these outputs, and each output is still what was written."""
+    if not entry or entry.get("key") != key:
+        return False
+    recorded = entry["outputs"]
+    if set(recorded) != {_rel(o, base) for o in outputs}:
+        return False
+    for o in outputs:
+        try:
+            if not Path(o).is_file() or _file_sha256(o) != recorded[_rel(o, base)]:
+                return False
+        except OSError:
+            return False
+    return True
+
+
+def _rel(path, base):
+    """An output's path as the cache keeps it: relative to the manifest's folder (a moved tree
+    keeps its cache)."""
+    return Path(os.path.relpath(path, base)).as_posix()
 
 
 class _Report:
@@ -395,62 +577,95 @@ class _Report:
         self.done += 1
         self.counts[status] += 1
         if status == "failed":
-            self._line(f"FAILED {name}: {message}")
+            self._line(f"FAILED {name}: {_one_line(message)}")
         elif not self.tty:
             self._line(f"built {name}" if status == "built" else f"skipped {name} (up to date)")
         self._bar(name)
 
-    def summary(self):
+    def summary(self, interrupted=None):
         if self.tty:
             self._clear()
         c = self.counts
-        print(f"{c['built']} built, {c['skipped']} skipped, {c['failed']} failed", file=self.stream, flush=True)
+        text = f"{c['built']} built, {c['skipped']} skipped, {c['failed']} failed"
+        if interrupted:
+            text += f", {self.total - self.done} not built (interrupted by {interrupted})"
+        print(text, file=self.stream, flush=True)
 
 
-def build(manifest, jobs=None, scheduler=None, force=False, stream=None, warn=None):
-    """Build a manifest's figures; returns {"built": n, "skipped": n, "failed": n}."""
+def build(manifest, jobs=None, scheduler=None, force=False, stream=None, warn=None, replace_read_only=False):
+    """Build a manifest's figures; returns {"built": n, "skipped": n, "failed": n}.
+
+    `force` rebuilds every figure; `replace_read_only` lets outputs without write permission
+    be replaced (they are refused otherwise). A KeyboardInterrupt (or a signal turned into
+    `vecillus.interrupt.Interrupted`) stops the workers, saves the cache, prints the summary
+    line and is raised again."""
+    from vecillus.interrupt import signal_name
     if jobs is not None and jobs < 1:
         raise VecillusError(f"-j {jobs}", "the number of jobs must be at least 1")
+    if scheduler is not None:
+        _scheduler_address(scheduler)  # a bad address is refused before anything is reported
     manifest = Path(manifest)
     specs = load_manifest(manifest)
-    cache_path = manifest.resolve().parent / CACHE_NAME
-    cache = _load_cache(cache_path)
+    base = manifest.resolve().parent
+    cache_path, cache_name = base / CACHE_NAME, manifest.resolve().name
+    cache = _load_cache(cache_path, cache_name)
     report = _Report(len(specs), stream)
-    todo, keys = [], {}
-    for spec in specs:
+    cache_warned = []
+
+    def save_cache():
         try:
-            keys[spec["name"]] = key = figure_key(spec)
-        except VecillusError as e:
-            cache.pop(spec["name"], None)
-            report("failed", spec["name"], str(e))
-            continue
-        entry = cache.get(spec["name"]) or {}
-        if not force and entry.get("key") == key and all(Path(o).exists() for o in spec["outputs"]):
-            report("skipped", spec["name"])
+            _save_cache(cache_path, cache_name, cache)
+        except VecillusError as e:  # the build goes on; the next one rebuilds what it could not record
+            if not cache_warned:
+                cache_warned.append(e)
+                if warn:
+                    warn(f"{e} (the build cache is not saved)")
+
+    interrupted = None
+    results = iter(())
+    try:
+        todo, keys = [], {}
+        for spec in specs:
+            try:
+                keys[spec["name"]] = key = figure_key(spec)
+            except VecillusError as e:
+                cache.pop(spec["name"], None)
+                report("failed", spec["name"], str(e))
+                continue
+            if not force and _up_to_date(cache.get(spec["name"]), key, spec["outputs"], base):
+                report("skipped", spec["name"])
+            else:
+                todo.append(spec)
+        report.building(len(todo))
+        jobs = jobs or os.cpu_count() or 1
+        if scheduler:
+            results = _run_dask(todo, scheduler, replace_read_only)
+        elif min(jobs, len(todo)) <= 1:
+            results = _run_inline(todo, replace_read_only)
         else:
-            todo.append(spec)
-    report.building(len(todo))
-    jobs = jobs or os.cpu_count() or 1
-    if scheduler:
-        results = _run_dask(todo, scheduler)
-    elif min(jobs, len(todo)) <= 1:
-        results = _run_inline(todo)
-    else:
-        results = _run_pool(todo, min(jobs, len(todo)))
-    for spec, res in results:
-        name = spec["name"]
-        for w in res.get("warnings", ()):
-            if warn:
-                warn(f"{name}: {w}")
-        if res["ok"]:
-            cache[name] = {"key": keys[name], "outputs": spec["outputs"]}
-            report("built", name)
-        else:
-            cache.pop(name, None)
-            report("failed", name, res["message"])
-        _save_cache(cache_path, cache)  # after every figure, so an interrupted build keeps its work
-    _save_cache(cache_path, cache)
-    report.summary()
+            results = _run_pool(todo, min(jobs, len(todo)), replace_read_only)
+        for spec, res in results:
+            name = spec["name"]
+            for w in res.get("warnings", ()):
+                if warn:
+                    warn(f"{name}: {w}")
+            if res["ok"]:
+                cache[name] = {"key": keys[name],
+                               "outputs": {_rel(p, base): d for p, d in res["outputs"].items()}}
+                report("built", name)
+            else:
+                cache.pop(name, None)
+                report("failed", name, res["message"])
+            save_cache()  # after every figure, so an interrupted build keeps its work
+    except KeyboardInterrupt as e:
+        interrupted = e
+    finally:
+        if hasattr(results, "close"):
+            results.close()  # a backend's clean-up (stopping its workers) runs on any way out
+    save_cache()
+    report.summary(signal_name(getattr(interrupted, "signum", 2)) if interrupted else None)
+    if interrupted is not None:
+        raise interrupted
     return dict(report.counts)
 
 
@@ -462,5 +677,6 @@ def run(args):
     def warn(text):
         if not args.quiet:
             print(f"vecillus: warning: {text}", file=sys.stderr)
-    counts = build(args.manifest, jobs=args.jobs, scheduler=args.scheduler, force=args.force, warn=warn)
+    counts = build(args.manifest, jobs=args.jobs, scheduler=args.scheduler, force=args.force, warn=warn,
+                   replace_read_only=getattr(args, "replace_read_only", False))
     return 1 if counts["failed"] else 0

@@ -37,6 +37,8 @@ def _parser():
     r.add_argument("--visibility", default="exact", help=argparse.SUPPRESS)
     r.add_argument("--face-ids", action="store_true", help="fill each visible fragment with #RRGGBB = face index + 1")
     r.add_argument("--camera-out", metavar="FILE.json", help="write the camera (mvp, width, height) as JSON")
+    r.add_argument("-f", "--force", "--replace-read-only", dest="force", action="store_true",
+                   help="replace output files that are read-only (refused otherwise, as cp does)")
     r.add_argument("-q", "--quiet", action="store_true", help="no warnings")
     sub.add_parser("styles", help="list the bundled styles")
     b = sub.add_parser("build", help="build the figures of a manifest (parallel, incremental)",
@@ -48,6 +50,8 @@ def _parser():
     b.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="build on this dask.distributed scheduler instead (needs vecillus[dask])")
     b.add_argument("--force", action="store_true", help="rebuild every figure, even if up to date")
+    b.add_argument("--replace-read-only", action="store_true",
+                   help="replace output files that are read-only (refused otherwise, as cp does)")
     b.add_argument("-q", "--quiet", action="store_true", help="no warnings")
     return p
 
@@ -71,14 +75,13 @@ def _render_with(args, progress):
     vecillus._check_visibility(args.visibility, f"--visibility {args.visibility}")
     mesh = args.mesh
     out = args.output or (Path(mesh).stem if mesh else "demo") + ".svg"
-    out, _ = export.check_output_path(out)
+    out, _ = export.check_output_path(out, args.force, "--force")
     cam_out = None
     if args.camera_out:
         cam_out = Path(args.camera_out)
         if cam_out.suffix.lower() != ".json":
             raise VecillusError(cam_out, "camera file must end in .json")
-        if not (cam_out.parent if str(cam_out.parent) else Path(".")).is_dir():
-            raise VecillusError(cam_out, "output folder does not exist")
+        export.check_target(cam_out, args.force, "--force")
     if args.scale <= 0 or args.scale != args.scale:
         raise VecillusError(f"--scale {args.scale}", "scale must be a positive number")
     suffix = out.suffix.lower()
@@ -106,12 +109,10 @@ def _render_with(args, progress):
         data = export.encode(svg, suffix, args.scale)
     else:
         data = _stage(progress, suffix[1:], export.encode, svg, suffix, args.scale)
-    camera_bytes = None
+    files = [(out, data)]
     if cam_out:
-        camera_bytes = (json.dumps(ill.camera.to_json(), indent=1) + "\n").encode()
-    export.write_atomic(out, data)
-    if cam_out:
-        export.write_atomic(cam_out, camera_bytes)
+        files.append((cam_out, (json.dumps(ill.camera.to_json(), indent=1) + "\n").encode()))
+    export.write_all(files, args.force, "--force")  # all of them or none
     return 0
 
 
@@ -137,19 +138,24 @@ def _styles(_args):
 
 
 def main(argv=None):
+    """Run one command; exit 0 (1: a build with failed figures), 2 for bad input, and
+    128 + N for signal N (SIGINT 130, SIGTERM 143, SIGHUP 129) after cleaning up."""
+    from vecillus.interrupt import handle_signals, exit_code, signal_name
     parser = _parser()
     try:
         args = parser.parse_args(argv)
     except SystemExit as e:
         return int(e.code or 0)
     try:
-        return {"render": _render, "styles": _styles, "build": _build}[args.command](args)
+        with handle_signals():
+            return {"render": _render, "styles": _styles, "build": _build}[args.command](args)
     except VecillusError as e:
         print(f"vecillus: error: {e}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("vecillus: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as e:  # also vecillus.interrupt.Interrupted (SIGTERM, SIGHUP)
+        code = exit_code(e)
+        print(f"vecillus: interrupted ({signal_name(code - 128)})", file=sys.stderr)
+        return code
     except MemoryError:
         print("vecillus: error: out of memory", file=sys.stderr)
         return 2

@@ -1,20 +1,27 @@
-"""Writing files: SVG as text, PDF and PNG through cairosvg; always atomically.
+"""Writing files: SVG as text, PDF and PNG through cairosvg; always atomically, all or nothing.
 
-Every output is written to a temporary file in the destination folder and renamed over the
-destination only when complete, so a failed run never leaves a partial or clobbered file.
-PDFs get a fixed creation date so that the same input gives the same bytes.
+Every file a run produces (all of a figure's outputs, and the camera file) goes through one
+writer, `write_all`: it checks every destination, writes each to a temporary file beside it,
+and only when all are complete renames them over their destinations. A failed, refused or
+interrupted run (an error, Ctrl-C, SIGTERM) therefore leaves every existing file untouched and
+no temporary file behind. An existing output without write permission is refused, as `cp`
+does, unless the caller forces it. PDFs get a fixed creation date so that the same input gives
+the same bytes.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
-import tempfile
+import secrets
+import stat
 from pathlib import Path
 
 from vecillus.errors import VecillusError
 
 FORMATS = (".svg", ".pdf", ".png")
 FIXED_DATE = "2000-01-01T00:00:00Z"
+FORCE_HINT = "force=True"  # how the caller overrides a read-only output; the CLI names its option
 
 
 def _pdf_bytes(svg_text):
@@ -43,56 +50,166 @@ def check_png_size(path, width, height, scale):
 
 
 def encode(svg_text, suffix, scale=1.0):
-    """The bytes of the figure in the format named by `suffix`."""
+    """The bytes of the figure in the format named by `suffix`.
+
+    Cairo calls back into Python while it writes; a signal there is held until it returns
+    (an exception raised inside the callback would be printed and lost)."""
+    from vecillus.interrupt import deferred
     if suffix == ".svg":
         return svg_text.encode("utf-8")
     if suffix == ".pdf":
-        return _pdf_bytes(svg_text)
+        with deferred():
+            return _pdf_bytes(svg_text)
     if suffix == ".png":
         import cairosvg
-        return cairosvg.svg2png(bytestring=svg_text.encode("utf-8"), scale=scale)
+        with deferred():
+            return cairosvg.svg2png(bytestring=svg_text.encode("utf-8"), scale=scale)
     raise AssertionError(suffix)
 
 
-def check_output_path(path):
+def _folder(path):
+    return path.parent if str(path.parent) else Path(".")
+
+
+def check_target(path, force=False, hint=None):
+    """Refuse a destination that cannot take a new file: no folder, a directory, read-only.
+
+    Read-only means that the existing file has no write permission bit at all, or that this
+    process may not write it; `force` replaces it anyway (keeping its mode), as `cp -f` does.
+    `hint` names the override in the message (a CLI option or the API keyword).
+    """
+    path = Path(path)
+    if not _folder(path).is_dir():
+        raise VecillusError(path, "output folder does not exist")
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return path
+    except OSError as e:
+        raise VecillusError(path, f"cannot write: {e.strerror or e}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise VecillusError(path, "output path is a directory")
+    if not stat.S_ISREG(st.st_mode):
+        raise VecillusError(path, "output path exists and is not a regular file")
+    if not force and (not st.st_mode & 0o222 or not os.access(path, os.W_OK)):
+        raise VecillusError(path, f"output file is read-only; not replaced ({hint or FORCE_HINT} replaces it)")
+    return path
+
+
+def output_format(path):
+    """The lower-case format suffix of an output path (.svg, .pdf or .png)."""
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in FORMATS:
         raise VecillusError(path, f"unknown output format '{path.suffix}' (use .svg, .pdf or .png)")
-    parent = path.parent if str(path.parent) else Path(".")
-    if not parent.is_dir():
-        raise VecillusError(path, "output folder does not exist")
-    if path.is_dir():
-        raise VecillusError(path, "output path is a directory")
-    return path, suffix
+    return suffix
 
 
-def write_atomic(path, data):
-    path = Path(path)
-    parent = path.parent if str(path.parent) else Path(".")
+def check_output_path(path, force=False, hint=None):
+    """An output's path and format suffix, checked (`check_target`) before anything is rendered."""
+    suffix = output_format(path)
+    return check_target(path, force, hint), suffix
+
+
+def _name_max(folder):
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=parent)
-    except OSError as e:
-        raise VecillusError(path, f"cannot write: {e.strerror or e}") from None
+        return int(os.pathconf(folder, "PC_NAME_MAX"))
+    except (OSError, ValueError):
+        return 255
+
+
+def _temp_name(path):
+    """`.NAME.XXXXXXXX.tmp` beside `path`, with NAME shortened to fit the folder's NAME_MAX."""
+    folder = _folder(path)
+    tag = f".{secrets.token_hex(4)}.tmp".encode()
+    name = os.fsencode(path.name)
+    room = max(1, _name_max(folder) - len(tag) - 1)
+    return folder / os.fsdecode(b"." + name[:room] + tag)
+
+
+def _unlink(p):
     try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        if path.exists():
-            os.chmod(tmp, path.stat().st_mode & 0o777)
-        else:
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except OSError as e:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise VecillusError(path, f"cannot write: {e.strerror or e}") from None
+        os.unlink(p)
+    except OSError:
+        pass
 
 
-def save(svg_text, path, scale=1.0):
-    path, suffix = check_output_path(path)
-    write_atomic(path, encode(svg_text, suffix, scale))
+def write_all(items, force=False, hint=None):
+    """Write every (path, bytes) of `items` or none of them; returns {path: sha256 hex}.
+
+    1. every destination is checked (`check_target`); 2. each is written to its own temporary
+    file in its folder; 3. the temporaries are renamed over the destinations. If anything
+    fails or is interrupted (any exception, KeyboardInterrupt and signals included) the
+    temporaries are removed, and destinations already renamed in step 3 get their old contents
+    back (hard-linked aside before step 3) or, if they did not exist, are removed again.
+    """
+    from vecillus.interrupt import deferred
+    items = [(Path(p), bytes(d)) for p, d in items]
+    seen = set()
+    for path, _ in items:
+        key = os.path.abspath(path)
+        if key in seen:
+            raise VecillusError(path, "written twice in one run")
+        seen.add(key)
+        check_target(path, force, hint)
+    temps, backups, renamed = [], {}, []
+    existed = {path: os.path.lexists(path) for path, _ in items}
+    try:
+        for path, data in items:
+            tmp = _temp_name(path)
+            temps.append(tmp)  # registered before it exists: an interruption still removes it
+            try:
+                fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)  # the umask applies
+                try:
+                    view = memoryview(data)
+                    while view:
+                        view = view[os.write(fd, view):]
+                finally:
+                    os.close(fd)
+                if path.exists():
+                    os.chmod(tmp, stat.S_IMODE(os.stat(path).st_mode))
+            except OSError as e:
+                raise VecillusError(path, f"cannot write: {e.strerror or e}") from None
+        with deferred():  # a signal waits until every file is in place (or every one restored)
+            for path, _ in items:  # keep the old files reachable until every rename has happened
+                if path.exists():
+                    bak = _temp_name(path).with_suffix(".bak")
+                    backups[path] = bak
+                    try:
+                        os.link(path, bak)
+                    except OSError:
+                        del backups[path]  # no hard links here: a failed rename cannot be undone
+            for (path, _), tmp in zip(items, temps):
+                try:
+                    os.replace(tmp, path)
+                except OSError as e:
+                    raise VecillusError(path, f"cannot write: {e.strerror or e}") from None
+                renamed.append(path)
+    except BaseException:
+        for path in renamed:
+            try:
+                if path in backups:
+                    os.replace(backups.pop(path), path)
+                elif not existed[path]:
+                    os.unlink(path)
+            except OSError:
+                pass
+        for p in temps:
+            _unlink(p)
+        raise
+    finally:
+        for bak in backups.values():
+            _unlink(bak)
+    return {str(path): hashlib.sha256(data).hexdigest() for path, data in items}
+
+
+def write_atomic(path, data, force=True):
+    """Write one file atomically (see `write_all`); internal files such as caches use it."""
+    return write_all([(path, data)], force=force)
+
+
+def save(svg_text, path, scale=1.0, force=False, hint=None):
+    """Encode `svg_text` for `path`'s format and write it (see `write_all`); returns the path."""
+    path, suffix = check_output_path(path, force, hint)
+    write_all([(path, encode(svg_text, suffix, scale))], force, hint)
     return path

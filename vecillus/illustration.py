@@ -57,8 +57,18 @@ class Illustration:
     def _repr_svg_(self):
         return self.to_svg()
 
-    def save(self, path, scale=1.0):
-        """Write SVG, PDF or PNG (by extension) atomically; returns the path."""
-        if str(path).lower().endswith(".png"):
+    def encoded(self, path, scale=1.0):
+        """The bytes of this figure in `path`'s format (.svg, .pdf or .png); PNG at `scale`."""
+        suffix = export.output_format(path)
+        if suffix == ".png":
             export.check_png_size(path, self.width, self.height, scale)
-        return export.save(self.to_svg(scale if str(path).lower().endswith(".png") else 1.0), path, scale=scale)
+        return export.encode(self.to_svg(scale if suffix == ".png" else 1.0), suffix, scale)
+
+    def save(self, path, scale=1.0, force=False):
+        """Write SVG, PDF or PNG (by extension) atomically; returns the path.
+
+        An existing file without write permission is refused (VecillusError) unless `force`.
+        """
+        path, _ = export.check_output_path(path, force)
+        export.write_all([(path, self.encoded(path, scale))], force)
+        return path
