@@ -320,7 +320,10 @@ def _pool_task(spec, replace_read_only):
 
 
 def _stop_workers(pool, grace=5.0):
-    """Terminate the pool's worker processes (SIGTERM, then SIGKILL after `grace` s) and wait."""
+    """Terminate the pool's worker processes (SIGTERM, then SIGKILL after `grace` s) and wait.
+
+    SIGTERM lets a worker remove its temporary files first (`_worker_signal`). The executor
+    has no public way to reach its processes before Python 3.14, hence `_processes`."""
     procs = list((getattr(pool, "_processes", None) or {}).values())
     for p in procs:
         try:

@@ -49,7 +49,8 @@ def _parser():
                    help="parallel worker processes (default: the number of CPUs)")
     b.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="build on this dask.distributed scheduler instead (needs vecillus[dask])")
-    b.add_argument("--force", action="store_true", help="rebuild every figure, even if up to date")
+    b.add_argument("--force", action="store_true",
+                   help="rebuild every figure, even if up to date (read-only outputs are still refused)")
     b.add_argument("--replace-read-only", action="store_true",
                    help="replace output files that are read-only (refused otherwise, as cp does)")
     b.add_argument("-q", "--quiet", action="store_true", help="no warnings")

@@ -170,7 +170,9 @@ def write_all(items, force=False, hint=None):
                     os.chmod(tmp, stat.S_IMODE(os.stat(path).st_mode))
             except OSError as e:
                 raise VecillusError(path, f"cannot write: {e.strerror or e}") from None
-        with deferred():  # a signal waits until every file is in place (or every one restored)
+        # not cut in two: every rename done is recorded, so a failure or a signal (acted on when
+        # the block ends) undoes exactly those
+        with deferred():
             for path, _ in items:  # keep the old files reachable until every rename has happened
                 if path.exists():
                     bak = _temp_name(path).with_suffix(".bak")
