@@ -13,7 +13,7 @@ import numpy as np
 from vecillus.camera import make_camera, parse_size
 from vecillus.errors import VecillusError
 from vecillus.illustration import Fills, Illustration
-from vecillus.lines import visible_lines
+from vecillus.lines import part_looks, visible_lines
 from vecillus.projection import project
 from vecillus.scene import load_scene
 from vecillus.paint import paint_faces
@@ -59,7 +59,7 @@ def render(mesh=None, style="gooch", view="iso", size="800x600", perspective=Non
     lines = {}
     if draw_lines:
         lines = clock("lines", visible_lines, scene, proj, st.lines.crease_angle, st.lines.intersections,
-                      frags.pairs, frags.layering)
+                      frags.pairs, frags.layering, part_looks(st, materials, scene.n_parts))
     fills = Fills(geometry=frags.geometry, face=scene.face_index[frags.face],
                   color=paint.color[frags.face], depth=frags.depth, ordinal=frags.face)
     stats = _counts(scene, proj, frags, min_area)

@@ -25,33 +25,223 @@ from vecillus.visibility import DEPTH_EPS, depth_planes, edge_halfplanes
 # where faces pass through each other
 KINDS = ("crease", "material", "intersection", "boundary", "silhouette")
 CHUNK = 1_000_000
+# Relative to the scene's diagonal: a vertex this near an edge's line lies on it, and a face
+# whose corners are this near another face's plane lies in it (float32 files, as most STL
+# exports are, round coordinates to 6e-8 of their size; on an 800 px page this is 1e-3 px)
+COINCIDE = 1e-6
+BETA = 1 / 64  # cell of line directions in which edges are sought that lie along one another
 
 
-def feature_edges(scene, projected, crease_angle):
-    """Edges to draw: (vertex pairs (E, 2), kind index (E,), incident (edge, face) pairs)."""
+def part_looks(style, materials, n_parts):
+    """An id per part, equal for parts painted alike (the same shading model, colour and metal
+    axis): between coplanar faces of parts that look alike no material line is drawn."""
+    from vecillus.style import style_for
+    ids, out = {}, np.zeros(max(int(n_parts), 1), dtype=np.int64)
+    for p in range(int(n_parts)):
+        m = materials[p] if materials and p < len(materials) else None
+        key = (style_for(style, m).shading, m.axis if m is not None else None)
+        out[p] = ids.setdefault(key, len(ids))
+    return out
+
+
+def scene_tolerance(scene):
+    """COINCIDE times the diagonal of the scene's bounding box (world units)."""
+    used = scene.vertices[scene.faces.reshape(-1)]
+    return COINCIDE * float(np.linalg.norm(used.max(axis=0) - used.min(axis=0))) if len(used) else 0.0
+
+
+def _unit(v):
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(n > 0, n, 1.0)
+
+
+def _collinear_pairs(P, Q, tol, diag):
+    """Pairs (i, j) of segments P -> Q that may lie along one line and overlap. Segments are
+    binned by their line: its direction (cells of BETA) and its foot point (the nearest to
+    the centre, seen along a fixed axis; cells of 2 BETA of the diagonal). A segment whose
+    ends are within `tol` of another's line has coordinates within a margin of that line's
+    (2 tol / length in direction), and it goes in every cell its margin reaches, so the two
+    share a bin; in each bin an interval sweep along the line pairs those that overlap.
+    Margins are capped at half a cell: a segment shorter than 4 tol / BETA may be missed."""
+    n = len(P)
+    d = Q - P
+    length = np.maximum(np.linalg.norm(d, axis=1), 1e-300)
+    u = d / length[:, None]
+    w = np.array([0.6, 0.48, 0.64])  # a generic axis: a line's direction points along it
+    e1 = _unit(np.cross(w, [0.0, 0.0, 1.0]))
+    e2 = np.cross(w, e1)
+    uw = u @ w
+    u = u * np.where(uw < 0, -1.0, 1.0)[:, None]
+    turn = 2 * tol / length  # how far the direction may be off the line's
+    both = np.abs(uw) <= turn + BETA  # nearly across w: binned both ways
+    idx = np.concatenate([np.arange(n), np.nonzero(both)[0]])
+    U = np.concatenate([u, -u[both]])
+    turn = turn[idx]
+    diag = max(diag, 1e-300)
+    centre = (P.min(axis=0) + P.max(axis=0)) / 2 if n else np.zeros(3)
+    A = P[idx] - centre
+    foot = A - np.einsum("ij,ij->i", A, U)[:, None] * U  # seen along w: nearer lines stay nearer
+    cell = 2 * BETA * diag
+    coords = np.concatenate([np.stack([U @ e1, U @ e2], axis=1) / BETA,
+                             np.stack([foot @ e1, foot @ e2], axis=1) / cell], axis=1)
+    dm = turn / BETA
+    fm = (tol + 2 * np.linalg.norm(A, axis=1) * turn) / cell
+    margin = np.minimum(np.stack([dm, dm, fm, fm], axis=1), 0.5)
+    first = np.floor(coords - margin).astype(np.int64) + 1024  # |coords| <= 1 / BETA + 1 / (2 BETA)
+    need = np.floor(coords + margin).astype(np.int64) + 1024 > first
+    # one cell for most segments; for those near a cell's side, every combination of the two
+    many = np.nonzero(need.any(axis=1))[0]
+    bits = (np.arange(16)[:, None] >> np.arange(4)[None, :]) & 1
+    ok = ~((bits[None, :, :] == 1) & ~need[many][:, None, :]).any(axis=2)
+    extra = (first[many][:, None, :] + bits[None, :, :])[ok]
+    cells = np.concatenate([first, extra])
+    ent = np.concatenate([np.arange(len(idx)), np.repeat(many, ok.sum(axis=1))])
+    key = cells[:, 0]
+    for c in range(1, 4):
+        key = key * 2048 + cells[:, c]
+    # bins holding one segment pair nothing
+    o = np.argsort(key, kind="stable")
+    key, ent = key[o], ent[o]
+    new = np.concatenate([[True], key[1:] != key[:-1]])
+    size = np.diff(np.append(np.nonzero(new)[0], len(key)))
+    shared = np.repeat(size, size) > 1
+    key, ent = key[shared], ent[shared]
+    seg = idx[ent]
+    t0 = np.einsum("ij,ij->i", P[seg], U[ent])
+    t1 = np.einsum("ij,ij->i", Q[seg], U[ent])
+    lo = np.minimum(t0, t1)
+    hi = np.maximum(t0, t1) + 2 * tol
+    if len(key) == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    o = np.lexsort((lo, key))
+    key, lo, hi, seg = key[o], lo[o], hi[o], seg[o]
+    # the sweep: in each bin (sorted by start), i meets the later j that start before i ends
+    block = np.cumsum(np.concatenate([[0], key[1:] != key[:-1]]))
+    span = max(float(hi.max() - lo.min()), 1e-300) * (1 + 1e-9)
+    pos = block + (lo - lo.min()) / span
+    end = np.searchsorted(pos, block + np.minimum((hi - lo.min()) / span, 1 - 1e-12), "right")
+    start = np.arange(len(pos)) + 1
+    cnt = np.maximum(end - start, 0)
+    i = np.repeat(np.arange(len(pos)), cnt)
+    j = np.repeat(start - np.cumsum(cnt) + cnt, cnt) + np.arange(cnt.sum())
+    a, b = seg[i], seg[j]
+    pair = np.unique(np.minimum(a, b) * np.int64(n) + np.maximum(a, b))
+    a, b = pair // n, pair % n
+    keep = a != b
+    return a[keep], b[keep]
+
+
+def _split_along(scene, tol, lone, face, corner, ha, hb, va, vb):
+    """Half-edges without a partner in their part, cut at every vertex of another such
+    half-edge that lies on them (within `tol`, strictly between the ends): where edges overlap
+    along a line (a T-junction, or two tessellations of one border), the pieces are then
+    the same vertex pairs and meet as ordinary edges. Returns the half-edge arrays with the
+    lone ones replaced by their pieces (a half-edge that nothing lies on is one piece), or
+    None where nothing lies on any."""
+    L = np.nonzero(lone)[0]
+    nv = int(scene.vertex_id.max()) + 1
+    rep = np.zeros(nv, dtype=np.int64)
+    rep[scene.vertex_id] = np.arange(len(scene.vertex_id))
+    X = scene.vertices[rep]  # one position per merged vertex
+    P, Q = X[ha[L]], X[hb[L]]
+    diag = tol / COINCIDE
+    a, b = _collinear_pairs(P, Q, tol, diag)
+    # each end of one segment of a pair that lies strictly inside the other
+    k = np.concatenate([a, a, b, b])
+    vj = np.concatenate([ha[L][b], hb[L][b], ha[L][a], hb[L][a]])
+    keep = (vj != ha[L][k]) & (vj != hb[L][k])
+    k, vj = k[keep], vj[keep]
+    d = Q[k] - P[k]
+    dd = np.einsum("ij,ij->i", d, d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.einsum("ij,ij->i", X[vj] - P[k], d) / dd
+    off = X[vj] - (P[k] + t[:, None] * d)
+    on = (t > 0) & (t < 1) & (np.einsum("ij,ij->i", off, off) <= tol * tol)
+    k, vj, t = k[on], vj[on], t[on]
+    if len(k) == 0:
+        return None
+    n = len(L)
+    # breakpoints along each lone half-edge, from its start (t = 0) to its end (t = 1)
+    bk = np.concatenate([np.arange(n), np.arange(n), k])
+    bt = np.concatenate([np.zeros(n), np.ones(n), t])
+    bid = np.concatenate([ha[L], hb[L], vj])
+    bv = np.concatenate([va[L], vb[L], rep[vj]])
+    o = np.lexsort((bid, bt, bk))
+    bk, bid, bv = bk[o], bid[o], bv[o]
+    nxt = (bk[1:] == bk[:-1]) & (bid[1:] != bid[:-1])
+    src = L[bk[:-1][nxt]]
+    keep = np.ones(len(face), dtype=bool)
+    keep[L] = False
+    return (np.concatenate([face[keep], face[src]]), np.concatenate([corner[keep], corner[src]]),
+            np.concatenate([ha[keep], bid[:-1][nxt]]), np.concatenate([hb[keep], bid[1:][nxt]]),
+            np.concatenate([va[keep], bv[:-1][nxt]]), np.concatenate([vb[keep], bv[1:][nxt]]))
+
+
+def _runs(inv, part, order, first):
+    """Per half-edge: the only one of its part on its edge (edges: `inv`, sorted by `order`,
+    groups starting at `first`; half-edges of an edge come in face order, so by part)."""
+    ps = part[order]
+    es = inv[order]
+    start = np.ones(len(ps), dtype=bool)
+    start[1:] = (ps[1:] != ps[:-1]) | (es[1:] != es[:-1])
+    run = np.cumsum(start) - 1
+    length = np.bincount(run)
+    lone = np.empty(len(ps), dtype=bool)
+    lone[order] = length[run] == 1
+    return lone
+
+
+def feature_edges(scene, projected, crease_angle, looks=None, tol=0.0):
+    """Edges to draw: (vertex pairs (E, 2), kind index (E,), incident (edge, face) pairs).
+
+    Half-edges are keyed by their merged vertex pair, across parts. One with no partner in
+    its part is first cut where other such half-edges lie along it (`_split_along`), so an
+    edge that lies along other edges of its surface (a T-junction) is classified with the
+    faces on both sides, not drawn as a boundary. Edges of one part: boundaries (one face),
+    silhouettes, creases (non-manifold edges count as creases). Edges of several parts:
+    material lines, except where all their faces are coplanar (within `tol`): there a
+    boundary if all the faces lie on one side, a material line only if the looks (`looks`, an
+    id per part) differ from one side to the other (_shared_kind)."""
     F = scene.faces
     vid = scene.vertex_id
+    nv = int(vid.max()) + 1
     a = vid[F]
-    b = a[:, [1, 2, 0]]
-    lo, hi = np.minimum(a, b).reshape(-1), np.maximum(a, b).reshape(-1)
-    face = np.repeat(np.arange(len(F)), 3)
-    part = scene.part[face]
-    forward = (a.reshape(-1) == lo)  # this face traverses the edge low -> high
+    ha, hb = a.reshape(-1), a[:, [1, 2, 0]].reshape(-1)  # merged ids of each directed edge
     va = F.reshape(-1)  # actual vertex indices of the directed edge
     vb = F[:, [1, 2, 0]].reshape(-1)
-    key = edge_keys(part, lo, hi, int(vid.max()) + 1)
-    _, inv, counts = np.unique(key, return_inverse=True, return_counts=True)
-    inv = inv.reshape(-1)
-    order = np.argsort(inv, kind="stable")
-    first = np.zeros(len(counts), dtype=np.int64)
-    first[1:] = np.cumsum(counts)[:-1]
+    face = np.repeat(np.arange(len(F)), 3)
+    corner = np.tile(np.arange(3), len(F))  # the edge runs from this corner of its face
+    looks = np.zeros(scene.n_parts, dtype=np.int64) if looks is None else np.asarray(looks)
+
+    def group(ha, hb):
+        lo, hi = np.minimum(ha, hb), np.maximum(ha, hb)
+        key = edge_keys(np.zeros(len(lo), dtype=np.int64), lo, hi, nv)
+        _, inv, counts = np.unique(key, return_inverse=True, return_counts=True)
+        inv = inv.reshape(-1)
+        order = np.argsort(inv, kind="stable")
+        first = np.zeros(len(counts), dtype=np.int64)
+        first[1:] = np.cumsum(counts)[:-1]
+        return lo, hi, inv, counts, order, first
+
+    lo, hi, inv, counts, order, first = group(ha, hb)
+    lone = _runs(inv, scene.part[face], order, first)
+    cut = _split_along(scene, tol, lone, face, corner, ha, hb, va, vb) if lone.any() and tol > 0 else None
+    if cut is not None:
+        face, corner, ha, hb, va, vb = cut
+        lo, hi, inv, counts, order, first = group(ha, hb)
+    part = scene.part[face]
+    forward = ha == lo  # this face traverses the edge low -> high
     h0 = order[first]  # first half-edge of each edge
     E = len(counts)
+    pmin = np.minimum.reduceat(part[order], first) if E else np.zeros(0, dtype=np.int64)
+    pmax = np.maximum.reduceat(part[order], first) if E else np.zeros(0, dtype=np.int64)
+    multi = pmin != pmax
     kind = np.full(E, -1)
     front = projected.front
     drawn = projected.drawn
-    kind[(counts == 1) & drawn[face[h0]]] = KINDS.index("boundary")
-    two = np.nonzero(counts == 2)[0]
+    single = ~multi
+    kind[single & (counts == 1) & drawn[face[h0]]] = KINDS.index("boundary")
+    two = np.nonzero(single & (counts == 2))[0]
     h1 = order[first[two] + 1]
     f0, f1 = face[h0[two]], face[h1]
     consistent = forward[h0[two]] != forward[h1]
@@ -64,31 +254,57 @@ def feature_edges(scene, projected, crease_angle):
     crease = ~sil & (cosang < np.cos(np.radians(crease_angle))) & (drawn[f0] | drawn[f1])
     kind[two[crease]] = KINDS.index("crease")
     kind[two[sil]] = KINDS.index("silhouette")
-    many = counts > 2
-    kind[many] = KINDS.index("crease")
-    # material lines: an edge that two parts share (their vertices coincide); drawn once,
-    # from the first part, with the faces of every part on it as its own faces
-    nv = int(vid.max()) + 1
-    shared = lo[h0].astype(np.int64) * nv + hi[h0]
-    _, sinv, scount = np.unique(shared, return_inverse=True, return_counts=True)
-    canon = np.arange(E)
-    multi = scount[sinv] > 1
+    kind[single & (counts > 2)] = KINDS.index("crease")
     if multi.any():
-        first_of = np.full(len(scount), E)
-        np.minimum.at(first_of, sinv, np.arange(E))
-        canon = first_of[sinv]
-        seen_drawn = np.zeros(len(scount), dtype=bool)
-        np.logical_or.at(seen_drawn, sinv, drawn[face[h0]])
-        kind[multi] = -1
-        kind[multi & (canon == np.arange(E)) & seen_drawn[sinv]] = KINDS.index("material")
+        kind[multi] = _shared_kind(scene, tol, looks, multi, inv, h0, face, corner, va, vb, part, drawn)
     draw = np.nonzero(kind >= 0)[0]
+    draw = draw[np.lexsort((hi[h0[draw]], lo[h0[draw]], part[h0[draw]]))]  # by part, as drawn before
     seg = np.stack([va[h0[draw]], vb[h0[draw]]], axis=1)
     # (edge, face) incidences for the drawn edges, to keep a face from hiding its own edges
     remap = np.full(E, -1)
     remap[draw] = np.arange(len(draw))
-    inc_e = remap[canon[inv]]
+    inc_e = remap[inv]
     m = inc_e >= 0
     return seg, kind[draw], inc_e[m], face[m]
+
+
+def _shared_kind(scene, tol, looks, multi, inv, h0, face, corner, va, vb, part, drawn):
+    """Kinds of the edges several parts share. Where every face on the edge lies in the plane
+    of its first face (its far corner within `tol`), the edge is flat: a boundary if the faces
+    all lie on one side of it, a material line if the looks on one side are not those on the
+    other, else nothing (coplanar faces of parts that look alike). Any other shared edge is a
+    material line (where two parts meet)."""
+    V, F = scene.vertices, scene.faces
+    H = np.nonzero(multi[inv])[0]
+    e = inv[H]
+    ref = h0[e]
+    t = V[F[face[ref]]]
+    n_ref = _unit(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]))
+    p, q = V[va[ref]], V[vb[ref]]
+    far = V[F[face[H], (corner[H] + 2) % 3]] - p
+    height = np.einsum("ij,ij->i", far, n_ref)
+    side = np.sign(np.einsum("ij,ij->i", far, np.cross(q - p, n_ref))).astype(np.int64)
+    E = len(multi)
+    bent = np.bincount(e, weights=np.abs(height) > tol, minlength=E) > 0
+    left = np.bincount(e, weights=side > 0, minlength=E) > 0
+    right = np.bincount(e, weights=side < 0, minlength=E) > 0
+    seen = np.bincount(e, weights=drawn[face[H]], minlength=E) > 0
+    # a look found on one side only (edges with faces on both sides)
+    nl = int(looks.max()) + 1
+    s = side != 0
+    u = np.unique((e[s] * 2 + (side[s] > 0)) * nl + looks[part[H[s]]])
+    ue, ul = u // (2 * nl), u % nl
+    el = ue * nl + ul
+    _, first, n_sides = np.unique(el, return_index=True, return_counts=True)
+    differ = np.zeros(E, dtype=bool)
+    differ[ue[first][n_sides == 1]] = True
+    kind = np.full(E, -1)
+    material = KINDS.index("material")
+    kind[bent & seen] = material
+    flat = ~bent & seen
+    kind[flat & (left != right)] = KINDS.index("boundary")
+    kind[flat & left & right & differ] = material
+    return kind[multi]
 
 
 def _clip_segments(c0, c1):
@@ -131,9 +347,9 @@ def _inside_triangle(lines, t, q0, q1, lo, hi):
     return lo, hi
 
 
-def _edge_segments(scene, projected, crease_angle):
+def _edge_segments(scene, projected, crease_angle, looks=None, tol=0.0):
     """Feature edges as page segments: (p0, p1, z0, z1, kind, own (segment, face) pairs)."""
-    seg, kind, inc_e, inc_f = feature_edges(scene, projected, crease_angle)
+    seg, kind, inc_e, inc_f = feature_edges(scene, projected, crease_angle, looks, tol)
     if len(seg) == 0:
         return None
     c0, c1 = projected.clip[seg[:, 0]], projected.clip[seg[:, 1]]
@@ -152,10 +368,12 @@ def _edge_segments(scene, projected, crease_angle):
             kind, inc_e[m], inc_f[m])
 
 
-def _intersection_segments(scene, projected, planes, lines, eps, pairs=None):
+def _intersection_segments(scene, projected, planes, lines, eps, pairs=None, tol=0.0):
     """Where faces pass through each other: for every overlapping pair of render triangles
-    that share no vertex, the line where their depth planes agree, clipped to both
-    triangles on the page (six half-planes, Liang-Barsky, all pairs at once)."""
+    that share no vertex and are not coplanar, the line where their depth planes agree,
+    clipped to both triangles on the page (six half-planes, Liang-Barsky, all pairs at once).
+    Coplanar: one face's corners lie within `tol` of the other's plane (world space), so the
+    two agree within `tol` wherever they overlap and do not cross along any line."""
     from vecillus.visibility import overlapping_pairs
     tri, dep = projected.tri, projected.depth
     good = np.isfinite(planes).all(axis=1)
@@ -169,6 +387,9 @@ def _intersection_segments(scene, projected, planes, lines, eps, pairs=None):
     vi, vj = scene.vertex_id[scene.faces[fi]], scene.vertex_id[scene.faces[fj]]
     share = (vi[:, :, None] == vj[:, None, :]).any(axis=(1, 2)) | (fi == fj)
     i, j = i[~share], j[~share]
+    if len(i) and tol > 0:
+        flat = _coplanar(scene, fi[~share], fj[~share], tol)
+        i, j = i[~flat], j[~flat]
     if len(i) == 0:
         return None
     D = planes[i] - planes[j]  # depth_i - depth_j = D0 x + D1 y + D2: zero on the line
@@ -199,19 +420,32 @@ def _intersection_segments(scene, projected, planes, lines, eps, pairs=None):
     return a, b, za, zb, np.full(n, KINDS.index("intersection")), own_seg, own_face
 
 
-def visible_lines(scene, projected, crease_angle, intersections=True, pairs=None, layering=None):
+def _coplanar(scene, fi, fj, tol):
+    """Per face pair: do the corners of one lie within `tol` of the other's plane?"""
+    ti, tj = scene.vertices[scene.faces[fi]], scene.vertices[scene.faces[fj]]
+    ni = _unit(np.cross(ti[:, 1] - ti[:, 0], ti[:, 2] - ti[:, 0]))
+    nj = _unit(np.cross(tj[:, 1] - tj[:, 0], tj[:, 2] - tj[:, 0]))
+    dj = np.abs(np.einsum("ikj,ij->ik", tj - ti[:, :1], ni)).max(axis=1)
+    di = np.abs(np.einsum("ikj,ij->ik", ti - tj[:, :1], nj)).max(axis=1)
+    return np.minimum(di, dj) <= tol
+
+
+def visible_lines(scene, projected, crease_angle, intersections=True, pairs=None, layering=None,
+                  looks=None):
     """Visible feature lines per kind: dict kind -> list of shapely LineStrings (page units).
     `pairs`: the overlapping render-triangle pairs visibility found, if it ran; `layering`:
-    the depth layers it resolved the scene in, if it did (layers.py)."""
+    the depth layers it resolved the scene in, if it did (layers.py); `looks`: an id per part,
+    equal for parts painted alike (part_looks; None: all alike)."""
     out = {k: [] for k in KINDS}
     tri, dep = projected.tri, projected.depth
     planes = depth_planes(tri, dep)
     lines = edge_halfplanes(tri)
     drange = max(float(dep.max() - dep.min()), 1e-300) if len(dep) else 1.0
     eps = DEPTH_EPS * max(drange, float(np.abs(dep).max()) if len(dep) else 1.0)
-    groups = [_edge_segments(scene, projected, crease_angle)]
+    tol = scene_tolerance(scene)
+    groups = [_edge_segments(scene, projected, crease_angle, looks, tol)]
     if intersections and len(tri):
-        groups.append(_intersection_segments(scene, projected, planes, lines, eps, pairs))
+        groups.append(_intersection_segments(scene, projected, planes, lines, eps, pairs, tol))
     groups = [g for g in groups if g is not None]
     if not groups:
         return out
