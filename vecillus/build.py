@@ -191,20 +191,21 @@ def _code_digest():
     return h.hexdigest()
 
 
-def figure_key(spec):
+def figure_key(spec, allowed=None):
     """A hash of everything a figure's picture depends on (shared by builds and Sphinx).
 
     The bytes of every mesh it reads, the scene text, the style text and overrides, the
     figure's own settings (every key of `spec` except its name, paths and outputs),
     `vecillus.__version__` and a digest of the library's own source files (so that a
     development checkout's changes invalidate too). Paths themselves are not hashed, so a
-    moved tree keeps its cache.
+    moved tree keeps its cache. `allowed` confines every file it reads (vecillus.confine).
     """
     import vecillus
     from vecillus.scenefile import load_scene_file
+    _confine(spec, allowed)
     inputs = {"version": vecillus.__version__, "code": _code_digest()}
     if spec.get("scene"):
-        scene = load_scene_file(spec["scene"])
+        scene = load_scene_file(spec["scene"], allowed)
         inputs["scene"] = hashlib.sha256(scene.text.encode()).hexdigest()
         inputs["parts"] = [_file_digest(p.mesh, "mesh") for p in scene.parts]
         inputs["scene_style"] = _style_digest(scene.style) if scene.style else None
@@ -220,14 +221,27 @@ def figure_key(spec):
 # ------------------------------------------------------------------ one figure
 
 
-def render_figure(spec):
-    """Render one figure spec (mesh or scene plus settings) to an Illustration."""
+def _confine(spec, allowed):
+    """Refuse a spec's mesh, scene or style path outside the `allowed` folders (if not None)."""
+    from vecillus.confine import check_path
+    from vecillus.scenefile import resolve_style
+    if allowed is not None:
+        check_path(spec.get("scene") or spec["mesh"], allowed)
+        if spec.get("style"):
+            resolve_style(spec["style"], Path.cwd(), allowed)
+
+
+def render_figure(spec, allowed=None):
+    """Render one figure spec (mesh or scene plus settings) to an Illustration.
+
+    `allowed`: folders every file read must be in (vecillus.confine), or None for any."""
     import vecillus
     from vecillus.scenefile import render_scene
+    _confine(spec, allowed)
     cam = {k: spec.get(k) for k in _CAMERA}
     if spec.get("scene"):
         return render_scene(spec["scene"], style=spec.get("style"), size=spec.get("size"),
-                            overrides=spec.get("set") or None, **cam)
+                            overrides=spec.get("set") or None, allowed=allowed, **cam)
     cam["view"] = cam["view"] or "iso"
     cam["up"] = cam["up"] or "z"
     return vecillus.render(spec["mesh"], style=spec.get("style") or "gooch", size=spec.get("size") or "800x600",

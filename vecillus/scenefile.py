@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vecillus.confine import check_path
 from vecillus.errors import VecillusError
 from vecillus.style import parse_color as style_color
 from vecillus.yamlfile import read_yaml_mapping
@@ -67,15 +68,19 @@ def is_scene(path):
 
 
 
-def resolve_style(value, base_dir):
+def resolve_style(value, base_dir, allowed=None, source=None):
     """A style value as the library takes it: a bundled name, or a path resolved against base_dir.
 
-    Like `load_style`, a value ending in .yaml/.yml or holding a '/' is a path.
+    Like `load_style`, a value ending in .yaml/.yml or holding a '/' is a path. With
+    `allowed` (folders, see vecillus.confine) a path outside them raises PathNotAllowed,
+    naming `source` (the file that gave the value) when given.
     """
     s = str(value)
     if Path(s).suffix.lower() in SCENE_SUFFIXES or "/" in s or "\\" in s:
         p = Path(s).expanduser()
-        return str(p if p.is_absolute() else (Path(base_dir) / p).resolve())
+        p = p if p.is_absolute() else (Path(base_dir) / p).resolve()
+        check_path(p, allowed, source, "style")
+        return str(p)
     return s
 
 
@@ -237,9 +242,14 @@ def _camera(c, source):
     return out
 
 
-def load_scene_file(path):
-    """Parse and validate a scene file (no mesh is read)."""
+def load_scene_file(path, allowed=None):
+    """Parse and validate a scene file (no mesh is read).
+
+    `allowed`: None reads any path; folders (vecillus.confine) confine the scene file, its
+    part meshes and its style file to them (PathNotAllowed otherwise).
+    """
     path = Path(path)
+    check_path(path, allowed)
     text, data = read_yaml_mapping(path, "scene")
     src, base = path, path.resolve().parent
     for k in data:
@@ -265,6 +275,7 @@ def load_scene_file(path):
             raise VecillusError(src, f"'{key}.mesh' must be the path of a mesh file")
         mesh_path = Path(mesh).expanduser()
         mesh_path = mesh_path if mesh_path.is_absolute() else (base / mesh_path)
+        check_path(mesh_path, allowed, src, f"{key}.mesh")
         name = p.get("name", mesh_path.stem)
         if not isinstance(name, (str, int)) or isinstance(name, bool) or not str(name).strip():
             raise VecillusError(src, f"'{key}.name' must be a non-empty string")
@@ -314,7 +325,7 @@ def load_scene_file(path):
     if style is not None:
         if not isinstance(style, str) or not style.strip():
             raise VecillusError(src, "'style' must be a style name or the path of a style file")
-        style = resolve_style(style, base)
+        style = resolve_style(style, base, allowed, src)
     return SceneFile(path=path, text=text, parts=tuple(parts), camera=camera, style=style,
                      style_set=style_set, size=size)
 
@@ -372,21 +383,25 @@ def _materials(scene, style):
 
 
 def render_scene(path, style=None, view=None, size=None, perspective=None, azimuth=None,
-                 elevation=None, distance=None, up=None, overrides=None, face_ids=False, progress=None):
+                 elevation=None, distance=None, up=None, overrides=None, face_ids=False, progress=None,
+                 allowed=None):
     """Render a scene file to an Illustration.
 
     Every argument left None keeps the scene's value (or the library default). `view`
     replaces the scene's view and angles; `azimuth`/`elevation` replace single angles.
     `style` replaces the scene's style; the scene's `light`, `page.margin` and `style.set`
     still apply, then `overrides` (like `--set`) on top. `progress` as for `vecillus.render`.
+    `allowed` confines the scene's files as for `load_scene_file`.
     """
     import vecillus
     from vecillus.scene import import_trimesh
     from vecillus.style import load_style
     trimesh = import_trimesh()
 
-    scene = load_scene_file(path)
+    scene = load_scene_file(path, allowed)
     src = scene.path
+    if allowed is not None and isinstance(style, (str, Path)):
+        style = resolve_style(style, Path.cwd(), allowed)
     if style is None:
         base = load_style(scene.style or "gooch")
     else:

@@ -3,7 +3,7 @@
     extensions = ["vecillus.sphinx"]
 
     .. vecillus:: parts/bushing.stl      (or a scene .yaml; relative to the document)
-       :style: gooch                     (a bundled name or a .yaml path, relative to the document)
+       :style: gooch                     (a bundled name or a .yaml path, as the mesh)
        :view: iso
        :size: 120mmx90mm
        :caption: The flanged bushing.
@@ -17,6 +17,14 @@ outside the source tree; for a plain `sphinx-build` that is inside the output fo
 handed to Sphinx as an ordinary image, so Sphinx copies it to `_images/` (HTML) or beside
 the .tex (LaTeX). A figure whose key is already there is not rendered again. The mesh, scene
 and style files are noted as dependencies, so editing one re-reads the documents using it.
+
+Paths are taken as Sphinx takes its own: relative to the document, or, starting with `/`,
+relative to the source folder (for the mesh or scene and for `:style:` alike). Documentation
+sources are not trusted: every file a figure reads (the mesh or scene, the style, a scene's
+part meshes and style) must lie inside the source folder, symlinks resolved, or inside a
+folder listed in `vecillus_allowed_paths` in conf.py (default `[]`; relative entries are
+relative to the folder of conf.py, as for Sphinx's own path settings). A figure that names a
+file elsewhere is reported as an error at its line and left out; the build goes on.
 """
 
 from __future__ import annotations
@@ -63,11 +71,13 @@ class VecillusDirective(Directive):
 
     def run(self):
         from vecillus.build import figure_key, render_figure
+        from vecillus.confine import PathNotAllowed, check_path
         from vecillus.scenefile import input_files, is_scene, load_scene_file, resolve_style
 
         env = self.state.document.settings.env
         _, source = env.relfn2path(self.arguments[0], env.docname)
         doc_dir = Path(env.doc2path(env.docname)).parent
+        allowed = env.vecillus_allowed
         fmt = env.vecillus_format
         env.vecillus_read_format = fmt
         env.vecillus_docs.add(env.docname)
@@ -76,24 +86,31 @@ class VecillusDirective(Directive):
         spec["scene" if is_scene(source) else "mesh"] = source
         for k in ("view", "azimuth", "elevation", "perspective"):
             spec[k] = self.options.get(k)
-        spec["style"] = resolve_style(self.options["style"], doc_dir) if "style" in self.options else None
         try:
+            check_path(source, allowed)
+            style = self.options.get("style")
+            if style is not None and style.startswith(("/", "\\")):  # "/x": in the source folder
+                style = env.relfn2path(style, env.docname)[1]
+            spec["style"] = None if style is None else resolve_style(style, doc_dir, allowed)
             deps = [Path(source)]
             if spec["scene"]:
-                deps += input_files(load_scene_file(source))
+                deps += input_files(load_scene_file(source, allowed))
             if spec["style"] and Path(spec["style"]).is_absolute():
                 deps.append(Path(spec["style"]))
             for d in deps:
                 env.note_dependency(str(d))
-            key = figure_key(spec)
+            key = figure_key(spec, allowed)
             cache = Path(env.vecillus_cache_dir)
             target = cache / f"{key}.{fmt}"
             if not target.exists():
                 global renders
                 cache.mkdir(parents=True, exist_ok=True)
-                ill = render_figure(spec)
+                ill = render_figure(spec, allowed)
                 ill.save(target)  # atomic: parallel readers never see a partial file
                 renders += 1
+        except PathNotAllowed as e:
+            return [self.state.document.reporter.error(
+                f"vecillus: {e} (conf.py's vecillus_allowed_paths can add folders)", line=self.lineno)]
         except VecillusError as e:
             return [self.state.document.reporter.error(f"vecillus: {e}", line=self.lineno)]
 
@@ -114,8 +131,21 @@ def _builder_inited(app):
     env.vecillus_format = _format_for(app.builder)
     cache = Path(app.config.vecillus_cache_dir or Path(app.doctreedir) / "vecillus")
     env.vecillus_cache_dir = str(cache if cache.is_absolute() else Path(app.confdir) / cache)
+    env.vecillus_allowed = _allowed_folders(app)
     if not hasattr(env, "vecillus_docs"):
         env.vecillus_docs = set()
+
+
+def _allowed_folders(app):
+    """The folders figures may read: the source folder and those of `vecillus_allowed_paths`."""
+    extra = app.config.vecillus_allowed_paths
+    # a string is refused, not taken as a list of one-character folders ("/" would allow all)
+    if not isinstance(extra, (list, tuple)) or not all(isinstance(p, (str, os.PathLike)) for p in extra):
+        from sphinx.errors import ConfigError
+        raise ConfigError(f"vecillus_allowed_paths must be a list of folders, e.g. ['../shared'], "
+                          f"got {extra!r:.80}")
+    return [os.path.realpath(app.srcdir)] + [os.path.realpath(Path(app.confdir) / Path(p).expanduser())
+                                              for p in extra]
 
 
 def _outdated(app, env, added, changed, removed):
@@ -139,6 +169,7 @@ def _merge(app, env, docnames, other):
 def setup(app):
     import vecillus
     app.add_config_value("vecillus_cache_dir", None, "env")
+    app.add_config_value("vecillus_allowed_paths", [], "env", types=(list, tuple))
     app.add_directive("vecillus", VecillusDirective)
     app.connect("builder-inited", _builder_inited)
     app.connect("env-get-outdated", _outdated)
