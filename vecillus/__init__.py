@@ -26,6 +26,7 @@ __all__ = ["render", "Illustration", "VecillusError", "load_style", "load_scene"
 AREA_EPS = 1e-12  # hidden pieces smaller than this fraction of the page are ignored
 
 
+@np.errstate(all="ignore")  # stderr carries vecillus's own lines only: inputs are checked where read
 def render(mesh=None, style="gooch", view="iso", size="800x600", perspective=None, azimuth=None,
            elevation=None, distance=None, up="z", overrides=None, face_ids=False,
            materials=None, transforms=None, visibility="exact", progress=None):

@@ -5,14 +5,16 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from pathlib import Path
 
 from vecillus.errors import VecillusError
+from vecillus.names import printable
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit 2 (argparse would print the usage too)
-        self.exit(2, f"vecillus: error: {message} (see 'vecillus --help')\n")
+        self.exit(2, f"vecillus: error: {printable(message)} (see 'vecillus --help')\n")
 
 
 def _parser():
@@ -137,6 +139,8 @@ def _styles(_args):
 
 
 def main(argv=None):
+    if not sys.warnoptions:  # stderr carries vecillus's own lines only (`python -W ...` still shows them)
+        warnings.simplefilter("ignore")
     parser = _parser()
     try:
         args = parser.parse_args(argv)

@@ -1,12 +1,16 @@
 """Loading meshes into a Scene: vertices, faces, a part per face, and topology.
 
-Face index convention (DESIGN.md): the index into the faces of
+Face index convention: the index into the faces of
 `trimesh.load(path, force="mesh", process=False)`; for several parts, parts in order and
 faces concatenated. Degenerate faces are dropped but every kept face remembers its index.
 """
 
 from __future__ import annotations
 
+import errno
+import io
+import os
+import stat
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,7 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from vecillus.errors import VecillusError
-from vecillus.stlfile import read_stl
+from vecillus.names import printable
+from vecillus.stlfile import read_stl, stl_problem
 
 # Relative area below which a face counts as degenerate: area <= DEGENERATE * diag**2.
 DEGENERATE = 1e-14
@@ -43,67 +48,281 @@ def import_trimesh():
     import logging
 
     import trimesh
-    logging.getLogger("trimesh").setLevel(logging.ERROR)
+    log = logging.getLogger("trimesh")
+    log.setLevel(logging.ERROR)
+    if not log.handlers:  # without a handler, Python's last resort would print to stderr
+        log.addHandler(logging.NullHandler())
     return trimesh
 
 
-def _read(path):
-    path = Path(path)
-    if not path.exists():
-        raise VecillusError(path, "no such file")
-    if path.is_dir():
-        raise VecillusError(path, "is a directory, not a mesh file")
-    ext = path.suffix.lower().lstrip(".")
-    if ext != "stl":  # STL is read here (vecillus.stlfile), so a render need not import trimesh
-        formats = set(import_trimesh().available_formats())
-        if ext not in formats:
-            known = ", ".join(sorted(f for f in formats if "." not in f and f != "stl_ascii"))
-            raise VecillusError(path, f"unknown mesh format '.{ext}' (readable: {known})")
+@dataclass(frozen=True)
+class MeshParts:
+    """Meshes read already, each with the name its errors give it (a scene file's parts):
+    `load_scene(MeshParts(...))` names `source` and the part's label in every message."""
+    meshes: tuple  # ((vertices, faces), ...), one per part
+    source: str  # what every message names first, e.g. the scene file
+    labels: tuple  # per part, e.g. "'parts[1]' (shaft)"
+
+
+# ------------------------------------------------------------------ reading files
+
+ARCHIVES = ("zip", "bz2", "tar.bz2", "tar.gz")  # read here, with their size capped
+MAX_DECOMPRESSED_ENV = "VECILLUS_MAX_DECOMPRESSED"
+MIN_DECOMPRESSED = 64 * 2 ** 20  # a compressed mesh may always expand to 64 MiB ...
+DECOMPRESSED_RATIO = 20  # ... or to 20 times its own size, whichever is more
+_CHUNK = 2 ** 20
+
+
+def mesh_format(name):
+    """The format of a mesh file by its name: its extension, lower case, or tar.gz/tar.bz2."""
+    low = str(name).lower()
+    for two in ("tar.gz", "tar.bz2"):
+        if low.endswith("." + two):
+            return two
+    return low.rsplit(".", 1)[-1] if "." in low else ""
+
+
+def _os_problem(e, path):
+    """A phrase for an OSError met opening or reading a mesh file."""
+    if e.errno == errno.ENOENT:
+        return "broken symlink (its target does not exist)" if os.path.islink(path) else "no such file"
+    return {errno.ELOOP: "symlink loop (too many levels of symbolic links)",
+            errno.EACCES: "permission denied", errno.EPERM: "permission denied",
+            errno.ENOTDIR: "a folder in the path is a file", errno.ENAMETOOLONG: "file name too long",
+            errno.EISDIR: "is a directory, not a mesh file"}.get(e.errno, f"cannot read: {e.strerror or e}")
+
+
+def _stat_file(path):
+    """os.stat of a mesh file that must be a regular file; every OS error (missing, symlink
+    loop, permission) and a folder, device or pipe as one VecillusError naming the file."""
     try:
-        if path.stat().st_size == 0:
-            raise VecillusError(path, "file is empty")
-        arrays = read_stl(path) if ext == "stl" else None
+        st = os.stat(path)
+    except OSError as e:
+        raise VecillusError(path, _os_problem(e, path)) from None
+    if stat.S_ISDIR(st.st_mode):
+        raise VecillusError(path, "is a directory, not a mesh file")
+    if not stat.S_ISREG(st.st_mode):
+        raise VecillusError(path, "not a regular file (a device, pipe or socket)")
+    return st
+
+
+def decompressed_limit(compressed_size):
+    """How many bytes a compressed mesh of `compressed_size` bytes may expand to: at least
+    MIN_DECOMPRESSED, else DECOMPRESSED_RATIO times its size; VECILLUS_MAX_DECOMPRESSED
+    (bytes, or with a K, M or G suffix: powers of 1024) sets the limit instead."""
+    text = os.environ.get(MAX_DECOMPRESSED_ENV, "").strip()
+    if not text:
+        return max(MIN_DECOMPRESSED, DECOMPRESSED_RATIO * int(compressed_size))
+    scale = {"k": 2 ** 10, "m": 2 ** 20, "g": 2 ** 30}.get(text[-1].lower(), 1)
+    number = text[:-1] if scale > 1 else text
+    try:
+        value = float(number) * scale
+    except ValueError:
+        value = float("nan")
+    if not (value >= 0 and value < 2 ** 62):
+        raise VecillusError(MAX_DECOMPRESSED_ENV, f"must be a number of bytes, e.g. 2G, got {text[:40]!r}")
+    return int(value)
+
+
+def _size(n):
+    for unit, k in (("GiB", 2 ** 30), ("MiB", 2 ** 20), ("KiB", 2 ** 10)):
+        if n >= k:
+            return f"{n / k:.4g} {unit}"
+    return f"{n} bytes"
+
+
+class _Budget:
+    """Counts the bytes an archive expands to; past the limit, one error naming the file."""
+
+    def __init__(self, path, compressed_size):
+        self.path, self.limit, self.used = path, decompressed_limit(compressed_size), 0
+
+    def take(self, n):
+        self.used += n
+        if self.used > self.limit:
+            how = (f"the limit {MAX_DECOMPRESSED_ENV} sets" if os.environ.get(MAX_DECOMPRESSED_ENV, "").strip()
+                   else f"the limit: {DECOMPRESSED_RATIO}x its size, at least {_size(MIN_DECOMPRESSED)}")
+            raise VecillusError(self.path, f"decompresses to more than {_size(self.limit)} ({how}; "
+                                f"set {MAX_DECOMPRESSED_ENV}=BYTES to allow more)")
+
+    def read(self, stream, declared=None):
+        """All of `stream`, a chunk at a time, each chunk counted before the next is read."""
+        if declared is not None and self.used + declared > self.limit:
+            self.take(declared)  # refused before reading: a ZIP member gives at most its declared size
+        out = bytearray()
+        while True:
+            chunk = stream.read(_CHUNK)
+            if not chunk:
+                return bytes(out)
+            self.take(len(chunk))
+            out += chunk
+
+
+def _unpack(data, kind, path):
+    """{member name: bytes} of an archive, in the archive's order (trimesh's), expanded a
+    chunk at a time within the decompressed_limit."""
+    import bz2
+    import gzip
+    import tarfile
+    import zipfile
+    budget = _Budget(path, len(data))
+    if kind == "zip":
+        try:
+            archive = zipfile.ZipFile(io.BytesIO(data))
+            members = {}
+            for info in archive.infolist():
+                if not info.is_dir():
+                    with archive.open(info) as f:
+                        members[info.filename] = budget.read(f, info.file_size)
+            return members
+        except (zipfile.BadZipFile, zipfile.LargeZipFile, NotImplementedError, RuntimeError, EOFError) as e:
+            raise VecillusError(path, f"cannot read ZIP archive: {_first_line(e)}") from None
+    opener = gzip.GzipFile if kind == "tar.gz" else bz2.BZ2File
+    try:
+        raw = budget.read(opener(fileobj=io.BytesIO(data)) if opener is gzip.GzipFile else opener(io.BytesIO(data)))
+    except (OSError, EOFError, ValueError) as e:
+        raise VecillusError(path, f"cannot decompress {kind.split('.')[-1].upper()} data: {_first_line(e)}") from None
+    if kind == "bz2":
+        return {Path(path).name[:-4]: raw}
+    try:
+        with tarfile.open(fileobj=io.BytesIO(raw), mode="r:") as tar:
+            return {info.name: tar.extractfile(info).read() for info in tar.getmembers() if info.isfile()}
+    except (tarfile.TarError, OSError, EOFError) as e:
+        raise VecillusError(path, f"cannot read TAR archive: {_first_line(e)}") from None
+
+
+def _first_line(e):
+    text = str(e).strip()
+    return text.splitlines()[0] if text else type(e).__name__
+
+
+def _obj_problem(data):
+    """The first face of an OBJ file that refers to a vertex the file lacks, or None."""
+    lines = [ln.split() for ln in bytes(data).decode("utf-8", "replace").splitlines()]
+    total = sum(1 for words in lines if words and words[0] == "v")
+    seen = face = 0
+    for k, words in enumerate(lines, 1):
+        if not words:
+            continue
+        if words[0] == "v":
+            seen += 1
+        elif words[0] == "f":
+            face += 1
+            for w in words[1:]:
+                try:
+                    ref = int(w.split("/")[0])
+                except ValueError:
+                    shown = w if len(w) <= 40 else w[:37] + "..."
+                    return f"face {face} has a vertex reference {shown!r} that is not a number (line {k})"
+                index = ref if ref > 0 else seen + ref + 1  # negative: counted back from this line
+                if ref == 0 or not 1 <= index <= total:
+                    return f"face {face} refers to vertex {ref} of {total} (line {k})"
+    return None
+
+
+def _load_one(data, kind, path, resolver, where=""):
+    """Parts of one mesh file's bytes (not an archive) in trimesh's order."""
+    if kind == "stl":  # read here (vecillus.stlfile), so a render need not import trimesh
+        arrays = read_stl(data)
         if arrays is not None:
             return [arrays]
-        trimesh = import_trimesh()  # other formats, and the STL files read_stl leaves to trimesh
-        loaded = trimesh.load_scene(str(path), process=False)
-    except VecillusError:
+    trimesh = import_trimesh()
+    try:
+        loaded = trimesh.load_scene(io.BytesIO(data), file_type=kind, resolver=resolver, process=False)
+    except MemoryError:
         raise
-    except PermissionError:
-        raise VecillusError(path, "permission denied") from None
     except Exception as e:  # trimesh raises many kinds for corrupt files
-        msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise VecillusError(path, f"cannot read {ext.upper()} file: {msg}") from None
-    parts = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
-    return [(np.asarray(g.vertices, dtype=np.float64), np.asarray(g.faces)) for g in parts]
+        problem = (stl_problem(data) if kind == "stl" else _obj_problem(data) if kind == "obj" else None)
+        raise VecillusError(path, where + (problem or f"cannot read {kind.upper()} file: {_first_line(e)}")) from None
+    parts = [(np.asarray(g.vertices, dtype=np.float64), np.asarray(g.faces))
+             for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
+    if kind == "stl" and not any(len(f) for _, f in parts):
+        problem = stl_problem(data)
+        if problem:
+            raise VecillusError(path, where + problem)
+    return parts
+
+
+def _read(path):
+    """Parts (vertices, faces) of a mesh file, by the same rules as
+    `trimesh.load(path, force="mesh", process=False)`: any file name (bytes that are not UTF-8
+    included), archives expanded within `decompressed_limit`, every failure one VecillusError."""
+    path = Path(path)
+    st = _stat_file(path)
+    kind = mesh_format(path.name)
+    if kind != "stl":  # STL is read here (vecillus.stlfile), so a render need not import trimesh
+        formats = set(import_trimesh().available_formats())
+        if kind not in formats:
+            known = ", ".join(sorted(f for f in formats if "." not in f and f != "stl_ascii"))
+            raise VecillusError(path, f"unknown mesh format '.{kind}' (readable: {known})")
+    if st.st_size == 0:
+        raise VecillusError(path, "file is empty")
+    try:
+        with open(path, "rb") as f:  # trimesh gets bytes, never the name (it cannot encode every name)
+            data = f.read()
+    except OSError as e:
+        raise VecillusError(path, _os_problem(e, path)) from None
+    if kind not in ARCHIVES:
+        resolver = None
+        if kind != "stl":  # files a mesh refers to (OBJ materials, glTF buffers) beside it
+            resolver = import_trimesh().resolvers.FilePathResolver(str(path))
+            resolver.file_name = printable(resolver.file_name)  # trimesh names parts after it, in UTF-8
+        return _load_one(data, kind, path, resolver)
+    members = _unpack(data, kind, path)
+    trimesh = import_trimesh()
+    from trimesh.exchange.load import mesh_formats
+    resolver = trimesh.resolvers.ZipResolver({n: io.BytesIO(b) for n, b in members.items()})
+    readable = set(mesh_formats())
+    parts, meshes = [], 0
+    for name, blob in members.items():
+        member_kind = mesh_format(name)
+        if member_kind in readable:
+            meshes += 1
+            parts += _load_one(blob, member_kind, path, resolver, where=f"{name}: ")
+    if not meshes:
+        raise VecillusError(path, "the archive holds no mesh file")
+    return parts
 
 
 def _parts_of(obj):
+    """(parts, source, labels): labels name each part in messages, or None."""
+    if isinstance(obj, MeshParts):
+        return [(np.asarray(v, np.float64), np.asarray(f)) for v, f in obj.meshes], obj.source, tuple(obj.labels)
     if isinstance(obj, (str, Path)):
-        return _read(obj), str(obj)
+        return _read(obj), str(obj), None
     trimesh = sys.modules.get("trimesh")  # a trimesh object means trimesh is imported already
     if trimesh is not None and isinstance(obj, trimesh.Trimesh):
-        return [(np.asarray(obj.vertices, np.float64), np.asarray(obj.faces))], "<trimesh>"
+        return [(np.asarray(obj.vertices, np.float64), np.asarray(obj.faces))], "<trimesh>", None
     if trimesh is not None and isinstance(obj, trimesh.Scene):
         parts = [g for g in obj.dump() if isinstance(g, trimesh.Trimesh)]
-        return [(np.asarray(g.vertices, np.float64), np.asarray(g.faces)) for g in parts], "<scene>"
+        return [(np.asarray(g.vertices, np.float64), np.asarray(g.faces)) for g in parts], "<scene>", None
     if isinstance(obj, (tuple, list)) and len(obj) == 2:
         try:
             v = np.asarray(obj[0], dtype=np.float64)
             f = np.asarray(obj[1])
         except (TypeError, ValueError):
             raise VecillusError("<arrays>", "vertices must be numbers") from None
-        return [(v, f)], "<arrays>"
+        return [(v, f)], "<arrays>", None
     raise VecillusError(repr(type(obj).__name__), "expected a path, a trimesh object or (vertices, faces)")
 
 
-def _transform(v, T, source):
+def _transform(v, T, source, where=""):
     T = np.asarray(T, dtype=np.float64)
     if T.shape != (4, 4) or not np.isfinite(T).all():
-        raise VecillusError(source, "a part transform must be a finite 4x4 matrix")
+        raise VecillusError(source, where + "a part transform must be a finite 4x4 matrix")
     h = v @ T[:3, :3].T + T[:3, 3]
     w = v @ T[3, :3] + T[3, 3]
     return h / w[:, None]
+
+
+# Coordinates the pipeline computes with: it forms products of up to four of them (squared
+# lengths of cross products), summed over many faces; within 1e50 even sixth powers (1e300)
+# stay below float64's 1.8e308, and a model spanning at least 1e-50 keeps its fourth powers
+# above the smallest normal number (2.2e-308). Past these, overflow or underflow would make
+# the drawing wrong, so such coordinates are refused (a transform's scale counts: the bound
+# is on the coordinates it gives).
+COORD_LIMIT = 1e50
+MIN_EXTENT = 1e-50
 
 
 def merge_vertices(vertices, scale):
@@ -153,27 +372,47 @@ def _closed_parts(faces_m, part, n_parts):
     return ~(dup | unmatched)
 
 
+@np.errstate(all="ignore")  # overflow and NaN are checked below, with one message each
 def load_scene(obj, transforms=None):
-    """Read a mesh file, trimesh object or (vertices, faces) into a validated Scene.
+    """Read a mesh file, trimesh object or (vertices, faces) (or `MeshParts`) into a validated Scene.
 
     `transforms`: optional 4x4 matrices (or None) per part, applied to its vertices first.
     """
-    parts, source = _parts_of(obj)
+    parts, source, labels = _parts_of(obj)
+
+    def where(k):  # a part's label in messages, if it has one
+        return f"{labels[k]}: " if labels else ""
+
     if transforms is not None:
         if len(transforms) != len(parts):
             raise VecillusError(source, f"{len(transforms)} transforms given for {len(parts)} parts")
-        parts = [(v if T is None else _transform(v, T, source), f) for (v, f), T in zip(parts, transforms)]
+        parts = [(v if T is None else _transform(v, T, source, where(k)), f)
+                 for k, ((v, f), T) in enumerate(zip(parts, transforms))]
+    moved = [transforms is not None and transforms[k] is not None and not np.array_equal(transforms[k], np.eye(4))
+             for k in range(len(parts))]
     verts, faces, part, offset = [], [], [], 0
     for k, (v, f) in enumerate(parts):
         if v.ndim != 2 or v.shape[1] != 3 or (len(v) and not np.issubdtype(v.dtype, np.number)):
-            raise VecillusError(source, "vertices must be an array of shape (N, 3)")
+            raise VecillusError(source, where(k) + "vertices must be an array of shape (N, 3)")
         if f.size == 0:
             continue
         if f.ndim != 2 or f.shape[1] != 3 or not np.issubdtype(f.dtype, np.integer):
-            raise VecillusError(source, "faces must be an integer array of shape (M, 3) (triangles)")
-        if f.min() < 0 or f.max() >= len(v):
-            raise VecillusError(source, f"a face refers to vertex {int(f.max()) if f.max() >= len(v) else int(f.min())}, "
-                                f"but there are only {len(v)} vertices")
+            raise VecillusError(source, where(k) + "faces must be an integer array of shape (M, 3) (triangles)")
+        bad = (f < 0) | (f >= len(v))
+        if bad.any():
+            row = int(np.nonzero(bad.any(axis=1))[0][0])
+            index = int(f[row][bad[row]][0])
+            raise VecillusError(source, where(k) + f"faces[{row}] refers to vertex {index}, but there are "
+                                f"only {len(v)} vertices (0 to {len(v) - 1})" if len(v) else
+                                where(k) + f"faces[{row}] refers to vertex {index}, but there are no vertices")
+        used = v[f]
+        after = " after its transform" if moved[k] else ""
+        if not np.isfinite(used).all():
+            raise VecillusError(source, where(k) + f"mesh has NaN or infinite vertex coordinates{after}")
+        big = float(np.abs(used).max())
+        if big > COORD_LIMIT:
+            raise VecillusError(source, where(k) + f"vertex coordinates{after} reach {big:.3g}, beyond the "
+                                f"{COORD_LIMIT:.0e} vecillus computes with (a wrong unit or scale?)")
         verts.append(v)
         faces.append(f.astype(np.int64) + offset)
         part.append(np.full(len(f), k, dtype=np.int64))
@@ -183,13 +422,17 @@ def load_scene(obj, transforms=None):
     V = np.concatenate(verts)
     F = np.concatenate(faces)
     P = np.concatenate(part)
-    if not np.isfinite(V[F]).all():
-        raise VecillusError(source, "mesh has NaN or infinite vertex coordinates")
     used = V[np.unique(F)]
     lo, hi = used.min(axis=0), used.max(axis=0)
+    span = float(np.abs(hi - lo).max())
+    if 0 < span < MIN_EXTENT:
+        raise VecillusError(source, f"the model spans only {span:.3g}, less than the {MIN_EXTENT:.0e} "
+                            "vecillus computes with (a wrong unit or scale?)")
     diag = float(np.linalg.norm(hi - lo))
-    if not np.isfinite(diag):
-        raise VecillusError(source, "mesh coordinates are too large to represent")
+    loose = ~np.isfinite(V).all(axis=1) | (np.abs(V) > COORD_LIMIT).any(axis=1)
+    if loose.any():  # only vertices no face uses can be so: put them where they cannot spoil the merge
+        V = V.copy()
+        V[loose] = used[0]
     warnings = []
     tri = V[F]
     area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
@@ -198,7 +441,7 @@ def load_scene(obj, transforms=None):
     if diag == 0 or not good.any():
         raise VecillusError(source, "mesh has no triangle of non-zero area")
     if not good.all():
-        warnings.append(f"{source}: dropped {int((~good).sum())} degenerate face(s) of {len(F)}")
+        warnings.append(f"{printable(source)}: dropped {int((~good).sum())} degenerate face(s) of {len(F)}")
     face_index = np.nonzero(good)[0]
     F, P = F[good], P[good]
     vid = merge_vertices(V, diag)

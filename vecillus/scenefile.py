@@ -15,9 +15,11 @@
     page: {size: 800x600, margin: 0.05}
 
 Parsing (`load_scene_file`) reads no mesh, so a build can hash a scene's inputs cheaply;
-`render_scene` loads every part with `trimesh.load(path, force="mesh", process=False)` and
-hands them to `vecillus.render` as one `trimesh.Scene`, parts in file order, so face indices
-follow DESIGN.md (parts in order, faces concatenated). A part's transform is 4x4 column-vector
+`render_scene` reads every part's mesh as `vecillus.render` reads a path (what
+`trimesh.load(path, force="mesh", process=False)` gives) and hands them to `vecillus.render`
+as `MeshParts`, parts in file order, so face indices follow the face index convention (parts
+in order, faces concatenated), and an error about a part's mesh names the scene file and the
+part, e.g. `scene.yaml: 'parts[1]' (shaft): mesh has NaN or infinite vertex coordinates`. A part's transform is 4x4 column-vector
 form, M = T R S (scale first, then rotate, then translate). Every error names the scene file
 and the key, e.g. `scene.yaml: 'parts[1].rotate' must be [rx, ry, rz] in degrees, got 5`.
 """
@@ -31,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from vecillus.errors import VecillusError
+from vecillus.names import printable
 from vecillus.style import parse_color as style_color
 from vecillus.yamlfile import read_yaml_mapping
 
@@ -168,7 +171,8 @@ def _part_matrix(p, source, key):
         M = np.array(m, dtype=np.float64)
         if not np.allclose(M[3], [0, 0, 0, 1]):
             raise VecillusError(source, f"'{key}.matrix' must be affine: its last row must be [0, 0, 0, 1]")
-        if abs(np.linalg.det(M[:3, :3])) < 1e-12 * max(1.0, np.abs(M[:3, :3]).max() ** 3):
+        L = M[:3, :3] / max(np.abs(M[:3, :3]).max(), 1e-300)  # scale-free: a scale of 1e-5 or 1e300 is no flaw
+        if abs(np.linalg.det(L)) < 1e-12:
             raise VecillusError(source, f"'{key}.matrix' is singular (it flattens the part)")
         return M
     S = np.ones(3)
@@ -331,24 +335,21 @@ def input_files(scene):
 
 
 def _load_part(part, source, key):
-    from vecillus.scene import import_trimesh
-    trimesh = import_trimesh()
-    p = part.mesh
-    if not p.exists():
-        raise VecillusError(source, f"'{key}.mesh': no such file {str(p)!r}")
-    if p.is_dir():
-        raise VecillusError(source, f"'{key}.mesh': {str(p)!r} is a directory, not a mesh file")
-    ext = p.suffix.lower().lstrip(".")
-    if ext not in set(trimesh.available_formats()):
-        raise VecillusError(source, f"'{key}.mesh': unknown mesh format '.{ext}' of {str(p)!r}")
+    """(vertices, faces) of a part's mesh file, read as `vecillus.render` reads a path (its
+    parts concatenated, as `trimesh.load(path, force="mesh")` gives them); a read error names
+    the scene file, the part's key and the mesh file."""
+    from vecillus.scene import _read
     try:
-        mesh = trimesh.load(str(p), force="mesh", process=False)
-    except Exception as e:  # trimesh raises many kinds for corrupt files
-        msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise VecillusError(source, f"'{key}.mesh': cannot read {str(p)!r}: {msg}") from None
-    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-        raise VecillusError(source, f"'{key}.mesh': {str(p)!r} has no triangles")
-    return mesh
+        meshes = _read(part.mesh)
+    except VecillusError as e:
+        raise VecillusError(source, f"'{key}.mesh': {e.source}: {e.problem}") from None
+    faces, offset = [], 0
+    for v, f in meshes:
+        faces.append(np.asarray(f).reshape(-1, 3).astype(np.int64) + offset)
+        offset += len(v)
+    if not meshes or not sum(len(f) for f in faces):
+        raise VecillusError(source, f"'{key}.mesh': {printable(part.mesh)}: mesh is empty: it has no triangles")
+    return np.concatenate([np.asarray(v, dtype=np.float64).reshape(-1, 3) for v, _ in meshes]), np.concatenate(faces)
 
 
 def _materials(scene, style):
@@ -362,6 +363,7 @@ def _materials(scene, style):
             axis = m["axis"]
             if axis is not None:  # the axis turns with the part (its linear map acts on directions)
                 a = part.matrix[:3, :3] @ np.asarray(axis)
+                a = a / np.abs(a).max()  # first to about 1: a huge scale must not overflow the norm
                 axis = tuple(float(c) for c in a / np.linalg.norm(a))
             out.append(Material(model="metal", color=m["color"], axis=axis))
         else:
@@ -381,9 +383,8 @@ def render_scene(path, style=None, view=None, size=None, perspective=None, azimu
     still apply, then `overrides` (like `--set`) on top. `progress` as for `vecillus.render`.
     """
     import vecillus
-    from vecillus.scene import import_trimesh
+    from vecillus.scene import MeshParts
     from vecillus.style import load_style
-    trimesh = import_trimesh()
 
     scene = load_scene_file(path)
     src = scene.path
@@ -403,11 +404,12 @@ def render_scene(path, style=None, view=None, size=None, perspective=None, azimu
         if v is not None:
             cam[k] = v
 
-    meshes = trimesh.Scene()
     if progress is not None:
         progress.start("read parts")
-    for i, part in enumerate(scene.parts):
-        meshes.add_geometry(_load_part(part, src, f"parts[{i}]"), geom_name=f"{i}:{part.name}")
+    # every later error about a part (its coordinates, its faces) names the scene file and the part
+    meshes = MeshParts(meshes=tuple(_load_part(part, src, f"parts[{i}]") for i, part in enumerate(scene.parts)),
+                       source=printable(src), labels=tuple(f"'parts[{i}]' ({part.name})"
+                                                           for i, part in enumerate(scene.parts)))
     if progress is not None:
         progress.end("read parts")
     return vecillus.render(meshes, style=st, view=cam.get("view", "iso"), size=size or scene.size or "800x600",

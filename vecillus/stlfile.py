@@ -7,7 +7,8 @@ and the same faces -- by the same rules as trimesh's own STL loader: a file whos
 only for the plain cases (a binary file with triangles, or one UTF-8 ASCII solid whose
 every `vertex` has three numbers) and returns None for all else (several solids, an empty
 file, a truncated or garbled one), which the caller then gives to trimesh, so that those
-keep trimesh's behaviour and error messages exactly.
+keep trimesh's behaviour. Where trimesh reads no triangles either, `stl_problem` says what
+is wrong with the file (truncated, trailing data, not an STL file, ...).
 """
 
 from __future__ import annotations
@@ -20,9 +21,10 @@ _HEADER = 84  # 80 bytes of anything, then the uint32 triangle count
 _TRIANGLE = np.dtype([("normal", "<f4", (3,)), ("vertices", "<f4", (3, 3)), ("attribute", "<u2")])
 
 
-def read_stl(path):
-    """(vertices (3F, 3) float64, faces (F, 3) int64) of an STL file, or None (ask trimesh)."""
-    data = Path(path).read_bytes()
+def read_stl(source):
+    """(vertices (3F, 3) float64, faces (F, 3) int64) of an STL file (a path, or its bytes),
+    or None (ask trimesh)."""
+    data = source if isinstance(source, (bytes, bytearray, memoryview)) else Path(source).read_bytes()
     if len(data) >= _HEADER:
         count = int.from_bytes(data[80:84], "little")
         if len(data) - _HEADER == count * _TRIANGLE.itemsize:
@@ -41,7 +43,7 @@ def _binary(data, count):
 def _ascii(data):
     """One solid, parsed the way trimesh.exchange.stl.load_stl_ascii parses it."""
     try:
-        text = data.decode("utf-8").strip().lower()
+        text = bytes(data).decode("utf-8").strip().lower()
     except UnicodeDecodeError:
         return None
     end = text.find("endsolid")
@@ -58,3 +60,67 @@ def _ascii(data):
     if len(numbers) != 3 * len(chunks):
         return None
     return numbers.reshape(-1, 3), np.arange(len(chunks), dtype=np.int64).reshape(-1, 3)
+
+
+def _looks_ascii(data):
+    """Does the file begin like an ASCII STL ('solid', then text)? Binary headers may begin
+    with 'solid' too, so the first kilobyte must also be text."""
+    head = bytes(data[:1024])
+    if not head.lstrip().lower().startswith(b"solid"):
+        return False
+    try:
+        head.decode("utf-8")
+    except UnicodeDecodeError as e:
+        return e.start > len(head) - 4  # a character cut by the 1 KiB window only
+    return b"\0" not in head
+
+
+def stl_problem(data):
+    """What is wrong with an STL file that neither reader gives triangles: one phrase, or
+    None when nothing more specific than the reader's own message can be said."""
+    n = len(data)
+    if _looks_ascii(data):
+        return _ascii_problem(bytes(data))
+    if n < _HEADER:
+        return (f"not an STL file: {n} bytes is shorter than a binary STL header ({_HEADER} bytes), "
+                "and it does not begin with 'solid' (ASCII STL)")
+    count = int.from_bytes(data[80:84], "little")
+    held, extra = divmod(n - _HEADER, _TRIANGLE.itemsize)
+    part = f" and {extra} bytes" if extra else ""
+    if count == 0 and held == 0 and not extra:
+        return "mesh is empty: the binary STL header says 0 triangles"
+    if count > held:
+        return f"truncated: header says {count} triangles, file holds {held}{part}"
+    surplus = n - _HEADER - count * _TRIANGLE.itemsize
+    return (f"trailing data: header says {count} triangles ({_HEADER + count * _TRIANGLE.itemsize} bytes), "
+            f"the file has {surplus} bytes more")
+
+
+def _ascii_problem(data):
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        return f"ASCII STL with bytes that are not UTF-8 text (at byte {e.start})"
+    low = text.lower()
+    if "endsolid" not in low:
+        return "ASCII STL without 'endsolid': the file is cut short"
+    lines = low.splitlines()
+    vertices = 0
+    for k, line in enumerate(lines, 1):
+        words = line.split()
+        if not words or words[0] != "vertex":
+            continue
+        try:
+            ok = len([float(w) for w in words[1:]]) == 3
+        except ValueError:
+            ok = False
+        if not ok:
+            shown = " ".join(words[1:])
+            shown = shown if len(shown) <= 60 else shown[:57] + "..."
+            return f"ASCII STL line {k}: 'vertex' needs three numbers, got '{shown}'"
+        vertices += 1
+    if vertices == 0:
+        return "mesh is empty: the ASCII STL has no vertex"
+    if vertices % 3:
+        return f"ASCII STL has {vertices} vertices, not three per facet"
+    return None

@@ -455,6 +455,7 @@ def _attrs(attrs):
     return "".join(out)
 
 
+@np.errstate(all="ignore")  # as `vecillus.render`: no numpy warning reaches stderr
 def to_svg(ill, device_scale=1.0):
     """The SVG text; `device_scale` is device pixels per px, to size the seam strokes."""
     style = ill.style
