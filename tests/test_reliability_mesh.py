@@ -18,7 +18,6 @@ import tarfile
 import warnings
 import zipfile
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -446,4 +445,4 @@ def test_part_warnings_name_the_scene_file(tmp_path):
     from vecillus.scenefile import render_scene
     (tmp_path / "deg.obj").write_text(_obj() + "f 1 1 2\n")  # one degenerate face
     ill = render_scene(_scene(tmp_path, "  - {mesh: deg.obj, translate: [3, 0, 0]}\n"), size="200x150")
-    assert ill.warnings and all(w.startswith(str(tmp_path / "s.yaml")) for w in ill.warnings), ill.warnings
+    assert ill.warnings == (f"{tmp_path / 's.yaml'}: 'parts[1]' (deg): dropped 1 degenerate face(s) of 13",), ill.warnings

@@ -34,7 +34,7 @@ class Scene:
     closed: np.ndarray  # (P,) bool: part is watertight and consistently wound
     flip: np.ndarray  # (F,) bool: face winding is inward on a closed part (normal reversed)
     vertex_id: np.ndarray  # (V,) merged vertex id (coincident vertices share one id)
-    source: str
+    source: str  # the file (or "<arrays>", ...), printable: for messages
     warnings: tuple = ()
     n_loaded: int = 0  # faces in the file, degenerate ones included
 
@@ -243,7 +243,7 @@ def _load_one(data, kind, path, resolver, where=""):
     return parts
 
 
-def _read(path):
+def read_mesh(path):
     """Parts (vertices, faces) of a mesh file, by the same rules as
     `trimesh.load(path, force="mesh", process=False)`: any file name (bytes that are not UTF-8
     included), archives expanded within `decompressed_limit`, every failure one VecillusError."""
@@ -289,7 +289,7 @@ def _parts_of(obj):
     if isinstance(obj, MeshParts):
         return [(np.asarray(v, np.float64), np.asarray(f)) for v, f in obj.meshes], obj.source, tuple(obj.labels)
     if isinstance(obj, (str, Path)):
-        return _read(obj), str(obj), None
+        return read_mesh(obj), str(obj), None
     trimesh = sys.modules.get("trimesh")  # a trimesh object means trimesh is imported already
     if trimesh is not None and isinstance(obj, trimesh.Trimesh):
         return [(np.asarray(obj.vertices, np.float64), np.asarray(obj.faces))], "<trimesh>", None
@@ -440,7 +440,12 @@ def load_scene(obj, transforms=None):
     good = ~repeated & (area2 > 2 * DEGENERATE * diag * diag)
     if diag == 0 or not good.any():
         raise VecillusError(source, "mesh has no triangle of non-zero area")
-    if not good.all():
+    if not good.all() and labels:  # a scene file's parts: a warning for each part that lost faces
+        dropped = np.bincount(P[~good], minlength=len(parts))
+        total = np.bincount(P, minlength=len(parts))
+        warnings += [f"{printable(source)}: {where(k)}dropped {int(dropped[k])} degenerate face(s) of {int(total[k])}"
+                     for k in np.nonzero(dropped)[0].tolist()]
+    elif not good.all():
         warnings.append(f"{printable(source)}: dropped {int((~good).sum())} degenerate face(s) of {len(F)}")
     face_index = np.nonzero(good)[0]
     F, P = F[good], P[good]
@@ -455,5 +460,5 @@ def load_scene(obj, transforms=None):
         pv = np.bincount(P, weights=vol, minlength=len(parts))
         flip = (closed & (pv < 0))[P]
     return Scene(vertices=V, faces=F, face_index=face_index, part=P, closed=closed,
-                 flip=flip, vertex_id=vid, source=source, warnings=tuple(warnings),
+                 flip=flip, vertex_id=vid, source=printable(source), warnings=tuple(warnings),
                  n_loaded=int(len(good)))

@@ -19,8 +19,8 @@ Parsing (`load_scene_file`) reads no mesh, so a build can hash a scene's inputs 
 `trimesh.load(path, force="mesh", process=False)` gives) and hands them to `vecillus.render`
 as `MeshParts`, parts in file order, so face indices follow the face index convention (parts
 in order, faces concatenated), and an error about a part's mesh names the scene file and the
-part, e.g. `scene.yaml: 'parts[1]' (shaft): mesh has NaN or infinite vertex coordinates`. A part's transform is 4x4 column-vector
-form, M = T R S (scale first, then rotate, then translate). Every error names the scene file
+part, e.g. `scene.yaml: 'parts[1]' (shaft): mesh has NaN or infinite vertex coordinates`.
+A part's transform is 4x4 column-vector form, M = T R S (scale first, then rotate, then translate). Every error names the scene file
 and the key, e.g. `scene.yaml: 'parts[1].rotate' must be [rx, ry, rz] in degrees, got 5`.
 """
 
@@ -338,9 +338,9 @@ def _load_part(part, source, key):
     """(vertices, faces) of a part's mesh file, read as `vecillus.render` reads a path (its
     parts concatenated, as `trimesh.load(path, force="mesh")` gives them); a read error names
     the scene file, the part's key and the mesh file."""
-    from vecillus.scene import _read
+    from vecillus.scene import read_mesh
     try:
-        meshes = _read(part.mesh)
+        meshes = read_mesh(part.mesh)
     except VecillusError as e:
         raise VecillusError(source, f"'{key}.mesh': {e.source}: {e.problem}") from None
     faces, offset = [], 0
