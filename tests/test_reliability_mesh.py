@@ -138,9 +138,10 @@ def cli_runs(tmp_path_factory):
         "ok-demo": (["--elevation", "90", "--azimuth", "30", "--face-ids", "-o", "w5.svg"], None, we),
         "bad-option": ([f"{BAD}.stl", "--view", f"side{BAD}", "-o", "o12.svg"], None, ()),
     }
-    # the bomb's run reports its own peak memory (ru_maxrss of the process that read it)
-    code = ("import resource, sys\nfrom vecillus.cli import main\nrc = main(sys.argv[1:])\n"
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\nsys.exit(rc)\n")
+    # the bomb's run reports its own peak memory: VmHWM, the peak resident size of this
+    # program (ru_maxrss would count the forking pytest's own, kept across exec)
+    code = ("import re, sys\nfrom vecillus.cli import main\nrc = main(sys.argv[1:])\n"
+            "print(re.search(r'VmHWM:\\s*(\\d+)', open('/proc/self/status').read()).group(1))\nsys.exit(rc)\n")
 
     def one(item):
         key, (args, env, python) = item
