@@ -5,14 +5,16 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from pathlib import Path
 
 from vecillus.errors import VecillusError
+from vecillus.names import printable
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit 2 (argparse would print the usage too)
-        self.exit(2, f"vecillus: error: {message} (see 'vecillus --help')\n")
+        self.exit(2, f"vecillus: error: {printable(message)} (see 'vecillus --help')\n")
 
 
 def _text(value):
@@ -148,6 +150,8 @@ def main(argv=None):
     """Run one command; exit 0 (1: a build with failed figures), 2 for bad input, and
     128 + N for signal N (SIGINT 130, SIGTERM 143, SIGHUP 129) after cleaning up."""
     from vecillus.interrupt import handle_signals, exit_code, signal_name
+    if not sys.warnoptions:  # stderr carries vecillus's own lines only (`python -W ...` still shows them)
+        warnings.simplefilter("ignore")
     parser = _parser()
     try:
         args = parser.parse_args(argv)

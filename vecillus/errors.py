@@ -8,14 +8,16 @@ plain ValueErrors before) keep working.
 
 import reprlib
 
+from vecillus.names import printable
+
 
 class VecillusError(ValueError):
     """Bad input: the message names the file or key and the problem."""
 
     def __init__(self, source, problem):
-        self.source = str(source)
-        self.problem = problem
-        super().__init__(f"{self.source}: {problem}")
+        self.source = printable(source)  # a file name may hold bytes that are not UTF-8
+        self.problem = printable(problem)
+        super().__init__(f"{self.source}: {self.problem}")
 
     def __reduce__(self):  # pickles with both fields (process pools, dask)
         return type(self), (self.source, self.problem)
