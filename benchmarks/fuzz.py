@@ -1118,9 +1118,6 @@ def _child(case, d, run_dir, timeout, mem_bytes):
         sys.stdin = open(0, "r", closefd=False)
         sys.stdout = open(1, "w", encoding="utf-8", errors="backslashreplace", closefd=False)
         sys.stderr = open(2, "w", encoding="utf-8", errors="backslashreplace", closefd=False)
-        import warnings
-        warnings.resetwarnings()
-        warnings.simplefilter("default")  # as a fresh interpreter: each warning once per place
         import vecillus
         import vecillus.cli
         try:
@@ -1218,6 +1215,8 @@ def check(case, before, after, res, max_rss):
             v.append(("internal-error", "build figure: " + line.split(": internal error: ", 1)[1].split(":")[0]))
         if line.startswith("FAILED ") and ("\n" in line or len(line) > MAX_MESSAGE):
             v.append(("long-message", "FAILED line"))
+    if "File name too long" in res.stderr and all(len(os.fsencode(o)) <= 255 for o in case.outputs if o):
+        v.append(("long-name-refused", "an output name of at most 255 bytes refused as too long"))
     if case.mode != "api" and res.rc is not None and not res.timed_out:
         errors = [l for l in err_lines if l.startswith(ERROR)]
         noise = [l for l in err_lines if not l.startswith((ERROR, WARNING)) and l != TRUNCATED]
@@ -1285,6 +1284,10 @@ def check(case, before, after, res, max_rss):
             elif p not in outputs:
                 v.append(("stray-file", "a successful run wrote an unexpected file"))
         if not failed:
+            for name, mode in case.chmod.items():
+                b = os.fsencode(name)
+                if not mode & 0o200 and name in case.outputs and after.get(b) != before.get(b):
+                    v.append(("readonly-replaced", "a read-only output was replaced without --force"))
             for o in case.must_write:
                 b = os.fsencode(o) if o else b""
                 if not o or b not in after or after[b][0] != "file" or after[b] == before.get(b):
@@ -1318,8 +1321,13 @@ def run_all(cases_iter, n, jobs, timeout, max_rss, work, on_done):
             running[pid] = (case, d, run_dir, before, time.monotonic(), False)
         if not running:
             break
-        pid, status, ru = os.wait4(-1, os.WNOHANG)
-        if pid == 0:
+        # see a child's exit without reaping it, so that its process group (pool workers it may
+        # have left) can be killed while its pid cannot yet be reused; then reap it
+        info = os.waitid(os.P_ALL, 0, os.WEXITED | os.WNOHANG | os.WNOWAIT)
+        if info is None or info.si_pid not in running:
+            if info is not None:  # not one of ours (cannot happen: we fork nothing else)
+                os.waitpid(info.si_pid, 0)
+                continue
             now = time.monotonic()
             for p, (case, d, run_dir, before, t0, killed) in list(running.items()):
                 if not killed and now - t0 > timeout:
@@ -1330,12 +1338,14 @@ def run_all(cases_iter, n, jobs, timeout, max_rss, work, on_done):
                     running[p] = (case, d, run_dir, before, t0, True)
             time.sleep(0.002)
             continue
-        case, d, run_dir, before, t0, killed = running.pop(pid)
-        secs = time.monotonic() - t0
+        pid = info.si_pid
         try:
-            os.killpg(pid, signal.SIGKILL)  # pool workers it may have left
+            os.killpg(pid, signal.SIGKILL)  # the zombie still holds pid and group: only ours die
         except OSError:
             pass
+        _, status, ru = os.wait4(pid, 0)
+        case, d, run_dir, before, t0, killed = running.pop(pid)
+        secs = time.monotonic() - t0
         sig = os.WTERMSIG(status) if os.WIFSIGNALED(status) else None
         rc = os.WEXITSTATUS(status) if os.WIFEXITED(status) else None
         timed_out = killed or sig == signal.SIGALRM or secs > timeout
