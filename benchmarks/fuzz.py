@@ -1182,7 +1182,7 @@ def _signature_of_traceback(text):
 
 def _noise_signature(line):
     line = re.sub(r"^.*/([\w.]+\.py):\d+:", r"\1:", line.strip())
-    return line[:120]
+    return re.sub(r"\d+", "N", line)[:120]
 
 
 def check(case, before, after, res, max_rss):
@@ -1476,6 +1476,8 @@ def main(argv=None):
     with tempfile.TemporaryDirectory(prefix="vecillus-fuzz-") as work:
         run_all(gen(), args.cases, args.jobs, args.timeout, args.max_rss << 20, Path(work), on_done)
     seconds = time.monotonic() - t_start
+    ru_self, ru_kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = ru_self.ru_utime + ru_self.ru_stime + ru_kids.ru_utime + ru_kids.ru_stime
     summary = {
         "vecillus": str(Path(vecillus.__file__).resolve().parent),
         "seed": args.seed, "start": args.start, "cases": sum(by_kind.values()),
@@ -1485,7 +1487,7 @@ def main(argv=None):
                                    "indices": sorted(i for _, i, _ in items)}
                              for sig, items in sorted(sigs.items())}
                        for cls, sigs in sorted(violations.items())},
-        "seconds": round(seconds, 1),
+        "seconds": round(seconds, 1), "cpu_seconds": round(cpu, 1),
         "slowest": [{"case": i, "seconds": round(s, 2)} for s, i in sorted(slow, reverse=True)[:5]],
     }
     lines = [f"vecillus fuzz: seed {args.seed}, cases {args.start}..{args.start + args.cases - 1} "
@@ -1501,7 +1503,8 @@ def main(argv=None):
             first = min(violations[cls][sig])[2]
             lines.append(f"    {s['cases']:5d}  {sig}  -> {s['minimal']}")
             lines.append(f"           {first[:240]}")
-    lines.append(f"time: {seconds:.1f} s ({seconds / max(1, summary['cases']) * 1000:.0f} ms/case, --jobs {args.jobs})")
+    lines.append(f"time: {seconds:.1f} s ({seconds / max(1, summary['cases']) * 1000:.0f} ms/case, --jobs {args.jobs}); "
+                 f"CPU {cpu:.1f} s ({cpu / max(1, summary['cases']) * 1000:.0f} ms/case)")
     text = "\n".join(lines) + "\n"
     (out / "summary.txt").write_text(text, encoding="utf-8", errors="backslashreplace")
     (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
