@@ -1375,7 +1375,9 @@ def _read(p, head=4_000_000, tail=200_000):
             data = f.read(head + 1)
             if len(data) > head:
                 f.seek(max(head, os.fstat(f.fileno()).st_size - tail))
-                data = data[:head] + b"\n" + TRUNCATED.encode() + b"\n" + f.read()
+                rest = f.read()
+                rest = rest[rest.find(b"\n") + 1:] if b"\n" in rest else b""  # whole lines only
+                data = data[:head] + b"\n" + TRUNCATED.encode() + b"\n" + rest
     except OSError:
         return ""
     return data.decode("utf-8", "backslashreplace")
