@@ -767,12 +767,13 @@ def gen_render(r, case, bases, nrng):
     if data is not None:
         case.files[mesh] = data
     argv = ["render", mesh]
-    full = case.kind == "options"
-    if full and r.random() < 0.8:
+    odd = case.kind == "options"  # odd output and camera file names
+    full = odd and r.random() < 0.6  # wild option values (else few, so that successes are tried too)
+    if odd and r.random() < 0.8:
         out = output_name(r, case)
     else:
         out = "out" + (r.choice([".svg"] * 8 + [".png", ".pdf"]))
-    if r.random() < 0.03 and full:
+    if r.random() < 0.03 and odd:
         case.outputs.append(Path(mesh).stem + ".svg")  # no -o: the default output name
         case.note("default output name")
     else:
@@ -780,7 +781,7 @@ def gen_render(r, case, bases, nrng):
         _add_output(case, out)
         case.must_write.append(out)
     argv += render_options(r, case, full)
-    if full and r.random() < 0.15:
+    if odd and r.random() < 0.15:
         argv += camera_out(r, case)
     case.argv = argv
 
@@ -833,7 +834,9 @@ def scene_tree(r):
 
 def gen_style(r, case, bases, nrng):
     name = r.choice(sorted(bases.styles))
-    if r.random() < 0.3:
+    if r.random() < 0.1:  # a valid style, with random options
+        data, d = bases.styles[name], "valid"
+    elif r.random() < 0.3:
         data, d = mutate_bytes(r, bases.styles[name])
         d = f"bytes: {d}"
     else:
@@ -855,13 +858,16 @@ def gen_scene(r, case, bases, nrng):
     case.files["box.stl"] = bases.mesh[("box", "stl")]
     case.files["torus.ply"] = bases.mesh[("torus", "ply")]
     tree = scene_tree(r)
-    data, d = mutate_yaml_doc(r, tree, SCENE_KEYS)
+    if r.random() < 0.15:  # a valid scene, with random options
+        data, d = yaml.safe_dump(tree, sort_keys=False).encode(), "valid scene"
+    else:
+        data, d = mutate_yaml_doc(r, tree, SCENE_KEYS)
     case.note(f"scene: {d}")
     case.files["scene.yaml"] = data
     out = "out" + r.choice([".svg"] * 6 + [".png", ".pdf"])
     _add_output(case, out)
     case.must_write.append(out)
-    case.argv = ["render", "scene.yaml", "-o", out] + render_options(r, case, False)
+    case.argv = ["render", "scene.yaml", "-o", out] + render_options(r, case, r.random() < 0.2)
 
 
 def gen_manifest(r, case, bases, nrng):
@@ -1447,7 +1453,7 @@ def main(argv=None):
     if (out / "cases").exists():
         shutil.rmtree(out / "cases")
     out.mkdir(parents=True, exist_ok=True)
-    by_kind, by_mode = {}, {}
+    by_kind, by_mode, outcomes = {}, {}, {}
     violations = {}  # class -> signature -> [(size, index, line)]
     n_bad = [0]
     slow = []
@@ -1455,6 +1461,8 @@ def main(argv=None):
     def on_done(case, res, before, after):
         by_kind[case.kind] = by_kind.get(case.kind, 0) + 1
         by_mode[case.mode] = by_mode.get(case.mode, 0) + 1
+        rc = "timeout" if res.timed_out else f"exit {res.rc}" if res.rc is not None else f"signal {res.signal}"
+        outcomes.setdefault(case.kind, {})[rc] = outcomes.setdefault(case.kind, {}).get(rc, 0) + 1
         slow.append((res.seconds, case.index))
         v = check(case, before, after, res, args.max_rss << 20)
         if v:
@@ -1484,6 +1492,7 @@ def main(argv=None):
         "vecillus": str(Path(vecillus.__file__).resolve().parent),
         "seed": args.seed, "start": args.start, "cases": sum(by_kind.values()),
         "by_kind": dict(sorted(by_kind.items())), "by_mode": dict(sorted(by_mode.items())),
+        "outcomes": {k: dict(sorted(v.items())) for k, v in sorted(outcomes.items())},
         "violating_cases": n_bad[0], "generator_errors": generator_errors,
         "violations": {cls: {sig: {"cases": len(items), "minimal": f"cases/{min(items)[1]:06d}",
                                    "indices": sorted(i for _, i, _ in items)}
@@ -1496,6 +1505,8 @@ def main(argv=None):
              f"({summary['cases']} run) against {summary['vecillus']}",
              "by kind: " + ", ".join(f"{k} {n}" for k, n in summary["by_kind"].items())
              + " | by mode: " + ", ".join(f"{k} {n}" for k, n in summary["by_mode"].items()),
+             "outcomes: " + "; ".join(f"{k}: " + ", ".join(f"{o} {n}" for o, n in v.items())
+                                      for k, v in summary["outcomes"].items()),
              f"violating cases: {n_bad[0]}"]
     if generator_errors:
         lines.append(f"fuzzer bugs: {len(generator_errors)} cases could not be generated: {generator_errors[:3]}")
