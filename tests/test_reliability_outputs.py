@@ -573,6 +573,15 @@ def test_lost_scheduler_is_one_line_per_figure(slow_project, tmp_path):
                               "--port", str(port), "--no-dashboard"], **quiet)
     worker = build = None
     try:
+        # the build refuses a port nobody listens on at once: wait until the scheduler is up
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=1).close()
+                break
+            except OSError:
+                assert time.monotonic() < deadline and sched.poll() is None, "the dask scheduler did not start"
+                time.sleep(0.2)
         worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", addr, "--nthreads", "1",
                                    "--no-dashboard", "--host", "127.0.0.1"], **quiet)
         build = subprocess.Popen([sys.executable, "-m", "vecillus", "build", "figures.yaml", "--scheduler", addr],

@@ -180,6 +180,8 @@ def _unpack(data, kind, path):
     opener = gzip.GzipFile if kind == "tar.gz" else bz2.BZ2File
     try:
         raw = budget.read(opener(fileobj=io.BytesIO(data)) if opener is gzip.GzipFile else opener(io.BytesIO(data)))
+    except VecillusError:  # (a ValueError too): the size limit, already worded
+        raise
     except (OSError, EOFError, ValueError) as e:
         raise VecillusError(path, f"cannot decompress {kind.split('.')[-1].upper()} data: {_first_line(e)}") from None
     if kind == "bz2":
