@@ -231,13 +231,14 @@ def _load_one(data, kind, path, resolver, where=""):
     trimesh = import_trimesh()
     try:
         loaded = trimesh.load_scene(io.BytesIO(data), file_type=kind, resolver=resolver, process=False)
+        # (placing a scene's geometry can fail too: a broken OBJ gives a malformed transform)
+        parts = [(np.asarray(g.vertices, dtype=np.float64), np.asarray(g.faces))
+                 for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
     except MemoryError:
         raise
     except Exception as e:  # trimesh raises many kinds for corrupt files
         problem = (stl_problem(data) if kind == "stl" else _obj_problem(data) if kind == "obj" else None)
         raise VecillusError(path, where + (problem or f"cannot read {kind.upper()} file: {_first_line(e)}")) from None
-    parts = [(np.asarray(g.vertices, dtype=np.float64), np.asarray(g.faces))
-             for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
     if kind == "stl" and not any(len(f) for _, f in parts):
         problem = stl_problem(data)
         if problem:

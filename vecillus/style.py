@@ -378,6 +378,9 @@ def load_style(name_or_path="gooch"):
     """A bundled style by name, or a style file by path (`is_style_path` tells which)."""
     if isinstance(name_or_path, Style):
         return name_or_path
+    if not isinstance(name_or_path, (str, os.PathLike)):
+        raise VecillusError("style", f"must be a bundled style name, a .yaml path or a Style, not "
+                            f"{type(name_or_path).__name__}")
     if is_style_path(name_or_path):
         p = Path(name_or_path)
         return style_from_mapping(_read_yaml(p), p, name=p.stem)
@@ -400,6 +403,9 @@ def apply_overrides(style, overrides, check=True):
         return style
     if isinstance(overrides, str):
         overrides = [overrides]
+    if not isinstance(overrides, (dict, list, tuple)):
+        raise VecillusError("overrides", "must be a mapping {\"section.key\": value} or a list of "
+                            f"\"section.key=value\" strings, not {type(overrides).__name__}")
     items = overrides.items() if isinstance(overrides, dict) else [_split(o) for o in overrides]
     touched = []
     for dotted, value in items:

@@ -157,6 +157,15 @@ def _load(text):
         return loader.get_single_data()
     except RecursionError:  # a safety net: the limits above keep every path well inside it
         raise LimitError(None, None, "nested too deeply", None) from None
+    except yaml.YAMLError:
+        raise
+    except (ValueError, TypeError, OverflowError, ArithmeticError, AttributeError, LookupError) as e:
+        # PyYAML's constructors let plain errors out for explicit tags (`!!float x`, `!!timestamp x`,
+        # `!!binary ...`): the same class of fault as a syntax error, so reported as one
+        if isinstance(e, VecillusError):
+            raise
+        raise yaml.constructor.ConstructorError(None, None, f"cannot read a tagged value: {quote(str(e))}",
+                                                None) from None
     finally:
         loader.dispose()
 
