@@ -1053,9 +1053,15 @@ def make_case(seed, index, bases):
     GENERATORS[kind](r, case, bases, nrng)
     if kind == "api":
         case.mode = "api"
-    elif r.random() < SUBPROCESS_SHARE:
+    elif r.random() < SUBPROCESS_SHARE and _execable(case.argv):
         case.mode = "subprocess"
     return case
+
+
+def _execable(argv):
+    """Whether a command line can reach a process at all: the kernel refuses a NUL byte in an
+    argument and an argument list past ARG_MAX (such cases run in-process instead)."""
+    return all("\0" not in a for a in argv) and sum(len(os.fsencode(a)) + 1 for a in argv) < 100_000
 
 
 # ------------------------------------------------------------------ running
