@@ -161,7 +161,7 @@ DEFAULT_SIZES = (1000, 10_000, 100_000, 1_000_000)
 # ============================================================================ camera
 
 def view_basis(az_deg=AZIMUTH, el_deg=ELEVATION):
-    """(right, up, toward-camera) unit vectors, Z up (DESIGN.md conventions)."""
+    """(right, up, toward-camera) unit vectors, Z up (camera.py's conventions)."""
     az, el = math.radians(az_deg), math.radians(el_deg)
     d = np.array([math.sin(az) * math.cos(el), -math.cos(az) * math.cos(el), math.sin(el)])
     r = np.array([math.cos(az), math.sin(az), 0.0])

@@ -1,6 +1,6 @@
 """Cameras: view and projection matrices, named views, and fitting the model to the page.
 
-Conventions (DESIGN.md): world up +Z; view space x right, y up, looking down -z; OpenGL clip
+Conventions (docs/architecture.md): world up +Z; view space x right, y up, looking down -z; OpenGL clip
 space; NDC (-1,-1) is the page's bottom-left. The camera sits in direction
 d = (sin az cos el, -cos az cos el, sin el) from the model's centre, so azimuth 0 is `front`
 (camera on -Y) and positive azimuth turns it toward +X.

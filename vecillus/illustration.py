@@ -14,7 +14,7 @@ from vecillus.style import Style
 @dataclass(frozen=True)
 class Fills:
     geometry: np.ndarray  # shapely Polygons in page units (SVG user units, y down)
-    face: np.ndarray  # face index (DESIGN.md convention) of each fragment
+    face: np.ndarray  # face index of each fragment (docs/architecture.md, "The face index")
     color: np.ndarray  # (n, 3) RGB in [0, 1]
     depth: np.ndarray  # representative depth, nearer = smaller (painting order)
     ordinal: np.ndarray = None  # index of the fragment's face among the scene's kept faces

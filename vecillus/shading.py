@@ -6,8 +6,8 @@ their direct form, which the tests check against values worked out by hand.
 Gooch tone (Section 4.2). With t = (1 + l.n) / 2,
     I = t k_warm + (1 - t) k_cool,    k_cool = k_blue + alpha k_d,  k_warm = k_yellow + beta k_d
 with k_blue = (0, 0, b) and k_yellow = (y, y, 0). Equation 2 as printed swaps k_cool and
-k_warm; Section 4.4's two-light form shows warm must face the light (DESIGN.md), so that is
-what is implemented. Phong (Equation 1): I = k_d k_a + k_d max(0, l.n). Highlights are the
+k_warm; Section 4.4's two-light form (and the paper's figures, warm where the light falls)
+shows warm must face the light, so that is what is implemented. Phong (Equation 1): I = k_d k_a + k_d max(0, l.n). Highlights are the
 Phong specular term s = strength max(0, n.h)^exponent blended toward white: I + s (1 - I).
 """
 
