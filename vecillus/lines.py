@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
+from vecillus.clip import polygon_area
 from vecillus.scene import edge_keys
 from vecillus.projection import clip_planes, depth_of, page_xy
 from vecillus.visibility import DEPTH_EPS, depth_planes, edge_halfplanes
@@ -323,28 +324,54 @@ def _clip_segments(c0, c1):
     return t0, t1
 
 
-def _interval(h0, h1):
-    """Where h0 + t (h1 - h0) > 0 for t in R: (lo, hi), possibly empty (lo >= hi)."""
+def _interval(h0, h1, closed=False):
+    """Where h0 + t (h1 - h0) > 0 for t in R: (lo, hi), possibly empty (lo >= hi). Where h is
+    0 all along, the segment counts as inside where `closed` (a bool array) says so."""
     dh = h1 - h0
     with np.errstate(divide="ignore", invalid="ignore"):
         ts = -h0 / dh
     lo = np.where(dh > 0, ts, -np.inf)
     hi = np.where(dh < 0, ts, np.inf)
     flat = dh == 0
-    lo = np.where(flat & (h0 <= 0), np.inf, lo)
+    lo = np.where(flat & ((h0 < 0) | ((h0 == 0) & ~np.asarray(closed))), np.inf, lo)
     return lo, hi
 
 
-def _inside_triangle(lines, t, q0, q1, lo, hi):
+def _inside_triangle(lines, t, q0, q1, lo, hi, ties=False):
     """The parameter interval [lo, hi] of the segments q0 -> q1, narrowed to where they lie
-    inside triangles t (whose edge lines are lines[t])."""
+    inside triangles t (whose edge lines are lines[t]). With `ties` (lines from
+    shared_edge_halfplanes), a segment lying exactly on an edge line counts as inside the one
+    of the edge's two triangles whose line is the canonical one."""
     for e in range(3):
         L = lines[t, e]
         h0 = L[:, 0] * q0[:, 0] + L[:, 1] * q0[:, 1] + L[:, 2]
         h1 = L[:, 0] * q1[:, 0] + L[:, 1] * q1[:, 1] + L[:, 2]
-        a, b = _interval(h0, h1)
+        closed = ((L[:, 1] > 0) | ((L[:, 1] == 0) & (L[:, 0] < 0))) if ties else False
+        a, b = _interval(h0, h1, closed)
         lo, hi = np.maximum(lo, a), np.minimum(hi, b)
     return lo, hi
+
+
+def shared_edge_halfplanes(tri):
+    """edge_halfplanes, with each edge's line computed from its two corners taken in one fixed
+    order (the lesser point first), then signed so that inside is positive. Two triangles that
+    share an edge (the same corners, bit for bit) then get lines that are exact negatives of
+    each other: at any point on the page one of them is positive where the other is negative,
+    so a segment behind their shared edge is inside one or the other all along its length,
+    and where it lies exactly on the line the sign of the canonical line decides (_interval).
+    With lines from each triangle's own corner order, the two values differ by rounding and a
+    hidden edge lying along a front edge on the page showed through both."""
+    p = tri
+    q = np.roll(tri, -1, axis=1)
+    swap = (p[..., 0] > q[..., 0]) | ((p[..., 0] == q[..., 0]) & (p[..., 1] > q[..., 1]))
+    a = np.where(swap[..., None], q, p)
+    b = np.where(swap[..., None], p, q)
+    A = -(b[..., 1] - a[..., 1])
+    B = b[..., 0] - a[..., 0]
+    C = -(A * a[..., 0] + B * a[..., 1])
+    s = np.sign(polygon_area(tri, np.full(len(tri), 3)))
+    sign = np.where(swap, -1.0, 1.0) * s[:, None]
+    return np.stack([A, B, C], axis=-1) * sign[..., None]
 
 
 def _edge_segments(scene, projected, crease_angle, looks=None, tol=0.0):
@@ -466,8 +493,8 @@ def visible_lines(scene, projected, crease_angle, intersections=True, pairs=None
         seg_layer = np.full(len(p0), np.iinfo(np.int64).max)
         np.minimum.at(seg_layer, inc_e, face_layer[inc_f])
         seg_layer[seg_layer == np.iinfo(np.int64).max] = -1
-    vis_seg, vis_lo, vis_hi = _hidden_line_removal(scene, projected, planes, lines, eps, p0, p1, z0, z1,
-                                                   inc_e, inc_f, layering, seg_layer)
+    vis_seg, vis_lo, vis_hi = _hidden_line_removal(scene, projected, planes, shared_edge_halfplanes(tri), eps,
+                                                   p0, p1, z0, z1, inc_e, inc_f, layering, seg_layer)
     if layering is not None:
         vis_seg, vis_lo, vis_hi = _behind_layers(layering, seg_layer, p0, p1, vis_seg, vis_lo, vis_hi)
     q0 = p0[vis_seg] + vis_lo[:, None] * (p1 - p0)[vis_seg]
@@ -575,7 +602,7 @@ def _hidden_line_removal(scene, projected, planes, lines, eps, p0, p1, z0, z1, i
     for s in range(0, len(si), CHUNK):
         ii, jj = si[s:s + CHUNK], tj[s:s + CHUNK]
         q0, q1 = p0[ii], p1[ii]
-        lo, hi = _inside_triangle(lines, jj, q0, q1, np.zeros(len(ii)), np.ones(len(ii)))
+        lo, hi = _inside_triangle(lines, jj, q0, q1, np.zeros(len(ii)), np.ones(len(ii)), ties=True)
         P = planes[jj]
         g0 = z0[ii] - (P[:, 0] * q0[:, 0] + P[:, 1] * q0[:, 1] + P[:, 2]) - eps
         g1 = z1[ii] - (P[:, 0] * q1[:, 0] + P[:, 1] * q1[:, 1] + P[:, 2]) - eps
