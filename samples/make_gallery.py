@@ -4,6 +4,9 @@
     python samples/make_gallery.py --only fig07       # one figure (the page is rewritten too)
     python samples/make_gallery.py --quick --out DIR  # 200x150 previews of coarse models, DIR/README.md
 
+It needs the `gallery` extra (`pip install -e '.[gallery]'`: pyoxipng, pinned, since the PNG
+bytes depend on its version).
+
 Every figure is one `vecillus.render(...)` call on a bundled model (samples/models/, made by
 make_models.py) saved as SVG and PNG with `ill.save`; Figure 9 is a 2x7 grid of spheres,
 each sphere its own render, composed into one SVG (each sphere a nested <svg> with x/y, its
@@ -11,6 +14,13 @@ ids prefixed) and one PNG (the spheres' PNGs pasted with Pillow). The page that 
 README.md, is written from the same table of figures and from the styles themselves
 (`vecillus.style.load_style`), so its parameters are the ones that were rendered.
 Nothing depends on the clock or on the order work finishes in: same code, same bytes.
+
+What the repository keeps of the output is small: every PNG (800x600, web-sized, recompressed
+losslessly with oxipng, so the pixels are cairo's), and only the SVGs of the figures named in
+COMMITTED_SVG (the smallest ones, to show the vector output). The other SVGs take 1-6 MB
+each; samples/gallery/.gitignore ignores them, and this script writes them on demand into the
+same paths, so a regeneration leaves the tree clean. The page links an image to its SVG where
+the SVG is committed, and otherwise says which command writes it.
 """
 
 from __future__ import annotations
@@ -40,6 +50,9 @@ MODELS = HERE / "models"
 GALLERY = HERE / "gallery"
 README = HERE / "README.md"
 FALLBACK = "gooch"
+# The figures whose SVG is committed (the two smallest: lines only, and gradient fills); keep
+# samples/gallery/.gitignore in step (tests/test_gallery.py checks both).
+COMMITTED_SVG = ("fig04", "fig11d")
 
 # The page of every figure: white, like the paper's (the styles leave it transparent).
 PAGE = {"page.background": [1.0, 1.0, 1.0]}
@@ -210,11 +223,20 @@ def _render(model, style, overrides, view, size, quick):
     return vecillus.render(load_model(model, quick), style=style, overrides=overrides, size=size, **dict(view))
 
 
+def optimise_png(data):
+    """The same image as a smaller PNG: oxipng's lossless recompression (default level), which
+    keeps every pixel and gives the same bytes for the same input."""
+    import oxipng
+    return oxipng.optimize_from_memory(data)
+
+
 def render_figure(fig, out, size, quick):
     used, ov = resolve(fig.style, fig.overrides, fig.optional, warn=lambda m: None)
     ill = _render(fig.model, used, ov, fig.view, size, quick)
     ill.save(out / f"{fig.stem}.svg")
-    ill.save(out / f"{fig.stem}.png")
+    png = out / f"{fig.stem}.png"
+    ill.save(png)
+    vecillus.export.write_atomic(png, optimise_png(png.read_bytes()))
     return fig.stem
 
 
@@ -256,7 +278,7 @@ def compose_grid(tiles, tile, out):
         canvas.alpha_composite(im, (c * w, r * h))
     buf = io.BytesIO()
     canvas.convert("RGB").save(buf, format="PNG")
-    vecillus.export.write_atomic(out / f"{GRID.stem}.png", buf.getvalue())
+    vecillus.export.write_atomic(out / f"{GRID.stem}.png", optimise_png(buf.getvalue()))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -322,6 +344,16 @@ def _cli(fig, used, ov, model_rel):
     return " ".join(shlex.quote(a) for a in args)
 
 
+def _labels(keys):
+    """The labels of the figures with these keys, in page order ("Figure 4", ...)."""
+    return [f.label for f in ALL if f.key in keys]
+
+
+def _and(items):
+    """'a, b and c'."""
+    return ", ".join(items[:-1]) + " and " + items[-1] if len(items) > 1 else "".join(items)
+
+
 def page(out, readme, quick):
     rel = os.path.relpath(out, readme.parent)
     link = (lambda name: name) if rel == "." else (lambda name: f"{rel}/{name}")
@@ -341,7 +373,10 @@ def page(out, readme, quick):
                                                   "`samples/models/LICENSE.md`") + "), saved as SVG and PNG. The",
          "figure numbers are those of Gooch, Gooch, Shirley & Cohen, *A Non-Photorealistic Lighting",
          "Model for Automatic Technical Illustration*, SIGGRAPH 1998; the parameters are read from",
-         "the styles in `styles/` when the page is written. Click an image for its SVG.",
+         "the styles in `styles/` when the page is written. The PNGs are in the repository, and so",
+         f"are the SVGs of {_and(_labels(COMMITTED_SVG))} (click those images for them); every other",
+         "SVG takes 1 MB or more, so it is not committed: the command under each figure writes it",
+         "next to the PNG.",
          "",
          "Regenerate everything (same bytes every run):",
          "",
@@ -362,8 +397,13 @@ def page(out, readme, quick):
     for fig in ALL:
         L += [f"## {fig.label}", ""]
         png, svg = link(f"{fig.stem}.png"), link(f"{fig.stem}.svg")
-        img = f'<a href="{svg}"><img src="{png}" width="480" alt="{fig.label}"></a>'
+        img = f'<img src="{png}" width="480" alt="{fig.label}">'
         regen = f"`python samples/make_gallery.py --only {fig.key}`"
+        if fig.key in COMMITTED_SVG:
+            img = f'<a href="{svg}">{img}</a>'
+            vector = f"SVG: [{fig.stem}.svg]({svg})."
+        else:
+            vector = f"SVG: not committed (1 MB or more); {regen} writes `{svg}`."
         if fig is GRID:
             rows = []
             for row in GRID_ROWS:
@@ -376,7 +416,7 @@ def page(out, readme, quick):
                      f"k_d per sphere (`overrides={{\"shading.color\": [r, g, b]}}`), left to right: {colours}",
                      f"Each sphere is its own render of `{models_rel}/sphere.ply` (view front); the SVG nests "
                      "the fourteen SVGs, the PNG pastes their PNGs.",
-                     f"Regenerate: {regen}"]
+                     vector, f"Regenerate: {regen}"]
         else:
             used, ov = resolve(fig.style, fig.overrides, fig.optional, warn=note)
             st = apply_overrides(load_style(used), ov)
@@ -384,7 +424,7 @@ def page(out, readme, quick):
             cells = [f"**{fig.label}**: {fig.text}",
                      f"Style `{used}`" + (f" (**fallback**: `{fig.style}` does not exist yet)" if used != fig.style
                                           else "") + (f", overrides{extra[1:]}" if extra else "") + ".",
-                     f"Parameters: {describe(st)}.",
+                     f"Parameters: {describe(st)}.", vector,
                      f"Regenerate: {regen}, or alone: `{_cli(fig, used, ov, f'{models_rel}/{fig.model}.ply')}`"]
         L += ["<table><tr><td>" + img + "</td><td>", "", "<br>\n".join(cells), "", "</td></tr></table>", ""]
     if notes:
@@ -411,6 +451,10 @@ def main(argv=None):
     only = set(a.only or keys)
     if only - keys:
         ap.error(f"unknown figure {sorted(only - keys)}; figures: {', '.join(f.key for f in ALL)}")
+    try:
+        import oxipng  # noqa: F401  (used by the workers: fail here, once, with the fix)
+    except ImportError:
+        raise SystemExit("make_gallery: pyoxipng is missing; pip install -e '.[gallery]'") from None
     # warnings once, in figure order
     for fig in ALL:
         if fig.key in only:
