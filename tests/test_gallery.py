@@ -1,13 +1,20 @@
-"""The gallery (samples/make_gallery.py) regenerates byte-identically and is complete.
+"""The gallery (samples/make_gallery.py) regenerates byte-identically and is complete, and what
+the repository keeps of it stays small.
 
 Two quick runs (200x150 pages, coarse models: `--quick`) into two temporary folders must give
-the same files with the same bytes; every image the committed page samples/README.md links to
+the same files with the same bytes (no committed file is read: both runs are fresh); every
+figure gets its SVG and its PNG; every image the committed page samples/README.md links to
 must be produced, and every image the regenerated page links to must exist. PNGs must be real
 PNGs of the page size, SVGs parseable XML.
+
+The repository (`git ls-files`) keeps every PNG but only the SVGs make_gallery.py names in
+COMMITTED_SVG, its .gitignore ignores exactly the others, every link of samples/README.md and
+of README.md into samples/ resolves to a committed file, and samples/ stays under 5 MB.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import re
 import subprocess
 import sys
@@ -20,6 +27,34 @@ ROOT = Path(__file__).resolve().parent.parent
 SCRIPT = ROOT / "samples" / "make_gallery.py"
 PAGE = ROOT / "samples" / "README.md"
 IMAGE = re.compile(r'(?:src|href)="([^"]+\.(?:png|svg))"')
+# links in Markdown or HTML: [text](target), src="target", href="target"
+LINK = re.compile(r'\]\(([^)\s]+)\)|(?:src|href)="([^"]+)"')
+BUDGET = 5_000_000  # bytes that samples/ may commit in all
+
+
+def _gallery_module():
+    """samples/make_gallery.py imported (once) for its table of figures; nothing is rendered."""
+    name = "make_gallery_under_test"
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, SCRIPT)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module  # dataclasses look their module up while the file runs
+        spec.loader.exec_module(module)
+    return sys.modules[name]
+
+
+def _git(*args):
+    r = subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True, timeout=60)
+    assert r.returncode in (0, 1), f"git {' '.join(args)}: {r.stderr}"
+    return r
+
+
+@pytest.fixture(scope="module")
+def committed():
+    """The files the repository tracks, as paths relative to its root."""
+    r = _git("ls-files", "-z")
+    assert r.returncode == 0 and r.stdout, "tests/test_gallery.py needs a git checkout"
+    return {p for p in r.stdout.split("\0") if p}
 
 
 def _run(out):
@@ -40,6 +75,10 @@ def test_two_runs_are_byte_identical(runs):
     assert sorted(first) == sorted(second)
     differ = [name for name in first if first[name] != second[name]]
     assert not differ, f"files differ between two runs: {differ}"
+    stems = {f.stem for f in _gallery_module().ALL}
+    assert len(stems) == 15
+    made = {name for name in first if name != "README.md"}
+    assert made == {f"{s}.{ext}" for s in stems for ext in ("svg", "png")}
 
 
 def test_every_figure_of_the_committed_page_is_regenerated(runs):
@@ -81,3 +120,44 @@ def test_outputs_are_well_formed(runs):
                 assert len([e for e in root if e.tag.endswith("svg")]) == 14
                 ids = [e.get("id") for e in root.iter() if e.get("id")]
                 assert len(ids) == len(set(ids)), "duplicate ids in the composed Figure 9"
+
+
+def _links(text, base):
+    """Every local link of a page (no URL, no #anchor), as a path relative to the repository."""
+    out = []
+    for target in (a or b for a, b in LINK.findall(text)):
+        target = target.split("#")[0]
+        if target and not re.match(r"[a-z][a-z0-9+.-]*:", target):
+            out.append((base / target).resolve().relative_to(ROOT).as_posix())
+    return out
+
+
+def test_links_into_samples_resolve_to_committed_files(committed):
+    page = _links(PAGE.read_text(encoding="utf-8"), PAGE.parent)
+    top = [p for p in _links((ROOT / "README.md").read_text(encoding="utf-8"), ROOT)
+           if p.startswith("samples/")]
+    assert len([p for p in page if p.endswith(".png")]) == 15
+    assert any(p.endswith(".svg") for p in page), "the page links no SVG at all"
+    missing = sorted({p for p in page + top if p not in committed})
+    assert not missing, f"links to files the repository does not commit: {missing}"
+
+
+def test_committed_gallery_is_every_png_and_the_named_svgs(committed):
+    mg = _gallery_module()
+    assert mg.COMMITTED_SVG and set(mg.COMMITTED_SVG) <= {f.key for f in mg.ALL}
+    gallery = {p for p in committed if p.startswith("samples/gallery/")} - {"samples/gallery/.gitignore"}
+    want = {f"samples/gallery/{f.stem}.png" for f in mg.ALL}
+    want |= {f"samples/gallery/{f.stem}.svg" for f in mg.ALL if f.key in mg.COMMITTED_SVG}
+    assert gallery == want
+    # a regeneration writes every SVG and PNG: the uncommitted ones must be ignored, the
+    # committed ones not (checked against the patterns, not the index)
+    names = [f"samples/gallery/{f.stem}.{ext}" for f in mg.ALL for ext in ("svg", "png")]
+    ignored = set(_git("check-ignore", "--no-index", *names).stdout.split())
+    assert ignored == set(names) - want
+
+
+def test_committed_samples_stay_small(committed):
+    sizes = {p: (ROOT / p).stat().st_size for p in committed if p.startswith("samples/")}
+    total = sum(sizes.values())
+    largest = sorted(sizes, key=sizes.get)[-3:]
+    assert total < BUDGET, f"samples/ commits {total} bytes (largest: {largest})"
