@@ -40,7 +40,7 @@ Renderers (each job in its own forked process with a time limit, default 300 s):
                  same view angles (matplotlib azim = our azimuth - 90), saved as SVG.
   polyhedral     Solid.from_polyhedron + render() (exact hidden-line removal, line work only).
 
-Errors, against the independent reference in tests/reference.py:
+Errors, against the independent reference in tests/support/reference.py:
   face-id err    the face-id SVG (vecillus: the same fragments written with face_ids=True;
                  matplotlib: the same figure with flat colours = face index + 1, antialiasing
                  off) rasterised by cairosvg at the page size, against the reference z-buffer;
@@ -51,8 +51,8 @@ Errors, against the independent reference in tests/reference.py:
                  two to overlap, the nearest by its depth would show), the same rule; isolates visibility from the SVG's coordinate rounding, which
                  dominates once faces are smaller than a pixel.
   line P / R     visible-line precision and recall within 1.5 px of the reference's visible
-                 feature-edge samples (test_accuracy.line_metrics; samples every 0.25 px, or
-                 sparser where that would exceed MAX_EDGE_SAMPLES); R* re-checks the samples
+                 feature-edge samples (line_metrics of tests/support/compare.py; samples every
+                 0.25 px, or sparser where that would exceed MAX_EDGE_SAMPLES); R* re-checks the samples
                  we miss with an exact point-in-triangle depth test against every triangle
                  (the reference finds occluders only among the triangles its z-buffer shows
                  near a sample, so behind sub-pixel faces it calls hidden samples visible).
@@ -461,10 +461,10 @@ class Measures:
     """The reference z-buffer and visible-edge samples per (mesh, mvp), and our comparisons."""
 
     def __init__(self):
-        sys.path.insert(0, str(REPO / "tests"))
-        import reference
-        import test_accuracy
-        self.R, self.A = reference, test_accuracy
+        if str(REPO) not in sys.path:
+            sys.path.insert(0, str(REPO))  # the tests' reference and comparisons: tests/support/
+        from tests.support import compare, reference
+        self.R, self.A = reference, compare
         self._cache = {}
 
     def _ref(self, key, v, f, mvp):
@@ -1063,7 +1063,7 @@ def main(argv=None):
         "plus `svg` = `ill.save(out.svg)`; *total* is wall time from the call to the written file "
         "(matplotlib: figure + `savefig(svg)`; polyhedral: `Solid.from_polyhedron` + `render`). "
         "Peak MB is the job process's ru_maxrss after the timed part (imports included). "
-        "Errors against tests/reference.py (a point-sampled z-buffer): *face-id err* = wrong "
+        "Errors against tests/support/reference.py (a point-sampled z-buffer): *face-id err* = wrong "
         "fraction of covered pixels of the face-id SVG rasterised by cairosvg, under the "
         "3x3-neighbourhood rule; *frag err* (vecillus) = the same for the fragments themselves, "
         "point-sampled at pixel centres (no SVG, no coordinate rounding); *mask err* = object vs "

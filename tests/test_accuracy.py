@@ -2,7 +2,7 @@
 
 Every case renders a mesh made here with trimesh, through the CLI (`--face-ids`, the camera
 written with `--camera-out`) and through the Python API (lines, fragments), and compares with
-tests/reference.py, which knows only the contract (tests/CONTRACT.md) and the conventions of
+tests/support/reference.py, which knows only the contract (tests/CONTRACT.md) and the conventions of
 shared/DESIGN.md.
 
   face ids   the --face-ids SVG rasterised by cairosvg (crispEdges: no anti-aliasing), the
@@ -23,7 +23,6 @@ Numbers are printed (run with -s to see them) as `METRIC <case> <name> <value>`.
 
 from __future__ import annotations
 
-import io
 import json
 import os
 import re
@@ -37,16 +36,16 @@ import numpy as np
 import pytest
 import shapely
 import trimesh
-from scipy.spatial import cKDTree
-from shapely import STRtree
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import reference as R  # noqa: E402
+from tests.support import reference as R
+from tests.support.compare import (decode_face_ids, fragment_overlap_area, id_disagreement,
+                                   line_metrics, load_ref_mesh, rasterize_fragments, svg_to_rgba)
+from tests.support.helpers import CAD_MODELS, ROOT
 
-REPO = Path(__file__).resolve().parent.parent
+pytestmark = pytest.mark.slow
+
 SIZE = (400, 400)
 FACE_ID_MAX_WRONG = 0.005
-LINE_TOL_PX = 1.5
 LINE_MIN_PRECISION = 0.99
 LINE_MIN_RECALL = 0.99
 OVERLAP_MAX_FRACTION = 1e-9
@@ -133,7 +132,7 @@ def write_mesh(name, folder: Path) -> Path:
         p = folder / "sphere.ply"
         trimesh.creation.icosphere(subdivisions=3).export(p)
     elif name in CAD_FILES:  # real CAD exports: slivers, fans, hidden interiors
-        p = CAD / f"{name}.STL"
+        p = CAD_MODELS / f"{name}.STL"
     elif name == "stacked_plates":
         p = folder / "stacked_plates.stl"
         _stacked_plates(80).export(p)
@@ -196,7 +195,6 @@ CASES = {
     "stacked_plates_layered": ("stacked_plates", dict(view="top")),
     "stacked_triangles_layered": ("stacked_triangles", dict(view="top")),
 }
-CAD = REPO.parent / "shared" / "models" / "cad"
 CAD_FILES = {"featuretype", "counter.unitsmm"}
 
 
@@ -217,134 +215,10 @@ def size_str():
 def run_cli(args, cwd):
     cmd = [sys.executable, "-m", "vecillus", "render", *map(str, args)]
     env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO), env.get("PYTHONPATH")) if p)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT), env.get("PYTHONPATH")) if p)
     r = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=600, env=env)
     assert r.returncode == 0, f"{' '.join(cmd)} -> exit {r.returncode}\n{r.stderr}"
     return r
-
-
-def svg_to_rgba(svg, width, height) -> np.ndarray:
-    """Rasterise SVG text/bytes with cairosvg; (H,W,4) uint8 RGBA."""
-    import cairosvg
-    from PIL import Image
-
-    if isinstance(svg, str):
-        svg = svg.encode("utf-8")
-    png = cairosvg.svg2png(bytestring=svg, output_width=width, output_height=height)
-    img = Image.open(io.BytesIO(png)).convert("RGBA")
-    assert img.size == (width, height), img.size
-    return np.asarray(img)
-
-
-def decode_face_ids(rgba: np.ndarray) -> np.ndarray:
-    """#RRGGBB = face index + 1; black or transparent = background (-1)."""
-    rgb = rgba[..., :3].astype(np.int64)
-    code = (rgb[..., 0] << 16) | (rgb[..., 1] << 8) | rgb[..., 2]
-    ids = code - 1
-    ids[rgba[..., 3] < 128] = -1
-    return ids.astype(np.int64)
-
-
-def id_disagreement(ours: np.ndarray, ref: np.ndarray):
-    """(wrong fraction of covered pixels, wrong count, covered count) under the 3x3 rule."""
-    nb = R.neighbourhood_ids(ref.astype(np.int64), 1, fill=-1)
-    ok = (nb == ours[..., None]).any(axis=-1)
-    covered = (ref >= 0) | (ours >= 0)
-    wrong = covered & ~ok
-    n_cov = int(covered.sum())
-    return (wrong.sum() / max(n_cov, 1)), int(wrong.sum()), n_cov, wrong
-
-
-def load_ref_mesh(path):
-    m = trimesh.load(path, force="mesh", process=False)
-    return np.asarray(m.vertices, dtype=np.float64), np.asarray(m.faces, dtype=np.int64)
-
-
-def _line_parts(geoms):
-    out = []
-    for g in geoms:
-        if g is None or g.is_empty:
-            continue
-        for part in shapely.get_parts(np.array([g], dtype=object)):
-            if part.geom_type in ("LineString", "LinearRing"):
-                c = shapely.get_coordinates(part)
-                if len(c) >= 2:
-                    out.append(c)
-    return out
-
-
-def resample_lines(geoms, step=0.1):
-    """Dense samples of line geometries: (midpoints, piece lengths, points incl. ends)."""
-    parts = _line_parts(geoms)
-    if not parts:
-        z = np.zeros((0, 2))
-        return z, np.zeros(0), z
-    a = np.concatenate([c[:-1] for c in parts])
-    b = np.concatenate([c[1:] for c in parts])
-    seg = np.linalg.norm(b - a, axis=1)
-    k = np.maximum(np.ceil(seg / step).astype(np.int64), 1)
-    rep = np.repeat(np.arange(len(a)), k)
-    j = np.arange(k.sum()) - np.repeat(np.cumsum(k) - k, k)
-    t_mid = (j + 0.5) / k[rep]
-    t_pt = j / k[rep]
-    d = b[rep] - a[rep]
-    mids = a[rep] + t_mid[:, None] * d
-    lens = seg[rep] / k[rep]
-    pts = np.concatenate([a[rep] + t_pt[:, None] * d, b])
-    return mids, lens, pts
-
-
-def line_metrics(lines: dict, ref_pts: np.ndarray, width, height, tol=LINE_TOL_PX):
-    geoms = [g for kind in lines for g in lines[kind]]
-    box = shapely.box(0, 0, width, height)
-    clipped = list(shapely.intersection(np.array(geoms, dtype=object), box)) if geoms else []
-    mids, lens, pts = resample_lines(clipped)
-    total = float(lens.sum())
-    if len(ref_pts) == 0:
-        precision = 1.0 if total == 0 else 0.0
-        recall = 1.0
-        return precision, recall, total
-    if total == 0:
-        return 0.0, 0.0, total
-    d_ours, _ = cKDTree(ref_pts).query(mids, distance_upper_bound=tol * 2)
-    precision = float(lens[d_ours <= tol].sum() / total)
-    d_ref, _ = cKDTree(pts).query(ref_pts, distance_upper_bound=tol * 2)
-    recall = float(np.mean(d_ref <= tol))
-    return precision, recall, total
-
-
-def rasterize_fragments(geoms, face, width, height):
-    """Face id image from fragment polygons, sampled at pixel centres."""
-    img = np.full(width * height, -1, dtype=np.int64)
-    if len(geoms) == 0:
-        return img.reshape(height, width)
-    cy, cx = np.mgrid[0:height, 0:width]
-    pts = shapely.points(cx.ravel() + 0.5, cy.ravel() + 0.5)
-    tree = STRtree(geoms)
-    pi, gi = tree.query(pts, predicate="intersects")
-    img[pi] = np.asarray(face)[gi]
-    return img.reshape(height, width)
-
-
-def fragment_overlap_area(geoms, face):
-    """Total pairwise intersection area of fragments of different faces (and the count of
-    invalid fragment polygons)."""
-    geoms = np.asarray(geoms, dtype=object)
-    face = np.asarray(face)
-    n_invalid = int((~shapely.is_valid(geoms)).sum()) if len(geoms) else 0
-    if len(geoms) < 2:
-        return 0.0, n_invalid, 0
-    tree = STRtree(geoms)
-    i, j = tree.query(geoms)  # bounding-box candidates
-    m = (i < j) & (face[i] != face[j])
-    i, j = i[m], j[m]
-    if n_invalid:
-        geoms = shapely.make_valid(geoms)
-    area = 0.0
-    for s in range(0, len(i), 20000):
-        inter = shapely.intersection(geoms[i[s:s + 20000]], geoms[j[s:s + 20000]])
-        area += float(shapely.area(inter).sum())
-    return area, n_invalid, int(len(i))
 
 
 # ----------------------------------------------------------------------------- case fixture
@@ -420,6 +294,7 @@ CASE_NAMES = list(CASES)
 
 # ----------------------------------------------------------------------------- face ids
 
+@pytest.mark.cli
 @pytest.mark.parametrize("name", CASE_NAMES)
 def test_face_ids_match_reference(cases, name):
     c = cases(name)

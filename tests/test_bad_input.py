@@ -25,17 +25,13 @@ import pytest
 import trimesh
 
 import vecillus
-from tests.helpers import run_cases, snapshot
+from tests.support.helpers import snapshot
+
+pytestmark = [pytest.mark.slow, pytest.mark.cli]
 
 TIME_LIMIT_S = 10.0
 RSS_LIMIT_KB = 1024 * 1024  # 1 GiB
 AS_LIMIT_BYTES = 8 * 1024 ** 3
-
-ORIGINAL = {
-    ".svg": b"<!-- original svg, must survive -->\n",
-    ".png": b"\x89PNG original png bytes, must survive\n",
-    ".pdf": b"%PDF-original pdf bytes, must survive\n",
-}
 
 
 @dataclass
@@ -266,9 +262,9 @@ CASES = [
 
 
 @pytest.fixture(scope="module")
-def results(tmp_path_factory):
+def results(run_error_cases):
     """Every case in its own folder, all run a few at a time."""
-    return run_cases(CASES, tmp_path_factory, ORIGINAL, run_cli, workers=2)
+    return run_error_cases(CASES, run_cli, workers=2)
 
 
 def _describe(case):

@@ -23,6 +23,8 @@ from PIL import Image
 
 import vecillus
 
+pytestmark = pytest.mark.slow
+
 CHROMIUM = shutil.which("chromium") or ("/usr/bin/chromium" if Path("/usr/bin/chromium").exists() else None)
 MEAN_TOL = 2 / 255
 PIXEL_TOL = 24

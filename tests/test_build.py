@@ -23,10 +23,8 @@ import yaml
 import vecillus
 import vecillus.build as vbuild
 from vecillus.errors import VecillusError
-from tests.helpers import build_status, cli, describe, readme_block
+from tests.support.helpers import ASSEMBLY, build_status, cli, describe, readme_block
 
-ROOT = Path(__file__).resolve().parents[1]
-ASSEMBLY = ROOT / "samples" / "assembly"
 
 
 
@@ -84,6 +82,8 @@ def copy_of(built, tmp_path):
     return d
 
 
+@pytest.mark.slow
+@pytest.mark.cli
 def test_first_build_writes_every_output(built):
     d, r = built
     assert r.returncode == 0, describe(r)
@@ -110,6 +110,8 @@ def test_first_build_writes_every_output(built):
     assert set(figures["ball"]["outputs"]) == {"out/ball.svg", "out/ball.png", "out/ball.pdf"}
 
 
+@pytest.mark.slow
+@pytest.mark.cli
 def test_unchanged_figures_are_skipped(built, tmp_path):
     d = copy_of(built, tmp_path)
     before = mtimes(d)
@@ -126,6 +128,8 @@ def test_unchanged_figures_are_skipped(built, tmp_path):
     assert build_status(r)[1] == "3 built, 0 skipped, 0 failed", describe(r)
 
 
+@pytest.mark.slow
+@pytest.mark.cli
 def test_exactly_the_changed_figures_are_rebuilt(built, tmp_path):
     d = copy_of(built, tmp_path)
     # a mesh both 'ball' and the scene 'pair' read
@@ -155,6 +159,8 @@ def test_exactly_the_changed_figures_are_rebuilt(built, tmp_path):
     assert (d / "out" / "box.svg").exists()
 
 
+@pytest.mark.slow
+@pytest.mark.cli
 def test_a_bad_figure_fails_alone(built, tmp_path):
     d = copy_of(built, tmp_path)
     m = yaml.safe_load((d / "figures.yaml").read_text())
@@ -201,6 +207,7 @@ BAD_MANIFESTS = [
 ]
 
 
+@pytest.mark.cli
 def test_bad_manifests_exit_2_with_one_line(tmp_path):
     # one subprocess for the CLI contract, the rest through the same function in-process
     cases = []
@@ -309,6 +316,8 @@ def test_progress_line_on_a_tty():
     assert plain.getvalue() == "built a\nskipped b (up to date)\n1 built, 1 skipped, 0 failed\n"
 
 
+@pytest.mark.slow
+@pytest.mark.cli
 def test_corrupt_cache_means_rebuild(built, tmp_path):
     d = copy_of(built, tmp_path)
     (d / ".vecillus-cache.json").write_text("{not json")
@@ -317,6 +326,8 @@ def test_corrupt_cache_means_rebuild(built, tmp_path):
     assert json.loads((d / ".vecillus-cache.json").read_text())["format"] == vbuild.CACHE_FORMAT
 
 
+@pytest.mark.slow
+@pytest.mark.cli
 def test_readme_manifest_example_builds(tmp_path):
     for name in ("plate.stl", "shaft.ply", "bolt.stl"):
         shutil.copy(ASSEMBLY / name, tmp_path / name)

@@ -5,27 +5,15 @@ The CAD set of benchmarks/speed_vs_error.py renders these beside the STL files o
 defining traits (fan slivers, stacking order, ragged open rim). Fast: small sizes only.
 """
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
 
-BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
+from tests.support import bench
 
-
-def _load(name, file):
-    spec = importlib.util.spec_from_file_location(name, BENCH / file)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-M = _load("vecillus_bench_models", "models.py")
+M = bench.load("models")
 
 
 def _mesh(v, f):
@@ -127,7 +115,7 @@ def test_drilled_plate_closed():
 
 
 def test_benchmark_sets():
-    B = _load("vecillus_bench_speed_vs_error", "speed_vs_error.py")
+    B = bench.load("speed_vs_error")
     cad = {name: B.FAMILIES[name] for name in B.SETS["cad"]}
     assert {f"{n}.STL" for n in M.CAD_FILES} <= set(cad)
     assert cad["drilled_plate"].sizes == (10_000, 100_000, 1_000_000)
@@ -140,7 +128,7 @@ def test_benchmark_sets():
 
 def test_sample_fragments_nearest_shows():
     import shapely
-    B = sys.modules.get("vecillus_bench_speed_vs_error") or _load("vecillus_bench_speed_vs_error", "speed_vs_error.py")
+    B = bench.load("speed_vs_error")
     squares = [shapely.box(0, 0, 40, 30), shapely.box(10, 10, 50, 40), shapely.box(20, 0, 80, 60)]
     for budget in (4_000_000, 100):  # one run of fragments, and one fragment a run
         img = B.sample_fragments(squares, [7, 8, 9], depth=[0.5, 0.1, 0.9], budget=budget)

@@ -18,7 +18,7 @@ import pytest
 import shapely
 import trimesh
 
-vecillus = pytest.importorskip("vecillus")
+import vecillus
 
 S3 = np.sqrt(3.0)
 X, Y, Z = np.eye(3)
@@ -257,6 +257,8 @@ def _cli(args, cwd):
                           capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.slow
+@pytest.mark.cli
 def test_camera_out_matches_api(tmp_path):
     mesh = model()
     mesh.export(tmp_path / "box.ply")

@@ -18,15 +18,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-from tests.helpers import cli, run_cases, snapshot
 
-# Known bytes that no renderer would ever write.
-ORIGINAL = {
-    ".svg": b"<!-- original svg, must survive -->\n",
-    ".png": b"\x89PNG original png bytes, must survive\n",
-    ".pdf": b"%PDF-original pdf bytes, must survive\n",
-}
+from tests.support.helpers import ORIGINAL_OUTPUTS, cli, snapshot
 
+pytestmark = [pytest.mark.slow, pytest.mark.cli]
 
 
 # ---------------------------------------------------------------- input files
@@ -235,9 +230,9 @@ CASES = [
 
 
 @pytest.fixture(scope="module")
-def results(tmp_path_factory):
+def results(run_error_cases):
     """Every case in its own folder, all run a few at a time."""
-    return run_cases(CASES, tmp_path_factory, ORIGINAL, cli, workers=max(2, min(4, (os.cpu_count() or 2) + 1)))
+    return run_error_cases(CASES, cli, workers=max(2, min(4, (os.cpu_count() or 2) + 1)))
 
 
 def _describe(case):
@@ -265,7 +260,7 @@ def _check_clean_error(case):
     # the existing output is untouched and nothing was left beside it
     after = snapshot(case.dir)
     assert after.keys() == case.before.keys(), f"files changed: {sorted(after.keys() ^ case.before.keys())}" + info
-    assert after[case.out] == ORIGINAL[Path(case.out).suffix], "existing output was modified" + info
+    assert after[case.out] == ORIGINAL_OUTPUTS[Path(case.out).suffix], "existing output was modified" + info
     assert after == case.before, "an input or output file was modified" + info
 
 
@@ -291,7 +286,7 @@ def test_face_index_out_of_range_with_a_good_face(results):
     after = snapshot(case.dir)
     assert set(after) == set(case.before), f"files changed: {sorted(set(after) ^ set(case.before))}" + info
     svg = after["out.svg"]
-    assert svg != ORIGINAL[".svg"] and b"<svg" in svg, info
+    assert svg != ORIGINAL_OUTPUTS[".svg"] and b"<svg" in svg, info
 
 
 def test_missing_output_dir_is_not_created(results):

@@ -12,7 +12,6 @@ import operator
 import re
 import shutil
 import socket
-from pathlib import Path
 
 import pytest
 import trimesh
@@ -21,10 +20,10 @@ import yaml
 distributed = pytest.importorskip("distributed")
 
 import vecillus.build as vbuild  # noqa: E402
-from tests.helpers import build_status, cli, describe, readme_block
+from tests.support.helpers import ASSEMBLY, ROOT, build_status, cli, describe, readme_block
 
-ROOT = Path(__file__).resolve().parents[1]
-ASSEMBLY = ROOT / "samples" / "assembly"
+pytestmark = [pytest.mark.slow, pytest.mark.cli]
+
 
 
 

@@ -13,14 +13,13 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
-from helpers import ROOT
+from tests.support import bench
+from tests.support.helpers import ROOT
 
-sys.path.insert(0, str(ROOT / "benchmarks"))
-import fuzz  # noqa: E402
+fuzz = bench.load("fuzz")
 
 SEED = 1
 CASES = 250
@@ -38,6 +37,8 @@ def slice_run(tmp_path_factory):
     return r, summary, out
 
 
+@pytest.mark.cli
+@pytest.mark.slow
 def test_seeded_slice_has_no_contract_violations(slice_run):
     r, summary, out = slice_run
     assert summary is not None, f"the fuzzer did not finish:\n{r.stdout}\n{r.stderr}"

@@ -2,10 +2,10 @@
 
 Common checks (``check``):
   overlap      fragments of different faces overlap by < 1e-9 of the page (shapely STRtree
-               over ``ill.fragments.geometry``; helper from test_accuracy)
+               over ``ill.fragments.geometry``; helper from tests/support/compare.py)
   determinism  two renders give the same ``ill.to_svg()`` bytes
   face ids     where a reference makes sense: the face-id SVG (``face_ids=True``, the same
-               writer as ``--face-ids``) rasterised by cairosvg against tests/reference.py's
+               writer as ``--face-ids``) rasterised by cairosvg against tests/support/reference.py's
                z-buffer from ``ill.mvp``; a pixel is wrong only if its id is none of the
                reference ids in its 3x3 neighbourhood; wrong < 0.5 % of covered pixels, and
                no face lost: every face the reference shows on >= 30 interior pixels is shown
@@ -20,8 +20,6 @@ and property-based tests (hypothesis) on random triangle soups and random camera
 from __future__ import annotations
 
 import math
-import os
-import sys
 
 import numpy as np
 import pytest
@@ -30,11 +28,9 @@ import trimesh
 from hypothesis import HealthCheck, given, settings, target
 from hypothesis import strategies as st
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import reference as R  # noqa: E402
-import test_accuracy as A  # noqa: E402  (helpers only: svg_to_rgba, decode_face_ids, ...)
-
-import vecillus  # noqa: E402
+import vecillus
+from tests.support import compare
+from tests.support import reference as R
 
 W, H = 300, 300
 SIZE = f"{W}x{H}"
@@ -87,7 +83,7 @@ def page_triangle(v, face, mvp):
 
 def assert_no_overlap(ill, what=""):
     geoms = np.asarray(ill.fragments.geometry, dtype=object)
-    area, n_invalid, n_pairs = A.fragment_overlap_area(geoms, np.asarray(ill.fragments.face))
+    area, n_invalid, n_pairs = compare.fragment_overlap_area(geoms, np.asarray(ill.fragments.face))
     assert area < OVERLAP_MAX * PAGE, (
         f"{what}: fragments of different faces overlap by {area:.3g} px^2 "
         f"({area / PAGE:.3g} of the page; {n_pairs} candidate pairs, {n_invalid} invalid)")
@@ -101,9 +97,9 @@ def assert_deterministic(mesh, ill, what="", **kw):
 def face_id_check(mesh, ref_v, ref_f, what="", limit=FACE_ID_MAX_WRONG, two_sided=None, **kw):
     """Render face ids and compare with the reference; returns (fraction, ours, ref, ill)."""
     ill = render(mesh, face_ids=True, **kw)
-    ours = A.decode_face_ids(A.svg_to_rgba(ill.to_svg(), W, H))
+    ours = compare.decode_face_ids(compare.svg_to_rgba(ill.to_svg(), W, H))
     ref, _ = R.zbuffer(ref_v, ref_f, ill.mvp, W, H, two_sided=two_sided)
-    frac, n_wrong, n_cov, _ = A.id_disagreement(ours, ref)
+    frac, n_wrong, n_cov, _ = compare.id_disagreement(ours, ref)
     assert ours.max() < len(ref_f), f"{what}: decoded face id {ours.max()} >= {len(ref_f)} faces"
     if limit is not None:
         assert n_cov > 0, f"{what}: nothing covered"
@@ -458,7 +454,7 @@ def test_non_manifold_edges(view):
     assert (d < 1.5).mean() > 0.99, f"the non-manifold spine is not drawn (max gap {d.max():.2f} px)"
     # and all lines agree with the reference's visible feature edges
     ref = R.visible_edge_samples(v, f, ill.mvp, W, H)
-    precision, recall, _ = A.line_metrics(ill.lines, ref.points(visible=True), W, H)
+    precision, recall, _ = compare.line_metrics(ill.lines, ref.points(visible=True), W, H)
     assert precision > 0.99 and recall > 0.99, (precision, recall)
 
 
@@ -598,7 +594,7 @@ def test_interpenetrating_boxes_intersection_lines(two_part_glb):
     ours = shapely.union_all(lines)
     recall = float((shapely.distance(shapely.points(want), ours) < 1.5).mean())
     expected = shapely.union_all([shapely.LineString(page_points(s, ill.mvp)) for s in seg])
-    mids, lens, _ = A.resample_lines(lines)
+    mids, lens, _ = compare.resample_lines(lines)
     precision = float(lens[shapely.distance(shapely.points(mids), expected) < 1.5].sum() / lens.sum())
     assert recall > 0.99 and precision > 0.99, (recall, precision)
 
@@ -706,6 +702,7 @@ def _report_worst_soup():
               f"(limit {100 * SOUP_MAX_WRONG:g} %), camera {WORST['example'][1]}")
 
 
+@pytest.mark.slow
 @SOUP_SETTINGS
 @given(soup=soups(), cam=cameras())
 def test_random_soups_match_reference(soup, cam):

@@ -19,7 +19,9 @@ import numpy as np
 import pytest
 import shapely
 import trimesh
-from tests.helpers import cli
+
+import vecillus
+from tests.support.helpers import cli
 
 SVG_NS = "{http://www.w3.org/2000/svg}"
 ISO_TOWARD_CAMERA = np.array([1.0, -1.0, 1.0]) / np.sqrt(3.0)
@@ -140,14 +142,11 @@ def front_facing(mesh, toward_camera):
     return set(np.flatnonzero(mesh.face_normals @ toward_camera > 1e-9).tolist())
 
 
-@pytest.fixture(scope="module")
-def vecillus_api():
-    return pytest.importorskip("vecillus")
-
-
 # ---------------------------------------------------------------- formats
 
 
+@pytest.mark.cli
+@pytest.mark.slow
 def test_every_format_renders_the_same_visible_faces(tmp_path):
     meshes = {"box": make_box(), "ball": trimesh.creation.icosphere(subdivisions=1, radius=1.0)}
     jobs, labels = [], []
@@ -183,7 +182,8 @@ def test_every_format_renders_the_same_visible_faces(tmp_path):
     assert seen[("box", "obj")][0] == expected
 
 
-def test_glb_scene_keeps_two_parts_in_trimesh_order(tmp_path, vecillus_api):
+@pytest.mark.cli
+def test_glb_scene_keeps_two_parts_in_trimesh_order(tmp_path):
     cube = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
     ball = trimesh.creation.icosphere(subdivisions=1, radius=0.7)
     ball.apply_translation((2.5, 0.0, 0.0))
@@ -200,7 +200,7 @@ def test_glb_scene_keeps_two_parts_in_trimesh_order(tmp_path, vecillus_api):
     ball_ids = set(np.flatnonzero(is_ball).tolist())
     cube_ids = set(np.flatnonzero(~is_ball).tolist())
 
-    ill = vecillus_api.render(path, face_ids=True, size="800x600")
+    ill = vecillus.render(path, face_ids=True, size="800x600")
     faces = np.asarray(ill.fragments.face)
     assert len(faces) == len(ill.fragments.geometry) > 0
     visible = set(faces.tolist())
@@ -226,6 +226,7 @@ def test_glb_scene_keeps_two_parts_in_trimesh_order(tmp_path, vecillus_api):
     assert face_ids_of_svg(parse_svg(tmp_path / "two.svg")) == visible
 
 
+@pytest.mark.cli
 def test_degenerate_faces_are_dropped_with_a_warning(tmp_path):
     box = make_box()
     verts = box.vertices.tolist()
@@ -253,7 +254,7 @@ def test_degenerate_faces_are_dropped_with_a_warning(tmp_path):
 # ---------------------------------------------------------------- API
 
 
-def test_api_accepts_path_trimesh_and_arrays(tmp_path, vecillus_api):
+def test_api_accepts_path_trimesh_and_arrays(tmp_path):
     mesh = trimesh.creation.icosphere(subdivisions=1, radius=1.0)
     mesh.apply_scale((1.0, 1.5, 0.8))
     path = tmp_path / "egg.ply"
@@ -261,10 +262,10 @@ def test_api_accepts_path_trimesh_and_arrays(tmp_path, vecillus_api):
     ref = trimesh.load(path, force="mesh", process=False)
     kw = dict(size="400x300")
 
-    from_path = vecillus_api.render(path, **kw).to_svg()
-    from_str = vecillus_api.render(str(path), **kw).to_svg()
-    from_mesh = vecillus_api.render(ref.copy(), **kw).to_svg()
-    from_arrays = vecillus_api.render((np.array(ref.vertices), np.array(ref.faces)), **kw).to_svg()
+    from_path = vecillus.render(path, **kw).to_svg()
+    from_str = vecillus.render(str(path), **kw).to_svg()
+    from_mesh = vecillus.render(ref.copy(), **kw).to_svg()
+    from_arrays = vecillus.render((np.array(ref.vertices), np.array(ref.faces)), **kw).to_svg()
     assert "<svg" in from_path
     assert from_str == from_path
     assert from_mesh == from_path
@@ -274,6 +275,7 @@ def test_api_accepts_path_trimesh_and_arrays(tmp_path, vecillus_api):
 # ---------------------------------------------------------------- CLI surface
 
 
+@pytest.mark.cli
 def test_render_without_mesh_writes_the_demo(tmp_path):
     r = cli(["render"], tmp_path)
     assert_ok(r)
@@ -285,6 +287,8 @@ def test_render_without_mesh_writes_the_demo(tmp_path):
     assert len(fill_colours(root)) > 0, "the demo must draw some filled regions"
 
 
+@pytest.mark.cli
+@pytest.mark.slow
 def test_outputs_are_valid_and_deterministic(tmp_path):
     mesh = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
     mesh.export(tmp_path / "ball.ply")
@@ -311,6 +315,7 @@ def test_outputs_are_valid_and_deterministic(tmp_path):
         assert (tmp_path / a).read_bytes() == (tmp_path / b).read_bytes(), f"{a} and {b} differ"
 
 
+@pytest.mark.cli
 def test_styles_lists_the_bundled_styles(tmp_path):
     r = cli(["styles"], tmp_path)
     assert_ok(r)
@@ -319,6 +324,8 @@ def test_styles_lists_the_bundled_styles(tmp_path):
         assert name in names, f"`vecillus styles` does not list {name}" + describe(r)
 
 
+@pytest.mark.cli
+@pytest.mark.slow
 def test_set_changes_the_output_and_camera_out_and_sizes(tmp_path):
     make_box().export(tmp_path / "box.ply")
     jobs = [
@@ -354,6 +361,7 @@ def test_set_changes_the_output_and_camera_out_and_sizes(tmp_path):
         assert vw == pytest.approx(wpx, abs=0.01) and vh == pytest.approx(hpx, abs=0.01)
 
 
+@pytest.mark.cli
 def test_help(tmp_path):
     r = cli(["--help"], tmp_path)
     assert r.returncode == 0, describe(r)
@@ -369,15 +377,17 @@ def _lumpy():
     return trimesh.convex.convex_hull(rng.normal(size=(40, 3)) * (1.0, 1.6, 0.8))
 
 
-def test_named_views_differ(vecillus_api):
+def test_named_views_differ():
     mesh = _lumpy()
     views = ["iso", "dimetric", "trimetric", "front", "back", "left", "right", "top", "bottom"]
-    svgs = {v: vecillus_api.render(mesh.copy(), view=v, size="300x200").to_svg() for v in views}
+    svgs = {v: vecillus.render(mesh.copy(), view=v, size="300x200").to_svg() for v in views}
     for i, a in enumerate(views):
         for b in views[i + 1:]:
             assert svgs[a] != svgs[b], f"views {a} and {b} give the same picture"
 
 
+@pytest.mark.slow
+@pytest.mark.cli
 def test_azimuth_elevation_zero_is_front(tmp_path):
     _lumpy().export(tmp_path / "lumpy.ply")
     r1, r2, r3 = cli_many([
@@ -392,6 +402,8 @@ def test_azimuth_elevation_zero_is_front(tmp_path):
     assert (tmp_path / "iso.svg").read_bytes() != front
 
 
+@pytest.mark.cli
+@pytest.mark.slow
 def test_every_named_view_renders_cleanly_through_the_cli(tmp_path):
     """An off-centre box, axis-aligned, so some faces are exactly edge-on in most views:
     exit 0 and nothing on stderr but `vecillus: warning:` lines (no raw Python warnings)."""

@@ -13,7 +13,7 @@ from vecillus.paint import Ramp, affine_on_page, gradient_stops, metal_axis, met
 from vecillus.shading import gooch_colors, tone_parameter, two_light_colors
 from vecillus.style import Metal, Shading, Style, load_style
 
-from tests import reference as R
+from tests.support import reference as R
 
 
 def test_stripe_function_by_hand():

@@ -242,6 +242,7 @@ def _on_pty(args, cwd):
     return p.wait(timeout=120), data.decode()
 
 
+@pytest.mark.cli
 def test_pty_progress_then_clean(tmp_path):
     _stl(tmp_path / "part.stl")
     rc, text = _on_pty(["render", "part.stl", "-o", "a.svg"], tmp_path)
@@ -253,6 +254,7 @@ def test_pty_progress_then_clean(tmp_path):
     assert (tmp_path / "a.svg").read_bytes() == (tmp_path / "b.svg").read_bytes()
 
 
+@pytest.mark.cli
 def test_pty_error_is_one_clean_line(tmp_path):
     (tmp_path / "bad.stl").write_bytes(b"solid x\nfacet\nendsolid\n")
     rc, text = _on_pty(["render", "bad.stl", "-o", "a.svg"], tmp_path)

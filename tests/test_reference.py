@@ -1,19 +1,16 @@
-"""Sanity tests of the independent reference (tests/reference.py) and of the decoding path the
+"""Sanity tests of the independent reference (tests/support/reference.py) and of the decoding path the
 acceptance tests rely on (cairosvg crispEdges -> face ids).  None of these use vecillus."""
 
 from __future__ import annotations
 
-import os
-import sys
 
 import numpy as np
 import pytest
 import shapely
 import trimesh
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import reference as R  # noqa: E402
-from test_accuracy import decode_face_ids, id_disagreement, svg_to_rgba  # noqa: E402
+from tests.support import reference as R
+from tests.support.compare import decode_face_ids, id_disagreement, svg_to_rgba
 
 W = H = 400
 

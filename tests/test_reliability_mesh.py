@@ -26,7 +26,7 @@ import trimesh
 import vecillus
 from vecillus.errors import VecillusError
 from vecillus.scene import load_scene
-from tests.helpers import describe
+from tests.support.helpers import describe
 
 BAD = os.fsdecode(b"bad\xff")  # a name that is not UTF-8: Python holds the byte as '\udcff'
 ESCAPED = "bad\\xff"  # ... and messages must print it so
@@ -158,6 +158,8 @@ def cli_runs(tmp_path_factory):
 
 # ---------------------------------------------------------------- item 5: file names of any bytes
 
+@pytest.mark.cli
+@pytest.mark.slow
 @pytest.mark.parametrize("key, out", [("bad-obj", "o1.svg"), ("bad-stl", f"{BAD}.svg"),
                                       ("bad-ascii-stl", "o3.pdf"), ("bad-scene", "o4.svg")])
 def test_a_name_that_is_not_utf8_renders(cli_runs, key, out):
@@ -167,6 +169,8 @@ def test_a_name_that_is_not_utf8_renders(cli_runs, key, out):
     assert (d / out).stat().st_size > 0
 
 
+@pytest.mark.cli
+@pytest.mark.slow
 @pytest.mark.parametrize("key, shown", [("bad-missing", f"nope{ESCAPED}.stl"),
                                         ("bad-scene-missing-part", f"{ESCAPED}/gone.yaml"),
                                         ("newline-missing", "two\\nlines.stl"),
@@ -209,6 +213,8 @@ def _tar(members, mode):
     return buf.getvalue()
 
 
+@pytest.mark.cli
+@pytest.mark.slow
 def test_bz2_bomb_fails_in_one_line_within_bounded_memory(cli_runs):
     d, runs = cli_runs
     r = runs["bomb-bz2"]
@@ -292,11 +298,15 @@ def test_binary_stl_infinity_is_refused_without_warnings(tmp_path):
     assert "NaN or infinite" in _problem(tmp_path / "inf.stl")
 
 
+@pytest.mark.cli
+@pytest.mark.slow
 def test_cli_overflowing_coordinates_one_line_even_with_warnings_as_errors(cli_runs):
     line = _one_error_line(cli_runs[1]["huge-coordinates"])
     assert "huge.stl" in line and "1e+308" in line, line
 
 
+@pytest.mark.cli
+@pytest.mark.slow
 @pytest.mark.parametrize("key", ["scene-scale-1e300", "scene-scale-1e300-metal"])
 def test_scene_scale_that_overflows_is_refused_naming_the_part(cli_runs, key):
     d, runs = cli_runs
@@ -305,6 +315,8 @@ def test_scene_scale_that_overflows_is_refused_naming_the_part(cli_runs, key):
     assert not (d / ("o10.svg" if key == "scene-scale-1e300" else "o11.svg")).exists()
 
 
+@pytest.mark.cli
+@pytest.mark.slow
 @pytest.mark.parametrize("key", ["ok-top-30", "ok-bottom", "ok-perspective", "ok-scene", "ok-demo",
                                  "ok-stray-vertices"])
 def test_successful_renders_print_nothing_even_with_warnings_as_errors(cli_runs, key):

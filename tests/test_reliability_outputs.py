@@ -34,7 +34,7 @@ import yaml
 import vecillus
 import vecillus.build as vbuild
 from vecillus.errors import VecillusError
-from tests.helpers import build_status, cli, describe, snapshot
+from tests.support.helpers import build_status, cli, describe, snapshot
 
 OLD = b"<!-- the old output, must survive -->\n"
 
@@ -171,6 +171,8 @@ def renders(tmp_path_factory):
         return {cid: (cases[cid][0], futures[cid].result()) for cid in cases}
 
 
+@pytest.mark.cli
+@pytest.mark.slow
 def test_failed_camera_write_leaves_the_drawing_untouched(renders):
     d, r = renders["camera_dir"]
     assert r.returncode == 2 and one_error_line(r) and "cam.json" in r.stderr, describe(r)
@@ -178,6 +180,8 @@ def test_failed_camera_write_leaves_the_drawing_untouched(renders):
     assert temps(d) == []
 
 
+@pytest.mark.cli
+@pytest.mark.slow
 def test_read_only_output_is_refused(renders):
     d, r = renders["read_only"]
     assert r.returncode == 2 and one_error_line(r), describe(r)
@@ -186,6 +190,8 @@ def test_read_only_output_is_refused(renders):
     assert temps(d) == []
 
 
+@pytest.mark.cli
+@pytest.mark.slow
 def test_force_replaces_a_read_only_output_and_keeps_its_mode(renders):
     d, r = renders["read_only_forced"]
     assert r.returncode == 0, describe(r)
@@ -194,12 +200,16 @@ def test_force_replaces_a_read_only_output_and_keeps_its_mode(renders):
     assert temps(d) == []
 
 
+@pytest.mark.cli
+@pytest.mark.slow
 def test_read_only_camera_file_is_refused_before_anything_is_written(renders):
     d, r = renders["read_only_camera"]
     assert r.returncode == 2 and one_error_line(r) and "cam.json" in r.stderr, describe(r)
     assert (d / "fig.svg").read_bytes() == OLD and (d / "cam.json").read_bytes() == OLD
 
 
+@pytest.mark.cli
+@pytest.mark.slow
 @pytest.mark.parametrize("cid", ["name_255", "name_242"])
 def test_output_names_up_to_name_max_bytes(renders, cid):
     d, r = renders[cid]
@@ -212,6 +222,8 @@ def test_output_names_up_to_name_max_bytes(renders, cid):
     assert temps(d) == []
 
 
+@pytest.mark.cli
+@pytest.mark.slow
 @pytest.mark.parametrize("cid,code", [("sigterm_while_writing", 128 + signal.SIGTERM),
                                       ("sigint_while_writing", 128 + signal.SIGINT)])
 def test_signal_during_the_write_leaves_no_temporary_file(renders, cid, code):
@@ -227,6 +239,7 @@ def _cpu_seconds(pid):
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+@pytest.mark.cli
 def test_sigterm_during_a_render_exits_143_cleanly(tmp_path):
     ball_ply(tmp_path, "big.ply", subdivisions=6)  # 80k faces: several seconds of work
     (tmp_path / "out.svg").write_bytes(OLD)
@@ -424,6 +437,7 @@ def test_build_refuses_read_only_outputs_unless_told(project):
     assert (project / "a.svg").read_bytes().lstrip().startswith(b"<svg")
 
 
+@pytest.mark.cli
 def test_build_cli_read_only_is_one_failed_line(project):
     (project / "a.svg").write_bytes(OLD)
     (project / "a.svg").chmod(0o444)
@@ -472,6 +486,8 @@ def slow_project(tmp_path_factory):
     return d
 
 
+@pytest.mark.cli
+@pytest.mark.slow
 @pytest.mark.parametrize("sig,to_group", [(signal.SIGTERM, False), (signal.SIGINT, True)])
 def test_a_signal_stops_the_build_and_its_workers(slow_project, tmp_path, sig, to_group):
     """SIGTERM to the build (kill PID), SIGINT to its process group (Ctrl-C): the workers are
@@ -533,6 +549,7 @@ def dask_bad_addresses(tmp_path_factory):
         return d, dict(zip(addresses, pool.map(one, addresses)))
 
 
+@pytest.mark.cli
 @pytest.mark.parametrize("address", ["tcp://127.0.0.1:99999", "tcp://127.0.0.1:0", "inproc://x",
                                      "ucx://127.0.0.1:8786"])
 def test_bad_scheduler_address_fails_at_once_with_one_line(dask_bad_addresses, address):
@@ -544,6 +561,7 @@ def test_bad_scheduler_address_fails_at_once_with_one_line(dask_bad_addresses, a
     assert not (d / "a.svg").exists()
 
 
+@pytest.mark.cli
 def test_refused_port_fails_fast(tmp_path):
     with socket.socket() as s:  # a loopback port nobody listens on
         s.bind(("127.0.0.1", 0))
@@ -556,6 +574,8 @@ def test_refused_port_fails_fast(tmp_path):
     assert time.monotonic() - t0 < 15
 
 
+@pytest.mark.cli
+@pytest.mark.slow
 def test_lost_scheduler_is_one_line_per_figure(slow_project, tmp_path):
     pytest.importorskip("distributed")
     d = tmp_path / "p"

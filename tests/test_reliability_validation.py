@@ -32,7 +32,7 @@ import yaml
 
 import vecillus
 from vecillus.errors import VecillusError
-from tests.helpers import cli, describe, snapshot
+from tests.support.helpers import cli, describe, snapshot
 
 ORIGINAL = b"<!-- original output, must survive -->\n"
 BOX_STL = trimesh.creation.box().export(file_type="stl")
@@ -120,6 +120,8 @@ def runs(tmp_path_factory):
     return {case.id: case for case in CASES}
 
 
+@pytest.mark.cli
+@pytest.mark.slow
 @pytest.mark.parametrize("cid", [c.id for c in CASES if not c.ok])
 def test_cli_refuses_with_one_line(runs, cid):
     case = runs[cid]
@@ -133,6 +135,8 @@ def test_cli_refuses_with_one_line(runs, cid):
     assert snapshot(case.dir) == case.before, "a failed run changed the folder"
 
 
+@pytest.mark.cli
+@pytest.mark.slow
 @pytest.mark.parametrize("cid", [c.id for c in CASES if c.ok and c.id != "camera-inside"])
 def test_cli_accepts(runs, cid):
     r = runs[cid].result
@@ -140,6 +144,8 @@ def test_cli_accepts(runs, cid):
     assert (runs[cid].dir / runs[cid].out).read_bytes() != ORIGINAL
 
 
+@pytest.mark.slow
+@pytest.mark.cli
 def test_camera_inside_a_closed_part_warns(runs):
     r = runs["camera-inside"].result
     assert r.returncode == 0, describe(r)
@@ -147,6 +153,8 @@ def test_camera_inside_a_closed_part_warns(runs):
     assert len(lines) == 1 and lines[0].startswith("vecillus: warning: ") and "inside" in lines[0], describe(r)
 
 
+@pytest.mark.slow
+@pytest.mark.cli
 def test_a_folder_named_like_a_style_leaves_the_bundled_style(runs, tmp_path):
     """`--style lines` beside a folder called `lines` draws the bundled style's picture."""
     want = vecillus.render(tmp_path_box(tmp_path), style="lines").to_svg().encode()

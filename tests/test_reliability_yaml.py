@@ -25,13 +25,12 @@ import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import pytest
 import trimesh
 import yaml
 
-from tests.helpers import describe, snapshot
+from tests.support.helpers import describe, snapshot
 
 DEEP = 100_000
 MEMORY_LIMIT = 2 * 1024 ** 3  # bytes of address space for each CLI run
@@ -175,6 +174,8 @@ def results(tmp_path_factory):
     return {case.id: case for case in CASES}
 
 
+@pytest.mark.cli
+@pytest.mark.slow
 @pytest.mark.parametrize("case_id", [c.id for c in CASES])
 def test_cli_refuses_bad_yaml_in_one_line(results, case_id):
     case = results[case_id]
@@ -192,12 +193,15 @@ def test_cli_refuses_bad_yaml_in_one_line(results, case_id):
     assert snapshot(case.dir) == case.before, "a file was written or changed" + shown
 
 
+@pytest.mark.slow
+@pytest.mark.cli
 def test_bombs_fail_fast(results):
     """Refused before anything expands them: a second or two, as for any one-line error."""
     slow = {c.id: round(c.seconds, 1) for c in results.values() if "bomb" in c.id and c.seconds > 20}
     assert not slow, slow
 
 
+@pytest.mark.cli
 def test_exponent_float_on_the_command_line(tmp_path):
     """`--set page.min_area=1e6` used to fail with "got '1e6'"."""
     _box(tmp_path)

@@ -23,10 +23,8 @@ import yaml
 import vecillus
 from vecillus.errors import VecillusError
 from vecillus.scenefile import is_scene, load_scene_file, render_scene, rotation
-from tests.helpers import readme_block
+from tests.support.helpers import ASSEMBLY, readme_block
 
-ROOT = Path(__file__).resolve().parents[1]
-ASSEMBLY = ROOT / "samples" / "assembly"
 FLAT = {"shading.model": "constant", "highlight.enabled": False}
 
 
@@ -271,6 +269,8 @@ def test_missing_scene_file(tmp_path):
     assert "nope.yaml" in e.value.source and "not found" in e.value.problem
 
 
+@pytest.mark.slow
+@pytest.mark.cli
 def test_cli_renders_a_scene_and_options_win(parts, tmp_path):
     scene = write_scene(parts, {"parts": [{"mesh": "box.stl"}, {"mesh": "ball.ply", "translate": [0, 0, 1]}],
                                 "camera": {"view": "dimetric"}, "page": {"size": "320x240"}}, "cli.yaml")
@@ -290,6 +290,7 @@ def test_cli_renders_a_scene_and_options_win(parts, tmp_path):
     assert ET.parse(tmp_path / "front.svg").getroot().tag.endswith("svg")
 
 
+@pytest.mark.cli
 def test_cli_scene_error_is_one_line_exit_2(parts, tmp_path):
     scene = write_scene(parts, {"parts": [{"mesh": "box.stl", "rotate": [0, 0]}]}, "clibad.yaml")
     out = tmp_path / "out.svg"

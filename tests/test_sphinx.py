@@ -21,10 +21,8 @@ pytest.importorskip("sphinx")
 from sphinx.cmd.build import build_main  # noqa: E402
 
 import vecillus.sphinx as vsphinx  # noqa: E402
-from tests.helpers import readme_block
+from tests.support.helpers import ASSEMBLY, readme_block
 
-ROOT = Path(__file__).resolve().parents[1]
-ASSEMBLY = ROOT / "samples" / "assembly"
 
 
 

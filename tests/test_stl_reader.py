@@ -13,7 +13,6 @@ from __future__ import annotations
 import struct
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,12 +22,10 @@ import vecillus
 import vecillus.scene
 from vecillus.scene import load_scene
 from vecillus.stlfile import read_stl
-from tests.helpers import cli, describe
+from tests.support.helpers import CAD_MODELS, cli, describe
 
-ROOT = Path(__file__).resolve().parents[1]
-CAD = ROOT / ".." / "shared" / "models" / "cad"  # CI has the shared models beside the repository
-CAD_STL = sorted(p.name for p in CAD.iterdir() if p.suffix.lower() == ".stl")
-SMALL = [n for n in CAD_STL if (CAD / n).stat().st_size < 1_000_000]  # rendered twice below
+CAD_STL = sorted(p.name for p in CAD_MODELS.iterdir() if p.suffix.lower() == ".stl")
+SMALL = [n for n in CAD_STL if (CAD_MODELS / n).stat().st_size < 1_000_000]  # rendered twice below
 
 ASCII = """solid part
 facet normal 0 0 1
@@ -69,18 +66,18 @@ def _via_trimesh(monkeypatch):
 
 
 def test_cad_models_are_there():
-    assert len(CAD_STL) >= 6, f"expected the CAD STL files in {CAD}"
+    assert len(CAD_STL) >= 6, f"expected the CAD STL files in {CAD_MODELS}"
 
 
 @pytest.mark.parametrize("name", CAD_STL)
 def test_binary_cad_stl_same_as_trimesh(name):
-    _assert_same_as_trimesh(CAD / name)
+    _assert_same_as_trimesh(CAD_MODELS / name)
 
 
 @pytest.mark.parametrize("name", CAD_STL)
 def test_ascii_cad_stl_same_as_trimesh(name, tmp_path):
     p = tmp_path / "ascii.stl"
-    p.write_text(trimesh.exchange.stl.export_stl_ascii(trimesh.load(CAD / name, process=False)))
+    p.write_text(trimesh.exchange.stl.export_stl_ascii(trimesh.load(CAD_MODELS / name, process=False)))
     _assert_same_as_trimesh(p)
 
 
@@ -101,10 +98,10 @@ def test_ascii_variants_same_as_trimesh(text, tmp_path):
 def test_scene_same_as_trimesh_path(monkeypatch):
     """Every array of the loaded Scene, on the largest model too."""
     for name in CAD_STL:
-        fast = load_scene(CAD / name)
+        fast = load_scene(CAD_MODELS / name)
         with monkeypatch.context() as m:
             _via_trimesh(m)
-            slow = load_scene(CAD / name)
+            slow = load_scene(CAD_MODELS / name)
         for field in ("vertices", "faces", "face_index", "part", "closed", "flip", "vertex_id"):
             a, b = getattr(fast, field), getattr(slow, field)
             assert a.dtype == b.dtype and np.array_equal(a, b), f"{name}: Scene.{field} differs"
@@ -114,14 +111,14 @@ def test_scene_same_as_trimesh_path(monkeypatch):
 @pytest.mark.parametrize("name", SMALL)
 def test_render_bytes_same_as_trimesh_path(name, monkeypatch):
     kw = dict(size="400x300", azimuth=30, elevation=25)
-    fast = vecillus.render(CAD / name, **kw).to_svg()
+    fast = vecillus.render(CAD_MODELS / name, **kw).to_svg()
     _via_trimesh(monkeypatch)
-    assert vecillus.render(CAD / name, **kw).to_svg() == fast
+    assert vecillus.render(CAD_MODELS / name, **kw).to_svg() == fast
 
 
 def test_ascii_render_bytes_same_as_trimesh_path(tmp_path, monkeypatch):
     p = tmp_path / "block.stl"
-    p.write_text(trimesh.exchange.stl.export_stl_ascii(trimesh.load(CAD / SMALL[0], process=False)))
+    p.write_text(trimesh.exchange.stl.export_stl_ascii(trimesh.load(CAD_MODELS / SMALL[0], process=False)))
     fast = vecillus.render(p, size="300x200", face_ids=True).to_svg()
     _via_trimesh(monkeypatch)
     assert vecillus.render(p, size="300x200", face_ids=True).to_svg() == fast
@@ -163,6 +160,8 @@ def test_malformed_stl_is_left_to_trimesh(name, tmp_path):
     assert read_stl(tmp_path / name) is None
 
 
+@pytest.mark.cli
+@pytest.mark.slow
 def test_malformed_stl_one_line_error_exit_2(tmp_path):
     from concurrent.futures import ThreadPoolExecutor
     for name, data in MALFORMED.items():
@@ -193,6 +192,7 @@ def _imported_by_cli(args, cwd):
     return set(r.stdout.split())
 
 
+@pytest.mark.cli
 def test_rendering_an_stl_imports_no_heavy_module(tmp_path):
     """Start-up (issue 9): an STL to SVG needs neither trimesh, scipy, svgwrite, cairosvg nor
     the build, Sphinx and Dask modules."""

@@ -1,9 +1,19 @@
-"""Small helpers shared by the tests."""
+"""Small helpers shared by the tests: run the CLI, read its output, snapshot folders, read the
+README's code blocks."""
 
 import re
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]  # the repository (this file is tests/support/helpers.py)
+ASSEMBLY = ROOT / "samples" / "assembly"  # the bundled assembly: parts, scene, manifest
+CAD_MODELS = ROOT.parent / "shared" / "models" / "cad"  # real CAD exports (STL), kept beside the checkout
+
+# what an error must leave untouched: an existing output of each format, with known bytes
+ORIGINAL_OUTPUTS = {
+    ".svg": b"<!-- original svg, must survive -->\n",
+    ".png": b"\x89PNG original png bytes, must survive\n",
+    ".pdf": b"%PDF-original pdf bytes, must survive\n",
+}
 
 
 def readme_block(first_line):
