@@ -3,7 +3,7 @@
 Every case renders a mesh made here with trimesh, through the CLI (`--face-ids`, the camera
 written with `--camera-out`) and through the Python API (lines, fragments), and compares with
 tests/support/reference.py, which knows only the contract (tests/CONTRACT.md) and the conventions of
-shared/DESIGN.md.
+docs/architecture.md.
 
   face ids   the --face-ids SVG rasterised by cairosvg (crispEdges: no anti-aliasing), the
              colour decoded to a face index, compared with the reference z-buffer built from

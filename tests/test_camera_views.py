@@ -1,4 +1,4 @@
-"""View conventions, read back from the camera matrix (DESIGN.md "Conventions", CONTRACT.md).
+"""View conventions, read back from the camera matrix (docs/architecture.md "Conventions", CONTRACT.md).
 
 clip = mvp @ [x, y, z, 1]; NDC = clip.xyz / clip.w; page_x = (x+1)/2*W, page_y = (1-y)/2*H.
 For an orthographic camera the rows of mvp[:3, :3] are the world directions of page-right,

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+from tests.support.helpers import ROOT
 SCRIPT = ROOT / "samples" / "make_gallery.py"
 PAGE = ROOT / "samples" / "README.md"
 IMAGE = re.compile(r'(?:src|href)="([^"]+\.(?:png|svg))"')
@@ -70,6 +70,8 @@ def runs(tmp_path_factory):
     return a, _run(a), _run(b)
 
 
+@pytest.mark.slow
+@pytest.mark.cli
 def test_two_runs_are_byte_identical(runs):
     _, first, second = runs
     assert sorted(first) == sorted(second)
@@ -81,6 +83,8 @@ def test_two_runs_are_byte_identical(runs):
     assert made == {f"{s}.{ext}" for s in stems for ext in ("svg", "png")}
 
 
+@pytest.mark.slow
+@pytest.mark.cli
 def test_every_figure_of_the_committed_page_is_regenerated(runs):
     out, files, _ = runs
     assert PAGE.exists(), "samples/README.md is missing: run python samples/make_gallery.py"
@@ -94,6 +98,8 @@ def test_every_figure_of_the_committed_page_is_regenerated(runs):
     assert not gone, f"samples/README.md links missing files: {gone}"
 
 
+@pytest.mark.slow
+@pytest.mark.cli
 def test_regenerated_page_links_existing_images(runs):
     out, files, _ = runs
     text = files["README.md"].decode("utf-8")
@@ -105,6 +111,8 @@ def test_regenerated_page_links_existing_images(runs):
         assert f"## {fig}" in text
 
 
+@pytest.mark.slow
+@pytest.mark.cli
 def test_outputs_are_well_formed(runs):
     out, files, _ = runs
     from PIL import Image

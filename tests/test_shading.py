@@ -26,7 +26,7 @@ def test_gooch_red_object_by_hand():
 
 
 def test_warm_faces_the_light_not_as_printed():
-    # Equation 2 as printed would give k_cool where l.n = 1; DESIGN.md: warm faces the light,
+    # Equation 2 as printed would give k_cool where l.n = 1; Section 4.4: warm faces the light,
     # in the formula and in the ramp the renderer paints with
     n = np.array([[0.7071, 0.7071, 0.0]])
     t = tone_parameter(n, (1.0, 1.0, 0.0))

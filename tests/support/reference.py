@@ -1,6 +1,7 @@
 """Independent reference renderer for the acceptance tests (numpy only; never imports vecillus).
 
-Two things, both written from the contract (tests/CONTRACT.md) and shared/DESIGN.md alone:
+Two things, both written from the contract (tests/CONTRACT.md) and the conventions of
+docs/architecture.md alone:
 
 (a) ``zbuffer``: a point-sampled z-buffer.  Triangles are mapped with the camera's ``mvp`` to
     OpenGL clip space, clipped against the near plane (clip z >= -w) *before* the divide, then
