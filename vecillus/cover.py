@@ -33,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
-from vecillus.geom import grouped_union
+from vecillus.geom import expanded_ranges, grouped_union
 
 
 def hidden_under(t, g, alone, together, outline, polys):
@@ -140,14 +140,9 @@ def hidden_by_overlap_bound(tri, planes, lines, rank, eps, area, V, n, owner, oc
     u, v, lo, hi = u[has], v[has], lo[has], hi[has]
     count = hi - lo
     pa_all, pb_all = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
-    csum = np.cumsum(count)
-    cuts = np.searchsorted(csum, np.arange(EXPAND, int(csum[-1]) if len(csum) else 0, EXPAND))
-    bounds = np.unique(np.concatenate([[0], cuts, [len(u)]]))
-    for s0, s1 in zip(bounds[:-1].tolist(), bounds[1:].tolist()):
-        c = count[s0:s1]
-        r = np.repeat(lo[s0:s1], c) + np.arange(c.sum()) - np.repeat(np.cumsum(c) - c, c)
+    for s0, s1, r in expanded_ranges(lo, count, EXPAND):
         pa = by_occ[r]
-        probe = owner[pa].astype(np.int64) * T + np.repeat(v[s0:s1], c)
+        probe = owner[pa].astype(np.int64) * T + np.repeat(v[s0:s1], count[s0:s1])
         pos = np.minimum(np.searchsorted(skeys, probe), len(skeys) - 1)
         found = skeys[pos] == probe
         pa, pb = pa[found], by_key[pos[found]]

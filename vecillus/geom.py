@@ -117,3 +117,15 @@ def polygonal(geom):
     parts = shapely.get_parts(geom)
     parts = parts[shapely.get_type_id(parts) == 3]
     return shapely.multipolygons(parts) if len(parts) != 1 else parts[0]
+
+
+def expanded_ranges(lo, count, block):
+    """For ranges [lo[k], lo[k] + count[k]), yield (s, e, idx): the ranges s..e-1 expanded into
+    one index array, in blocks of about `block` indices (bounds the memory of the expansion)."""
+    csum = np.cumsum(count)
+    cuts = np.searchsorted(csum, np.arange(block, int(csum[-1]) if len(csum) else 0, block))
+    bounds = np.unique(np.concatenate([[0], cuts, [len(lo)]]))
+    for s, e in zip(bounds[:-1].tolist(), bounds[1:].tolist()):
+        c = count[s:e]
+        yield s, e, np.repeat(lo[s:e], c) + np.arange(c.sum()) - np.repeat(np.cumsum(c) - c, c)
+

@@ -44,7 +44,7 @@ import shapely
 
 from vecillus.clip import clip_halfspace, polygon_area
 from vecillus.cull import depth_complexity, hidden_by_cells, shared_edges
-from vecillus.geom import GRID, grouped_union, polygons_from_padded, snap, triangle_polygons
+from vecillus.geom import GRID, expanded_ranges, grouped_union, polygons_from_padded, snap, triangle_polygons
 from vecillus.layers import layered_visible
 from vecillus.cover import hidden_by_overlap_bound, hidden_under, panel_candidates
 from vecillus.panels import flat_tiles, may_share_planes, tile_pairs
@@ -463,13 +463,8 @@ def clashing_owners(i, j, ui, uj, T):
     if len(keys) == 0:
         return clash
     # every owner of a, with a's partner b: in blocks of about EXPAND entries (bounds memory)
-    csum = np.cumsum(count)
-    cuts = np.searchsorted(csum, np.arange(EXPAND, int(csum[-1]) if len(csum) else 0, EXPAND))
-    bounds = np.unique(np.concatenate([[0], cuts, [len(a)]]))
-    for s, e in zip(bounds[:-1].tolist(), bounds[1:].tolist()):
-        c = count[s:e]
-        start = np.repeat(lo[s:e], c) + np.arange(c.sum()) - np.repeat(np.cumsum(c) - c, c)
-        owner, other = owners[start], np.repeat(b[s:e], c)
+    for s, e, start in expanded_ranges(lo, count, EXPAND):
+        owner, other = owners[start], np.repeat(b[s:e], count[s:e])
         probe = owner.astype(np.int64) * T + other
         pos = np.minimum(np.searchsorted(keys, probe), len(keys) - 1)
         clash[owner[keys[pos] == probe]] = True
