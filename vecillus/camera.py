@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vecillus.errors import VecillusError
+from vecillus.errors import VecillusError, option_name, option_source
 
 # Named views as (azimuth, elevation) in degrees.
 #  iso: the true isometric, camera toward (1, -1, 1): elevation atan(1/sqrt 2) = 35.264 deg.
@@ -115,8 +115,9 @@ def _shown(value, limit=40):
 
 
 def source_of(key, value):
-    """How a camera setting is named in messages: `--azimuth abc`."""
-    return f"--{key} {_shown(value)}"
+    """How a camera setting is named in messages, as the front end spells it: `--azimuth abc`
+    on the command line, `azimuth='abc'` in Python (errors.option_source)."""
+    return option_source(key, value, _shown(value))
 
 
 def camera_number(key, value, source=None, prefix=""):
@@ -184,7 +185,8 @@ def make_camera(vertices, page, view="iso", azimuth=None, elevation=None, perspe
         dist = radius / math.sin(half) if distance is None else camera_number("distance", distance) * radius
     else:
         if distance is not None:
-            raise VecillusError(source_of("distance", distance), "--distance needs --perspective")
+            raise VecillusError(source_of("distance", distance),
+                              f"{option_name('distance')} needs {option_name('perspective')}")
         dist = 2.0 * radius
     eye = centre + dist * R[2]
     V = np.eye(4)

@@ -8,7 +8,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from vecillus.errors import VecillusError
+from vecillus.errors import VecillusError, front_end
 from vecillus.names import printable
 
 
@@ -158,7 +158,7 @@ def main(argv=None):
     except SystemExit as e:
         return int(e.code or 0)
     try:
-        with handle_signals():
+        with handle_signals(), front_end("cli"):
             return {"render": _render, "styles": _styles, "build": _build}[args.command](args)
     except VecillusError as e:
         print(f"vecillus: error: {e}", file=sys.stderr)

@@ -6,6 +6,8 @@ It is a `ValueError`, so callers that catch ValueError around a render (bad valu
 plain ValueErrors before) keep working.
 """
 
+import contextlib
+import contextvars
 import reprlib
 
 from vecillus.names import printable
@@ -60,3 +62,40 @@ def quote(value, limit=QUOTE_LIMIT):
     (a few items per level, a few levels), and a long string keeps its two ends."""
     text = _ShortRepr(limit).repr(value)
     return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+# How a message names an option depends on who gave it: `--view` on the command line, `view=`
+# in Python, `:view:` in a Sphinx directive. The front end in charge says so for the calls it
+# makes (a context variable: threads and tasks keep their own); the library's default is Python.
+_FRONT_END = contextvars.ContextVar("vecillus_front_end", default="python")
+_OPTION_FORMS = {"cli": "--{key}", "sphinx": ":{key}:", "python": "{key}"}
+
+
+@contextlib.contextmanager
+def front_end(name):
+    """Name options in messages as front end `name` does (cli, sphinx or python) inside."""
+    token = _FRONT_END.set(name)
+    try:
+        yield
+    finally:
+        _FRONT_END.reset(token)
+
+
+def option_name(key):
+    """`key` as the current front end spells the option: --view, :view: or view."""
+    return _OPTION_FORMS[_FRONT_END.get()].format(key=key)
+
+
+def override_source(dotted):
+    """The source of a message about a style override: `--set shading.b` on the command line,
+    `:set: shading.b` in Sphinx, `overrides shading.b` in Python."""
+    name = "overrides" if _FRONT_END.get() == "python" else option_name("set")
+    return f"{name} {dotted}"
+
+
+def option_source(key, value, text=None):
+    """The source of a message about an option's value: `--view iso` (`text`, the value as the
+    user typed it, shortened by the caller), `:view: iso`, or in Python `view='iso'`."""
+    if _FRONT_END.get() == "python":
+        return f"{key}={quote(value, 40)}"
+    return f"{option_name(key)} {value if text is None else text}"

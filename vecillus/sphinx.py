@@ -35,7 +35,7 @@ from pathlib import Path
 from docutils import nodes
 from docutils.parsers.rst import Directive, directives
 
-from vecillus.errors import VecillusError
+from vecillus.errors import VecillusError, front_end
 
 renders = 0  # figures rendered by this process (the tests count cache hits with it)
 
@@ -105,7 +105,8 @@ class VecillusDirective(Directive):
             if not target.exists():
                 global renders
                 cache.mkdir(parents=True, exist_ok=True)
-                ill = render_figure(spec, allowed)
+                with front_end("sphinx"):  # messages name the directive's options (:view:)
+                    ill = render_figure(spec, allowed)
                 ill.save(target)  # atomic: parallel readers never see a partial file
                 renders += 1
         except PathNotAllowed as e:

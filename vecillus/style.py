@@ -14,7 +14,7 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from vecillus.errors import VecillusError, quote
+from vecillus.errors import VecillusError, override_source, quote
 from vecillus.yamlfile import parse_value, read_yaml_mapping
 
 
@@ -352,7 +352,7 @@ def check_style(style, source, touched=()):
     for keys, holds, problem in CROSS_RULES:
         if not holds(style):
             mine = [k for k in touched if k in keys]
-            raise VecillusError("--set " + ", ".join(mine) if mine else source, problem(style))
+            raise VecillusError(override_source(", ".join(mine)) if mine else source, problem(style))
 
 
 def style_from_mapping(data, source, name="custom"):
@@ -409,7 +409,7 @@ def apply_overrides(style, overrides, check=True):
     items = overrides.items() if isinstance(overrides, dict) else [_split(o) for o in overrides]
     touched = []
     for dotted, value in items:
-        source = f"--set {dotted}"
+        source = override_source(dotted)
         if isinstance(value, str) and not value.strip().startswith("#"):  # "#rrggbb" is a colour
             value = parse_value(value, source) if value.strip() else value
         elif isinstance(value, str):
@@ -427,6 +427,6 @@ def apply_overrides(style, overrides, check=True):
 def _split(text):
     if not isinstance(text, str) or "=" not in text:
         shown = text if isinstance(text, str) else _short(text)
-        raise VecillusError(f"--set {shown}", "an override is SECTION.KEY=VALUE, e.g. shading.b=0.55")
+        raise VecillusError(override_source(shown), "an override is SECTION.KEY=VALUE, e.g. shading.b=0.55")
     k, v = text.split("=", 1)
     return k.strip(), v
