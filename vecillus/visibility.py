@@ -298,8 +298,10 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
         i, j = i[~out[i]], j[~out[i]]
     tile_cut = [_tile_pieces(tri, planes, tiles, ti[s:s + CHUNK], tk[s:s + CHUNK], eps, rank, piece_eps)
                 for s in range(0, len(ti), CHUNK)]
+    tiled = np.zeros(T, dtype=bool)  # owners of tile pieces
     for _, o, _ in tile_cut:
-        clash[o] = True  # (the shortcuts know only triangles: owners of tile pieces go the general way)
+        tiled[o] = True
+    clash |= tiled  # (the shortcuts know only triangles: owners of tile pieces go the general way)
     general = clash.copy()
     general[i[dmax[j] + eps >= dmin[i]]] = True
     simple = ~general[i]
@@ -351,9 +353,6 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
         gone = hidden_by_area(area, owner, piece_area, clash, area_eps)
         if padded:
             # where occluders overlap, a lower bound of the pieces' union (cover.py)
-            tiled = np.zeros(T, dtype=bool)
-            for _, o, _ in tile_cut:
-                tiled[o] = True
             V, n, o, q, a = (np.concatenate(x) for x in zip(*padded))
             gone = np.union1d(gone, hidden_by_overlap_bound(tri, planes, lines, rank, eps, area, V, n, o, q, a,
                                                             ui, uj, clash & ~tiled, area_eps))
