@@ -142,10 +142,10 @@ def _number(v, source, key, lo=-math.inf, hi=math.inf, what=None):
 
 
 def parse_color(v, source, key):
-    """A colour as styles take it ("#rrggbb" or [r, g, b] in [0, 1]), or an error naming key."""
+    """A colour as styles take it (a CSS colour or [r, g, b] in [0, 1]), or an error naming key."""
     c = style_color(v)
     if c is None:
-        raise VecillusError(source, f"'{key}' must be a colour \"#rrggbb\" or [r, g, b] in [0, 1], got {quote(v)}")
+        raise VecillusError(source, f"'{key}' must be a colour \"#rrggbb\", \"#rgb\", a CSS name such as \"red\", or [r, g, b] in [0, 1], got {quote(v)}")
     return c
 
 

@@ -222,7 +222,7 @@ def _allowed(spec):
         return "true or false"
     if k == "color":
         extra = ' or "none"' if spec.get("none") else ""
-        return f'a colour "#rrggbb" or [r, g, b] in [0, 1]{extra}'
+        return f'a colour "#rrggbb", "#rgb", a CSS name such as "red", or [r, g, b] in [0, 1]{extra}'
     if k == "vec3":
         return ("a non-zero vector [x, y, z] of length 1e-100 to 1e100"
                 + (' or "none"' if spec.get("none") else ""))
@@ -254,18 +254,32 @@ def _short(value, limit=60):
 
 
 def parse_color(v):
-    """(r, g, b) in [0, 1] from "#rrggbb" or [r, g, b], or None."""
+    """(r, g, b) in [0, 1] from a CSS colour string or [r, g, b], or None.
+
+    Strings are read as CSS Color Level 3 reads them (tinycss2, which cairosvg already needs):
+    "#rrggbb", "#rgb", the 147 colour names ("red", "steelblue"), "rgb(255, 0, 0)" and
+    "hsl(0, 100%, 50%)". A colour that is not opaque is refused, as is "transparent" and
+    "currentColor": a figure's colours are plain RGB."""
     if isinstance(v, str):
-        s = v.strip()
-        if len(s) == 7 and s[0] == "#":
-            try:
-                return tuple(int(s[i:i + 2], 16) / 255.0 for i in (1, 3, 5))
-            except ValueError:
-                return None
-        return None
+        return _css_color(v.strip())
     if isinstance(v, (list, tuple)) and len(v) == 3 and all(_is_number(c) and 0 <= c <= 1 for c in v):
         return tuple(float(c) for c in v)
     return None
+
+
+def _css_color(text):
+    if len(text) == 7 and text[0] == "#":  # the common case, without the CSS parser
+        try:
+            return tuple(int(text[i:i + 2], 16) / 255.0 for i in (1, 3, 5))
+        except ValueError:
+            return None
+    if not text or len(text) > 64:
+        return None
+    from tinycss2.color3 import parse_color as css
+    c = css(text)
+    if c is None or isinstance(c, str) or c.alpha != 1.0:  # a str: "currentColor"
+        return None
+    return (float(c.red), float(c.green), float(c.blue))
 
 
 def _check(value, spec):
