@@ -171,8 +171,9 @@ def view_basis(az_deg=AZIMUTH, el_deg=ELEVATION):
 
 def bench_mvp(v, view=(AZIMUTH, ELEVATION)):
     """vecillus's own camera for this mesh (the mvp `render` would report)."""
-    from vecillus.camera import make_camera, parse_size
-    return np.asarray(make_camera(v, parse_size(SIZE), azimuth=view[0], elevation=view[1]).mvp)
+    from vecillus.camera import make_camera
+    from vecillus.spec import parse_page
+    return np.asarray(make_camera(v, parse_page(SIZE), azimuth=view[0], elevation=view[1]).mvp)
 
 
 def page_of(v, mvp):

@@ -1,14 +1,13 @@
 """Builds on a dask.distributed cluster (README "Dask"): `vecillus build M --scheduler ADDR`.
 
 The cluster is the README's own example, a real `LocalCluster` with worker processes, bound
-to the loopback address only. The CLI runs in a subprocess and connects to it; the workers'
-own counters show that the figures were rendered there. Cache and failure reporting are the
+to the loopback address only. The CLI runs in a subprocess and connects to it; the
+scheduler's task stream shows that the figures were rendered by the cluster's workers. Cache and failure reporting are the
 same as for local builds.
 """
 
 from __future__ import annotations
 
-import operator
 import re
 import shutil
 import socket
@@ -19,7 +18,6 @@ import yaml
 
 distributed = pytest.importorskip("distributed")
 
-import vecillus.build as vbuild  # noqa: E402
 from tests.support.helpers import ASSEMBLY, ROOT, build_status, cli, describe, readme_block
 
 pytestmark = [pytest.mark.slow, pytest.mark.cli]
@@ -48,9 +46,11 @@ def cluster():
         c.close()
 
 
-def worker_counts(client):
-    counts = client.run(operator.attrgetter("figures_built_here"), vbuild)
-    return sum(counts.values())
+def figure_tasks(stream):
+    """{figure name: worker address} of the vecillus tasks a task stream recorded (key
+    `vecillus-NAME-TOKEN`, build._run_dask)."""
+    return {t["key"].rsplit("-", 1)[0][len("vecillus-"):]: t["worker"] for t in stream.data
+            if isinstance(t["key"], str) and t["key"].startswith("vecillus-")}
 
 
 def test_readme_build_runs_on_the_cluster(cluster, tmp_path):
@@ -64,21 +64,23 @@ def test_readme_build_runs_on_the_cluster(cluster, tmp_path):
     args = line.split()[1:]
     args[args.index("--scheduler") + 1] = c.scheduler_address
 
-    before_workers, before_here = worker_counts(client), vbuild.figures_built_here
-    r = cli(args, tmp_path)
+    with distributed.get_task_stream(client) as stream:
+        r = cli(args, tmp_path)
     assert r.returncode == 0, describe(r)
     assert build_status(r) == ({"assembly-iso": "built", "shaft-front": "built"}, "2 built, 0 skipped, 0 failed"), describe(r)
-    assert worker_counts(client) - before_workers == 2  # rendered by the cluster's workers
-    assert vbuild.figures_built_here == before_here
+    ran = figure_tasks(stream)  # rendered by the cluster's workers, one task each
+    assert sorted(ran) == ["assembly-iso", "shaft-front"], stream.data
+    assert set(ran.values()) <= set(client.scheduler_info()["workers"])
     out = tmp_path / "figures"
     assert (out / "assembly-iso.pdf").read_bytes().startswith(b"%PDF")
     assert (out / "assembly-iso.png").read_bytes()[:4] == b"\x89PNG"
     assert (out / "shaft-front.svg").read_text().lstrip().startswith("<svg")
 
     # the same cache as local builds: nothing to do, nothing sent
-    r = cli(args, tmp_path)
+    with distributed.get_task_stream(client) as stream:
+        r = cli(args, tmp_path)
     assert build_status(r)[1] == "0 built, 2 skipped, 0 failed", describe(r)
-    assert worker_counts(client) - before_workers == 2
+    assert figure_tasks(stream) == {}
     r = cli(["build", "figures.yaml", "-j", "1"], tmp_path)
     assert build_status(r)[1] == "0 built, 2 skipped, 0 failed", describe(r)
 

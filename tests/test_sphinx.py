@@ -20,7 +20,7 @@ import trimesh
 pytest.importorskip("sphinx")
 from sphinx.cmd.build import build_main  # noqa: E402
 
-import vecillus.sphinx as vsphinx  # noqa: E402
+import vecillus.build as vbuild  # noqa: E402
 from tests.support.helpers import ASSEMBLY, readme_block
 
 
@@ -81,10 +81,28 @@ def images(html):
     return re.findall(r'<img[^>]*src="([^"]+)"', html)
 
 
-def test_html_then_cache_hit_then_latex(project):
-    start = vsphinx.renders
+class Renders:
+    """How many figures the directive rendered (it renders through vecillus.build.render_figure)."""
+    n = 0
+
+
+@pytest.fixture
+def renders(monkeypatch):
+    count = Renders()
+    real = vbuild.render_figure
+
+    def counting(*args, **kwargs):
+        count.n += 1
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(vbuild, "render_figure", counting)
+    return count
+
+
+def test_html_then_cache_hit_then_latex(project, renders):
+    start = renders.n
     assert sphinx(project, "html") == 0
-    assert vsphinx.renders - start == 2
+    assert renders.n - start == 2
     out = project / "html"
     index, page = (out / "index.html").read_text(), (out / "sub" / "page.html").read_text()
     [src1], [src2] = images(index), images(page)
@@ -106,13 +124,13 @@ def test_html_then_cache_hit_then_latex(project):
 
     # a fresh environment (every document read again): nothing is rendered again
     assert sphinx(project, "html", "-E") == 0
-    assert vsphinx.renders - start == 2
+    assert renders.n - start == 2
     assert {p.name: p.stat().st_mtime_ns for p in cache.iterdir()} == cached
     assert images((out / "index.html").read_text()) == [src1]
 
     # LaTeX (sharing the doctrees read for HTML): PDF images beside the .tex
     assert sphinx(project, "latex") == 0
-    assert vsphinx.renders - start == 4
+    assert renders.n - start == 4
     tex = (project / "latex" / "t.tex").read_text()
     pdfs = re.findall(r"\\sphinxincludegraphics(?:\[[^\]]*\])?\{\{([^}]+)\}\.pdf\}", tex)
     assert len(pdfs) == 2, tex
@@ -122,19 +140,19 @@ def test_html_then_cache_hit_then_latex(project):
 
     # and back to HTML: the SVGs are still cached
     assert sphinx(project, "html") == 0
-    assert vsphinx.renders - start == 4
+    assert renders.n - start == 4
     assert images((out / "index.html").read_text()) == [src1]
 
 
-def test_editing_a_mesh_rerenders_its_figures(project):
+def test_editing_a_mesh_rerenders_its_figures(project, renders):
     assert sphinx(project, "html") == 0
-    before = vsphinx.renders
+    before = renders.n
     out = project / "html"
     old_index, old_page = images((out / "index.html").read_text()), images((out / "sub" / "page.html").read_text())
     box = trimesh.creation.box(extents=[1, 2, 0.5])
     (project / "src" / "models" / "box.stl").write_bytes(trimesh.exchange.stl.export_stl(box))
     assert sphinx(project, "html") == 0  # incremental: the scene's mesh is a dependency
-    assert vsphinx.renders - before == 1
+    assert renders.n - before == 1
     assert images((out / "index.html").read_text()) == old_index
     new_page = images((out / "sub" / "page.html").read_text())
     assert new_page != old_page and (out / "sub" / new_page[0]).resolve().exists()

@@ -7,53 +7,65 @@ Illustration", SIGGRAPH 1998. `render` is the whole pipeline, one stage per line
 from __future__ import annotations
 
 import time
+import warnings as _warnings
+from typing import Any, Sequence
 
 import numpy as np
 
-from vecillus.camera import make_camera, parse_size
-from vecillus.errors import VecillusError, quote
+from vecillus.camera import make_camera
+from vecillus.errors import VecillusError, VecillusWarning
 from vecillus.illustration import Fills, Illustration
 from vecillus.lines import part_looks, visible_lines
 from vecillus.projection import project
 from vecillus.scene import load_scene
 from vecillus.paint import paint_faces
 from vecillus.style import apply_overrides, load_style
+from vecillus.spec import RenderSpec
 from vecillus.visibility import compute_fragments
 
 __version__ = "0.1.0"
-__all__ = ["render", "Illustration", "VecillusError", "load_style", "load_scene", "__version__"]
+__all__ = ["render", "RenderSpec", "Illustration", "VecillusError", "VecillusWarning", "load_style", "load_scene", "__version__"]
 
 AREA_EPS = 1e-12  # hidden pieces smaller than this fraction of the page are ignored
 
 
 @np.errstate(all="ignore")  # stderr carries vecillus's own lines only: inputs are checked where read
-def render(mesh=None, style="gooch", view="iso", size="800x600", perspective=None, azimuth=None,
-           elevation=None, distance=None, up="z", overrides=None, face_ids=False,
-           materials=None, transforms=None, visibility="exact", progress=None):
+def render(mesh: Any = None, style: Any = "gooch", view: str = "iso", size: Any = "800x600",
+           perspective: float | None = None, azimuth: float | None = None, elevation: float | None = None,
+           distance: float | None = None, up: str = "z", overrides: Any = None, face_ids: bool = False,
+           materials: Sequence[Any] | None = None, transforms: Sequence[Any] | None = None,
+           visibility: str = "exact", progress: Any = None) -> Illustration:
     """Render a mesh (path, trimesh object or (vertices, faces)) to an Illustration.
 
+    `mesh` may also be a `vecillus.spec.RenderSpec`, which then gives every setting (the other
+    keywords but materials, transforms and progress are ignored); otherwise the keywords are
+    checked as one (vecillus.spec), and a message names them as Python does (`view=`).
     materials: one `vecillus.style.Material` (or None) per part; transforms: one 4x4 (or
     None) per part, applied to its vertices before anything else. visibility: "exact", the
     only mode (every fragment clipped to what shows); accepted so older calls keep working.
     progress: None (default: report nothing) or an object told of the stages, such as
     `vecillus.progress.Progress(sys.stderr)` (its methods: expect(*names), start(name), end(name)).
+    Mesh warnings are kept in `Illustration.warnings` and also issued as VecillusWarning.
     """
-    _check_visibility(visibility, f"visibility={quote(visibility)}")
+    spec = mesh if isinstance(mesh, RenderSpec) else RenderSpec.of(
+        mesh=mesh, style=style, view=view, size=size, perspective=perspective, azimuth=azimuth,
+        elevation=elevation, distance=distance, up=up, overrides=overrides, face_ids=face_ids,
+        visibility=visibility)
+    mesh, face_ids = spec.mesh, spec.face_ids
     clock = _Clock(progress)
     if mesh is None:
         from vecillus.samples import demo_model
         mesh = demo_model()
-    st = apply_overrides(load_style(style), overrides)
-    page = parse_size(size)
+    st = apply_overrides(load_style(spec.style), spec.overrides)
+    page = spec.page
     draw_lines = st.lines.enabled and not face_ids
     if progress is not None:
         progress.expect("load", "project", "shade", "visibility", *(["lines"] if draw_lines else []))
     scene = clock("load", load_scene, mesh, transforms)
-    cam = make_camera(scene.vertices[np.unique(scene.faces)], page, view=view, azimuth=azimuth,
-                      elevation=elevation, perspective=perspective, distance=distance, up=up,
-                      margin=st.page.margin)
+    cam = make_camera(scene.vertices[np.unique(scene.faces)], page, **spec.camera(), margin=st.page.margin)
     proj = clock("project", project, scene, cam)
     warnings = scene.warnings + _inside_warnings(scene, cam)
+    _issue(warnings)
     paint = clock("shade", paint_faces, scene, proj, st, materials)
     piece_eps = AREA_EPS * page.width * page.height
     min_area = max(piece_eps, st.page.min_area)
@@ -85,14 +97,10 @@ def _inside_warnings(scene, cam):
             "behind and culled as back faces, so it is not drawn; move the camera out (a larger distance)",)
 
 
-def _check_visibility(value, source):
-    """`exact` is the only visibility mode; `fast` (a depth sort) was removed (issue 9)."""
-    if value == "exact":
-        return
-    if str(value).lower() == "fast":
-        raise VecillusError(source, "fast mode was removed (exact visibility is about as fast, and the "
-                            "depth sort overdrew and was wrong where faces cross); exact is the only mode")
-    raise VecillusError(source, "unknown visibility mode (exact is the only mode)")
+def _issue(messages):
+    """Issue each mesh warning as a VecillusWarning, pointing at the caller of `render`."""
+    for text in messages:
+        _warnings.warn(text, VecillusWarning, stacklevel=4)  # past _issue, render and np.errstate
 
 
 def _counts(scene, proj, frags, min_area):

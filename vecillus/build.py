@@ -34,12 +34,12 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
-import math
 import os
 import sys
 import time
 import uuid
 from pathlib import Path
+from typing import Callable, TextIO
 
 from vecillus.errors import PATH_QUOTE_LIMIT, VecillusError, quote
 
@@ -51,49 +51,33 @@ _SETTINGS = ("style", "set", *_CAMERA, "size", "scale")
 _FIGURE_KEYS = ("name", "mesh", "scene", *_SETTINGS, "outputs")
 _TOP_KEYS = ("output_dir", "defaults", "figures")
 
-figures_built_here = 0  # figures this process has rendered (tests use it to see where work ran)
 
 
 # ------------------------------------------------------------------ manifest
 
 
-def _is_num(v):
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
 def _check_settings(fig, src, key):
-    """Validate the types of figure settings; values are checked again when rendering."""
-    from vecillus.camera import VIEWS
+    """The figure settings of `fig`, checked by the render spec's rules (messages name the
+    manifest and the key, `m.yaml: 'figures[0].view': unknown view ...`); values as given."""
     from vecillus.scenefile import flatten_set
+    from vecillus.spec import FIELD, Label, check
+    label = Label(src, prefix=f"{key}.")
     out = {}
     for k, v in fig.items():
-        where = f"{key}.{k}"
         if v is None:
             continue
-        if k in ("mesh", "scene", "style", "size", "name") and (not isinstance(v, str) or not v.strip()):
-            raise VecillusError(src, f"'{where}' must be a non-empty string")
-        if k == "view" and (not isinstance(v, str) or v not in VIEWS):
-            raise VecillusError(src, f"'{where}' must be one of {', '.join(VIEWS)}, got {quote(v)}")
-        if k in ("azimuth", "elevation", "perspective", "distance", "scale") and not _is_num(v):
-            raise VecillusError(src, f"'{where}' must be a number, got {quote(v)}")
-        if k == "scale" and v <= 0:
-            raise VecillusError(src, f"'{where}' must be a positive number, got {quote(v)}")
-        if k == "up" and v not in ("z", "y"):
-            raise VecillusError(src, f"'{where}' must be z or y, got {quote(v)}")
+        if k in ("mesh", "scene", "style", "name") and (not isinstance(v, str) or not v.strip()):
+            raise VecillusError(src, f"'{key}.{k}' must be a non-empty string")
+        if k in FIELD and k not in ("mesh", "style"):
+            check(k, v, label)
         if k == "set":
-            v = flatten_set(v, src, where)
+            v = flatten_set(v, src, f"{key}.{k}")
         out[k] = v
     return out
 
 
-def load_manifest(path):
-    """The figures of a manifest as plain dicts (absolute paths), ready for `build_figure`."""
-    from vecillus import export
-    from vecillus.scenefile import is_scene, resolve_style
-    from vecillus.yamlfile import read_yaml_mapping
-    path = Path(path)
-    _, data = read_yaml_mapping(path, "manifest")
-    src, base = path, path.resolve().parent
+def _manifest_top(data, src, base):
+    """(the output folder, the checked defaults) of a manifest's top level."""
     for k in data:
         if k not in _TOP_KEYS:
             raise VecillusError(src, f"unknown key {quote(k)} (allowed: {', '.join(_TOP_KEYS)})")
@@ -109,58 +93,88 @@ def load_manifest(path):
         if k not in ("mesh", "scene", *_SETTINGS):
             raise VecillusError(src, f"unknown key {quote(f'defaults.{k}')} (allowed: "
                                 + ", ".join(f"defaults.{a}" for a in ("mesh", "scene", *_SETTINGS)) + ")")
-    defaults = _check_settings(defaults, src, "defaults")
+    return out_dir, _check_settings(defaults, src, "defaults")
+
+
+def _merged_figure(fig, defaults, src, key, names):
+    """A figure's own settings over the defaults; its name is new, it has one mesh or scene."""
+    if not isinstance(fig, dict):
+        raise VecillusError(src, f"'{key}' must be a mapping with name, mesh or scene, and outputs")
+    for k in fig:
+        if k not in _FIGURE_KEYS:
+            raise VecillusError(src, f"unknown key {quote(f'{key}.{k}')} (allowed: "
+                                + ", ".join(f"{key}.{a}" for a in _FIGURE_KEYS) + ")")
+    own = _check_settings(fig, src, key)
+    name = own.get("name")
+    if name is None:
+        raise VecillusError(src, f"'{key}.name' is missing")
+    if name in names:
+        raise VecillusError(src, f"'{key}.name': another figure is already called {quote(name)}")
+    names.add(name)
+    if "mesh" in own and "scene" in own:
+        raise VecillusError(src, f"'{key}' needs exactly one of 'mesh' and 'scene', not both")
+    merged = {**defaults, **own}
+    if "mesh" in own or "scene" in own:  # a figure's own input replaces the default's
+        merged.pop("scene" if "mesh" in own else "mesh", None)
+    merged["set"] = {**defaults.get("set", {}), **own.get("set", {})}
+    if ("mesh" in merged) == ("scene" in merged):
+        raise VecillusError(src, f"'{key}' needs exactly one of 'mesh' and 'scene'")
+    return name, merged
+
+
+def _outputs(outs, src, key, out_dir, name, outputs):
+    """A figure's outputs as absolute paths: known formats, none another figure's too."""
+    from vecillus import export
+    if not isinstance(outs, list) or not outs or not all(isinstance(o, str) and o.strip() for o in outs):
+        raise VecillusError(src, f"'{key}.outputs' must be a non-empty list of .svg, .pdf or .png files")
+    resolved = []
+    for o in outs:
+        p = (out_dir / Path(o).expanduser()).resolve()
+        if p.suffix.lower() not in export.FORMATS:
+            raise VecillusError(src, f"'{key}.outputs': unknown output format {quote(p.suffix)} of {quote(o, PATH_QUOTE_LIMIT)} "
+                                "(use .svg, .pdf or .png)")
+        if str(p) in outputs:
+            raise VecillusError(src, f"'{key}.outputs': {quote(o, PATH_QUOTE_LIMIT)} is also an output of {quote(outputs[str(p)])}")
+        outputs[str(p)] = name
+        resolved.append(str(p))
+    return resolved
+
+
+def _figure_dict(name, merged, resolved, src, key, base):
+    """The plain dict `build_figure` takes: absolute paths, every setting (None: not set)."""
+    from vecillus.scenefile import is_scene, resolve_style
+    from vecillus.spec import Label, RenderSpec
+    kind = "scene" if "scene" in merged else "mesh"
+    inp = str((base / Path(merged[kind]).expanduser()).resolve())
+    if is_scene(inp):  # `mesh: x.yaml` is a scene too
+        kind = "scene"
+    else:  # the rules between settings; a scene's own camera takes part in them when rendered
+        RenderSpec.of(Label(src, prefix=f"{key}."), **{k: merged.get(k) for k in (*_CAMERA, "size")})
+    spec = {"name": name, "mesh": None, "scene": None, kind: inp, "outputs": resolved}
+    for k in _SETTINGS:
+        spec[k] = merged.get(k)
+    spec["set"] = merged["set"]
+    if spec["style"] is not None:
+        spec["style"] = resolve_style(spec["style"], base)
+    return spec
+
+
+def load_manifest(path):
+    """The figures of a manifest as plain dicts (absolute paths), ready for `build_figure`."""
+    from vecillus.yamlfile import read_yaml_mapping
+    path = Path(path)
+    _, data = read_yaml_mapping(path, "manifest")
+    src, base = path, path.resolve().parent
+    out_dir, defaults = _manifest_top(data, src, base)
     figs = data.get("figures")
     if not isinstance(figs, list) or not figs:
         raise VecillusError(src, "'figures' must be a non-empty list of figures")
     specs, names, outputs = [], set(), {}
     for i, fig in enumerate(figs):
         key = f"figures[{i}]"
-        if not isinstance(fig, dict):
-            raise VecillusError(src, f"'{key}' must be a mapping with name, mesh or scene, and outputs")
-        for k in fig:
-            if k not in _FIGURE_KEYS:
-                raise VecillusError(src, f"unknown key {quote(f'{key}.{k}')} (allowed: "
-                                    + ", ".join(f"{key}.{a}" for a in _FIGURE_KEYS) + ")")
-        own = _check_settings(fig, src, key)
-        name = own.get("name")
-        if name is None:
-            raise VecillusError(src, f"'{key}.name' is missing")
-        if name in names:
-            raise VecillusError(src, f"'{key}.name': another figure is already called {quote(name)}")
-        names.add(name)
-        if "mesh" in own and "scene" in own:
-            raise VecillusError(src, f"'{key}' needs exactly one of 'mesh' and 'scene', not both")
-        merged = {**defaults, **own}
-        if "mesh" in own or "scene" in own:  # a figure's own input replaces the default's
-            merged.pop("scene" if "mesh" in own else "mesh", None)
-        merged["set"] = {**defaults.get("set", {}), **own.get("set", {})}
-        if ("mesh" in merged) == ("scene" in merged):
-            raise VecillusError(src, f"'{key}' needs exactly one of 'mesh' and 'scene'")
-        outs = fig.get("outputs")
-        if not isinstance(outs, list) or not outs or not all(isinstance(o, str) and o.strip() for o in outs):
-            raise VecillusError(src, f"'{key}.outputs' must be a non-empty list of .svg, .pdf or .png files")
-        resolved = []
-        for o in outs:
-            p = (out_dir / Path(o).expanduser()).resolve()
-            if p.suffix.lower() not in export.FORMATS:
-                raise VecillusError(src, f"'{key}.outputs': unknown output format {quote(p.suffix)} of {quote(o, PATH_QUOTE_LIMIT)} "
-                                    "(use .svg, .pdf or .png)")
-            if str(p) in outputs:
-                raise VecillusError(src, f"'{key}.outputs': {quote(o, PATH_QUOTE_LIMIT)} is also an output of {quote(outputs[str(p)])}")
-            outputs[str(p)] = name
-            resolved.append(str(p))
-        kind = "scene" if "scene" in merged else "mesh"
-        inp = str((base / Path(merged[kind]).expanduser()).resolve())
-        if is_scene(inp):  # `mesh: x.yaml` is a scene too
-            kind = "scene"
-        spec = {"name": name, "mesh": None, "scene": None, kind: inp, "outputs": resolved}
-        for k in _SETTINGS:
-            spec[k] = merged.get(k)
-        spec["set"] = merged["set"]
-        if spec["style"] is not None:
-            spec["style"] = resolve_style(spec["style"], base)
-        specs.append(spec)
+        name, merged = _merged_figure(fig, defaults, src, key, names)
+        resolved = _outputs(fig.get("outputs"), src, key, out_dir, name, outputs)
+        specs.append(_figure_dict(name, merged, resolved, src, key, base))
     return specs
 
 
@@ -238,28 +252,39 @@ def _confine(spec, allowed):
             resolve_style(spec["style"], Path.cwd(), allowed)
 
 
+def figure_spec(spec):
+    """The RenderSpec of a figure dict (`load_manifest`'s, or the Sphinx directive's), checked;
+    messages name its settings as the current front end does (vecillus.errors.front_end)."""
+    from vecillus.spec import RenderSpec
+    values = {k: spec.get(k) for k in (*_CAMERA, "size", "scale")}
+    return RenderSpec.of(rules=not spec.get("scene"), mesh=spec.get("scene") or spec["mesh"],
+                         style=spec.get("style"), overrides=spec.get("set") or None,
+                         outputs=spec.get("outputs"), **values)
+
+
 def render_figure(spec, allowed=None):
     """Render one figure spec (mesh or scene plus settings) to an Illustration.
 
-    `allowed`: folders every file read must be in (vecillus.confine), or None for any."""
+    `allowed`: folders every file read must be in (vecillus.confine), or None for any.
+    Mesh warnings are in the Illustration's `warnings`; they are not issued again."""
+    import warnings
+
     import vecillus
+    from vecillus.errors import VecillusWarning
     from vecillus.scenefile import render_scene
     _confine(spec, allowed)
-    cam = {k: spec.get(k) for k in _CAMERA}
-    if spec.get("scene"):
-        return render_scene(spec["scene"], style=spec.get("style"), size=spec.get("size"),
-                            overrides=spec.get("set") or None, allowed=allowed, **cam)
-    cam["view"] = cam["view"] or "iso"
-    cam["up"] = cam["up"] or "z"
-    return vecillus.render(spec["mesh"], style=spec.get("style") or "gooch", size=spec.get("size") or "800x600",
-                           overrides=spec.get("set") or None, **cam)
+    rs = figure_spec(spec)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", VecillusWarning)
+        if spec.get("scene"):
+            return render_scene(spec["scene"], rs, allowed=allowed)
+        return vecillus.render(rs)
 
 
 def build_figure(spec, replace_read_only=False):
     """Render one figure and write all its outputs, all or none; never raises (but for
     KeyboardInterrupt and signals). Runs in workers too. `ok` results carry `outputs`, the
     sha256 of each file written, by path."""
-    global figures_built_here
     from vecillus import export
     t0 = time.perf_counter()
     result = {"name": spec["name"], "ok": False, "message": "", "warnings": [], "seconds": 0.0}
@@ -275,7 +300,6 @@ def build_figure(spec, replace_read_only=False):
             Path(out).parent.mkdir(parents=True, exist_ok=True)
         result.update(ok=True, warnings=[str(w) for w in ill.warnings],
                       outputs=export.write_all(files, replace_read_only, hint))
-        figures_built_here += 1
     except VecillusError as e:
         result["message"] = str(e)
     except MemoryError:
@@ -608,7 +632,9 @@ class _Report:
         print(text, file=self.stream, flush=True)
 
 
-def build(manifest, jobs=None, scheduler=None, force=False, stream=None, warn=None, replace_read_only=False):
+def build(manifest: str | os.PathLike[str], jobs: int | None = None, scheduler: str | None = None,
+          force: bool = False, stream: TextIO | None = None, warn: Callable[[str], None] | None = None,
+          replace_read_only: bool = False) -> dict[str, int]:
     """Build a manifest's figures; returns {"built": n, "skipped": n, "failed": n}.
 
     `force` rebuilds every figure; `replace_read_only` lets outputs without write permission

@@ -9,13 +9,11 @@ d = (sin az cos el, -cos az cos el, sin el) from the model's centre, so azimuth 
 from __future__ import annotations
 
 import math
-import numbers
-import re
 from dataclasses import dataclass
 
 import numpy as np
 
-from vecillus.errors import VecillusError, option_name, option_source
+from vecillus.errors import VecillusError
 
 # Named views as (azimuth, elevation) in degrees.
 #  iso: the true isometric, camera toward (1, -1, 1): elevation atan(1/sqrt 2) = 35.264 deg.
@@ -52,26 +50,6 @@ class Page:
         return f"{v:.6g}{'' if self.unit == 'px' else self.unit}"
 
 
-def parse_size(text):
-    """'800x600', '120mmx90mm', '300ptx200pt' -> Page."""
-    if isinstance(text, Page):
-        return text
-    if isinstance(text, (tuple, list)) and len(text) == 2:
-        text = f"{text[0]}x{text[1]}"
-    m = re.fullmatch(r"\s*([0-9]*\.?[0-9]+)\s*(px|pt|mm|cm|in)?\s*x\s*([0-9]*\.?[0-9]+)\s*(px|pt|mm|cm|in)?\s*",
-                     str(text))
-    if not m:
-        raise VecillusError(source_of("size", text), "page size must look like 800x600, 120mmx90mm or 300ptx200pt")
-    w, uw, h, uh = m.groups()
-    unit = uw or uh or "px"
-    if (uw or unit) != (uh or unit):
-        raise VecillusError(source_of("size", text), "both page dimensions must use the same unit")
-    W, H = float(w) * _UNITS[unit], float(h) * _UNITS[unit]
-    if not (W >= 1 and H >= 1) or W > 1e6 or H > 1e6:
-        raise VecillusError(source_of("size", text), "page must be between 1 and 1e6 px on each side")
-    return Page(W, H, unit)
-
-
 @dataclass(frozen=True)
 class Camera:
     view: np.ndarray  # 4x4 world -> view (includes the up-axis change)
@@ -90,73 +68,10 @@ class Camera:
                 "width": float(self.width), "height": float(self.height)}
 
 
-# The camera's ranges: one rule for the CLI, the API, scene files, manifests and Sphinx.
-FOV_MIN = 1e-3  # degrees; narrower puts the fitted camera farther than DISTANCE_MAX
-FOV_MAX = 180.0  # degrees, exclusive
-# Bounding radii. Beyond this a perspective picture differs from the orthographic one by
-# under 2e-6 of the model (0.002 px on an 800 px page), while depths seen from there differ
-# by under 2e-6 of their value: the precision the depth tests need would be gone (at 1e8
-# visibility goes wrong, and at 1e16 near and far are the same float).
-DISTANCE_MAX = 1e6
-
-_RULES = {
-    "azimuth": "azimuth must be a finite number of degrees",
-    "elevation": "elevation must be within [-90, 90] degrees",
-    "perspective": f"field of view must be at least {FOV_MIN:g} and less than {FOV_MAX:g} degrees",
-    "distance": f"camera distance must be a positive number of bounding radii, at most {DISTANCE_MAX:g} "
-                "(from farther, a perspective looks orthographic: leave the perspective out)",
-}
-
-
-def _shown(value, limit=40):
-    """`value` as text for a message, cut to `limit` characters."""
-    text = str(value) if isinstance(value, (str, numbers.Number)) else repr(value)
-    return text if len(text) <= limit else text[:limit - 3] + "..."
-
-
-def source_of(key, value):
-    """How a camera setting is named in messages, as the front end spells it: `--azimuth abc`
-    on the command line, `azimuth='abc'` in Python (errors.option_source)."""
-    return option_source(key, value, _shown(value))
-
-
-def camera_number(key, value, source=None, prefix=""):
-    """The float value of camera setting `key` (azimuth, elevation, perspective, distance).
-
-    One rule for every front end: a real number (or numeric text) within the key's range;
-    anything else, a bool, a complex number or a list included, is a VecillusError(source,
-    prefix + problem). Scene files pass their own source and a prefix naming the key.
-    """
-    source = source_of(key, value) if source is None else source
-    v = None
-    if isinstance(value, (numbers.Real, str)) and not isinstance(value, bool):
-        try:
-            v = float(value)
-        except (TypeError, ValueError, OverflowError):
-            v = None
-    ok = v is not None and math.isfinite(v)
-    if ok and key == "elevation":
-        ok = abs(v) <= 90
-    elif ok and key == "perspective":
-        ok = FOV_MIN <= v < FOV_MAX
-    elif ok and key == "distance":
-        ok = 0 < v <= DISTANCE_MAX
-    if not ok:
-        raise VecillusError(source, prefix + _RULES[key])
-    return v
-
-
 def view_angles(view="iso", azimuth=None, elevation=None):
-    if view is None:
-        view = "iso"
-    if not isinstance(view, str) or view not in VIEWS:
-        raise VecillusError(source_of("view", view), "unknown view (allowed: " + ", ".join(VIEWS) + ")")
+    """(azimuth, elevation) in degrees: the named view's, each replaced by the one given."""
     az, el = VIEWS[view]
-    if azimuth is not None:
-        az = camera_number("azimuth", azimuth)
-    if elevation is not None:
-        el = camera_number("elevation", elevation)
-    return az, el
+    return (az if azimuth is None else float(azimuth)), (el if elevation is None else float(elevation))
 
 
 def look_matrix(az_deg, el_deg):
@@ -170,9 +85,10 @@ def look_matrix(az_deg, el_deg):
 
 def make_camera(vertices, page, view="iso", azimuth=None, elevation=None, perspective=None,
                 distance=None, up="z", margin=0.05):
-    """A camera looking at `vertices` (the mesh's own coordinates) that fits them on the page."""
-    if not isinstance(up, str) or up not in ("z", "y"):
-        raise VecillusError(source_of("up", up), "up axis must be z or y")
+    """A camera looking at `vertices` (the mesh's own coordinates) that fits them on the page.
+
+    The settings are those of a checked `vecillus.spec.RenderSpec` (its ranges keep the
+    projection's depth precision; a distance comes with a perspective)."""
     az, el = view_angles(view, azimuth, elevation)
     basis = np.eye(4) if up == "z" else _Y_UP
     pts = vertices @ basis[:3, :3].T
@@ -181,12 +97,9 @@ def make_camera(vertices, page, view="iso", azimuth=None, elevation=None, perspe
     radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-300)
     R = look_matrix(az, el)
     if perspective is not None:
-        half = math.radians(camera_number("perspective", perspective)) / 2
-        dist = radius / math.sin(half) if distance is None else camera_number("distance", distance) * radius
+        half = math.radians(perspective) / 2
+        dist = radius / math.sin(half) if distance is None else distance * radius
     else:
-        if distance is not None:
-            raise VecillusError(source_of("distance", distance),
-                              f"{option_name('distance')} needs {option_name('perspective')}")
         dist = 2.0 * radius
     eye = centre + dist * R[2]
     V = np.eye(4)

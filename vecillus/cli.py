@@ -7,8 +7,10 @@ import json
 import sys
 import warnings
 from pathlib import Path
+from typing import Sequence
 
-from vecillus.errors import VecillusError, front_end
+from vecillus.errors import VecillusError, VecillusWarning, front_end
+from vecillus.spec import FIELD, SCHEMAS, RenderSpec, cli_choices, cli_help
 from vecillus.names import printable
 
 
@@ -29,27 +31,20 @@ def _parser():
                                 "(Gooch et al., SIGGRAPH 1998).")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("render", help="render a mesh to SVG, PDF or PNG")
-    r.add_argument("mesh", nargs="?", type=_text, help="mesh file (STL, OBJ, PLY, OFF, GLB, glTF); default: the bundled demo")
+    r.add_argument("mesh", nargs="?", type=_text, help=cli_help("mesh"))
     r.add_argument("-o", "--output", type=_text, help="output file, .svg/.pdf/.png (default: MESH-STEM.svg)")
-    r.add_argument("--style", default="gooch", type=_text, help="bundled style name or a .yaml path (default: gooch)")
+    r.add_argument("--style", type=_text, help=cli_help("style"))
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a style setting, e.g. --set shading.b=0.55 (repeatable)")
-    r.add_argument("--view", default="iso", type=_text, help="iso, dimetric, trimetric, front, back, left, right, top, bottom")
-    r.add_argument("--azimuth", type=float, help="degrees; 0 = front, positive turns toward +X")
-    r.add_argument("--elevation", type=float, help="degrees; positive looks from above")
-    r.add_argument("--perspective", type=float, metavar="FOV", help="perspective with this field of view (degrees)")
-    r.add_argument("--distance", type=float, help="perspective camera distance in bounding-sphere radii")
-    r.add_argument("--up", default="z", choices=["z", "y"], help="world up axis of the model (default z)")
-    r.add_argument("--size", default="800x600", type=_text, help="page size: 800x600 (px), 120mmx90mm, 300ptx200pt")
-    r.add_argument("--scale", type=float, default=1.0, help="PNG pixels per px (default 1)")
-    # exact is the only mode; the option is still accepted (ignored) so old scripts keep working
-    r.add_argument("--visibility", default="exact", help=argparse.SUPPRESS)
-    r.add_argument("--face-ids", action="store_true", help="fill each visible fragment with #RRGGBB = face index + 1")
+    _spec_options(r)
+    r.add_argument("--face-ids", action="store_true", help=cli_help("face_ids"))
     r.add_argument("--camera-out", metavar="FILE.json", type=_text, help="write the camera (mvp, width, height) as JSON")
     r.add_argument("-f", "--force", "--replace-read-only", dest="force", action="store_true",
                    help="replace output files that are read-only (refused otherwise, as cp does)")
     r.add_argument("-q", "--quiet", action="store_true", help="no warnings")
     sub.add_parser("styles", help="list the bundled styles")
+    sc = sub.add_parser("schema", help="print the JSON Schema of style or scene files (for editors)")
+    sc.add_argument("kind", choices=sorted(SCHEMAS), help="which files: style or scene")
     b = sub.add_parser("build", help="build the figures of a manifest (parallel, incremental)",
                        description="Render every figure of a YAML manifest; unchanged figures "
                        "are skipped (cache: .vecillus-cache.json beside the manifest).")
@@ -64,6 +59,33 @@ def _parser():
                    help="replace output files that are read-only (refused otherwise, as cp does)")
     b.add_argument("-q", "--quiet", action="store_true", help="no warnings")
     return p
+
+
+def _spec_options(r):
+    """The camera, page and visibility options, from the spec's table (vecillus.spec.FIELDS).
+
+    None is "not given": a scene file's own settings give way to exactly the options given."""
+    for key in ("view", "azimuth", "elevation", "perspective", "distance", "up", "size"):
+        f = FIELD[key]
+        kw = {"type": float} if f.kind == "number" else {"type": _text}
+        choices = cli_choices(key)
+        if choices:
+            kw = {"choices": choices}
+        if f.metavar:
+            kw["metavar"] = f.metavar
+        r.add_argument(f"--{key}", help=cli_help(key), **kw)
+    r.add_argument("--scale", type=float, default=1.0, help=cli_help("scale"))
+    # exact is the only mode; the option is still accepted (checked) so old scripts keep working
+    r.add_argument("--visibility", help=argparse.SUPPRESS)
+
+
+def _spec(args):
+    """The RenderSpec of `vecillus render`'s options (the values given; their messages name --view)."""
+    return RenderSpec.of(
+        rules=False, mesh=args.mesh, style=args.style, view=args.view, size=args.size,
+        perspective=args.perspective, azimuth=args.azimuth, elevation=args.elevation,
+        distance=args.distance, up=args.up, overrides=args.set or None,
+        face_ids=args.face_ids or None, visibility=args.visibility, scale=args.scale)
 
 
 def _render(args):
@@ -82,7 +104,7 @@ def _render_with(args, progress):
     import vecillus
     from vecillus import export
 
-    vecillus._check_visibility(args.visibility, f"--visibility {args.visibility}")
+    spec = _spec(args)
     mesh = args.mesh
     out = args.output or (Path(mesh).stem if mesh else "demo") + ".svg"
     out, _ = export.check_output_path(out, args.force, "--force")
@@ -92,19 +114,17 @@ def _render_with(args, progress):
         if cam_out.suffix.lower() != ".json":
             raise VecillusError(cam_out, "camera file must end in .json")
         export.check_target(cam_out, args.force, "--force")
-    export.check_scale(args.scale, f"--scale {args.scale}")
     suffix = out.suffix.lower()
     if progress is not None:
         progress.expect("svg", *([suffix[1:]] if suffix != ".svg" else []))
     from vecillus import scenefile
-    if scenefile.is_scene(mesh):  # a scene file: parts, transforms, materials (README "Scene files")
-        ill = scenefile.render_scene(mesh, **scenefile.cli_overrides(args), progress=progress)
-    else:
-        ill = vecillus.render(mesh, style=args.style, view=args.view, size=args.size,
-                              perspective=args.perspective, azimuth=args.azimuth,
-                              elevation=args.elevation, distance=args.distance, up=args.up,
-                              overrides=args.set, face_ids=args.face_ids,
-                              progress=progress)
+    with warnings.catch_warnings():  # printed below, once each, as `vecillus: warning:` lines
+        warnings.simplefilter("ignore", VecillusWarning)
+        if scenefile.is_scene(mesh):  # a scene file: parts, transforms, materials (README "Scene files")
+            ill = scenefile.render_scene(mesh, spec, progress=progress)
+        else:
+            spec.check_rules()
+            ill = vecillus.render(spec, progress=progress)
     if not args.quiet:
         if progress is not None and ill.warnings:
             progress.clear()
@@ -112,12 +132,12 @@ def _render_with(args, progress):
             print(f"vecillus: warning: {w}", file=sys.stderr)
     png = suffix == ".png"
     if png:
-        export.check_png_size(out, ill.width, ill.height, args.scale)
-    svg = _stage(progress, "svg", ill.to_svg, args.scale if png else 1.0)
+        export.check_png_size(out, ill.width, ill.height, spec.scale)
+    svg = _stage(progress, "svg", ill.to_svg, spec.scale if png else 1.0)
     if suffix == ".svg":
-        data = export.encode(svg, suffix, args.scale)
+        data = export.encode(svg, suffix, spec.scale)
     else:
-        data = _stage(progress, suffix[1:], export.encode, svg, suffix, args.scale)
+        data = _stage(progress, suffix[1:], export.encode, svg, suffix, spec.scale)
     files = [(out, data)]
     if cam_out:
         files.append((cam_out, (json.dumps(ill.camera.to_json(), indent=1) + "\n").encode()))
@@ -139,6 +159,11 @@ def _build(args):
     return run(args)
 
 
+def _schema(args):
+    print(json.dumps(SCHEMAS[args.kind](), indent=2))
+    return 0
+
+
 def _styles(_args):
     from vecillus.style import available_styles
     for name, desc in available_styles():
@@ -146,7 +171,7 @@ def _styles(_args):
     return 0
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     """Run one command; exit 0 (1: a build with failed figures), 2 for bad input, and
     128 + N for signal N (SIGINT 130, SIGTERM 143, SIGHUP 129) after cleaning up."""
     from vecillus.interrupt import handle_signals, exit_code, signal_name
@@ -159,7 +184,7 @@ def main(argv=None):
         return int(e.code or 0)
     try:
         with handle_signals(), front_end("cli"):
-            return {"render": _render, "styles": _styles, "build": _build}[args.command](args)
+            return {"render": _render, "styles": _styles, "schema": _schema, "build": _build}[args.command](args)
     except VecillusError as e:
         print(f"vecillus: error: {e}", file=sys.stderr)
         return 2

@@ -25,6 +25,11 @@ class VecillusError(ValueError):
         return type(self), (self.source, self.problem)
 
 
+class VecillusWarning(UserWarning):
+    """A problem with the input that still gives a drawing (a mesh's flaws, a camera inside a
+    part); `vecillus.render` issues each one and keeps it in `Illustration.warnings`."""
+
+
 class _ShortRepr(reprlib.Repr):
     """reprlib with tighter limits; its cost is bounded by them, not by the value's size."""
 

@@ -35,13 +35,13 @@ import numpy as np
 from vecillus.confine import check_path
 from vecillus.errors import PATH_QUOTE_LIMIT, VecillusError, quote
 from vecillus.names import printable
+from vecillus.spec import CAMERA_KEYS, Label, RenderSpec, is_number
 from vecillus.style import parse_color as style_color
 from vecillus.yamlfile import read_yaml_mapping
 
 SCENE_SUFFIXES = (".yaml", ".yml")
 _TOP_KEYS = ("description", "parts", "camera", "light", "style", "page")
 _PART_KEYS = ("name", "mesh", "translate", "rotate", "scale", "matrix", "material")
-_CAMERA_KEYS = ("view", "azimuth", "elevation", "perspective", "distance", "up")
 _MATERIAL_KEYS = {"matte": ("type", "color"), "metal": ("type", "axis", "color")}
 
 
@@ -58,10 +58,12 @@ class SceneFile:
     path: Path
     text: str
     parts: tuple
-    camera: dict  # only the keys the file sets
+    camera: dict  # only the keys the file sets, checked
     style: str | None  # bundled name or absolute path
     style_set: dict  # "section.key" -> value, scene-level light/page settings included
     size: str | None
+    spec: RenderSpec = RenderSpec()  # the camera and page size the file sets (`given`), checked
+    label: Label = Label()  # how messages name the file's settings: the file, 'camera.view'
 
 
 def is_scene(path):
@@ -122,21 +124,17 @@ def check_overrides(style, overrides, source, key):
 # ------------------------------------------------------------------ values
 
 
-def _is_num(v):
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
 def _vec3(v, source, key, what, nonzero=False):
     """[x, y, z] of finite numbers; `nonzero`: a direction, as styles take one (`vector3`)."""
     from vecillus.style import vector3
-    if not (isinstance(v, (list, tuple)) and len(v) == 3 and all(_is_num(c) for c in v)) \
+    if not (isinstance(v, (list, tuple)) and len(v) == 3 and all(is_number(c) for c in v)) \
             or (nonzero and vector3(v) is None):
         raise VecillusError(source, f"'{key}' must be {what}, got {quote(v)}")
     return tuple(float(c) for c in v)
 
 
 def _number(v, source, key, lo=-math.inf, hi=math.inf, what=None):
-    if not _is_num(v) or not lo <= v <= hi:
+    if not is_number(v) or not lo <= v <= hi:
         raise VecillusError(source, f"'{key}' must be {what or 'a number'}, got {quote(v)}")
     return float(v)
 
@@ -177,7 +175,7 @@ def _part_matrix(p, source, key):
             raise VecillusError(source, f"'{key}' has both 'matrix' and '{clash[0]}': give one or the other")
         m = p["matrix"]
         ok = isinstance(m, (list, tuple)) and len(m) == 4 and all(
-            isinstance(r, (list, tuple)) and len(r) == 4 and all(_is_num(c) for c in r) for r in m)
+            isinstance(r, (list, tuple)) and len(r) == 4 and all(is_number(c) for c in r) for r in m)
         if not ok:
             raise VecillusError(source, f"'{key}.matrix' must be a 4x4 list of rows of numbers, got {quote(m)}")
         M = np.array(m, dtype=np.float64)
@@ -191,9 +189,9 @@ def _part_matrix(p, source, key):
     if "scale" in p:
         s = p["scale"]
         what = "a non-zero number or [sx, sy, sz] of non-zero numbers"
-        if _is_num(s):
+        if is_number(s):
             S = np.full(3, float(s))
-        elif isinstance(s, (list, tuple)) and len(s) == 3 and all(_is_num(c) for c in s):
+        elif isinstance(s, (list, tuple)) and len(s) == 3 and all(is_number(c) for c in s):
             S = np.array(s, dtype=np.float64)
         else:
             raise VecillusError(source, f"'{key}.scale' must be {what}, got {quote(s)}")
@@ -224,27 +222,107 @@ def _material(m, source, key):
     return {"type": kind, "color": color, "axis": axis}
 
 
-def _camera(c, source):
-    from vecillus.camera import VIEWS, camera_number
-    c = _mapping(c, source, "camera")
-    out = {}
-    for k, v in c.items():
-        key = f"camera.{k}"
-        if k not in _CAMERA_KEYS:
-            _unknown(source, "camera", k, [f"camera.{a}" for a in _CAMERA_KEYS])
-        if v is None:
-            continue
-        if k == "view":
-            if not isinstance(v, str) or v not in VIEWS:
-                raise VecillusError(source, f"'{key}' must be one of {', '.join(VIEWS)}, got {quote(v)}")
-        elif k in ("azimuth", "elevation", "perspective", "distance"):  # the camera's own ranges
-            v = camera_number(k, _number(v, source, key), source, prefix=f"'{key}': ")
-        elif k == "up" and v not in ("z", "y"):
-            raise VecillusError(source, f"'{key}' must be z or y, got {quote(v)}")
-        out[k] = v
-    if "distance" in out and "perspective" not in out:
-        raise VecillusError(source, "'camera.distance' needs 'camera.perspective'")
-    return out
+def _scene_spec(data, source):
+    """The camera and page size the file sets, checked by the render spec's one rule (messages
+    name the file and the key: `scene.yaml: 'camera.view': unknown view ...`)."""
+    label = Label(source, sections=True)
+    values = {}
+    if data.get("camera") is not None:
+        c = _mapping(data["camera"], source, "camera")
+        for k in c:
+            if k not in CAMERA_KEYS:
+                _unknown(source, "camera", k, [f"camera.{a}" for a in CAMERA_KEYS])
+        values.update(c)
+    page = data.get("page")
+    if page is not None and _mapping(page, source, "page").get("size") is not None:
+        values["size"] = str(page["size"])
+    return RenderSpec.of(label, **values), label
+
+
+def _check_top(data, source):
+    for k in data:
+        if k not in _TOP_KEYS:
+            _unknown(source, "", k, _TOP_KEYS)
+
+
+def _parts(data, src, base, allowed):
+    """The parts, in file order: explicit names must be unique, default names give way."""
+    parts_in = data.get("parts")
+    if not isinstance(parts_in, list) or not parts_in:
+        raise VecillusError(src, "'parts' must be a non-empty list of parts, each with a 'mesh'")
+    names, explicit = set(), set()
+    for i, p in enumerate(parts_in):  # explicit names first: they must be unique, defaults give way
+        if isinstance(p, dict) and "name" in p and isinstance(p["name"], (str, int)) and not isinstance(p["name"], bool):
+            if str(p["name"]) in explicit:
+                raise VecillusError(src, f"'parts[{i}].name': another part is already called {quote(str(p['name']))}")
+            explicit.add(str(p["name"]))
+    return [_part(p, f"parts[{i}]", src, base, allowed, names, explicit) for i, p in enumerate(parts_in)]
+
+
+def _part(p, key, src, base, allowed, names, explicit):
+    """One part: its mesh (resolved, confined), its name, its matrix and its material."""
+    p = _mapping(p, src, key)
+    for k in p:
+        if k not in _PART_KEYS:
+            _unknown(src, key, k, [f"{key}.{a}" for a in _PART_KEYS])
+    mesh = p.get("mesh")
+    if not isinstance(mesh, str) or not mesh.strip():
+        raise VecillusError(src, f"'{key}.mesh' must be the path of a mesh file")
+    mesh_path = Path(mesh).expanduser()
+    mesh_path = mesh_path if mesh_path.is_absolute() else (base / mesh_path)
+    check_path(mesh_path, allowed, src, f"{key}.mesh")
+    name = p.get("name", mesh_path.stem)
+    if not isinstance(name, (str, int)) or isinstance(name, bool) or not str(name).strip():
+        raise VecillusError(src, f"'{key}.name' must be a non-empty string")
+    name = n = str(name)
+    k2 = 2
+    while "name" not in p and (n in names or n in explicit):  # default names: bolt, bolt-2, ...
+        n, k2 = f"{name}-{k2}", k2 + 1
+    names.add(n)
+    return Part(name=n, mesh=mesh_path, matrix=_part_matrix(p, src, key),
+                material=_material(p.get("material"), src, f"{key}.material"))
+
+
+def _light_and_margin(data, src):
+    """The style settings a scene sets outside its style: light.direction and page.margin."""
+    style_set = {}
+    if data.get("light") is not None:
+        light = _mapping(data["light"], src, "light")
+        for k in light:
+            if k != "direction":
+                _unknown(src, "light", k, ["light.direction"])
+        if "direction" in light:
+            style_set["light.direction"] = list(_vec3(light["direction"], src, "light.direction",
+                                                      "a non-zero vector [x, y, z] in view space, of length 1e-100 to 1e100",
+                                                      nonzero=True))
+    if data.get("page") is not None:
+        page = _mapping(data["page"], src, "page")
+        for k in page:
+            if k not in ("size", "margin"):
+                _unknown(src, "page", k, ["page.size", "page.margin"])
+        if page.get("margin") is not None:
+            style_set["page.margin"] = _number(page["margin"], src, "page.margin", 0, 0.45, "a number in [0, 0.45]")
+    return style_set
+
+
+def _style(data, src, base, allowed):
+    """(the style: a bundled name or an absolute path, or None; its `set` overrides)."""
+    style, style_set = None, {}
+    st = data.get("style")
+    if isinstance(st, dict):
+        for k in st:
+            if k not in ("name", "set"):
+                _unknown(src, "style", k, ["style.name", "style.set"])
+        if st.get("name") is not None:
+            style = st["name"]
+        style_set = flatten_set(st.get("set"), src, "style.set")
+    elif st is not None:
+        style = st
+    if style is not None:
+        if not isinstance(style, str) or not style.strip():
+            raise VecillusError(src, "'style' must be a style name or the path of a style file")
+        style = resolve_style(style, base, allowed, src)
+    return style, style_set
 
 
 def load_scene_file(path, allowed=None):
@@ -257,83 +335,16 @@ def load_scene_file(path, allowed=None):
     check_path(path, allowed)
     text, data = read_yaml_mapping(path, "scene")
     src, base = path, path.resolve().parent
-    for k in data:
-        if k not in _TOP_KEYS:
-            _unknown(src, "", k, _TOP_KEYS)
-    parts_in = data.get("parts")
-    if not isinstance(parts_in, list) or not parts_in:
-        raise VecillusError(src, "'parts' must be a non-empty list of parts, each with a 'mesh'")
-    parts, names, explicit = [], set(), set()
-    for i, p in enumerate(parts_in):  # explicit names first: they must be unique, defaults give way
-        if isinstance(p, dict) and "name" in p and isinstance(p["name"], (str, int)) and not isinstance(p["name"], bool):
-            if str(p["name"]) in explicit:
-                raise VecillusError(src, f"'parts[{i}].name': another part is already called {quote(str(p['name']))}")
-            explicit.add(str(p["name"]))
-    for i, p in enumerate(parts_in):
-        key = f"parts[{i}]"
-        p = _mapping(p, src, key)
-        for k in p:
-            if k not in _PART_KEYS:
-                _unknown(src, key, k, [f"{key}.{a}" for a in _PART_KEYS])
-        mesh = p.get("mesh")
-        if not isinstance(mesh, str) or not mesh.strip():
-            raise VecillusError(src, f"'{key}.mesh' must be the path of a mesh file")
-        mesh_path = Path(mesh).expanduser()
-        mesh_path = mesh_path if mesh_path.is_absolute() else (base / mesh_path)
-        check_path(mesh_path, allowed, src, f"{key}.mesh")
-        name = p.get("name", mesh_path.stem)
-        if not isinstance(name, (str, int)) or isinstance(name, bool) or not str(name).strip():
-            raise VecillusError(src, f"'{key}.name' must be a non-empty string")
-        name = n = str(name)
-        k2 = 2
-        while "name" not in p and (n in names or n in explicit):  # default names: bolt, bolt-2, ...
-            n, k2 = f"{name}-{k2}", k2 + 1
-        names.add(n)
-        parts.append(Part(name=n, mesh=mesh_path, matrix=_part_matrix(p, src, key),
-                          material=_material(p.get("material"), src, f"{key}.material")))
-    camera = _camera(data["camera"], src) if data.get("camera") is not None else {}
-    style_set = {}
-    if data.get("light") is not None:
-        light = _mapping(data["light"], src, "light")
-        for k in light:
-            if k != "direction":
-                _unknown(src, "light", k, ["light.direction"])
-        if "direction" in light:
-            style_set["light.direction"] = list(_vec3(light["direction"], src, "light.direction",
-                                                      "a non-zero vector [x, y, z] in view space, of length 1e-100 to 1e100",
-                                                      nonzero=True))
-    size = None
-    if data.get("page") is not None:
-        page = _mapping(data["page"], src, "page")
-        for k in page:
-            if k not in ("size", "margin"):
-                _unknown(src, "page", k, ["page.size", "page.margin"])
-        if page.get("size") is not None:
-            from vecillus.camera import parse_size
-            size = str(page["size"])
-            try:
-                parse_size(size)
-            except VecillusError as e:
-                raise VecillusError(src, f"page.size: {e.problem}") from None
-        if page.get("margin") is not None:
-            style_set["page.margin"] = _number(page["margin"], src, "page.margin", 0, 0.45, "a number in [0, 0.45]")
-    style = None
-    st = data.get("style")
-    if isinstance(st, dict):
-        for k in st:
-            if k not in ("name", "set"):
-                _unknown(src, "style", k, ["style.name", "style.set"])
-        if st.get("name") is not None:
-            style = st["name"]
-        style_set.update(flatten_set(st.get("set"), src, "style.set"))
-    elif st is not None:
-        style = st
-    if style is not None:
-        if not isinstance(style, str) or not style.strip():
-            raise VecillusError(src, "'style' must be a style name or the path of a style file")
-        style = resolve_style(style, base, allowed, src)
+    _check_top(data, src)
+    parts = _parts(data, src, base, allowed)
+    spec, label = _scene_spec(data, src)
+    style_set = _light_and_margin(data, src)
+    style, own_set = _style(data, src, base, allowed)
+    style_set.update(own_set)
+    camera = {k: getattr(spec, k) for k in CAMERA_KEYS if k in spec.given}
+    size = str(data["page"]["size"]) if "size" in spec.given else None
     return SceneFile(path=path, text=text, parts=tuple(parts), camera=camera, style=style,
-                     style_set=style_set, size=size)
+                     style_set=style_set, size=size, spec=spec, label=label)
 
 
 def input_files(scene):
@@ -386,40 +397,37 @@ def _materials(scene, style):
     return out
 
 
-def render_scene(path, style=None, view=None, size=None, perspective=None, azimuth=None,
+def render_scene(path, spec=None, *, style=None, view=None, size=None, perspective=None, azimuth=None,
                  elevation=None, distance=None, up=None, overrides=None, face_ids=False, progress=None,
                  allowed=None):
     """Render a scene file to an Illustration.
 
-    Every argument left None keeps the scene's value (or the library default). `view`
-    replaces the scene's view and angles; `azimuth`/`elevation` replace single angles.
-    `style` replaces the scene's style; the scene's `light`, `page.margin` and `style.set`
-    still apply, then `overrides` (like `--set`) on top. `progress` as for `vecillus.render`.
-    `allowed` confines the scene's files as for `load_scene_file`.
+    `spec`: a `vecillus.spec.RenderSpec` of the settings given over the scene's (the command
+    line's); without one, the keywords make it (checked, messages as in Python). Every
+    setting not given keeps the scene's value (or the library default). `view` replaces the
+    scene's view and angles; `azimuth`/`elevation` replace single angles. `style` replaces
+    the scene's style; the scene's `light`, `page.margin` and `style.set` still apply, then
+    `overrides` (like `--set`) on top. `progress` as for `vecillus.render`. `allowed`
+    confines the scene's files as for `load_scene_file`.
     """
+    import dataclasses
+
     import vecillus
     from vecillus.scene import MeshParts
     from vecillus.style import load_style
 
+    if spec is None:
+        spec = RenderSpec.of(rules=False, mesh=path, style=style, view=view, size=size, perspective=perspective,
+                             azimuth=azimuth, elevation=elevation, distance=distance, up=up,
+                             overrides=overrides, face_ids=face_ids or None)
     scene = load_scene_file(path, allowed)
     src = scene.path
+    style = spec.style if "style" in spec.given else None
     if allowed is not None and isinstance(style, (str, Path)):
         style = resolve_style(style, Path.cwd(), allowed)
-    if style is None:
-        base = load_style(scene.style or "gooch")
-    else:
-        base = load_style(style)
+    base = load_style(scene.style or "gooch") if style is None else load_style(style)
     st = check_overrides(base, scene.style_set, src, "style.set")
-
-    cam = dict(scene.camera)
-    if view is not None:
-        cam.pop("azimuth", None)
-        cam.pop("elevation", None)
-        cam["view"] = view
-    for k, v in (("azimuth", azimuth), ("elevation", elevation), ("perspective", perspective),
-                 ("distance", distance), ("up", up)):
-        if v is not None:
-            cam[k] = v
+    merged = spec.over(scene.spec, scene.label)
 
     if progress is not None:
         progress.start("read parts")
@@ -429,23 +437,9 @@ def render_scene(path, style=None, view=None, size=None, perspective=None, azimu
                                                            for i, part in enumerate(scene.parts)))
     if progress is not None:
         progress.end("read parts")
-    return vecillus.render(meshes, style=st, view=cam.get("view", "iso"), size=size or scene.size or "800x600",
-                           perspective=cam.get("perspective"), azimuth=cam.get("azimuth"),
-                           elevation=cam.get("elevation"), distance=cam.get("distance"),
-                           up=cam.get("up", "z"), overrides=overrides, face_ids=face_ids,
-                           materials=_materials(scene, st), transforms=[p.matrix for p in scene.parts],
+    merged = dataclasses.replace(merged, mesh=meshes, style=st, overrides=spec.overrides)
+    return vecillus.render(merged, materials=_materials(scene, st), transforms=[p.matrix for p in scene.parts],
                            progress=progress)
-
-
-def cli_overrides(args):
-    """The `vecillus render` options the user set (those differing from the parser defaults)."""
-    from vecillus.cli import _parser
-    defaults = vars(_parser().parse_args(["render"]))
-    keys = ("style", "view", "size", "perspective", "azimuth", "elevation", "distance", "up")
-    out = {k: getattr(args, k) for k in keys if getattr(args, k) != defaults.get(k)}
-    out["overrides"] = args.set or None
-    out["face_ids"] = args.face_ids
-    return out
 
 
 __all__ = ["is_scene", "load_scene_file", "render_scene", "input_files", "resolve_style",

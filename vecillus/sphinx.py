@@ -32,12 +32,15 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from sphinx.util import logging
+
 from docutils import nodes
 from docutils.parsers.rst import Directive, directives
 
 from vecillus.errors import VecillusError, front_end
+from vecillus.spec import FIELD
 
-renders = 0  # figures rendered by this process (the tests count cache hits with it)
+logger = logging.getLogger(__name__)
 
 
 def _format_for(builder):
@@ -60,17 +63,15 @@ class VecillusDirective(Directive):
     has_content = False
     option_spec = {
         "style": directives.unchanged_required,
-        "view": directives.unchanged_required,
-        "size": directives.unchanged_required,
-        "azimuth": _float,
-        "elevation": _float,
-        "perspective": _float,
+        # the camera and page options, from the render spec's table (checked by vecillus.spec)
+        **{k: _float if FIELD[k].kind == "number" else directives.unchanged_required
+           for k in ("view", "size", "azimuth", "elevation", "perspective")},
         "caption": directives.unchanged,
         "alt": directives.unchanged,
     }
 
     def run(self):
-        from vecillus.build import figure_key, render_figure
+        from vecillus.build import figure_key, figure_spec, render_figure
         from vecillus.confine import PathNotAllowed, check_path
         from vecillus.scenefile import input_files, is_scene, load_scene_file, resolve_style
 
@@ -87,6 +88,8 @@ class VecillusDirective(Directive):
         for k in ("view", "azimuth", "elevation", "perspective"):
             spec[k] = self.options.get(k)
         try:
+            with front_end("sphinx"):  # messages name the directive's options (:view:)
+                figure_spec(spec)  # a bad option is reported before any file is read
             check_path(source, allowed)
             style = self.options.get("style")
             if style is not None and style.startswith(("/", "\\")):  # "/x": in the source folder
@@ -103,12 +106,12 @@ class VecillusDirective(Directive):
             cache = Path(env.vecillus_cache_dir)
             target = cache / f"{key}.{fmt}"
             if not target.exists():
-                global renders
                 cache.mkdir(parents=True, exist_ok=True)
                 with front_end("sphinx"):  # messages name the directive's options (:view:)
                     ill = render_figure(spec, allowed)
                 ill.save(target)  # atomic: parallel readers never see a partial file
-                renders += 1
+                for w in ill.warnings:  # a mesh's flaws, at the directive's line
+                    logger.warning(f"vecillus: {w}", location=(env.docname, self.lineno))
         except PathNotAllowed as e:
             return [self.state.document.reporter.error(
                 f"vecillus: {e} (conf.py's vecillus_allowed_paths can add folders)", line=self.lineno)]
