@@ -24,7 +24,7 @@ import pytest
 import trimesh
 
 import vecillus
-from vecillus.errors import VecillusError
+from vecillus.errors import VecillusError, VecillusWarning
 from vecillus.scene import load_scene
 from tests.support.helpers import describe
 
@@ -364,9 +364,12 @@ def test_api_renders_raise_no_numpy_warning():
     box = _box()
     with warnings.catch_warnings():
         warnings.simplefilter("error")
+        warnings.simplefilter("ignore", VecillusWarning)  # vecillus's own (the camera inside the box), kept in ill.warnings
         for kw in (dict(elevation=90, azimuth=30), dict(elevation=-90, azimuth=30), dict(view="top"),
                    dict(perspective=40, distance=0.8), dict(style="metal", elevation=90)):
-            vecillus.render((box.vertices, box.faces), size="200x150", **kw).to_svg()
+            ill = vecillus.render((box.vertices, box.faces), size="200x150", **kw)
+            ill.to_svg()
+            assert bool(ill.warnings) == ("distance" in kw)
 
 
 # ---------------------------------------------------------------- smaller: what is wrong with the file

@@ -27,8 +27,6 @@ from vecillus.errors import VecillusError, VecillusWarning, front_end
 from vecillus.spec import SCHEMAS, RenderSpec
 from tests.support.helpers import ROOT
 
-jsonschema = pytest.importorskip("jsonschema")
-
 RULE = "elevation must be within [-90, 90] degrees"
 BOX = trimesh.creation.box()
 
@@ -147,6 +145,7 @@ def test_committed_schemas_are_generated(kind, capsys):
 
 
 def _schema(kind):
+    jsonschema = pytest.importorskip("jsonschema")  # a test dependency only where installed
     schema = json.loads((ROOT / "docs" / "schema" / f"{kind}.json").read_text())
     jsonschema.Draft202012Validator.check_schema(schema)
     return jsonschema.Draft202012Validator(schema)

@@ -171,6 +171,20 @@ def test_a_bad_figure_is_a_warning_not_a_crash(tmp_path, capsys):
     assert (tmp_path / "out" / "index.html").exists()
 
 
+def test_mesh_warnings_are_logged_at_the_directive(tmp_path, capsys):
+    src = tmp_path / "src"
+    src.mkdir()
+    (src / "conf.py").write_text('extensions = ["vecillus.sphinx"]\n')
+    # a tetrahedron and one degenerate face (two equal corners): dropped, with a warning
+    (src / "t.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n"
+                               "f 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\nf 1 2 2\n")
+    (src / "index.rst").write_text("T\n=\n\nText.\n\n.. vecillus:: t.obj\n   :size: 80x60\n")
+    assert build_main(["-q", "-b", "html", str(src), str(tmp_path / "out")]) == 0
+    err = capsys.readouterr().err
+    [line] = [ln for ln in err.splitlines() if "degenerate" in ln]
+    assert "index.rst:6:" in line and "WARNING: vecillus: " in line and "t.obj" in line, err
+
+
 def test_readme_directive_example(tmp_path):
     src = tmp_path / "src"
     (src / "models").mkdir(parents=True)

@@ -652,7 +652,7 @@ def build(manifest: str | os.PathLike[str], jobs: int | None = None, scheduler: 
     cache_path, cache_name = base / CACHE_NAME, manifest.resolve().name
     cache = _load_cache(cache_path, cache_name)
     report = _Report(len(specs), stream)
-    cache_warned = []
+    cache_warned: list[VecillusError] = []
 
     def save_cache():
         try:

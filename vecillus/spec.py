@@ -27,12 +27,16 @@ from typing import Any, Callable, Mapping
 from vecillus import errors
 from vecillus.camera import _UNITS, VIEWS, Page
 from vecillus.errors import VecillusError
+from vecillus.style import _is_number
 
 # typed views of vecillus.errors' helpers
 _error: Callable[[object, str], VecillusError] = VecillusError
 option_name: Callable[[str], str] = errors.option_name
 option_source: Callable[[str, object, str], str] = errors.option_source
 quote: Callable[[object], str] = errors.quote
+# Is a value a finite real number as files give one (an int or a float, not a bool)? The one
+# rule, style.py's, for styles, scene files and manifests.
+is_number: Callable[[object], bool] = _is_number
 
 # The camera's ranges: one rule for the CLI, the API, scene files, manifests and Sphinx.
 FOV_MIN = 1e-3  # degrees; narrower puts the fitted camera farther than DISTANCE_MAX
@@ -143,11 +147,6 @@ class Label:
 
 
 OPTIONS = Label()  # the options of the current front end
-
-
-def is_number(value: object) -> bool:
-    """Is `value` a finite real number as files give one (int or float, not a bool)?"""
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
 def _shown(value: object, limit: int = 40) -> str:
