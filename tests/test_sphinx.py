@@ -20,7 +20,7 @@ import trimesh
 pytest.importorskip("sphinx")
 from sphinx.cmd.build import build_main  # noqa: E402
 
-import vecillus.sphinx as vsphinx  # noqa: E402
+import vecillus.build as vbuild  # noqa: E402
 from tests.support.helpers import ASSEMBLY, readme_block
 
 
@@ -81,10 +81,28 @@ def images(html):
     return re.findall(r'<img[^>]*src="([^"]+)"', html)
 
 
-def test_html_then_cache_hit_then_latex(project):
-    start = vsphinx.renders
+class Renders:
+    """How many figures the directive rendered (it renders through vecillus.build.render_figure)."""
+    n = 0
+
+
+@pytest.fixture
+def renders(monkeypatch):
+    count = Renders()
+    real = vbuild.render_figure
+
+    def counting(*args, **kwargs):
+        count.n += 1
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(vbuild, "render_figure", counting)
+    return count
+
+
+def test_html_then_cache_hit_then_latex(project, renders):
+    start = renders.n
     assert sphinx(project, "html") == 0
-    assert vsphinx.renders - start == 2
+    assert renders.n - start == 2
     out = project / "html"
     index, page = (out / "index.html").read_text(), (out / "sub" / "page.html").read_text()
     [src1], [src2] = images(index), images(page)
@@ -106,13 +124,13 @@ def test_html_then_cache_hit_then_latex(project):
 
     # a fresh environment (every document read again): nothing is rendered again
     assert sphinx(project, "html", "-E") == 0
-    assert vsphinx.renders - start == 2
+    assert renders.n - start == 2
     assert {p.name: p.stat().st_mtime_ns for p in cache.iterdir()} == cached
     assert images((out / "index.html").read_text()) == [src1]
 
     # LaTeX (sharing the doctrees read for HTML): PDF images beside the .tex
     assert sphinx(project, "latex") == 0
-    assert vsphinx.renders - start == 4
+    assert renders.n - start == 4
     tex = (project / "latex" / "t.tex").read_text()
     pdfs = re.findall(r"\\sphinxincludegraphics(?:\[[^\]]*\])?\{\{([^}]+)\}\.pdf\}", tex)
     assert len(pdfs) == 2, tex
@@ -122,19 +140,19 @@ def test_html_then_cache_hit_then_latex(project):
 
     # and back to HTML: the SVGs are still cached
     assert sphinx(project, "html") == 0
-    assert vsphinx.renders - start == 4
+    assert renders.n - start == 4
     assert images((out / "index.html").read_text()) == [src1]
 
 
-def test_editing_a_mesh_rerenders_its_figures(project):
+def test_editing_a_mesh_rerenders_its_figures(project, renders):
     assert sphinx(project, "html") == 0
-    before = vsphinx.renders
+    before = renders.n
     out = project / "html"
     old_index, old_page = images((out / "index.html").read_text()), images((out / "sub" / "page.html").read_text())
     box = trimesh.creation.box(extents=[1, 2, 0.5])
     (project / "src" / "models" / "box.stl").write_bytes(trimesh.exchange.stl.export_stl(box))
     assert sphinx(project, "html") == 0  # incremental: the scene's mesh is a dependency
-    assert vsphinx.renders - before == 1
+    assert renders.n - before == 1
     assert images((out / "index.html").read_text()) == old_index
     new_page = images((out / "sub" / "page.html").read_text())
     assert new_page != old_page and (out / "sub" / new_page[0]).resolve().exists()
@@ -151,6 +169,20 @@ def test_a_bad_figure_is_a_warning_not_a_crash(tmp_path, capsys):
     assert "nowhere.stl" in err and "mesh file not found" in err
     assert "sideways" in err
     assert (tmp_path / "out" / "index.html").exists()
+
+
+def test_mesh_warnings_are_logged_at_the_directive(tmp_path, capsys):
+    src = tmp_path / "src"
+    src.mkdir()
+    (src / "conf.py").write_text('extensions = ["vecillus.sphinx"]\n')
+    # a tetrahedron and one degenerate face (two equal corners): dropped, with a warning
+    (src / "t.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n"
+                               "f 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\nf 1 2 2\n")
+    (src / "index.rst").write_text("T\n=\n\nText.\n\n.. vecillus:: t.obj\n   :size: 80x60\n")
+    assert build_main(["-q", "-b", "html", str(src), str(tmp_path / "out")]) == 0
+    err = capsys.readouterr().err
+    [line] = [ln for ln in err.splitlines() if "degenerate" in ln]
+    assert "index.rst:6:" in line and "WARNING: vecillus: " in line and "t.obj" in line, err
 
 
 def test_readme_directive_example(tmp_path):
