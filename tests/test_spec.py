@@ -145,7 +145,7 @@ def test_committed_schemas_are_generated(kind, capsys):
 
 
 def _schema(kind):
-    jsonschema = pytest.importorskip("jsonschema")  # a test dependency only where installed
+    import jsonschema  # the test extra's
     schema = json.loads((ROOT / "docs" / "schema" / f"{kind}.json").read_text())
     jsonschema.Draft202012Validator.check_schema(schema)
     return jsonschema.Draft202012Validator(schema)
@@ -161,6 +161,14 @@ def test_bundled_styles_and_the_sample_scene_validate():
     scene = _schema("scene")
     for path in [ROOT / "samples" / "assembly" / "scene.yaml"]:
         assert not list(scene.iter_errors(yaml.safe_load(path.read_text())))
+
+
+def test_css_colours_validate_as_the_loaders_read_them():
+    check = _schema("style")
+    for colour in ["#f00", "#FF0000", "red", "steelblue", "rgb(255, 0, 0)", [1, 0, 0]]:
+        assert not list(check.iter_errors({"lines": {"color": colour}})), colour
+    for colour in ["#12345", "", "red!", [2, 0, 0]]:
+        assert list(check.iter_errors({"lines": {"color": colour}})), colour
 
 
 @pytest.mark.parametrize("kind, doc", [

@@ -311,7 +311,10 @@ def cli_choices(key: str) -> list[str] | None:
 SCHEMA_DRAFT = "https://json-schema.org/draft/2020-12/schema"
 _NUMBER = {"type": "number"}
 _VECTOR = {"type": "array", "items": _NUMBER, "minItems": 3, "maxItems": 3}
-_COLOR = {"oneOf": [{"type": "string", "pattern": "^#[0-9a-fA-F]{6}$"},
+# a colour string as vecillus.style.parse_color reads it (CSS Color Level 3); the library
+# checks the names and the functions' arguments, the schema only their shape
+_COLOR = {"oneOf": [{"type": "string", "pattern": r"^\s*(#[0-9a-fA-F]{3}|#[0-9a-fA-F]{6}|[A-Za-z]+|(rgb|hsl)\(.*\))\s*$",
+                     "description": 'a CSS colour: "#rrggbb", "#rgb", a name such as "red", rgb(...) or hsl(...)'},
                     {"type": "array", "items": {"type": "number", "minimum": 0, "maximum": 1},
                      "minItems": 3, "maxItems": 3}]}
 
