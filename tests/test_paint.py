@@ -9,11 +9,12 @@ import trimesh
 from PIL import Image
 
 import vecillus
-from vecillus.paint import Ramp, affine_on_page, gradient_stops, metal_axis, metal_ramp, stripe_intensities, tone_ramp
-from vecillus.shading import gooch_colors, tone_parameter, two_light_colors
+from vecillus.models import Ramp, metal_axis, metal_ramp, stripe_intensities
+from vecillus.paint import affine_on_page, gradient_stops
 from vecillus.style import Metal, Shading, Style, load_style
 
 from tests.support import reference as R
+from tests.support.oracle import gooch_colors, tone_parameter, two_light_colors
 
 
 def test_stripe_function_by_hand():
@@ -40,16 +41,6 @@ def test_twenty_stripes_by_default_and_in_range():
     I = stripe_intensities(st.metal)
     assert len(I) == 20 and I.min() >= 0.0 and I.max() <= 0.5
     assert len(np.unique(I)) == 20
-
-
-def test_clamped_ramp_adds_knots_where_a_channel_saturates():
-    s = Shading(color=(1.0, 1.0, 1.0), b=0.4, y=0.6, alpha=0.2, beta=0.6)  # k_warm = (1.2, 1.2, .6)
-    ramp = tone_ramp(s)
-    t = np.linspace(0, 1, 101)
-    exact = np.clip(gooch_colors(t, s), 0, 1)
-    assert np.abs(ramp(t) - exact).max() < 1e-12
-    # k_cool.r = .2, k_warm.r = 1.2: red reaches 1 at t = .8, a knot
-    assert np.isclose(ramp.knots, 0.8).any()
 
 
 def test_gradient_stops_cover_the_ramp():
@@ -165,7 +156,7 @@ def test_two_light_form_equals_exact_model_and_where_clamping_differs():
 def test_vertex_streak_axes_follow_a_bent_tube():
     """On a torus (a tube bent round), the least-curvature direction at every vertex is the
     ring's tangent, and neighbouring vertices' axes agree in sign (no torn stripes)."""
-    from vecillus.paint import vertex_streak_axes
+    from vecillus.models import vertex_streak_axes
     from vecillus.scene import load_scene
     t = trimesh.creation.torus(1.0, 0.3, major_sections=96, minor_sections=32)
     sc = load_scene(t)

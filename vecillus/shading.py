@@ -1,70 +1,84 @@
-"""Shading: the paper's formulas as pure functions of unit view-space normals.
+"""Shading primitives: the vector and tone helpers that the shading models and paint share.
 
-paint.py turns these into colour ramps of one scalar per face corner; they are kept here in
-their direct form, which the tests check against values worked out by hand.
+- `unit`: vectors scaled to length 1 (zero vectors kept).
+- `cool_warm`: the paper's Equation 3, k_cool = (0, 0, b) + alpha k_d and
+  k_warm = (y, y, 0) + beta k_d, the two ends of every cool-to-warm tone.
+- `tangent_frame`: two unit vectors spanning the plane perpendicular to a direction.
+- `vertex_star`: the corners around each vertex of a part, their angles, and the
+  angle-weighted mean of the face normals there (smooth-shading normals, curvature fits).
 
-Gooch tone (Section 4.2). With t = (1 + l.n) / 2,
-    I = t k_warm + (1 - t) k_cool,    k_cool = k_blue + alpha k_d,  k_warm = k_yellow + beta k_d
-with k_blue = (0, 0, b) and k_yellow = (y, y, 0). Equation 2 as printed swaps k_cool and
-k_warm; Section 4.4's two-light form (and the paper's figures, warm where the light falls)
-shows warm must face the light, so that is what is implemented. Phong (Equation 1): I = k_d k_a + k_d max(0, l.n). Highlights are the
-Phong specular term s = strength max(0, n.h)^exponent blended toward white: I + s (1 - I).
+The models themselves, one ramp builder per `shading.model`, are in `vecillus.models`. The
+paper's equations in their direct form are the tests' oracle, which the ramps are held to.
 """
 
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
 
 
-def unit(v):
+def unit(v: ArrayLike) -> FloatArray:
+    """`v` (..., 3) scaled to unit length along its last axis; zero vectors stay zero."""
+    v = np.asarray(v)
     n = np.linalg.norm(v, axis=-1, keepdims=True)
-    return v / np.where(n > 0, n, 1.0)
+    out: FloatArray = v / np.where(n > 0, n, 1.0)
+    return out
 
 
-def tone_parameter(normals, light):
-    """t = (1 + l.n) / 2 in [0, 1]: 1 facing the light, 0 facing away."""
-    return 0.5 * (1.0 + normals @ unit(np.asarray(light, dtype=np.float64)))
-
-
-def cool_warm(s):
-    """Equation 3: k_cool = (0, 0, b) + alpha k_d, k_warm = (y, y, 0) + beta k_d."""
+def cool_warm(s: Any) -> tuple[FloatArray, FloatArray]:
+    """Equation 3 for shading settings `s`: k_cool = (0, 0, b) + alpha k_d, k_warm = (y, y, 0) + beta k_d."""
     kd = np.asarray(s.color, dtype=np.float64)
     return np.array([0.0, 0.0, s.b]) + s.alpha * kd, np.array([s.y, s.y, 0.0]) + s.beta * kd
 
 
-def gooch_colors(t, s):
-    """Equations 2-3 (warm toward the light) for tone parameters t (N,)."""
-    k_cool, k_warm = cool_warm(s)
-    t = np.asarray(t, dtype=np.float64)[..., None]
-    return t * k_warm + (1.0 - t) * k_cool
+def tangent_frame(n: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Unit vectors u, w (each shaped like `n`, (3,) or (K, 3)) with (u, w, n) right-handed
+    and orthogonal, for unit `n`: u = n x e with e the x axis, or the y axis where n lies
+    near x (|n_x| >= 0.9), so the cross product never vanishes."""
+    e = np.where(np.abs(n[..., :1]) < 0.9, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+    u = unit(np.cross(n, e))
+    w: FloatArray = np.cross(n, u)
+    return u, w
 
 
-def phong_colors(normals, light, s):
-    """Equation 1: k_d k_a + k_d max(0, l.n)."""
-    kd = np.asarray(s.color, dtype=np.float64)
-    ln = np.maximum(0.0, normals @ unit(np.asarray(light, dtype=np.float64)))
-    return kd * s.ambient + kd * ln[:, None]
+@dataclass(frozen=True)
+class VertexStar:
+    """The corners around each vertex of a part (a vertex being a merged vertex id within a
+    part, so parts never share one). F faces, K vertices; corners in face order, 3 per face."""
+
+    corner_vertex: IntArray  # (F, 3) the vertex of each corner, in [0, K)
+    angle: FloatArray  # (3F,) the corner's angle (radians)
+    face_normal: FloatArray  # (3F, 3) the normal of the corner's own face
+    normal: FloatArray  # (K, 3) unit angle-weighted mean of the face normals at each vertex
+    position: FloatArray  # (K, 3) the vertex's position (one of its coincident vertices)
 
 
-def specular(normals, view_dirs, light, h):
-    """Phong highlight intensity strength * max(0, n.h)^exponent, h the half vector."""
-    half = unit(unit(np.asarray(light, dtype=np.float64))[None, :] + view_dirs)
-    nh = np.maximum(0.0, np.einsum("ij,ij->i", normals, half))
-    return h.strength * nh ** h.exponent
+def vertex_star(scene: Any, face_normals: FloatArray, merged_positions: bool = False) -> VertexStar:
+    """The corners of `scene`'s faces grouped by vertex, with angle-weighted vertex normals.
 
-
-def two_light_colors(normals, light, s, negative_lights=True):
-    """Section 4.4's approximation with ordinary (clamped) diffuse lights on a white object.
-
-    Lights at l and -l with intensities (k_warm - k_cool)/2 and (k_cool - k_warm)/2 over an
-    ambient (k_cool + k_warm)/2; each light contributes intensity * max(0, l.n), and the sum
-    is clamped to [0, 1] as a frame buffer would. Where nothing clamps it equals Equation 2
-    with warm toward the light: (k_c + k_w)/2 + (k_w - k_c)/2 l.n = t k_w + (1 - t) k_c.
-    """
-    k_cool, k_warm = cool_warm(s)
-    ln = normals @ unit(np.asarray(light, dtype=np.float64))
-    ambient = (k_cool + k_warm) / 2
-    front, back = (k_warm - k_cool) / 2, (k_cool - k_warm) / 2
-    if not negative_lights:
-        front, back = np.clip(front, 0, 1), np.clip(back, 0, 1)
-    c = ambient + np.maximum(0.0, ln)[:, None] * front + np.maximum(0.0, -ln)[:, None] * back
-    return np.clip(c, 0.0, 1.0)
-
+    `scene` has faces (F, 3), vertex_id, part (F,) and vertices. Corner angles are measured
+    on the faces' own vertices, or with `merged_positions` on one position per merged vertex
+    (the one a corner of the last face using it has), so that all corners at a vertex agree."""
+    F = scene.faces
+    nf = len(F)
+    vid = scene.vertex_id[F].reshape(-1)
+    key = scene.part[np.repeat(np.arange(nf), 3)].astype(np.int64) * (int(vid.max()) + 1) + vid
+    _, inv = np.unique(key, return_inverse=True)
+    inv = inv.reshape(nf, 3)
+    K = int(inv.max()) + 1
+    pos = np.zeros((K, 3))
+    pos[inv.reshape(-1)] = scene.vertices[F].reshape(-1, 3)
+    tri = pos[inv] if merged_positions else scene.vertices[F]
+    e1 = unit(np.roll(tri, -1, axis=1) - tri)
+    e2 = unit(np.roll(tri, 1, axis=1) - tri)
+    ang = np.arccos(np.clip(np.einsum("ijk,ijk->ij", e1, e2), -1, 1)).reshape(-1)
+    nc = np.repeat(face_normals, 3, axis=0)
+    flat = inv.reshape(-1)
+    normal = unit(np.stack([np.bincount(flat, weights=ang * nc[:, ax], minlength=K) for ax in range(3)], axis=1))
+    return VertexStar(corner_vertex=inv, angle=ang, face_normal=nc, normal=normal, position=pos)

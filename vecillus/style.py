@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from vecillus.errors import VecillusError, override_source, quote
+from vecillus.models import model_names
 from vecillus.yamlfile import parse_value, read_yaml_mapping
 
 
@@ -39,9 +40,8 @@ def _f(default, spec):
 
 @dataclass(frozen=True)
 class Shading:
-    # gooch: Equations 2-3 (warm toward the light); phong: Equation 1; two-light: Section
-    # 4.4's approximation; metal: Section 4.3's stripes; constant: k_d everywhere.
-    model: str = _f("gooch", _choice("gooch", "phong", "two-light", "metal", "constant"))
+    # one of the shading models registered in vecillus.models (each documented there)
+    model: str = _f("gooch", _choice(*model_names()))
     # smooth: vertex normals (not across creases) interpolated across each face, drawn as
     # exact linear gradients; flat: one colour per face.
     smooth: bool = _f(False, _BOOL)
