@@ -250,6 +250,7 @@ def vertex_streak_axes(scene: Any, face_normals: FloatArray, areas: FloatArray, 
     axis. Flat vertices take `fallback`; signs follow `fallback` and then agree along edges."""
     star = vertex_star(scene, face_normals, merged_positions=True)
     inv, pos, N = star.corner_vertex, star.position, star.normal
+    assert pos is not None
     K = len(N)
     u, w = tangent_frame(N)
     a = inv.reshape(-1)

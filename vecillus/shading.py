@@ -56,7 +56,7 @@ class VertexStar:
     angle: FloatArray  # (3F,) the corner's angle (radians)
     face_normal: FloatArray  # (3F, 3) the normal of the corner's own face
     normal: FloatArray  # (K, 3) unit angle-weighted mean of the face normals at each vertex
-    position: FloatArray  # (K, 3) the vertex's position (one of its coincident vertices)
+    position: FloatArray | None  # (K, 3) each vertex's position, with `merged_positions` only
 
 
 def vertex_star(scene: Any, face_normals: FloatArray, merged_positions: bool = False) -> VertexStar:
@@ -64,7 +64,8 @@ def vertex_star(scene: Any, face_normals: FloatArray, merged_positions: bool = F
 
     `scene` has faces (F, 3), vertex_id, part (F,) and vertices. Corner angles are measured
     on the faces' own vertices, or with `merged_positions` on one position per merged vertex
-    (the one a corner of the last face using it has), so that all corners at a vertex agree."""
+    (the one a corner of the last face using it has), so that all corners at a vertex agree;
+    that position is then kept in `position`."""
     F = scene.faces
     nf = len(F)
     vid = scene.vertex_id[F].reshape(-1)
@@ -72,9 +73,11 @@ def vertex_star(scene: Any, face_normals: FloatArray, merged_positions: bool = F
     _, inv = np.unique(key, return_inverse=True)
     inv = inv.reshape(nf, 3)
     K = int(inv.max()) + 1
-    pos = np.zeros((K, 3))
-    pos[inv.reshape(-1)] = scene.vertices[F].reshape(-1, 3)
-    tri = pos[inv] if merged_positions else scene.vertices[F]
+    pos = None
+    if merged_positions:
+        pos = np.zeros((K, 3))
+        pos[inv.reshape(-1)] = scene.vertices[F].reshape(-1, 3)
+    tri = scene.vertices[F] if pos is None else pos[inv]
     e1 = unit(np.roll(tri, -1, axis=1) - tri)
     e2 = unit(np.roll(tri, 1, axis=1) - tri)
     ang = np.arccos(np.clip(np.einsum("ijk,ijk->ij", e1, e2), -1, 1)).reshape(-1)
