@@ -171,16 +171,17 @@ def test_an_unknown_model_is_an_error_listing_the_registered_ones():
 
 @pytest.mark.parametrize("name", model_names())
 def test_every_registered_model_renders(name):
-    over = {"shading.model": name, "lines.enabled": False, "highlight.enabled": False}
-    ill = vecillus.render(trimesh.creation.icosphere(subdivisions=1), size="200x200", overrides=over)
+    over = {"shading.model": name, "shading.smooth": False, "lines.enabled": False, "highlight.enabled": False}
+    mesh = trimesh.creation.icosphere(subdivisions=1)
+    ill = vecillus.render(mesh, size="200x200", overrides=over)
     col = ill.fragments.color
     assert len(col) > 20 and (col >= 0).all() and (col <= 1).all()
     assert 'id="fills"' in ill.to_svg()
-    # flat shading paints each fragment its model's colour: the oracle at the face's normal
-    if name == "constant":
-        assert np.abs(col - np.array(Shading().color)).max() < 1e-12
-    else:
-        assert len(np.unique(col.round(6), axis=0)) > 5  # the tone varies over the sphere
+    assert len(np.unique(col.round(6), axis=0)) > (0 if name == "constant" else 5)
+    if name in ORACLE:
+        # flat shading paints each fragment the model's colour at its face's view-space normal
+        n = mesh.face_normals[ill.fragments.face] @ ill.camera.view[:3, :3].T
+        assert np.abs(col - ORACLE[name](n, load_style("gooch").shading)).max() < 1e-9
 
 
 def test_paint_looks_the_model_up_in_the_registry(monkeypatch):
