@@ -330,7 +330,7 @@ def test_api_wrong_typed_camera_arguments(kw):
         vecillus.render(ARRAYS, **kw)
 
 
-@pytest.mark.parametrize("kw", [dict(color=(2, 0, 0)), dict(color=(0.5, 0.5)), dict(color="red"),
+@pytest.mark.parametrize("kw", [dict(color=(2, 0, 0)), dict(color=(0.5, 0.5)), dict(color="reddish"),
                                 dict(axis=(0, 0, 0)), dict(axis=(math.nan, 0, 1)), dict(axis=(1, 2)),
                                 dict(model="chrome")], ids=str)
 def test_bad_materials_are_refused(kw):
