@@ -26,9 +26,16 @@ def _text(value):
     return value
 
 
+def _version():
+    from vecillus import __version__
+    return __version__
+
+
 def _parser():
     p = _Parser(prog="vecillus", description="Exact vector technical illustrations of 3D meshes "
                                 "(Gooch et al., SIGGRAPH 1998).")
+    p.add_argument("--version", action="version", version=f"vecillus {_version()}",
+                   help="print the version and exit")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("render", help="render a mesh to SVG, PDF or PNG")
     r.add_argument("mesh", nargs="?", type=_text, help=cli_help("mesh"))
