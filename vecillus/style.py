@@ -100,7 +100,8 @@ class Lines:
 
 
 @dataclass(frozen=True)
-class Page:
+class PageStyle:
+    """The page-style settings (the YAML section `page:`); the page's size is camera.Page."""
     background: tuple | None = _f(None, _COLOR_OR_NONE)
     margin: float = _f(0.05, _num(0, 0.45))
     # decimals of the SVG's coordinates (px); auto: enough that rounding moves a point by at
@@ -124,7 +125,7 @@ class Style:
     metal: Metal = Metal()
     light: Light = Light()
     lines: Lines = Lines()
-    page: Page = Page()
+    page: PageStyle = PageStyle()
 
 
 @dataclass(frozen=True)
@@ -167,7 +168,7 @@ def style_for(style, material):
 
 _SECTIONS = {f.name: f.type for f in dataclasses.fields(Style) if f.name not in ("name", "description")}
 _SECTION_CLASSES = {"shading": Shading, "highlight": Highlight, "metal": Metal, "light": Light,
-                    "lines": Lines, "page": Page}
+                    "lines": Lines, "page": PageStyle}
 
 
 def styles_dir():
