@@ -9,7 +9,8 @@ import trimesh
 from PIL import Image
 
 import vecillus
-from vecillus.paint import Ramp, affine_on_page, gradient_stops, metal_axis, metal_ramp, stripe_intensities, tone_ramp
+from vecillus.compose import affine_on_page, gradient_stops
+from vecillus.paint import Ramp, metal_axis, metal_ramp, stripe_intensities, tone_ramp
 from vecillus.shading import gooch_colors, tone_parameter, two_light_colors
 from vecillus.style import Metal, Shading, Style, load_style
 
@@ -54,9 +55,9 @@ def test_clamped_ramp_adds_knots_where_a_channel_saturates():
 
 def test_gradient_stops_cover_the_ramp():
     ramp = Ramp(np.array([0.0, 0.5, 1.0]), np.array([[0, 0, 0], [1, 0, 0], [1, 1, 1.0]]))
-    stops = gradient_stops(ramp, 0.25, 0.75)
-    assert [o for o, _ in stops] == pytest.approx([0.0, 0.5, 1.0])
-    assert stops[0][1] == pytest.approx([0.5, 0, 0])
+    offsets, colors = gradient_stops(ramp, 0.25, 0.75)
+    assert offsets == pytest.approx([0.0, 0.5, 1.0])
+    assert colors == pytest.approx(np.array([[0.5, 0, 0], [1, 0, 0], [1, 0.5, 0.5]]))
 
 
 def test_affine_on_page_reproduces_corner_values():

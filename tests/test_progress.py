@@ -162,8 +162,8 @@ def test_library_reports_only_when_asked(capfd):
     rec = Recorder()
     told = vecillus.render(mesh, size="200x150", progress=rec)
     assert capfd.readouterr() == ("", "")
-    assert rec.calls[0] == ("expect", ("load", "project", "shade", "visibility", "lines"))
-    stages = ["load", "project", "shade", "visibility", "lines"]
+    assert rec.calls[0] == ("expect", ("load", "project", "shade", "visibility", "lines", "compose"))
+    stages = ["load", "project", "shade", "visibility", "lines", "compose"]
     assert rec.calls[1:] == [(k, s) for s in stages for k in ("start", "end")]
     assert told.to_svg() == quiet.to_svg()
 
@@ -179,9 +179,9 @@ def test_cli_draws_the_line_on_a_terminal_and_erases_it(tmp_path, monkeypatch, n
     tty = FakeTTY()
     assert _cli(monkeypatch, tty, ["render", str(stl), "-o", str(tmp_path / "tty.svg")]) == 0
     text = tty.getvalue()
-    for stage in ("load", "visibility", "lines", "svg"):
+    for stage in ("load", "visibility", "lines", "compose", "svg"):
         assert f"% {stage} (" in text, text
-    assert "(5 of 6 stages done)" in text
+    assert "(6 of 7 stages done)" in text
     assert screen(text) == [], repr(text)
     assert (tmp_path / "tty.svg").read_bytes() == (tmp_path / "plain.svg").read_bytes()
 

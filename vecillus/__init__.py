@@ -10,6 +10,7 @@ import time
 
 import numpy as np
 
+from vecillus import compose
 from vecillus.camera import make_camera, parse_size
 from vecillus.errors import VecillusError, quote
 from vecillus.illustration import Fills, Illustration
@@ -47,7 +48,7 @@ def render(mesh=None, style="gooch", view="iso", size="800x600", perspective=Non
     page = parse_size(size)
     draw_lines = st.lines.enabled and not face_ids
     if progress is not None:
-        progress.expect("load", "project", "shade", "visibility", *(["lines"] if draw_lines else []))
+        progress.expect("load", "project", "shade", "visibility", *(["lines"] if draw_lines else []), "compose")
     scene = clock("load", load_scene, mesh, transforms)
     cam = make_camera(scene.vertices[np.unique(scene.faces)], page, view=view, azimuth=azimuth,
                       elevation=elevation, perspective=perspective, distance=distance, up=up,
@@ -64,11 +65,13 @@ def render(mesh=None, style="gooch", view="iso", size="800x600", perspective=Non
                       frags.pairs, frags.layering, part_looks(st, materials, scene.n_parts))
     fills = Fills(geometry=frags.geometry, face=scene.face_index[frags.face],
                   color=paint.color[frags.face], depth=frags.depth, ordinal=frags.face)
+    drawing = clock("compose", compose.compose, fills, lines, page, st, paint, proj.face_page,
+                    proj.face_whole, face_ids)
     stats = _counts(scene, proj, frags, min_area)
     stats["seconds"] = clock.times
     return Illustration(fragments=fills, lines=lines, camera=cam, page=page, style=st,
                         face_ids=face_ids, warnings=warnings, stats=stats, paint=paint,
-                        face_page=proj.face_page, face_whole=proj.face_whole)
+                        face_page=proj.face_page, face_whole=proj.face_whole, drawing=drawing)
 
 
 def _inside_warnings(scene, cam):

@@ -9,7 +9,7 @@ array operation over all M polygons; there is no loop over polygons.
 import numpy as np
 
 
-def clip_halfspace(V, n, f):
+def clip_halfspace(V: np.ndarray, n: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Clip polygons V (M,K,D) with counts n by {f >= 0}; f (M,K) is f at each vertex.
 
     f must be affine along edges (true for a half-plane in the polygon's own coordinates, and

@@ -5,6 +5,8 @@ precision model are robust (no topology errors, no slivers of noise), and the gr
 below what any output can show (1/2^24 px, about 6e-8 px).
 """
 
+from typing import Any
+
 import numpy as np
 import shapely
 
@@ -17,7 +19,7 @@ def snap(a):
     return np.round(np.asarray(a) / GRID) * GRID
 
 
-def polygons_from_padded(V, n):
+def polygons_from_padded(V: np.ndarray, n: np.ndarray) -> np.ndarray:
     """Shapely polygons from padded rings V (M, K, 2) with vertex counts n (M,)."""
     M, K, _ = V.shape
     valid = np.arange(K)[None, :] < n[:, None]
@@ -27,7 +29,7 @@ def polygons_from_padded(V, n):
     return _polygons(coords[mask], np.asarray(n) + 1)
 
 
-def triangle_polygons(tri):
+def triangle_polygons(tri: np.ndarray) -> np.ndarray:
     """Shapely polygons from triangles (M, 3, 2)."""
     tri = np.asarray(tri, dtype=float)
     coords = np.concatenate([tri, tri[:, :1]], axis=1).reshape(-1, 2)
@@ -45,7 +47,8 @@ def _polygons(coords, ring_sizes):
                                      (ring_offsets, geom_offsets))
 
 
-def grouped_union(geoms, groups, grid_size=GRID, coverage=False, repair="collect"):
+def grouped_union(geoms: np.ndarray, groups: np.ndarray, grid_size: float | None = GRID, coverage: bool = False,
+                  repair: str = "collect") -> tuple[np.ndarray, np.ndarray]:
     """Union of `geoms` per group id; returns (unique group ids, one geometry each).
 
     Groups of one are passed through; larger groups are unioned in buckets of similar size,
@@ -112,7 +115,7 @@ def _coverage_union(pad, repair="collect"):
     return u
 
 
-def polygonal(geom):
+def polygonal(geom: Any) -> Any:
     """Only the polygons of a geometry (overlays can leave zero-area lines and points)."""
     parts = shapely.get_parts(geom)
     parts = parts[shapely.get_type_id(parts) == 3]

@@ -1,14 +1,24 @@
-"""The Illustration: what a render produced, ready to be written in any format."""
+"""The Illustration: what a render produced, ready to be written in any format.
+
+It carries the render's Drawing (vecillus.drawing), composed once; every output (SVG, PDF,
+PNG, the notebook's `_repr_svg_`) is written from that one Drawing, and the SVG text is
+kept per device scale, so SVG and PDF (and PNG at scale 1) share one serialisation.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from vecillus import export
 from vecillus.camera import Camera, Page
+from vecillus.drawing import Drawing
 from vecillus.style import Style
+
+if TYPE_CHECKING:
+    from vecillus.paint import Paint
 
 
 @dataclass(frozen=True)
@@ -17,7 +27,7 @@ class Fills:
     face: np.ndarray  # face index of each fragment (docs/architecture.md, "The face index")
     color: np.ndarray  # (n, 3) RGB in [0, 1]
     depth: np.ndarray  # representative depth, nearer = smaller (painting order)
-    ordinal: np.ndarray = None  # index of the fragment's face among the scene's kept faces
+    ordinal: np.ndarray | None = None  # index of the fragment's face among the scene's kept faces
 
 
 @dataclass(frozen=True)
@@ -30,9 +40,13 @@ class Illustration:
     face_ids: bool = False
     warnings: tuple = ()
     stats: dict = field(default_factory=dict)
-    paint: object = None  # vecillus.paint.Paint, by face ordinal
-    face_page: np.ndarray = None  # (F, 3, 2) page corners of each face (gradients)
-    face_whole: np.ndarray = None  # (F,) face not cut by the near plane or guard band
+    paint: Paint | None = None  # by face ordinal
+    face_page: np.ndarray | None = None  # (F, 3, 2) page corners of each face (gradients)
+    face_whole: np.ndarray | None = None  # (F,) face not cut by the near plane or guard band
+    # what goes on the page, composed once by `vecillus.render`; None: composed from the
+    # fields above when first needed (an Illustration made by hand or by dataclasses.replace)
+    drawing: Drawing | None = None
+    _written: dict = field(default_factory=dict, init=False, repr=False, compare=False)  # drawing, SVG by scale
 
     @property
     def mvp(self):
@@ -49,10 +63,26 @@ class Illustration:
     def face_index_of_fragments(self):
         return self.fragments.face
 
-    def to_svg(self, device_scale=1.0):
-        """SVG text; device_scale = device pixels per px (PNG scale) sizes the seam strokes."""
-        from vecillus.svg import to_svg
-        return to_svg(self, export.check_scale(device_scale, "device_scale"))
+    def the_drawing(self) -> Drawing:
+        """The Drawing: the one `render` composed, or (if none) one composed now, once."""
+        if self.drawing is not None:
+            return self.drawing
+        if "drawing" not in self._written:
+            from vecillus import compose
+            self._written["drawing"] = compose.compose(
+                self.fragments, self.lines, self.page, self.style, self.paint, self.face_page,
+                self.face_whole, self.face_ids)
+        return self._written["drawing"]
+
+    def to_svg(self, device_scale: float = 1.0) -> str:
+        """SVG text; device_scale = device pixels per px (PNG scale) sizes the seam strokes.
+        Written once per device scale."""
+        scale = export.check_scale(device_scale, "device_scale")
+        key = ("svg", float(scale))
+        if key not in self._written:
+            from vecillus.svg import to_svg
+            self._written[key] = to_svg(self.the_drawing(), scale)
+        return self._written[key]
 
     def _repr_svg_(self):
         return self.to_svg()

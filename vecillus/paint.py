@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vecillus.shading import cool_warm, unit
-from vecillus.style import style_for
+from vecillus.style import Highlight, style_for
 
 
 @dataclass(frozen=True)
@@ -273,7 +273,7 @@ class Paint:
     color: np.ndarray  # (F, 3) flat colour (ramp at the face's mean scalar, highlight blended)
     smooth: np.ndarray  # (F,) bool: paint with a gradient
     spec: np.ndarray  # (F, 3) highlight cosine n.h at each corner
-    highlight: tuple  # per ramp: (enabled, mode, exponent, strength, threshold)
+    highlight: tuple[Highlight, ...]  # per ramp: the part's highlight settings
 
 
 def paint_faces(scene, proj, style, materials=None):
@@ -338,7 +338,7 @@ def paint_faces(scene, proj, style, materials=None):
             c = c + sp[:, None] * (1 - c)
         color[m] = np.clip(c, 0, 1)
         ramps.append(ramp)
-        hl.append((hs.enabled, hs.mode, hs.exponent, hs.strength, hs.threshold))
+        hl.append(hs)
     return Paint(scalar=scalar, ramp=ramp_of, ramps=tuple(ramps), color=color, smooth=smooth,
                  spec=spec, highlight=tuple(hl))
 
@@ -357,93 +357,3 @@ def _sub(scene, mask):
     return SimpleNamespace(faces=scene.faces[mask], vertex_id=scene.vertex_id, part=scene.part[mask],
                            vertices=scene.vertices)
 
-
-def affine_on_page(P, S):
-    """For triangles P (n, 3, 2) with corner values S (n, 3): the affine s(p) on the page as
-    gradient end points A (s = min) and B (s = max); `ok` where s varies measurably."""
-    A2 = P[:, 1:] - P[:, :1]
-    ds = S[:, 1:] - S[:, :1]
-    det = A2[:, 0, 0] * A2[:, 1, 1] - A2[:, 0, 1] * A2[:, 1, 0]
-    safe = np.where(np.abs(det) > 1e-12, det, 1.0)
-    # g solves A2 g = ds
-    gx = (ds[:, 0] * A2[:, 1, 1] - ds[:, 1] * A2[:, 0, 1]) / safe
-    gy = (A2[:, 0, 0] * ds[:, 1] - A2[:, 1, 0] * ds[:, 0]) / safe
-    g = np.stack([gx, gy], axis=1)
-    smin, smax = S.min(axis=1), S.max(axis=1)
-    g2 = np.einsum("ij,ij->i", g, g)
-    ok = (np.abs(det) > 1e-12) & (smax - smin > 1e-6) & (g2 > 0)
-    g2 = np.where(ok, g2, 1.0)
-    A = P[:, 0] + ((smin - S[:, 0]) / g2)[:, None] * g
-    B = P[:, 0] + ((smax - S[:, 0]) / g2)[:, None] * g
-    return ok, A, B, smin, smax
-
-
-def ramp_span(paint, faces, smin, smax):
-    """Per face: the colour range its ramp covers between smin and smax (componentwise
-    min and max over the knots inside and both ends), and the colour at the middle."""
-    lo = np.empty((len(faces), 3))
-    hi = np.empty((len(faces), 3))
-    mid = np.empty((len(faces), 3))
-    rid = paint.ramp[faces]
-    for r in np.unique(rid):  # a loop over ramps (parts), each over all its faces at once
-        m = rid == r
-        ramp = paint.ramps[r]
-        ends = np.stack([ramp(smin[m]), ramp(smax[m])])
-        inner = (ramp.knots[None, :] > smin[m, None]) & (ramp.knots[None, :] < smax[m, None])
-        kc = ramp.colors[None, :, :]
-        big, small = np.where(inner[..., None], kc, -np.inf), np.where(inner[..., None], kc, np.inf)
-        lo[m] = np.minimum(ends.min(axis=0), small.min(axis=1))
-        hi[m] = np.maximum(ends.max(axis=0), big.max(axis=1))
-        mid[m] = (lo[m] + hi[m]) / 2
-    return lo, hi, mid
-
-
-def gradient_stops(ramp, smin, smax):
-    """[(offset, rgb)] of the ramp between smin and smax: its knots inside, and both ends."""
-    inner = ramp.knots[(ramp.knots > smin) & (ramp.knots < smax)]
-    s = np.concatenate([[smin], inner, [smax]])
-    return list(zip(((s - smin) / (smax - smin)).tolist(), ramp(s)))
-
-
-def highlight_threshold(exponent, strength, threshold):
-    """The cosine n.h above which strength * (n.h)^exponent >= threshold (None: never)."""
-    if strength <= 0 or threshold > strength:
-        return None
-    return (threshold / strength) ** (1.0 / exponent) if threshold > 0 else 0.0
-
-
-def highlight_shapes(paint, fragments, face_page, face_whole):
-    """Crisp highlight regions: where the (interpolated) n.h passes each part's threshold,
-    clipped to the visible fragments. n.h is affine on the page across a face, so the
-    region is one half-plane per face."""
-    import shapely
-    from vecillus.clip import clip_halfspace
-    from vecillus.geom import GRID, polygons_from_padded
-
-    f = fragments.ordinal
-    per_ramp = []
-    for enabled, mode, exponent, strength, threshold in paint.highlight:
-        c = highlight_threshold(exponent, strength, threshold) if enabled and mode == "shape" else None
-        per_ramp.append(np.nan if c is None else c)
-    cut = np.asarray(per_ramp, dtype=float)[paint.ramp[f]]
-    w = paint.spec[f]
-    hit = np.isfinite(cut) & (w.max(axis=1) >= cut)
-    if not hit.any():
-        return None
-    f, w, cut, geo = f[hit], w[hit], cut[hit], fragments.geometry[hit]
-    whole = face_whole[f] & paint.smooth[f]
-    regions = np.empty(len(f), dtype=object)
-    # flat faces (or cut ones): all or nothing at the mean cosine
-    flat = ~whole
-    regions[flat] = np.where(w[flat].mean(axis=1) >= cut[flat], geo[flat], None)
-    if whole.any():
-        V, n = clip_halfspace(face_page[f[whole]], np.full(whole.sum(), 3), w[whole] - cut[whole][:, None])
-        halves = np.full(whole.sum(), None, dtype=object)
-        ok = n >= 3
-        halves[ok] = polygons_from_padded(V[ok], n[ok])
-        regions[whole] = shapely.intersection(geo[whole], halves, grid_size=GRID)
-    regions = regions[~shapely.is_missing(regions)]
-    if len(regions) == 0:
-        return None
-    u = shapely.union_all(regions, grid_size=GRID)
-    return None if u.is_empty else u

@@ -1,0 +1,537 @@
+"""Compose: turn a render's fragments, paint and lines into the Drawing (vecillus.drawing).
+
+This stage owns every decision about what the page shows, so a writer only formats it:
+
+- Flat fragments of one colour merge into one fill region (fewer, larger paths and no
+  seams inside them); regions are painted far to near, by their members' mean depth.
+- A smooth face whose colour visibly changes is its own region with an exact linear
+  gradient: its shading scalar s is affine on the page, and the ramp is piecewise linear
+  in s, so a stop at every knot of the ramp inside the face's range of s is exact. A
+  smooth face whose colour changes by at most 2 x page.gradient_tolerance (in 1/255) is
+  drawn flat at its middle colour, and merges with its neighbours of that colour.
+- A smooth face whose blended highlight shows is cut into pieces (midpoint subdivision,
+  at most twice) until one linear gradient per piece is within that tolerance.
+- Crisp highlight shapes (highlight.mode: shape) are one region, clipped to what shows.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+import shapely
+
+from vecillus.camera import Page
+from vecillus.drawing import (WHITE, Canvas, Drawing, Fills, Gradients, LineLayer, Pieces,
+                              no_gradients, no_pieces, rgb24)
+from vecillus.geom import GRID, grouped_union, polygonal, triangle_polygons
+from vecillus.lines import KINDS
+
+if TYPE_CHECKING:
+    from vecillus.illustration import Fills as Fragments
+    from vecillus.paint import Paint, Ramp
+    from vecillus.style import Highlight, Style
+
+Arr = npt.NDArray[Any]
+# one highlight piece before numbering: (geometry, start, end, stops (samples, 3) RGB)
+Piece = tuple[Any, Arr, Arr, Arr]
+
+HIGHLIGHT_SAMPLES = 12  # evenly spaced stops of a highlight piece's gradient, before thinning
+STOP_TOLERANCE = 0.5 / 255  # a thinned stop list reproduces the dropped stops this closely
+PIECE_DEPTH = 2  # a highlighted face is subdivided at most this many times
+
+
+@np.errstate(all="ignore")  # as `vecillus.render`: no numpy warning reaches stderr
+def compose(fragments: Fragments, lines: dict[str, Any], page: Page, style: Style, paint: Paint | None,
+            face_page: Arr | None, face_whole: Arr | None, face_ids: bool = False) -> Drawing:
+    """The Drawing of a render: fills, gradients, highlights and lines, in painting order.
+
+    fragments: the visible fragments (illustration.Fills); lines: {kind: [LineString]};
+    face_page (F, 3, 2), face_whole (F,): each face's page corners and whether it is whole
+    (not cut by the near plane or guard band), by face ordinal. The face-id variant needs
+    only the fragments and the page; the shaded one also the paint and the faces."""
+    canvas = Canvas(size=page, precision=precision_of(style.page.precision, page),
+                    background=None if face_ids or style.page.background is None else int(rgb24(style.page.background)),
+                    seam_width=0.0 if face_ids else float(style.page.seam_width))
+    if face_ids:
+        keys, geoms = grouped_union(fragments.geometry, fragments.face + 1, coverage=True)
+        fills = Fills(geometry=geoms, color=np.asarray(keys, dtype=np.int64),
+                      gradient=np.full(len(keys), -1, dtype=np.int64))
+        return Drawing(canvas=canvas, face_ids=True, fills=fills, gradients=no_gradients(),
+                       pieces=no_pieces(), highlight_shapes=None, highlight_color=WHITE, lines=(),
+                       line_color=0, layers=("fills", "highlights"))
+    if paint is None or face_page is None or face_whole is None or fragments.ordinal is None:
+        raise ValueError("a shaded drawing needs the paint, the faces' page corners and the fragments' face ordinals")
+    fills, gradients, pieces = shaded_fills(fragments, fragments.ordinal, paint, face_page, face_whole, style)
+    shapes = highlight_shapes(paint, fragments.ordinal, fragments.geometry, face_page, face_whole)
+    layers: tuple[LineLayer, ...] = ()
+    if style.lines.enabled:
+        layers = tuple(LineLayer(kind=kind, width=getattr(style.lines, f"{kind}_width"),
+                                 geometry=tuple(lines.get(kind, ()))) for kind in KINDS)
+    order = ("background",) * (canvas.background is not None) + ("fills", "highlights")
+    return Drawing(canvas=canvas, face_ids=False, fills=fills, gradients=gradients, pieces=pieces,
+                   highlight_shapes=shapes, highlight_color=WHITE, lines=layers,
+                   line_color=int(rgb24(style.lines.color)),
+                   layers=order + tuple(f"lines-{layer.kind}" for layer in layers))
+
+
+def precision_of(setting: int | str, page: Page) -> int:
+    """Decimals of the coordinates: 'auto' keeps rounding within 1e-5 of the page diagonal."""
+    if setting != "auto":
+        return int(setting)
+    diag = float(np.hypot(page.width, page.height))
+    return int(min(6, max(0, np.ceil(-np.log10(2e-5 * diag)))))
+
+
+# ------------------------------------------------------------------ fills
+
+
+def shaded_fills(fragments: Fragments, f: Arr, paint: Paint, face_page: Arr, face_whole: Arr,
+                 style: Style) -> tuple[Fills, Gradients, Pieces]:
+    """The fill regions (merged by colour, far to near) with their gradients and highlight
+    pieces. Phases: which faces get a gradient; which show a soft highlight; merging the
+    rest by colour; the highlight pieces; numbering every gradient in painting order.
+    f: each fragment's face ordinal."""
+    tol = 2 * style.page.gradient_tolerance / 255
+    face = _FaceGradients(paint, f, face_page[f], face_whole[f], fragments.color, tol)
+    soft, w, exps, strength = soft_highlights(paint, f, face_whole)
+    # faces with a gradient or a highlight are painted alone; the rest merge by colour
+    alone = face.grad | soft
+    keys = np.where(alone, (1 << 24) + f, rgb24(face.flat_color))
+    face_of_key = dict(zip(keys[alone].tolist(), np.nonzero(alone)[0].tolist()))
+    ukeys, geoms = merged_fills(fragments, keys)
+    member = _alone_member(ukeys, face_of_key)  # the fragment painted alone as fill n, or -1
+    hi_n = [n for n, i in enumerate(member.tolist()) if i >= 0 and soft[i]]
+    pieces = _pieces_by_fill(paint, face_page, f, hi_n, member, geoms, w, exps, strength, tol)
+    N = len(ukeys)
+    alone_n = member >= 0
+    grad_n = np.zeros(N, dtype=bool)
+    grad_n[alone_n] = face.grad[member[alone_n]]
+    grad_n[list(pieces)] = False
+    color = ukeys.copy()
+    color[alone_n] = rgb24(face.flat_color[member[alone_n]])
+    gn = np.nonzero(grad_n)[0]
+    two_stop, many_stop = face.fill_gradients(gn, member[gn])
+    flat_pieces = [(n, k, p) for n in sorted(pieces) for k, p in enumerate(pieces[n])]
+    gradients, rank = _numbered([two_stop, many_stop, _piece_gradients(flat_pieces)])
+    gradient = np.full(N, -1, dtype=np.int64)
+    gradient[two_stop[0]] = rank[:len(two_stop[0])]
+    gradient[many_stop[0]] = rank[len(two_stop[0]):len(gn)]
+    piece_set = Pieces(fill=np.array([n for n, _, _ in flat_pieces], dtype=np.int64),
+                       geometry=_objects([p[0] for _, _, p in flat_pieces]),
+                       gradient=np.asarray(rank[len(gn):], dtype=np.int64))
+    return Fills(geometry=geoms, color=color, gradient=gradient), gradients, piece_set
+
+
+def merged_fills(fragments: Fragments, keys: Arr) -> tuple[Arr, Arr]:
+    """Union fragments by key; returns (keys, geometries) painted far to near."""
+    if len(fragments.geometry) == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=object)
+    uniq, geoms = grouped_union(fragments.geometry, keys, coverage=True)
+    # painting order: mean depth of the members, farthest (largest depth) first
+    _, inv = np.unique(keys, return_inverse=True)
+    depth = np.bincount(inv, weights=fragments.depth) / np.bincount(inv)
+    order = np.lexsort((uniq, -depth))
+    return uniq[order], geoms[order]
+
+
+def _alone_member(ukeys: Arr, face_of_key: dict[int, int]) -> Arr:
+    """Per merged fill, the fragment painted alone as it (its key in face_of_key), or -1."""
+    member = np.full(len(ukeys), -1, dtype=np.int64)
+    if face_of_key:
+        ak = np.array(sorted(face_of_key))
+        pos = np.minimum(np.searchsorted(ak, ukeys), len(ak) - 1)
+        hit = ak[pos] == ukeys
+        member[hit] = np.array([face_of_key[k] for k in ak.tolist()])[pos[hit]]
+    return member
+
+
+def _objects(items: list[Any]) -> Arr:
+    out = np.empty(len(items), dtype=object)
+    out[:] = items
+    return out
+
+
+class _FaceGradients:
+    """Per fragment (by face ordinal f): the affine shading scalar on the page (end points
+    A at s = smin and B at s = smax), whether the face is painted with a gradient (smooth,
+    whole, s varies measurably, and its colour visibly changes), and its flat colour (the
+    middle colour of its range where its gradient would not show)."""
+
+    def __init__(self, paint: Paint, f: Arr, tri: Arr, whole: Arr, color: Arr, tol: float) -> None:
+        self.paint, self.f = paint, f
+        ok, self.A, self.B, self.smin, self.smax = affine_on_page(tri, paint.scalar[f])
+        self.grad = paint.smooth[f] & whole & ok
+        self.flat_color = color
+        if self.grad.any():
+            g = np.nonzero(self.grad)[0]
+            lo, hi, mid = ramp_span(paint, f[g], self.smin[g], self.smax[g])
+            unseen = ~(np.abs(hi - lo).max(axis=1) > tol)
+            self.flat_color = color.copy()
+            self.flat_color[g[unseen]] = mid[unseen]
+            self.grad[g[unseen]] = False
+
+    def fill_gradients(self, fills: Arr, member: Arr) -> tuple[_Rows, _Rows]:
+        """Gradient rows for fills painted with their member fragment's gradient: those whose
+        span holds no knot of their ramp (two stops, the common case, all at once), then the
+        rest (a stop at every knot inside)."""
+        two = self._two_stop(member)
+        lo, hi = rgb24(self.paint_at(member[two], self.smin)), rgb24(self.paint_at(member[two], self.smax))
+        i2 = member[two]
+        m = len(i2)
+        rows2 = (fills[two], np.zeros(m, dtype=np.int64), self.A[i2], self.B[i2], np.full(m, 2),
+                 np.tile([0.0, 1.0], m), np.stack([lo, hi], axis=1).reshape(-1))
+        offs, cols = [], []
+        im = member[~two]
+        for i in im.tolist():
+            o, c = gradient_stops(self.paint.ramps[self.paint.ramp[self.f[i]]], self.smin[i], self.smax[i])
+            offs.append(o)
+            cols.append(rgb24(c))
+        rowsm = (fills[~two], np.zeros(len(im), dtype=np.int64), self.A[im], self.B[im],
+                 np.array([len(o) for o in offs], dtype=np.int64), _cat(offs, np.float64), _cat(cols, np.int64))
+        return rows2, rowsm
+
+    def _two_stop(self, member: Arr) -> Arr:
+        """Which of these fragments' spans [smin, smax] hold no knot of their ramp inside."""
+        rid = self.paint.ramp[self.f[member]]
+        out = np.zeros(len(member), dtype=bool)
+        for r in np.unique(rid):  # a loop over ramps (parts)
+            knots = self.paint.ramps[r].knots
+            sel = np.nonzero(rid == r)[0]
+            i = member[sel]
+            inner = (knots[None, :] > self.smin[i, None]) & (knots[None, :] < self.smax[i, None])
+            out[sel] = ~inner.any(axis=1)
+        return out
+
+    def paint_at(self, member: Arr, s: Arr) -> Arr:
+        """Each fragment's ramp at its s (one of smin, smax): (n, 3) RGB."""
+        out = np.empty((len(member), 3))
+        rid = self.paint.ramp[self.f[member]]
+        for r in np.unique(rid):
+            sel = rid == r
+            out[sel] = self.paint.ramps[r](s[member[sel]])
+        return out
+
+
+def _cat(parts: list[Arr], dtype: type) -> Arr:
+    return np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype=dtype)
+
+
+# gradient rows before numbering: (fill n, piece k, start (m, 2), end (m, 2), stop counts (m,),
+# stop offsets (S,), stop colours (S,))
+_Rows = tuple[Arr, Arr, Arr, Arr, Arr, Arr, Arr]
+
+
+def _numbered(groups: list[_Rows]) -> tuple[Gradients, Arr]:
+    """One gradient table from row groups, in painting order (by fill, then piece); and
+    each row's number in it (rows counted through the groups in order)."""
+    fill, k, start, end, count, offs, cols = (np.concatenate(col) for col in zip(*groups))
+    order = np.lexsort((k, fill))
+    count = count.astype(np.int64)
+    src = (np.cumsum(count) - count)[order]
+    cnt = count[order]
+    dst = np.cumsum(cnt) - cnt
+    idx = np.repeat(src - dst, cnt) + np.arange(int(cnt.sum()))
+    rank = np.empty(len(order), dtype=np.int64)
+    rank[order] = np.arange(len(order))
+    table = Gradients(start=start[order].reshape(-1, 2).astype(np.float64),
+                      end=end[order].reshape(-1, 2).astype(np.float64),
+                      stop_offset=offs[idx].astype(np.float64), stop_color=cols[idx].astype(np.int64),
+                      first_stop=np.concatenate([[0], np.cumsum(cnt)]).astype(np.int64))
+    return table, rank
+
+
+def affine_on_page(P: Arr, S: Arr) -> tuple[Arr, Arr, Arr, Arr, Arr]:
+    """For triangles P (n, 3, 2) with corner values S (n, 3): the affine s(p) on the page as
+    gradient end points A (s = min) and B (s = max); `ok` where s varies measurably."""
+    A2 = P[:, 1:] - P[:, :1]
+    ds = S[:, 1:] - S[:, :1]
+    det = A2[:, 0, 0] * A2[:, 1, 1] - A2[:, 0, 1] * A2[:, 1, 0]
+    safe = np.where(np.abs(det) > 1e-12, det, 1.0)
+    # g solves A2 g = ds
+    gx = (ds[:, 0] * A2[:, 1, 1] - ds[:, 1] * A2[:, 0, 1]) / safe
+    gy = (A2[:, 0, 0] * ds[:, 1] - A2[:, 1, 0] * ds[:, 0]) / safe
+    g = np.stack([gx, gy], axis=1)
+    smin, smax = S.min(axis=1), S.max(axis=1)
+    g2 = np.einsum("ij,ij->i", g, g)
+    ok = (np.abs(det) > 1e-12) & (smax - smin > 1e-6) & (g2 > 0)
+    g2 = np.where(ok, g2, 1.0)
+    A = P[:, 0] + ((smin - S[:, 0]) / g2)[:, None] * g
+    B = P[:, 0] + ((smax - S[:, 0]) / g2)[:, None] * g
+    return ok, A, B, smin, smax
+
+
+def ramp_span(paint: Paint, faces: Arr, smin: Arr, smax: Arr) -> tuple[Arr, Arr, Arr]:
+    """Per face: the colour range its ramp covers between smin and smax (componentwise
+    min and max over the knots inside and both ends), and the colour at the middle."""
+    lo = np.empty((len(faces), 3))
+    hi = np.empty((len(faces), 3))
+    mid = np.empty((len(faces), 3))
+    rid = paint.ramp[faces]
+    for r in np.unique(rid):  # a loop over ramps (parts), each over all its faces at once
+        m = rid == r
+        ramp = paint.ramps[r]
+        ends = np.stack([ramp(smin[m]), ramp(smax[m])])
+        inner = (ramp.knots[None, :] > smin[m, None]) & (ramp.knots[None, :] < smax[m, None])
+        kc = ramp.colors[None, :, :]
+        big, small = np.where(inner[..., None], kc, -np.inf), np.where(inner[..., None], kc, np.inf)
+        lo[m] = np.minimum(ends.min(axis=0), small.min(axis=1))
+        hi[m] = np.maximum(ends.max(axis=0), big.max(axis=1))
+        mid[m] = (lo[m] + hi[m]) / 2
+    return lo, hi, mid
+
+
+def gradient_stops(ramp: Ramp, smin: float, smax: float) -> tuple[Arr, Arr]:
+    """The ramp between smin and smax as stops: offsets (k,) in [0, 1] and RGB (k, 3), at
+    both ends and every knot inside."""
+    inner = ramp.knots[(ramp.knots > smin) & (ramp.knots < smax)]
+    s = np.concatenate([[smin], inner, [smax]])
+    return (s - smin) / (smax - smin), ramp(s)
+
+
+# ------------------------------------------------------------------ soft highlights
+
+
+def blends(h: Highlight) -> bool:
+    """Whether a part's highlight is blended into its fill (and can show at all)."""
+    return bool(h.enabled and h.mode == "blend" and h.strength > 0)
+
+
+def soft_highlights(paint: Paint, f: Arr, face_whole: Arr) -> tuple[Arr, Arr, Arr, Arr]:
+    """For fragments of faces f: which are smooth faces in blend mode whose highlight shows
+    (peak above half a level), and the highlight's n.h at their corners (clamped at 0),
+    exponent and strength."""
+    on = np.array([blends(h) for h in paint.highlight] or [False])
+    use = paint.smooth[f] & face_whole[f] & on[paint.ramp[f]]
+    exps = np.array([h.exponent for h in paint.highlight] or [1.0])[paint.ramp[f]]
+    strength = np.array([h.strength for h in paint.highlight] or [0.0])[paint.ramp[f]]
+    w = np.maximum(paint.spec[f], 0)
+    use &= strength * w.max(axis=1) ** exps > 0.5 / 255
+    return use, w, exps, strength
+
+
+def _pieces_by_fill(paint: Paint, face_page: Arr, f: Arr, hi_n: list[int], member: Arr, geoms: Arr,
+                    w: Arr, exps: Arr, strength: Arr, tol: float) -> dict[int, list[Piece]]:
+    """{fill n: its highlight pieces, in order} for the highlighted fills hi_n, per ramp."""
+    pieces: dict[int, list[Piece]] = {}
+    if not hi_n:
+        return pieces
+    idx = member[hi_n]
+    rid = paint.ramp[f[idx]]
+    for r in np.unique(rid):
+        sel = np.nonzero(rid == r)[0]
+        ii = idx[sel]
+        for k, g, a, b, stops in highlighted_pieces(
+                paint.ramps[r], face_page[f[ii]], paint.scalar[f[ii]], w[ii],
+                geoms[np.array(hi_n)[sel]], exps[ii], strength[ii], tol):
+            pieces.setdefault(hi_n[sel[k]], []).append((g, a, b, stops))
+    return pieces
+
+
+def _piece_gradients(flat_pieces: list[tuple[int, int, Piece]]) -> _Rows:
+    """Gradient rows of the highlight pieces [(fill n, piece k, piece)]: their evenly
+    spaced stops, thinned by thin_stops."""
+    m = len(flat_pieces)
+    if m == 0:
+        z = np.zeros(0, dtype=np.int64)
+        return z, z, np.zeros((0, 2)), np.zeros((0, 2)), z, np.zeros(0), z
+    st = np.stack([p[3] for _, _, p in flat_pieces])  # (m, samples, 3)
+    keep = thin_stops(st, STOP_TOLERANCE)
+    rows, cols = np.nonzero(keep)  # per piece, in offset order
+    offsets = np.linspace(0, 1, st.shape[1])[cols]
+    return (np.array([n for n, _, _ in flat_pieces], dtype=np.int64),
+            np.array([k for _, k, _ in flat_pieces], dtype=np.int64),
+            np.array([p[1] for _, _, p in flat_pieces], dtype=float).reshape(m, 2),
+            np.array([p[2] for _, _, p in flat_pieces], dtype=float).reshape(m, 2),
+            keep.sum(axis=1), offsets, rgb24(st[rows, cols]))
+
+
+def _affine_grads(tri: Arr, values: Arr) -> tuple[Arr, Arr]:
+    """Gradients on the page (n, 2) and centroid values (n,) of affine corner values."""
+    T = np.stack([tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]], axis=1)  # rows: edges
+    rhs = values[:, 1:] - values[:, :1]
+    det = T[:, 0, 0] * T[:, 1, 1] - T[:, 0, 1] * T[:, 1, 0]
+    det = np.where(np.abs(det) > 1e-300, det, 1.0)
+    gx = (rhs[:, 0] * T[:, 1, 1] - rhs[:, 1] * T[:, 0, 1]) / det
+    gy = (T[:, 0, 0] * rhs[:, 1] - T[:, 1, 0] * rhs[:, 0]) / det
+    return np.stack([gx, gy], axis=1), values.mean(axis=1)
+
+
+class _Blended:
+    """A ramp's tone with the blended highlight, I + s (1 - I), s = strength max(0, w)^exponent,
+    for n triangles whose tone scalar t and highlight cosine w are affine on the page."""
+
+    def __init__(self, ramp: Ramp, tri: Arr, S: Arr, W: Arr, exponent: Arr, strength: Arr) -> None:
+        self.ramp, self.tri = ramp, tri
+        self.gt, self.tc = _affine_grads(tri, S)
+        self.gw, self.wc = _affine_grads(tri, W)
+        self.ex, self.st = exponent[:, None], strength[:, None]
+        self.centre = tri.mean(axis=1)
+
+    def colour(self, t: Arr, w: Arr) -> Arr:
+        """RGB (n, k, 3) at tone scalars t and cosines w (n, k)."""
+        tone = self.ramp(t)
+        sp = self.st * np.maximum(0.0, w) ** self.ex
+        out: Arr = np.clip(tone + sp[..., None] * (1 - tone), 0, 1)
+        return out
+
+    def at(self, pts: Arr) -> Arr:
+        """RGB (n, k, 3) at page points (n, k, 2) of each triangle's plane."""
+        rel = pts - self.centre[:, None]
+        return self.colour(self.tc[:, None] + np.einsum("nkj,nj->nk", rel, self.gt),
+                           self.wc[:, None] + np.einsum("nkj,nj->nk", rel, self.gw))
+
+    def steepest(self) -> Arr:
+        """Unit directions (n, 2) in which the colour's luminance changes fastest at the
+        centroid (the tone's, then the highlight's, then x where it does not change)."""
+        lum = np.array([0.2126, 0.7152, 0.0722])
+        h = 1e-4
+        T, Wv = self.tc[:, None], self.wc[:, None]
+        dLdt = ((self.colour(T + h, Wv) - self.colour(T - h, Wv)) @ lum)[:, 0] / (2 * h)
+        dLdw = ((self.colour(T, Wv + h) - self.colour(T, Wv - h)) @ lum)[:, 0] / (2 * h)
+        d = dLdt[:, None] * self.gt + dLdw[:, None] * self.gw
+        weak = np.linalg.norm(d, axis=1) < 1e-12
+        d[weak] = self.gw[weak]
+        d[np.linalg.norm(d, axis=1) < 1e-12] = [1.0, 0.0]
+        out: Arr = d / np.linalg.norm(d, axis=1, keepdims=True)
+        return out
+
+
+def highlighted_gradients(ramp: Ramp, tri: Arr, S: Arr, Wc: Arr, exponent: Arr, strength: Arr,
+                          samples: int = HIGHLIGHT_SAMPLES) -> tuple[Arr, Arr, Arr, Arr]:
+    """Triangles' tone with the blended highlight as one linear gradient each.
+
+    Tone and highlight vary along different directions, so no single linear gradient is
+    exact: each runs along the direction in which the colour's luminance changes fastest at
+    the centroid (the linearisation of the colour), with tone and highlight both evaluated
+    at every sample. Returns end points a, b (n, 2), stops (n, samples, 3) and the largest
+    colour error at the corners, edge midpoints and centroid (n,), all vectorised."""
+    bl = _Blended(ramp, tri, S, Wc, exponent, strength)
+    d, centre = bl.steepest(), bl.centre
+    u = np.einsum("nkj,nj->nk", tri - centre[:, None], d)
+    a = centre + u.min(axis=1)[:, None] * d
+    b = centre + u.max(axis=1)[:, None] * d
+    k = np.linspace(0.0, 1.0, samples)
+    stops = bl.at(a[:, None] + k[None, :, None] * (b - a)[:, None])
+    probe = np.concatenate([tri, (tri + np.roll(tri, -1, axis=1)) / 2, centre[:, None]], axis=1)
+    exact = bl.at(probe)
+    ab = b - a
+    off = np.clip(np.einsum("nkj,nj->nk", probe - a[:, None], ab) / np.maximum(np.einsum("nj,nj->n", ab, ab), 1e-300)[:, None], 0, 1)
+    # piecewise-linear interpolation of the stops at the probes' offsets
+    pos = off * (samples - 1)
+    lo = np.minimum(pos.astype(int), samples - 2)
+    fr = (pos - lo)[..., None]
+    s0 = np.take_along_axis(stops, lo[..., None], axis=1)
+    s1 = np.take_along_axis(stops, lo[..., None] + 1, axis=1)
+    err = np.abs(exact - (s0 + fr * (s1 - s0))).max(axis=(1, 2))
+    return a, b, stops, err
+
+
+def thin_stops(stops: Arr, tol: float) -> Arr:
+    """Which of the evenly spaced stops (m, n, 3) to keep: greedily drop an interior stop
+    while linear interpolation from the last kept stop to the next one reproduces every
+    stop in between within `tol` (both ends kept). Most highlight gradients need only a
+    few. Vectorised over the m gradients; the loop runs over the n stops."""
+    m, n, _ = stops.shape
+    offs = np.linspace(0.0, 1.0, n)
+    keep = np.zeros((m, n), dtype=bool)
+    keep[:, 0] = keep[:, -1] = True
+    last = np.zeros(m, dtype=np.int64)
+    rows = np.arange(m)
+    j = np.arange(n)
+    for k in range(1, n - 1):
+        # can the span from the last kept stop to k + 1 skip every stop in between?
+        u = (offs[None, :] - offs[last][:, None]) / (offs[k + 1] - offs[last])[:, None]
+        interp = stops[rows, last][:, None, :] + u[..., None] * (stops[:, k + 1] - stops[rows, last])[:, None, :]
+        between = (j[None, :] > last[:, None]) & (j[None, :] <= k)
+        err = np.where(between[..., None], np.abs(interp - stops), 0.0).max(axis=(1, 2))
+        need = err > tol
+        keep[need, k] = True
+        last[need] = k
+    return keep
+
+
+def split4(tri: Arr, S: Arr, W: Arr) -> tuple[Arr, Arr, Arr]:
+    """Midpoint subdivision of triangles (n, 3, 2) and their affine corner values: 4n."""
+    m = (tri + np.roll(tri, -1, axis=1)) / 2  # m0 = (0,1), m1 = (1,2), m2 = (2,0)
+    idx = np.array([(0, 3, 5), (3, 1, 4), (5, 4, 2), (3, 4, 5)])
+    P = np.concatenate([tri, m], axis=1)[:, idx]  # (n, 4, 3, 2)
+    out = []
+    for v in (S, W):
+        ext = np.concatenate([v, (v + np.roll(v, -1, axis=1)) / 2], axis=1)
+        out.append(ext[:, idx].reshape(-1, 3))
+    return P.reshape(-1, 3, 2), out[0], out[1]
+
+
+def highlighted_pieces(ramp: Ramp, tri: Arr, S: Arr, W: Arr, geoms: Arr, exponent: Arr,
+                       strength: Arr, tol: float, depth: int = PIECE_DEPTH) -> list[tuple[int, Any, Arr, Arr, Arr]]:
+    """For n faces: [(face k, geometry, a, b, stops)] covering each face's geometry, its
+    triangle split (vectorised, level by level) while the approximation error exceeds `tol`,
+    at most `depth` times."""
+    owner = np.arange(len(tri))
+    out: list[tuple[int, Any, Arr, Arr, Arr]] = []
+    for level in range(depth + 1):
+        if len(tri) == 0:
+            break
+        a, b, stops, err = highlighted_gradients(ramp, tri, S, W, exponent, strength)
+        done = (err <= tol) | (level == depth)
+        out += [(int(o), g, a[k], b[k], stops[k]) for k, (o, g) in
+                enumerate(zip(owner, geoms)) if done[k]]
+        split = ~done
+        if not split.any():
+            break
+        tri, S, W = split4(tri[split], S[split], W[split])
+        owner = np.repeat(owner[split], 4)
+        exponent, strength = np.repeat(exponent[split], 4), np.repeat(strength[split], 4)
+        parent = np.repeat(np.array([polygonal(g) for g in geoms[split]], dtype=object), 4)
+        geoms = shapely.intersection(parent, triangle_polygons(tri), grid_size=GRID)
+        keep = shapely.area(geoms) > 1e-9
+        tri, S, W, owner, exponent, strength, geoms = (x[keep] for x in (tri, S, W, owner, exponent, strength, geoms))
+    return out
+
+
+# ------------------------------------------------------------------ crisp highlights
+
+
+def highlight_threshold(exponent: float, strength: float, threshold: float) -> float | None:
+    """The cosine n.h above which strength * (n.h)^exponent >= threshold (None: never)."""
+    if strength <= 0 or threshold > strength:
+        return None
+    return float((threshold / strength) ** (1.0 / exponent)) if threshold > 0 else 0.0
+
+
+def highlight_shapes(paint: Paint, f: Arr, geometry: Arr, face_page: Arr, face_whole: Arr) -> Any:
+    """Crisp highlight regions: where the (interpolated) n.h passes each part's threshold,
+    clipped to the visible fragments (their face ordinals f and geometries), as one geometry
+    (None: nowhere). n.h is affine on the page across a face, so the region is one
+    half-plane per face."""
+    from vecillus.clip import clip_halfspace
+    from vecillus.geom import polygons_from_padded
+
+    per_ramp = []
+    for h in paint.highlight:
+        c = highlight_threshold(h.exponent, h.strength, h.threshold) if h.enabled and h.mode == "shape" else None
+        per_ramp.append(np.nan if c is None else c)
+    cut = np.asarray(per_ramp, dtype=float)[paint.ramp[f]]
+    w = paint.spec[f]
+    hit = np.isfinite(cut) & (w.max(axis=1) >= cut)
+    if not hit.any():
+        return None
+    f, w, cut, geo = f[hit], w[hit], cut[hit], geometry[hit]
+    whole = face_whole[f] & paint.smooth[f]
+    regions = np.empty(len(f), dtype=object)
+    # flat faces (or cut ones): all or nothing at the mean cosine
+    flat = ~whole
+    regions[flat] = np.where(w[flat].mean(axis=1) >= cut[flat], geo[flat], None)
+    if whole.any():
+        V, n = clip_halfspace(face_page[f[whole]], np.full(whole.sum(), 3), w[whole] - cut[whole][:, None])
+        halves = np.full(whole.sum(), None, dtype=object)
+        ok = n >= 3
+        halves[ok] = polygons_from_padded(V[ok], n[ok])
+        regions[whole] = shapely.intersection(geo[whole], halves, grid_size=GRID)
+    regions = regions[~shapely.is_missing(regions)]
+    if len(regions) == 0:
+        return None
+    u = shapely.union_all(regions, grid_size=GRID)
+    return None if u.is_empty else u

@@ -1,0 +1,127 @@
+"""The Drawing: what goes on the page, decided once per render and written in any format.
+
+`compose.compose` makes every colour, gradient, subdivision and visibility-of-gradient
+decision and records the outcome here; a writer (`svg.to_svg`) only formats it. So the
+work is done once however many outputs a figure has, it shows in the render's stage
+timings, and a new output format reads this model instead of re-deriving the shading.
+
+Units: page coordinates are CSS px with the origin at the top left and y down (SVG user
+units). Colours are 0xRRGGBB integers, 8 bits per channel, as written. Arrays of
+geometries are numpy object arrays of shapely objects.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from vecillus.camera import Page
+
+Floats = npt.NDArray[np.float64]
+Ints = npt.NDArray[np.int64]
+Objects = npt.NDArray[np.object_]
+
+WHITE = 0xFFFFFF
+
+
+def rgb24(rgb: npt.ArrayLike) -> Ints:
+    """RGB in [0, 1] (..., 3) -> 0xRRGGBB (...): each channel rounded to 8 bits (half to
+    even), clipped to [0, 255]."""
+    q = np.clip(np.round(np.asarray(rgb, dtype=np.float64) * 255), 0, 255).astype(np.int64)
+    out: Ints = q[..., 0] << 16 | q[..., 1] << 8 | q[..., 2]
+    return out
+
+
+@dataclass(frozen=True)
+class Canvas:
+    """The page: its size and the page-style settings a writer needs."""
+    size: Page  # width and height in px, and the unit they were given in
+    background: int | None  # 0xRRGGBB painted under everything, or None (transparent)
+    # width in device px of the stroke in each fill's own paint that closes the
+    # anti-aliasing seams between fills (0: none); a writer divides it by its device scale
+    seam_width: float
+    precision: int  # decimals of px to which coordinates are rounded
+
+
+@dataclass(frozen=True)
+class Gradients:
+    """Linear gradients in page coordinates, numbered in painting order: the gradients of
+    fill n (its own, or its highlight pieces' in piece order) come before those of fill n + 1.
+
+    Gradient g runs from `start[g]` (offset 0) to `end[g]` (offset 1), constant beyond both
+    ends along that direction; its stops are `first_stop[g]:first_stop[g + 1]` of the stop
+    arrays, in increasing offset, the colour linear in between."""
+    start: Floats  # (G, 2) px
+    end: Floats  # (G, 2) px
+    stop_offset: Floats  # (S,) in [0, 1]
+    stop_color: Ints  # (S,) 0xRRGGBB
+    first_stop: Ints  # (G + 1,) increasing, first_stop[0] == 0, first_stop[G] == S
+
+    def __len__(self) -> int:
+        return len(self.start)
+
+
+@dataclass(frozen=True)
+class Fills:
+    """The fill regions, painted far to near. Regions never overlap. Region n is painted
+    with gradient `gradient[n]`, or flat `color[n]` where that is -1; a region that has
+    highlight pieces is drawn as its pieces instead (Drawing.pieces)."""
+    geometry: Objects  # (N,) (Multi)Polygons, px; a collection's non-polygon parts are not drawn
+    color: Ints  # (N,) 0xRRGGBB (in the face-id variant: face index + 1)
+    gradient: Ints  # (N,) index into Drawing.gradients, -1: flat
+
+
+@dataclass(frozen=True)
+class Pieces:
+    """Soft highlights: a smooth face whose blended highlight shows is drawn as pieces of
+    its fill region, each with its own gradient (tone and highlight vary along different
+    directions, so the region is cut until one linear gradient per piece is close enough)."""
+    fill: Ints  # (P,) the fill region each piece belongs to, non-decreasing
+    geometry: Objects  # (P,) (Multi)Polygons, px; the pieces of one fill tile its region
+    gradient: Ints  # (P,) index into Drawing.gradients
+
+    def __len__(self) -> int:
+        return len(self.fill)
+
+
+@dataclass(frozen=True)
+class LineLayer:
+    """The visible lines of one kind, stroked with round caps and joins."""
+    kind: str  # silhouette, boundary, crease, material, intersection
+    width: float  # stroke width, px, as the style gives it
+    geometry: tuple[Any, ...]  # shapely LineStrings, px
+
+
+@dataclass(frozen=True)
+class Drawing:
+    """Everything on the page, in painting order (`layers`).
+
+    Layer names: "background" (a rectangle of canvas.background over the whole page),
+    "fills", "highlights" (the crisp highlight shapes), and "lines-<kind>" for each
+    entry of `lines`, in that order. The face-id variant (`face_ids`) holds fills only,
+    flat in face index + 1, with no seams, to be rasterised without anti-aliasing."""
+    canvas: Canvas
+    face_ids: bool
+    fills: Fills
+    gradients: Gradients
+    pieces: Pieces
+    highlight_shapes: Any  # one (Multi)Polygon in px painted `highlight_color`, or None
+    highlight_color: int
+    lines: tuple[LineLayer, ...]  # in drawing order (lines.KINDS at composition)
+    line_color: int  # 0xRRGGBB of every line
+    layers: tuple[str, ...]
+
+
+def no_gradients() -> Gradients:
+    """An empty gradient table."""
+    return Gradients(start=np.zeros((0, 2)), end=np.zeros((0, 2)), stop_offset=np.zeros(0),
+                     stop_color=np.zeros(0, dtype=np.int64), first_stop=np.zeros(1, dtype=np.int64))
+
+
+def no_pieces() -> Pieces:
+    """No highlight pieces."""
+    return Pieces(fill=np.zeros(0, dtype=np.int64), geometry=np.zeros(0, dtype=object),
+                  gradient=np.zeros(0, dtype=np.int64))
