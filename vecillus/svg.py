@@ -126,16 +126,17 @@ def _gradient_defs(dr, prec):
     count = np.diff(gr.first_stop).tolist()
     cache = {}
     tpl = [cache.get(k) or cache.setdefault(k, head + stop * k + "</linearGradient>") for k in count]
-    ids = _gradient_ids(dr).tolist()
-    x1, y1 = gr.start[:, 0].tolist(), gr.start[:, 1].tolist()
-    x2, y2 = gr.end[:, 0].tolist(), gr.end[:, 1].tolist()
-    offs, cols = gr.stop_offset.tolist(), gr.stop_color.tolist()
-    values = []
-    for g, lo, hi in zip(range(G), gr.first_stop[:-1].tolist(), gr.first_stop[1:].tolist()):
-        values += (ids[g], x1[g], x2[g], y1[g], y2[g])
-        for j in range(lo, hi):
-            values += (offs[j], cols[j])
-    return "".join(tpl) % tuple(values)
+    # the values in template order: per gradient its id and end points, then (offset, colour)
+    # per stop; gradient g's values start at 5 g + 2 first_stop[g]
+    base = 5 * np.arange(G) + 2 * gr.first_stop[:-1]
+    values = np.empty(5 * G + 2 * len(gr.stop_offset), dtype=object)
+    values[base] = _gradient_ids(dr)
+    for j, col in enumerate((gr.start[:, 0], gr.end[:, 0], gr.start[:, 1], gr.end[:, 1])):
+        values[base + 1 + j] = col.astype(object)
+    at = 5 * np.repeat(np.arange(G), count) + 5 + 2 * np.arange(len(gr.stop_offset))
+    values[at] = gr.stop_offset.astype(object)
+    values[at + 1] = gr.stop_color.astype(object)
+    return "".join(tpl) % tuple(values.tolist())
 
 
 def _fill_paths(dr, prec, seam_on):
