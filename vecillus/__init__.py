@@ -12,6 +12,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from vecillus import compose
 from vecillus.camera import make_camera
 from vecillus.errors import VecillusError, VecillusWarning
 from vecillus.illustration import Fills, Illustration
@@ -60,7 +61,7 @@ def render(mesh: Any = None, style: Any = "gooch", view: str = "iso", size: Any 
     page = spec.page
     draw_lines = st.lines.enabled and not face_ids
     if progress is not None:
-        progress.expect("load", "project", "shade", "visibility", *(["lines"] if draw_lines else []))
+        progress.expect("load", "project", "shade", "visibility", *(["lines"] if draw_lines else []), "compose")
     scene = clock("load", load_scene, mesh, transforms)
     cam = make_camera(scene.vertices[np.unique(scene.faces)], page, **spec.camera(), margin=st.page.margin)
     proj = clock("project", project, scene, cam)
@@ -76,11 +77,13 @@ def render(mesh: Any = None, style: Any = "gooch", view: str = "iso", size: Any 
                       frags.pairs, frags.layering, part_looks(st, materials, scene.n_parts))
     fills = Fills(geometry=frags.geometry, face=scene.face_index[frags.face],
                   color=paint.color[frags.face], depth=frags.depth, ordinal=frags.face)
+    drawing = clock("compose", compose.compose, fills, lines, page, st, paint, proj.face_page,
+                    proj.face_whole, face_ids)
     stats = _counts(scene, proj, frags, min_area)
     stats["seconds"] = clock.times
     return Illustration(fragments=fills, lines=lines, camera=cam, page=page, style=st,
                         face_ids=face_ids, warnings=warnings, stats=stats, paint=paint,
-                        face_page=proj.face_page, face_whole=proj.face_whole)
+                        face_page=proj.face_page, face_whole=proj.face_whole, drawing=drawing)
 
 
 def _inside_warnings(scene, cam):
