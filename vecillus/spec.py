@@ -396,7 +396,7 @@ def _overrides_schema(sections: Mapping[str, Any]) -> dict[str, Any]:
 
 def scene_schema() -> dict[str, Any]:
     """The JSON Schema of a scene file: parts, camera, light, style and page."""
-    from vecillus.style import Page as StylePage
+    from vecillus.style import PageStyle as StylePage
     margin = next(f for f in dataclasses.fields(StylePage) if f.name == "margin")
     camera = {f.name: field_schema(f) for f in FIELDS if f.section == "camera"}
     material = {"type": "object", "required": ["type"], "oneOf": [
