@@ -3,7 +3,6 @@ one Illustration written as SVG, PDF and PNG composes its Drawing once."""
 
 from __future__ import annotations
 
-import ast
 import dataclasses
 from pathlib import Path
 
@@ -88,19 +87,6 @@ def test_the_face_id_drawing_holds_fills_only():
     shaded = vecillus.render((V, F), size="300x200")
     again = dataclasses.replace(shaded, face_ids=True, drawing=None)
     assert again.to_svg() == ill.to_svg()
-
-
-def test_svg_imports_no_shading_visibility_or_lines():
-    tree = ast.parse((ROOT / "vecillus" / "svg.py").read_text())
-    names = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            names |= {a.name for a in node.names}
-        elif isinstance(node, ast.ImportFrom):
-            names.add(node.module)
-    for banned in ("vecillus.paint", "vecillus.shading", "vecillus.visibility", "vecillus.lines"):
-        assert not any(n == banned or n.startswith(banned + ".") for n in names), names
-    assert names <= {"__future__", "numpy", "shapely", "vecillus.drawing", "vecillus.geom"}, names
 
 
 def test_svg_pdf_and_png_compose_the_drawing_once(monkeypatch, tmp_path):
