@@ -39,9 +39,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from vecillus.tolerances import CELL_DELTA, HUGE, PLANE_TOL
+
 MAX_CELLS = 2_000_000  # cells of level 0: one px each, coarser on very large pages
-DELTA = 1e-7  # px: touch tests are widened by this much, so rounding never loses a cell
-PLANE_TOL = 1e-9  # neighbours join a panel where their planes agree to this fraction of the depth range
 START_SPAN = 2.0  # a triangle or edge starts at the finest level where it spans <= 2 cells
 
 
@@ -100,10 +100,10 @@ class _Grid:
     def bbox_cells(self, l, lo, hi):
         """(item, cell) for the cells at level l of each item's box [lo, hi] (a few each)."""
         S = self.side[l]
-        c0 = np.clip(np.floor((lo[:, 0] - DELTA) / S), 0, self.nx[l] - 1).astype(np.int64)
-        c1 = np.clip(np.floor((hi[:, 0] + DELTA) / S), 0, self.nx[l] - 1).astype(np.int64)
-        r0 = np.clip(np.floor((lo[:, 1] - DELTA) / S), 0, self.ny[l] - 1).astype(np.int64)
-        r1 = np.clip(np.floor((hi[:, 1] + DELTA) / S), 0, self.ny[l] - 1).astype(np.int64)
+        c0 = np.clip(np.floor((lo[:, 0] - CELL_DELTA) / S), 0, self.nx[l] - 1).astype(np.int64)
+        c1 = np.clip(np.floor((hi[:, 0] + CELL_DELTA) / S), 0, self.nx[l] - 1).astype(np.int64)
+        r0 = np.clip(np.floor((lo[:, 1] - CELL_DELTA) / S), 0, self.ny[l] - 1).astype(np.int64)
+        r1 = np.clip(np.floor((hi[:, 1] + CELL_DELTA) / S), 0, self.ny[l] - 1).astype(np.int64)
         w, h = c1 - c0 + 1, r1 - r0 + 1
         n = w * h
         item = np.repeat(np.arange(len(lo)), n)
@@ -114,28 +114,28 @@ class _Grid:
 
 
 def _tri_touches(tri, lines, x0, y0, x1, y1):
-    """Closed triangle meets closed box (within DELTA): no separating axis among the box's two
+    """Closed triangle meets closed box (within CELL_DELTA): no separating axis among the box's two
     and the triangle's three edge normals."""
     lo, hi = tri.min(axis=1), tri.max(axis=1)
-    ok = (lo[:, 0] <= x1 + DELTA) & (hi[:, 0] >= x0 - DELTA) & (lo[:, 1] <= y1 + DELTA) & (hi[:, 1] >= y0 - DELTA)
+    ok = (lo[:, 0] <= x1 + CELL_DELTA) & (hi[:, 0] >= x0 - CELL_DELTA) & (lo[:, 1] <= y1 + CELL_DELTA) & (hi[:, 1] >= y0 - CELL_DELTA)
     for k in range(3):
         A, B, C = lines[:, k, 0], lines[:, k, 1], lines[:, k, 2]
         best = A * np.where(A > 0, x1, x0) + B * np.where(B > 0, y1, y0) + C
-        ok &= best >= -DELTA * np.hypot(A, B)
+        ok &= best >= -CELL_DELTA * np.hypot(A, B)
     return ok
 
 
 def _seg_touches(p0, p1, x0, y0, x1, y1):
-    """Closed segment meets closed box (within DELTA): boxes overlap and the box's corners do
+    """Closed segment meets closed box (within CELL_DELTA): boxes overlap and the box's corners do
     not all lie strictly on one side of the segment's line."""
     lo, hi = np.minimum(p0, p1), np.maximum(p0, p1)
-    ok = (lo[:, 0] <= x1 + DELTA) & (hi[:, 0] >= x0 - DELTA) & (lo[:, 1] <= y1 + DELTA) & (hi[:, 1] >= y0 - DELTA)
+    ok = (lo[:, 0] <= x1 + CELL_DELTA) & (hi[:, 0] >= x0 - CELL_DELTA) & (lo[:, 1] <= y1 + CELL_DELTA) & (hi[:, 1] >= y0 - CELL_DELTA)
     d = p1 - p0
     A, B = -d[:, 1], d[:, 0]
     C = -(A * p0[:, 0] + B * p0[:, 1])
     fmax = A * np.where(A > 0, x1, x0) + B * np.where(B > 0, y1, y0) + C
     fmin = A * np.where(A > 0, x0, x1) + B * np.where(B > 0, y0, y1) + C
-    tol = DELTA * np.hypot(A, B)
+    tol = CELL_DELTA * np.hypot(A, B)
     return ok & (fmax >= -tol) & (fmin <= tol)
 
 
@@ -204,7 +204,7 @@ def panels(tri, planes, width, height, drange, shared=None):
     T = len(planes)
     h0, h1 = shared_edges(tri) if shared is None else shared
     with np.errstate(over="ignore", invalid="ignore"):  # edge-on planes: inf
-        good = np.isfinite(planes).all(axis=1) & (np.abs(planes) < 1e300).all(axis=1)
+        good = np.isfinite(planes).all(axis=1) & (np.abs(planes) < HUGE).all(axis=1)
         t0, t1 = h0 // 3, h1 // 3
         d = planes[t0] - planes[t1]
         gap = np.abs(d[:, 0]) * width + np.abs(d[:, 1]) * height + np.abs(d[:, 2])
@@ -362,7 +362,7 @@ def _segment_cells(g, l, p0, p1, lo, hi):
     b = p0[seg] + t1[:, None] * (p1 - p0)[seg]
     # the pieces' ends are rounded: each piece's box is widened a little; the touch test is
     # against the whole segment, and exact (separating axes of a box and a segment)
-    it, ic = g.bbox_cells(l, np.minimum(a, b) - DELTA, np.maximum(a, b) + DELTA)
+    it, ic = g.bbox_cells(l, np.minimum(a, b) - CELL_DELTA, np.maximum(a, b) + CELL_DELTA)
     x0, y0, x1, y1 = g.box(l, ic)
     ok = _seg_touches(p0[seg[it]], p1[seg[it]], x0, y0, x1, y1)
     return seg[it][ok], ic[ok]

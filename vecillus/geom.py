@@ -1,14 +1,14 @@
 """Shapely helpers that work on whole arrays: padded polygons to geometries, grouped unions.
 
-GRID is the snap-rounding grid of every overlay, in page units (px): overlays with a fixed
-precision model are robust (no topology errors, no slivers of noise), and the grid is far
-below what any output can show (1/2^24 px, about 6e-8 px).
+Every overlay snap-rounds to tolerances.GRID (page units, 1/2^24 px): overlays with a fixed
+precision model are robust, and the grid is far below what any output can show.
 """
 
 import numpy as np
 import shapely
 
-GRID = 2.0 ** -24
+from vecillus.tolerances import GRID
+
 UNION_BATCH = 1_000_000  # geometries unioned per GEOS call in grouped_union
 
 

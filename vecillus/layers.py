@@ -25,7 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from vecillus.geom import GRID, grouped_union, triangle_polygons
+from vecillus.geom import grouped_union, triangle_polygons
+from vecillus.tolerances import GRID
 
 MAX_LAYER = 32  # triangles at most in one layer (all its pairs are tried)
 

@@ -20,16 +20,13 @@ import shapely
 from vecillus.clip import polygon_area
 from vecillus.scene import edge_keys
 from vecillus.projection import clip_planes, depth_of, page_xy
-from vecillus.visibility import DEPTH_EPS, depth_planes, edge_halfplanes
+from vecillus.tolerances import COINCIDE, DEPTH_EPS, MIN_HIDDEN_PX, MIN_LINE_PX, SWEEP_END, SWEEP_WIDEN, TINY, UNTOUCHED_T
+from vecillus.visibility import depth_planes, edge_halfplanes
 
 # painting order, heaviest on top; "material": edges where two parts meet, "intersection":
 # where faces pass through each other
 KINDS = ("crease", "material", "intersection", "boundary", "silhouette")
 CHUNK = 1_000_000
-# Relative to the scene's diagonal: a vertex this near an edge's line lies on it, and a face
-# whose corners are this near another face's plane lies in it (float32 files, as most STL
-# exports are, round coordinates to 6e-8 of their size; on an 800 px page this is 1e-3 px)
-COINCIDE = 1e-6
 BETA = 1 / 64  # cell of line directions in which edges are sought that lie along one another
 
 
@@ -66,7 +63,7 @@ def _collinear_pairs(P, Q, tol, diag):
     Margins are capped at half a cell: a segment shorter than 4 tol / BETA may be missed."""
     n = len(P)
     d = Q - P
-    length = np.maximum(np.linalg.norm(d, axis=1), 1e-300)
+    length = np.maximum(np.linalg.norm(d, axis=1), TINY)
     u = d / length[:, None]
     w = np.array([0.6, 0.48, 0.64])  # a generic axis: a line's direction points along it
     e1 = _unit(np.cross(w, [0.0, 0.0, 1.0]))
@@ -78,7 +75,7 @@ def _collinear_pairs(P, Q, tol, diag):
     idx = np.concatenate([np.arange(n), np.nonzero(both)[0]])
     U = np.concatenate([u, -u[both]])
     turn = turn[idx]
-    diag = max(diag, 1e-300)
+    diag = max(diag, TINY)
     centre = (P.min(axis=0) + P.max(axis=0)) / 2 if n else np.zeros(3)
     A = P[idx] - centre
     foot = A - np.einsum("ij,ij->i", A, U)[:, None] * U  # seen along w: nearer lines stay nearer
@@ -118,9 +115,9 @@ def _collinear_pairs(P, Q, tol, diag):
     key, lo, hi, seg = key[o], lo[o], hi[o], seg[o]
     # the sweep: in each bin (sorted by start), i meets the later j that start before i ends
     block = np.cumsum(np.concatenate([[0], key[1:] != key[:-1]]))
-    span = max(float(hi.max() - lo.min()), 1e-300) * (1 + 1e-9)
+    span = max(float(hi.max() - lo.min()), TINY) * (1 + SWEEP_WIDEN)
     pos = block + (lo - lo.min()) / span
-    end = np.searchsorted(pos, block + np.minimum((hi - lo.min()) / span, 1 - 1e-12), "right")
+    end = np.searchsorted(pos, block + np.minimum((hi - lo.min()) / span, 1 - SWEEP_END), "right")
     start = np.arange(len(pos)) + 1
     cnt = np.maximum(end - start, 0)
     i = np.repeat(np.arange(len(pos)), cnt)
@@ -434,7 +431,7 @@ def _intersection_segments(scene, projected, planes, lines, eps, pairs=None, tol
     lo, hi = np.zeros(len(i)), np.ones(len(i))
     for t in (i, j):
         lo, hi = _inside_triangle(lines, t, q0, q1, lo, hi)
-    hit = (hi - lo) * 2 * span > 1e-6
+    hit = (hi - lo) * 2 * span > MIN_LINE_PX
     i, j, q0, q1, lo, hi = i[hit], j[hit], q0[hit], q1[hit], lo[hit], hi[hit]
     a = q0 + lo[:, None] * (q1 - q0)
     b = q0 + hi[:, None] * (q1 - q0)
@@ -467,7 +464,7 @@ def visible_lines(scene, projected, crease_angle, intersections=True, pairs=None
     tri, dep = projected.tri, projected.depth
     planes = depth_planes(tri, dep)
     lines = edge_halfplanes(tri)
-    drange = max(float(dep.max() - dep.min()), 1e-300) if len(dep) else 1.0
+    drange = max(float(dep.max() - dep.min()), TINY) if len(dep) else 1.0
     eps = DEPTH_EPS * max(drange, float(np.abs(dep).max()) if len(dep) else 1.0)
     tol = scene_tolerance(scene)
     groups = [_edge_segments(scene, projected, crease_angle, looks, tol)]
@@ -502,7 +499,7 @@ def visible_lines(scene, projected, crease_angle, intersections=True, pairs=None
     # exact endpoints where a piece reaches an uncut vertex, so chains join bit-exactly
     q0 = np.where((vis_lo == 0)[:, None], p0[vis_seg], q0)
     q1 = np.where((vis_hi == 1)[:, None], p1[vis_seg], q1)
-    long = np.linalg.norm(q1 - q0, axis=1) > 1e-6
+    long = np.linalg.norm(q1 - q0, axis=1) > MIN_LINE_PX
     return _chain(out, kind[vis_seg[long]], np.arange(long.sum()), q0[long], q1[long])
 
 
@@ -566,15 +563,15 @@ def _behind_layers(layering, seg_layer, p0, p1, seg, lo, hi):
         parts, src = parts[line], src[line]
         xy, which = shapely.get_coordinates(parts, return_index=True)
         d = (p1 - p0)[s[src]]
-        dd = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
+        dd = np.maximum(np.einsum("ij,ij->i", d, d), TINY)
         t = np.einsum("ij,ij->i", xy - p0[s[src]][which], d[which]) / dd[which]
         t_lo = np.full(len(parts), np.inf)
         t_hi = np.full(len(parts), -np.inf)
         np.minimum.at(t_lo, which, t)
         np.maximum.at(t_hi, which, t)
         # pieces the cover did not touch keep their exact ends
-        t_lo = np.where(np.abs(t_lo - lo[m][src]) < 1e-12, lo[m][src], t_lo)
-        t_hi = np.where(np.abs(t_hi - hi[m][src]) < 1e-12, hi[m][src], t_hi)
+        t_lo = np.where(np.abs(t_lo - lo[m][src]) < UNTOUCHED_T, lo[m][src], t_lo)
+        t_hi = np.where(np.abs(t_hi - hi[m][src]) < UNTOUCHED_T, hi[m][src], t_hi)
         keep = np.ones(len(seg), dtype=bool)
         keep[m] = False
         seg = np.concatenate([seg[keep], s[src]])
@@ -610,7 +607,7 @@ def _hidden_line_removal(scene, projected, planes, lines, eps, p0, p1, z0, z1, i
         lo, hi = np.maximum(lo, a_), np.minimum(hi, b_)
         length = np.linalg.norm(q1 - q0, axis=1)
         with np.errstate(invalid="ignore"):  # empty intervals can be (inf, 1) on 0-length ends
-            hit = (hi > lo) & ((hi - lo) * length > 1e-9)
+            hit = (hi > lo) & ((hi - lo) * length > MIN_HIDDEN_PX)
         H_lo.append(lo[hit])
         H_hi.append(hi[hit])
         H_seg.append(ii[hit])

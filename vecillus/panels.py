@@ -29,13 +29,12 @@ import shapely
 
 from vecillus.cull import panels
 from vecillus.geom import grouped_union
+from vecillus.tolerances import FLAT, OVERLAP_AREA_PX2, OVERLAP_TOL, PLANE_BIN
 
 TILE = 32.0  # px: side of the tiles a panel is cut into (small enough that a tile has few vertices)
 FEW_VERTICES = 32  # a panel or tile with no more vertices than this is not cut (further)
 MIN_TILE = 1.0  # px: the smallest tile
-FLAT = 1e-9  # a panel is flat if its planes stray from its reference by at most FLAT of the depth range
 MIN_MEMBERS = 3  # smaller panels gain nothing from merging
-OVERLAP_TOL = 1e-9  # relative: member areas may exceed their union's by this much (rounding)
 
 
 @dataclass(frozen=True)
@@ -69,7 +68,7 @@ def flat_tiles(tri, planes, polys, area, rank, eps, width, height, drange, share
     ids, union = grouped_union(polys[mi], pid[mi], coverage=True, repair="union")
     # members that overlap one another: their union is smaller than their sum
     total = np.bincount(pid[mi], weights=area[mi], minlength=len(ref))[ids]
-    ok = shapely.area(union) >= total * (1.0 - OVERLAP_TOL) - 1e-12
+    ok = shapely.area(union) >= total * (1.0 - OVERLAP_TOL) - OVERLAP_AREA_PX2
     ids, union = ids[ok], union[ok]
     member &= np.isin(pid, ids)
     if not member.any():
@@ -116,9 +115,9 @@ def flat_tiles(tri, planes, polys, area, rank, eps, width, height, drange, share
 
 def may_share_planes(planes, width, height, drange):
     """Whether MIN_MEMBERS triangles may lie in one plane: their planes rounded coarsely (to
-    1e-6 of the depth range over the page) and counted. A smooth mesh, where no two triangles
+    PLANE_BIN of the depth range over the page) and counted. A smooth mesh, where no two triangles
     share a plane, skips the panels at the cost of one sort of T numbers."""
-    q = 1e-6 * drange
+    q = PLANE_BIN * drange
     with np.errstate(over="ignore", invalid="ignore"):
         k = np.round(np.stack([planes[:, 0] * width / q, planes[:, 1] * height / q, planes[:, 2] / q], axis=1))
         ok = np.isfinite(k).all(axis=1) & (np.abs(k) < 2.0 ** 40).all(axis=1)

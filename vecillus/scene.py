@@ -7,22 +7,25 @@ faces concatenated. Degenerate faces are dropped but every kept face remembers i
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import io
+import logging
 import os
 import stat
 import sys
+import threading
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Iterator
 
 import numpy as np
 
 from vecillus.errors import VecillusError
 from vecillus.names import printable
 from vecillus.stlfile import read_stl, stl_problem
+from vecillus.tolerances import COORD_LIMIT, DEGENERATE, MERGE_QUANTUM, MIN_EXTENT
 
-# Relative area below which a face counts as degenerate: area <= DEGENERATE * diag**2.
-DEGENERATE = 1e-14
 
 
 @dataclass(frozen=True)
@@ -43,15 +46,40 @@ class Scene:
         return len(self.closed)
 
 
-def import_trimesh():
-    """trimesh, imported on first use (it costs ~0.5 s of start-up), its logging quietened."""
-    import logging
+_QUIET_LOCK = threading.Lock()
+_quiet_depth = 0  # nesting depth of quiet_trimesh (threads may load at once)
+_quiet_saved = logging.NOTSET  # trimesh's level before the outermost quiet_trimesh
+_NULL = logging.NullHandler()
 
-    import trimesh
+
+@contextlib.contextmanager
+def quiet_trimesh() -> Iterator[None]:
+    """trimesh's records below ERROR dropped while vecillus loads a mesh with it, and its
+    logger's level restored afterwards. trimesh logs a warning for every quirk of a file it
+    works around, and vecillus reports what matters in its own words; outside these calls the
+    logger is the user's to configure (nothing is changed at import)."""
+    global _quiet_depth, _quiet_saved
     log = logging.getLogger("trimesh")
-    log.setLevel(logging.ERROR)
-    if not log.handlers:  # without a handler, Python's last resort would print to stderr
-        log.addHandler(logging.NullHandler())
+    with _QUIET_LOCK:
+        if _quiet_depth == 0:
+            _quiet_saved = log.level
+            log.setLevel(logging.ERROR)
+            log.addHandler(_NULL)  # with no handler anywhere, Python's last resort prints to stderr
+        _quiet_depth += 1
+    try:
+        yield
+    finally:
+        with _QUIET_LOCK:
+            _quiet_depth -= 1
+            if _quiet_depth == 0:
+                log.removeHandler(_NULL)
+                log.setLevel(_quiet_saved)
+
+
+def import_trimesh() -> Any:
+    """trimesh, imported on first use (it costs ~0.5 s of start-up), quietly (quiet_trimesh)."""
+    with quiet_trimesh():
+        import trimesh
     return trimesh
 
 
@@ -230,10 +258,11 @@ def _load_one(data, kind, path, resolver, where=""):
             return [arrays]
     trimesh = import_trimesh()
     try:
-        loaded = trimesh.load_scene(io.BytesIO(data), file_type=kind, resolver=resolver, process=False)
-        # (placing a scene's geometry can fail too: a broken OBJ gives a malformed transform)
-        parts = [(np.asarray(g.vertices, dtype=np.float64), np.asarray(g.faces))
-                 for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
+        with quiet_trimesh():
+            loaded = trimesh.load_scene(io.BytesIO(data), file_type=kind, resolver=resolver, process=False)
+            # (placing a scene's geometry can fail too: a broken OBJ gives a malformed transform)
+            parts = [(np.asarray(g.vertices, dtype=np.float64), np.asarray(g.faces))
+                     for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
     except MemoryError:
         raise
     except Exception as e:  # trimesh raises many kinds for corrupt files
@@ -297,7 +326,8 @@ def _parts_of(obj):
     if trimesh is not None and isinstance(obj, trimesh.Trimesh):
         return [(np.asarray(obj.vertices, np.float64), np.asarray(obj.faces))], "<trimesh>", None
     if trimesh is not None and isinstance(obj, trimesh.Scene):
-        parts = [g for g in obj.dump() if isinstance(g, trimesh.Trimesh)]
+        with quiet_trimesh():
+            parts = [g for g in obj.dump() if isinstance(g, trimesh.Trimesh)]
         return [(np.asarray(g.vertices, np.float64), np.asarray(g.faces)) for g in parts], "<scene>", None
     if isinstance(obj, (tuple, list)) and len(obj) == 2:
         return [(real_array(obj[0], "<arrays>", "vertices"), np.asarray(obj[1]))], "<arrays>", None
@@ -327,20 +357,13 @@ def _transform(v, T, source, where=""):
     return h / w[:, None]
 
 
-# Coordinates the pipeline computes with: it forms products of up to four of them (squared
-# lengths of cross products), summed over many faces; within 1e50 even sixth powers (1e300)
-# stay below float64's 1.8e308, and a model spanning at least 1e-50 keeps its fourth powers
-# above the smallest normal number (2.2e-308). Past these, overflow or underflow would make
-# the drawing wrong, so such coordinates are refused (a transform's scale counts: the bound
-# is on the coordinates it gives).
-COORD_LIMIT = 1e50
-MIN_EXTENT = 1e-50
+# COORD_LIMIT and MIN_EXTENT (tolerances.py) bound the coordinates a transform gives too.
 
 
 def merge_vertices(vertices, scale):
-    """Merged id per vertex: vertices equal after quantising to 1e-9 of the scene scale."""
+    """Merged id per vertex: vertices equal after quantising to MERGE_QUANTUM of the scene scale."""
     lo = vertices.min(axis=0)
-    q = np.round((vertices - lo) / (scale * 1e-9)).astype(np.int64)
+    q = np.round((vertices - lo) / (scale * MERGE_QUANTUM)).astype(np.int64)
     if len(q) == 0:
         return np.zeros(0, dtype=np.int64)
     # np.unique(q, axis=0)'s ids (rows in lexicographic order), by a lexsort: 4x faster

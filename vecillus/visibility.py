@@ -44,15 +44,12 @@ import shapely
 
 from vecillus.clip import clip_halfspace, polygon_area
 from vecillus.cull import depth_complexity, hidden_by_cells, shared_edges
-from vecillus.geom import GRID, expanded_ranges, grouped_union, polygons_from_padded, snap, triangle_polygons
+from vecillus.geom import expanded_ranges, grouped_union, polygons_from_padded, snap, triangle_polygons
 from vecillus.layers import layered_visible
 from vecillus.cover import hidden_by_overlap_bound, hidden_under, panel_candidates
 from vecillus.panels import flat_tiles, may_share_planes, tile_pairs
+from vecillus.tolerances import DEPTH_EPS, GRID, SEPARATION_PX, TINY
 
-# Depth tolerance, relative to the scene's depth range: far above the rounding of plane
-# evaluations (~1e-15), far below any real separation (a shell 1e-9 of the model thick seen
-# in perspective differs by ~3e-10 in depth)
-DEPTH_EPS = 1e-11
 CHUNK = 400_000  # triangle pairs clipped per numpy pass (bounds peak memory)
 FEW = 32  # occluders up to which a triangle is first tested for being hidden whole by area
 EXPAND = 4_000_000  # (owner, occluder) pairs probed at a time in clashing_owners
@@ -146,7 +143,7 @@ def ordered_pairs(i, j, dmin, dmax, eps, occluder=None):
 
 class _SeparatingAxes:
     """Separating-axis test on the page: pairs are apart where an edge line of one triangle
-    has the whole other triangle on its outside (within 1e-9 px: pieces that thin are dropped
+    has the whole other triangle on its outside (within SEPARATION_PX: pieces that thin are dropped
     anyway). Most candidate pairs are neighbours that only touch, so this cheap test saves
     most of the clipping. The coordinates and line coefficients are kept as separate
     contiguous arrays, and the second direction is tested only on the pairs the first leaves
@@ -155,7 +152,7 @@ class _SeparatingAxes:
     def __init__(self, tri, lines):
         self.x, self.y = np.ascontiguousarray(tri[..., 0]), np.ascontiguousarray(tri[..., 1])
         self.A, self.B, self.C = (np.ascontiguousarray(lines[..., k]) for k in range(3))
-        self.tol = 1e-9 * np.hypot(self.A, self.B)
+        self.tol = SEPARATION_PX * np.hypot(self.A, self.B)
 
     def overlapping(self, i, j):
         keep = np.ones(len(i), dtype=bool)
@@ -222,7 +219,7 @@ def _visible(tri, depth, area_eps, rank, piece_eps=None, page=None):
     # would put coplanar faces ~1e-10 apart in depth, above the tie tolerance
     planes = depth_planes(exact_tri, depth)
     lines = edge_halfplanes(tri)
-    drange = max(float(depth.max() - depth.min()), 1e-300)
+    drange = max(float(depth.max() - depth.min()), TINY)
     eps = DEPTH_EPS * max(drange, float(np.abs(depth).max()))
     culled = False
     if page is not None and depth_complexity(tri, page[0], page[1], area) >= DEEP:

@@ -1,0 +1,120 @@
+"""The numeric tolerances of the pipeline, each named once with the reason for its value.
+
+Every cut-off the geometry uses lives here, so that a reader sees what each one is for and a
+change shows in one place. Units are given with each: *px* are page units (SVG user units,
+1/96 in), *relative* values are fractions of the quantity named (the scene's depth range,
+its diagonal, ...). The modules import these by name; changing one changes output bytes.
+"""
+
+from __future__ import annotations
+
+from typing import Final
+
+# --- guards against dividing by zero ----------------------------------------------------
+
+# Floor for a range, length or sum that divides: keeps 0 / 0 out, and is far below any real
+# value (the smallest normal float64 is 2.2e-308), so it never changes one that is not zero.
+TINY: Final = 1e-300
+
+# Beyond this a depth-plane coefficient counts as edge-on (its plane is not finite in any
+# useful sense); a product of two such values would overflow float64 (1.8e308).
+HUGE: Final = 1e300
+
+# --- the overlay grid and depth ties ----------------------------------------------------
+
+# px: the snap-rounding grid of every overlay (1/2^24 px, about 6e-8 px). Overlays with a
+# fixed precision model are robust (no topology errors, no slivers of noise), and the grid is
+# far below what any output can show.
+GRID: Final = 2.0 ** -24
+
+# Relative to the scene's depth range: depths closer than this tie (the lower face index is in
+# front). Far above the rounding of plane evaluations (~1e-15), far below any real separation
+# (a shell 1e-9 of the model thick seen in perspective differs by ~3e-10 in depth).
+DEPTH_EPS: Final = 1e-11
+
+# px: two triangles are apart on the page if one lies outside an edge line of the other to
+# within this much times the line's scale; pieces that thin are dropped anyway.
+SEPARATION_PX: Final = 1e-9
+
+# --- occlusion culling and flat panels (cull.py, panels.py) -----------------------------
+
+# px: the z-pyramid's touch tests are widened by this much, so rounding never loses a cell.
+CELL_DELTA: Final = 1e-7
+
+# Relative to the depth range over the page: neighbours join one panel where their planes
+# agree to this (a planar CAD face cut into slivers is one panel; float32 rounding of its
+# corners, ~1e-7 relative, gives disagreements of 1e-12 to 1e-10).
+PLANE_TOL: Final = 1e-9
+
+# Relative to the depth range: a panel is flat (occludes as its reference plane) if its
+# triangles' planes stray from that plane by at most this anywhere on the page.
+FLAT: Final = 1e-9
+
+# Relative: a panel's member areas may exceed its union's by this much (rounding) and still
+# count as not overlapping one another.
+OVERLAP_TOL: Final = 1e-9
+
+# px^2: absolute slack on that area comparison, for panels whose area is near zero.
+OVERLAP_AREA_PX2: Final = 1e-12
+
+# Relative to the depth range over the page: planes are rounded to bins this coarse to ask
+# cheaply whether any three triangles may share one (only a hint: it errs toward yes).
+PLANE_BIN: Final = 1e-6
+
+# --- feature lines (lines.py) -----------------------------------------------------------
+
+# Relative to the scene's diagonal: a vertex this near an edge's line lies on it, and a face
+# whose corners are this near another face's plane lies in it (float32 files, as most STL
+# exports are, round coordinates to 6e-8 of their size; on an 800 px page this is 1e-3 px).
+COINCIDE: Final = 1e-6
+
+# Relative: the collinear-edge sweep widens its span by this, so that the last interval's
+# end still maps below the next bin's integer.
+SWEEP_WIDEN: Final = 1e-9
+
+# Segment parameter: an interval end in the sweep is held this far below 1, so it stays in
+# its own bin.
+SWEEP_END: Final = 1e-12
+
+# px: visible line pieces and intersection lines shorter than this are dropped (no output
+# shows them, and they would only add zero-length subpaths).
+MIN_LINE_PX: Final = 1e-6
+
+# px: hidden intervals of a segment shorter than this on the page are ignored (rounding in
+# the interval ends, not real occlusion).
+MIN_HIDDEN_PX: Final = 1e-9
+
+# Segment parameter: a piece end this near its interval's end was not cut by a layer's cover,
+# and keeps the exact end (so chains still join bit-exactly).
+UNTOUCHED_T: Final = 1e-12
+
+# --- loading meshes (scene.py) ----------------------------------------------------------
+
+# Relative area below which a face counts as degenerate: area <= DEGENERATE * diag**2.
+DEGENERATE: Final = 1e-14
+
+# Relative to the scene's scale: vertices equal after quantising to this are merged (one
+# vertex of a mesh written twice, or rounded differently in two parts).
+MERGE_QUANTUM: Final = 1e-9
+
+# Coordinates the pipeline computes with: it forms products of up to four of them (squared
+# lengths of cross products), summed over many faces; within 1e50 even sixth powers (1e300)
+# stay below float64's 1.8e308, and a model spanning at least 1e-50 keeps its fourth powers
+# above the smallest normal number (2.2e-308). Past these, overflow or underflow would make
+# the drawing wrong, so such coordinates are refused.
+COORD_LIMIT: Final = 1e50
+MIN_EXTENT: Final = 1e-50
+
+# --- shading and its gradients (used by paint.py and svg.py) ----------------------------
+
+# px^2: a 2x2 solve on the page (a triangle's edge vectors) is singular below this
+# determinant (twice the triangle's area): such a triangle is a sliver far below a pixel, and
+# its gradient would be rounding noise. paint.affine_on_page cuts off here; svg._affine_grads
+# cuts off at TINY (only a zero divide guard) today.
+SOLVE_DET: Final = 1e-12
+
+# Intensity: a highlight weaker than half a step of 8-bit colour cannot change a pixel.
+INVISIBLE_INTENSITY: Final = 0.5 / 255
+
+# A corner value range below this counts as constant: no gradient is drawn across it.
+FLAT_SPAN: Final = 1e-6
