@@ -110,10 +110,9 @@ def hidden_by_overlap_bound(tri, planes, lines, rank, eps, area, V, n, owner, oc
     bound (module docstring): pieces as padded polygons V, n, with their owner triangle, the
     occluder `occ` that makes each, and their areas. Two pieces of one triangle can overlap
     only where their occluders do, so the pairs of pieces come from the overlapping pairs of
-    triangles (ui, uj). Returns the triangle indices."""
+    triangles (ui, uj) (_piece_pairs). Returns the triangle indices."""
     from vecillus.clip import clip_halfspace, polygon_area
 
-    T = len(tri)
     k = which[owner]
     V, n, owner, occ, piece_area = V[k], n[k], owner[k], occ[k], piece_area[k]
     if len(owner) == 0:
@@ -128,6 +127,27 @@ def hidden_by_overlap_bound(tri, planes, lines, rank, eps, area, V, n, owner, oc
     V, n, owner, occ, piece_area, inv = V[k], n[k], owner[k], occ[k], piece_area[k], inv[k]
     if len(owner) == 0:
         return np.zeros(0, dtype=np.int64)
+    pa, pb = _piece_pairs(len(tri), V, n, owner, occ, ui, uj)
+    both = np.zeros(len(cand))
+    if len(pa):
+        # P_a ∩ P_b: P_a clipped by the three edges and the depth half-plane of b's occluder
+        W, c = V[pa], n[pa]
+        t, j = owner[pa], occ[pb]
+        for e in range(3):
+            L = lines[j, e]
+            W, c = clip_halfspace(W, c, W[..., 0] * L[:, None, 0] + W[..., 1] * L[:, None, 1] + L[:, None, 2])
+        D = planes[t] - planes[j]
+        off = np.where(rank[t] < rank[j], eps, -eps)
+        W, c = clip_halfspace(W, c, W[..., 0] * D[:, None, 0] + W[..., 1] * D[:, None, 1] + (D[:, 2] - off)[:, None])
+        inter = np.where(c >= 3, np.abs(polygon_area(W, c)), 0.0)
+        both = np.bincount(inv[pa], weights=inter, minlength=len(cand))
+    return cand[worth & (total - both >= area[cand] - area_eps)]
+
+
+def _piece_pairs(T, V, n, owner, occ, ui, uj):
+    """The unordered pairs (pa, pb) of pieces of one triangle whose occluders overlap (by the
+    overlapping triangle pairs (ui, uj) of the T triangles) and whose boxes meet: the only
+    pairs that can overlap. Found by sorted keys, EXPAND probes at a time."""
     keys = owner.astype(np.int64) * T + occ
     by_key = np.argsort(keys, kind="stable")
     skeys = keys[by_key]
@@ -155,17 +175,4 @@ def hidden_by_overlap_bound(tri, planes, lines, rank, eps, area, V, n, owner, oc
     valid = (np.arange(K)[None, :] < n[:, None])[..., None]
     lo, hi = np.where(valid, V, np.inf).min(axis=1), np.where(valid, V, -np.inf).max(axis=1)
     meet = (lo[pa] < hi[pb]).all(axis=1) & (lo[pb] < hi[pa]).all(axis=1)
-    pa, pb = pa[meet], pb[meet]
-    both = np.zeros(len(cand))
-    if len(pa):
-        W, c = V[pa], n[pa]
-        t, j = owner[pa], occ[pb]
-        for e in range(3):
-            L = lines[j, e]
-            W, c = clip_halfspace(W, c, W[..., 0] * L[:, None, 0] + W[..., 1] * L[:, None, 1] + L[:, None, 2])
-        D = planes[t] - planes[j]
-        off = np.where(rank[t] < rank[j], eps, -eps)
-        W, c = clip_halfspace(W, c, W[..., 0] * D[:, None, 0] + W[..., 1] * D[:, None, 1] + (D[:, 2] - off)[:, None])
-        inter = np.where(c >= 3, np.abs(polygon_area(W, c)), 0.0)
-        both = np.bincount(inv[pa], weights=inter, minlength=len(cand))
-    return cand[worth & (total - both >= area[cand] - area_eps)]
+    return pa[meet], pb[meet]

@@ -254,38 +254,14 @@ def hidden_by_cells(tri, planes, lines, eps, width, height, drange, shared=None)
 
 
 def _build(g, tri, lines, planes, pid, ref, slack, t_level, eps, shared):
-    """The far depth of every cell of every level (inf where nothing is proved)."""
-    T = len(tri)
-    npanel = np.bincount(pid[pid >= 0], minlength=len(ref))
-    # boundary edges, rasterised at every level from 0 up to where they are needed: their
-    # triangle's own level for a panel of one triangle, the top for larger panels (a key at
-    # any level must see every boundary edge of its panel that meets the cell)
-    bnd = boundary_edges(pid, shared)
-    e_all = np.repeat(np.arange(T), 3)
-    e_keep = bnd & (pid[e_all] >= 0)
-    e_own = e_all[e_keep]
-    bnd_p = tri.reshape(-1, 2)[e_keep]
-    bnd_q = np.roll(tri, -1, axis=1).reshape(-1, 2)[e_keep]
-    e_pid = pid[e_own]
-    # a panel too thin to hold a whole cell covers none: a triangle that holds a square of side
-    # s has an inscribed radius r >= s/2, and 2 area / perimeter = 2r; a strip that does is s
-    # wide, and 2 area / perimeter is about its width. The test only saves work, it is no part
-    # of the proof (leaving a panel out proves less), so it is applied to every panel: slivers,
-    # strips and most triangles of a fine mesh drop out
-    e_len = np.hypot(*(bnd_q - bnd_p).T)
-    perim = np.bincount(e_pid, weights=e_len, minlength=len(ref))
-    d1, d2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
-    t_area = 0.5 * np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
-    p_area = np.bincount(pid[pid >= 0], weights=t_area[pid >= 0], minlength=len(ref))
-    thick = 2.0 * p_area >= g.s * perim
-    e_own, bnd_p, bnd_q, e_pid = (x[thick[e_pid]] for x in (e_own, bnd_p, bnd_q, e_pid))
-    e_top = np.where(npanel[e_pid] > 1, g.top, t_level[e_own])
-    e_lo, e_hi = np.minimum(bnd_p, bnd_q), np.maximum(bnd_p, bnd_q)
+    """The far depth of every cell of every level (inf where nothing is proved), top-down:
+    at each level the panel triangles that start there or were split from above are paired
+    with the cells they touch, the cells they cover take the panel's bound (_cover_cells), and
+    what is not covered is split to the level below. Returns (far, least) (_far_and_least)."""
+    members, edges = _thick_panels(g, tri, pid, ref, t_level, shared)
     anc = [np.full(g.size(l), np.inf) for l in range(g.top + 1)]
     carry_t = np.zeros(0, np.int64)
     carry_c = np.zeros(0, np.int64)
-    members = np.nonzero(pid >= 0)[0]
-    members = members[thick[pid[members]]]
     for l in range(g.top, -1, -1):
         if l < g.top:
             anc[l] = np.minimum(anc[l], g.spread(l + 1, anc[l + 1]))
@@ -300,47 +276,96 @@ def _build(g, tri, lines, planes, pid, ref, slack, t_level, eps, shared):
         if len(t) == 0:
             carry_t, carry_c = t, c
             continue
-        n = g.size(l)
-        key = pid[t] * n + c
-        # the panel's boundary edges at this level, where they reach a cell of a live key
-        sel = np.nonzero((e_top >= l))[0]
-        sel = sel[np.isin(e_pid[sel], np.unique(pid[t]))]
-        crossed = np.zeros(0, np.int64)
-        if len(sel):
-            ei, ec = _segment_cells(g, l, bnd_p[sel], bnd_q[sel], e_lo[sel], e_hi[sel])
-            crossed = np.unique(e_pid[sel][ei] * n + ec)
-        cxm, cym = (x0 + x1) * 0.5, (y0 + y1) * 0.5
-        L = lines[t]
-        centre_in = ((L[:, :, 0] * cxm[:, None] + L[:, :, 1] * cym[:, None] + L[:, :, 2]) > 0).all(axis=1)
-        ukey, inv = np.unique(key, return_inverse=True)
-        inv = inv.reshape(-1)
-        has_centre = np.zeros(len(ukey), dtype=bool)
-        has_centre[inv[centre_in]] = True
-        if len(crossed):
-            pos = np.minimum(np.searchsorted(crossed, ukey), len(crossed) - 1)
-            hit = crossed[pos] == ukey
-        else:
-            hit = np.zeros(len(ukey), dtype=bool)
-        cov = has_centre & ~hit
-        upid, ucell = ukey // n, ukey % n
-        bx0, by0, bx1, by1 = g.box(l, ucell)
-        _, top = _plane_range(ref[upid], bx0, by0, bx1, by1)
-        bound = top + slack[upid]
-        np.minimum.at(anc[l], ucell[cov], bound[cov])
+        covered = _cover_cells(g, l, t, c, x0, y0, x1, y1, lines, pid, ref, slack, edges, anc[l])
         if l == 0:
             break
         # split what is not covered, unless it is already deeper than a proved far depth
         zlo, _ = _plane_range(planes[t], x0, y0, x1, y1)
-        split = ~cov[inv] & ~(zlo > anc[l][c] + 2.0 * eps)
+        split = ~covered & ~(zlo > anc[l][c] + 2.0 * eps)
         k, child = g.children(l, c[split])
         carry_t, carry_c = t[split][k], child
-    # bottom-up: a cell whose children all have a far depth has the largest of theirs (a
-    # child off the grid is off the page, where nothing is covered: it counts as inf)
+    return _far_and_least(g, anc)
+
+
+def _thick_panels(g, tri, pid, ref, t_level, shared):
+    """The triangles of panels thick enough to hold a whole cell, and those panels' boundary
+    edges as (p, q, lo, hi, panel, top level): rasterised at every level from 0 up to where
+    they are needed, their triangle's own level for a panel of one triangle, the top for larger
+    panels (a key at any level must see every boundary edge of its panel that meets the cell).
+
+    A panel too thin to hold a whole cell covers none: a triangle that holds a square of side
+    s has an inscribed radius r >= s/2, and 2 area / perimeter = 2r; a strip that does is s
+    wide, and 2 area / perimeter is about its width. The test only saves work, it is no part
+    of the proof (leaving a panel out proves less), so it is applied to every panel: slivers,
+    strips and most triangles of a fine mesh drop out."""
+    T = len(tri)
+    npanel = np.bincount(pid[pid >= 0], minlength=len(ref))
+    bnd = boundary_edges(pid, shared)
+    e_all = np.repeat(np.arange(T), 3)
+    e_keep = bnd & (pid[e_all] >= 0)
+    e_own = e_all[e_keep]
+    bnd_p = tri.reshape(-1, 2)[e_keep]
+    bnd_q = np.roll(tri, -1, axis=1).reshape(-1, 2)[e_keep]
+    e_pid = pid[e_own]
+    e_len = np.hypot(*(bnd_q - bnd_p).T)
+    perim = np.bincount(e_pid, weights=e_len, minlength=len(ref))
+    d1, d2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    t_area = 0.5 * np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+    p_area = np.bincount(pid[pid >= 0], weights=t_area[pid >= 0], minlength=len(ref))
+    thick = 2.0 * p_area >= g.s * perim
+    e_own, bnd_p, bnd_q, e_pid = (x[thick[e_pid]] for x in (e_own, bnd_p, bnd_q, e_pid))
+    e_top = np.where(npanel[e_pid] > 1, g.top, t_level[e_own])
+    e_lo, e_hi = np.minimum(bnd_p, bnd_q), np.maximum(bnd_p, bnd_q)
+    members = np.nonzero(pid >= 0)[0]
+    members = members[thick[pid[members]]]
+    return members, (bnd_p, bnd_q, e_lo, e_hi, e_pid, e_top)
+
+
+def _cover_cells(g, l, t, c, x0, y0, x1, y1, lines, pid, ref, slack, edges, anc_l):
+    """For the (triangle t, cell c) pairs of level l: which pairs' (panel, cell) keys cover
+    their cell (a triangle of the panel holds its centre and no boundary edge of the panel
+    meets it); each covered cell's `anc_l` lowered, in place, to the panel's bound over it.
+    Returns the covered flag per pair."""
+    bnd_p, bnd_q, e_lo, e_hi, e_pid, e_top = edges
+    n = g.size(l)
+    key = pid[t] * n + c
+    # the panel's boundary edges at this level, where they reach a cell of a live key
+    sel = np.nonzero((e_top >= l))[0]
+    sel = sel[np.isin(e_pid[sel], np.unique(pid[t]))]
+    crossed = np.zeros(0, np.int64)
+    if len(sel):
+        ei, ec = _segment_cells(g, l, bnd_p[sel], bnd_q[sel], e_lo[sel], e_hi[sel])
+        crossed = np.unique(e_pid[sel][ei] * n + ec)
+    cxm, cym = (x0 + x1) * 0.5, (y0 + y1) * 0.5
+    L = lines[t]
+    centre_in = ((L[:, :, 0] * cxm[:, None] + L[:, :, 1] * cym[:, None] + L[:, :, 2]) > 0).all(axis=1)
+    ukey, inv = np.unique(key, return_inverse=True)
+    inv = inv.reshape(-1)
+    has_centre = np.zeros(len(ukey), dtype=bool)
+    has_centre[inv[centre_in]] = True
+    if len(crossed):
+        pos = np.minimum(np.searchsorted(crossed, ukey), len(crossed) - 1)
+        hit = crossed[pos] == ukey
+    else:
+        hit = np.zeros(len(ukey), dtype=bool)
+    cov = has_centre & ~hit
+    upid, ucell = ukey // n, ukey % n
+    bx0, by0, bx1, by1 = g.box(l, ucell)
+    _, top = _plane_range(ref[upid], bx0, by0, bx1, by1)
+    bound = top + slack[upid]
+    np.minimum.at(anc_l, ucell[cov], bound[cov])
+    return cov[inv]
+
+
+def _far_and_least(g, anc):
+    """Bottom-up from the top-down bounds `anc`: a cell whose children all have a far depth
+    has the largest of theirs (a child off the grid is off the page, where nothing is covered:
+    it counts as inf); and the least far depth anywhere inside each cell, since a triangle
+    that is not behind it even at its deepest point over the cell cannot pass any cell below.
+    Returns (far, least), one array per level."""
     far = [anc[0]]
     for l in range(1, g.top + 1):
         far.append(np.minimum(anc[l], g.pool(l - 1, far[l - 1], np.max, np.inf)))
-    # and the least far depth anywhere inside each cell: a triangle that is not behind it even
-    # at its deepest point over the cell cannot pass any cell below
     least = [far[0]]
     for l in range(1, g.top + 1):
         least.append(np.minimum(far[l], g.pool(l - 1, least[l - 1], np.min, np.inf)))

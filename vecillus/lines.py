@@ -62,6 +62,33 @@ def _collinear_pairs(P, Q, tol, diag):
     share a bin; in each bin an interval sweep along the line pairs those that overlap.
     Margins are capped at half a cell: a segment shorter than 4 tol / BETA may be missed."""
     n = len(P)
+    idx, U, cells, ent = _line_cells(P, Q, tol, diag)
+    key = cells[:, 0]
+    for c in range(1, 4):
+        key = key * 2048 + cells[:, c]
+    # bins holding one segment pair nothing
+    o = np.argsort(key, kind="stable")
+    key, ent = key[o], ent[o]
+    new = np.concatenate([[True], key[1:] != key[:-1]])
+    size = np.diff(np.append(np.nonzero(new)[0], len(key)))
+    shared = np.repeat(size, size) > 1
+    key, ent = key[shared], ent[shared]
+    seg = idx[ent]
+    t0 = np.einsum("ij,ij->i", P[seg], U[ent])
+    t1 = np.einsum("ij,ij->i", Q[seg], U[ent])
+    lo = np.minimum(t0, t1)
+    hi = np.maximum(t0, t1) + 2 * tol
+    if len(key) == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    return _sweep(key, lo, hi, seg, n)
+
+
+def _line_cells(P, Q, tol, diag):
+    """_collinear_pairs' binning: per entry (a segment, or a second one for a segment nearly
+    across the fixed axis, binned with its direction reversed too), the segment `idx`, its unit
+    direction U (E, 3), and every cell (C, 4) its margin reaches with the entry `ent` (C,) it
+    holds; coordinates are offset by 1024 so that they are non-negative."""
+    n = len(P)
     d = Q - P
     length = np.maximum(np.linalg.norm(d, axis=1), TINY)
     u = d / length[:, None]
@@ -94,26 +121,15 @@ def _collinear_pairs(P, Q, tol, diag):
     extra = (first[many][:, None, :] + bits[None, :, :])[ok]
     cells = np.concatenate([first, extra])
     ent = np.concatenate([np.arange(len(idx)), np.repeat(many, ok.sum(axis=1))])
-    key = cells[:, 0]
-    for c in range(1, 4):
-        key = key * 2048 + cells[:, c]
-    # bins holding one segment pair nothing
-    o = np.argsort(key, kind="stable")
-    key, ent = key[o], ent[o]
-    new = np.concatenate([[True], key[1:] != key[:-1]])
-    size = np.diff(np.append(np.nonzero(new)[0], len(key)))
-    shared = np.repeat(size, size) > 1
-    key, ent = key[shared], ent[shared]
-    seg = idx[ent]
-    t0 = np.einsum("ij,ij->i", P[seg], U[ent])
-    t1 = np.einsum("ij,ij->i", Q[seg], U[ent])
-    lo = np.minimum(t0, t1)
-    hi = np.maximum(t0, t1) + 2 * tol
-    if len(key) == 0:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    return idx, U, cells, ent
+
+
+def _sweep(key, lo, hi, seg, n):
+    """_collinear_pairs' sweep: in each bin (`key`), sorted by start, an interval [lo, hi]
+    along the line meets the later ones that start before it ends. Returns the distinct
+    unordered segment pairs (a, b), a < b, of the `n` segments."""
     o = np.lexsort((lo, key))
     key, lo, hi, seg = key[o], lo[o], hi[o], seg[o]
-    # the sweep: in each bin (sorted by start), i meets the later j that start before i ends
     block = np.cumsum(np.concatenate([[0], key[1:] != key[:-1]]))
     span = max(float(hi.max() - lo.min()), TINY) * (1 + SWEEP_WIDEN)
     pos = block + (lo - lo.min()) / span
@@ -196,48 +212,68 @@ def feature_edges(scene, projected, crease_angle, looks=None, tol=0.0):
     its part is first cut where other such half-edges lie along it (`_split_along`), so an
     edge that lies along other edges of its surface (a T-junction) is classified with the
     faces on both sides, not drawn as a boundary. Edges of one part: boundaries (one face),
-    silhouettes, creases (non-manifold edges count as creases). Edges of several parts:
-    material lines, except where all their faces are coplanar (within `tol`): there a
+    silhouettes, creases (non-manifold edges count as creases; _part_kinds). Edges of several
+    parts: material lines, except where all their faces are coplanar (within `tol`): there a
     boundary if all the faces lie on one side, a material line only if the looks (`looks`, an
     id per part) differ from one side to the other (_shared_kind)."""
     F = scene.faces
-    vid = scene.vertex_id
-    nv = int(vid.max()) + 1
-    a = vid[F]
+    nv = int(scene.vertex_id.max()) + 1
+    a = scene.vertex_id[F]
     ha, hb = a.reshape(-1), a[:, [1, 2, 0]].reshape(-1)  # merged ids of each directed edge
     va = F.reshape(-1)  # actual vertex indices of the directed edge
     vb = F[:, [1, 2, 0]].reshape(-1)
     face = np.repeat(np.arange(len(F)), 3)
     corner = np.tile(np.arange(3), len(F))  # the edge runs from this corner of its face
     looks = np.zeros(scene.n_parts, dtype=np.int64) if looks is None else np.asarray(looks)
-
-    def group(ha, hb):
-        lo, hi = np.minimum(ha, hb), np.maximum(ha, hb)
-        key = edge_keys(np.zeros(len(lo), dtype=np.int64), lo, hi, nv)
-        _, inv, counts = np.unique(key, return_inverse=True, return_counts=True)
-        inv = inv.reshape(-1)
-        order = np.argsort(inv, kind="stable")
-        first = np.zeros(len(counts), dtype=np.int64)
-        first[1:] = np.cumsum(counts)[:-1]
-        return lo, hi, inv, counts, order, first
-
-    lo, hi, inv, counts, order, first = group(ha, hb)
+    lo, hi, inv, counts, order, first = _group_half_edges(ha, hb, nv)
     lone = _runs(inv, scene.part[face], order, first)
     cut = _split_along(scene, tol, lone, face, corner, ha, hb, va, vb) if lone.any() and tol > 0 else None
     if cut is not None:
         face, corner, ha, hb, va, vb = cut
-        lo, hi, inv, counts, order, first = group(ha, hb)
+        lo, hi, inv, counts, order, first = _group_half_edges(ha, hb, nv)
     part = scene.part[face]
-    forward = ha == lo  # this face traverses the edge low -> high
     h0 = order[first]  # first half-edge of each edge
     E = len(counts)
     pmin = np.minimum.reduceat(part[order], first) if E else np.zeros(0, dtype=np.int64)
     pmax = np.maximum.reduceat(part[order], first) if E else np.zeros(0, dtype=np.int64)
     multi = pmin != pmax
-    kind = np.full(E, -1)
+    kind = _part_kinds(projected, crease_angle, ~multi, counts, order, first, h0, face, ha == lo)
+    if multi.any():
+        kind[multi] = _shared_kind(scene, tol, looks, multi, inv, h0, face, corner, va, vb, part, projected.drawn)
+    draw = np.nonzero(kind >= 0)[0]
+    draw = draw[np.lexsort((hi[h0[draw]], lo[h0[draw]], part[h0[draw]]))]  # by part, as drawn before
+    seg = np.stack([va[h0[draw]], vb[h0[draw]]], axis=1)
+    # (edge, face) incidences for the drawn edges, to keep a face from hiding its own edges
+    remap = np.full(E, -1)
+    remap[draw] = np.arange(len(draw))
+    inc_e = remap[inv]
+    m = inc_e >= 0
+    return seg, kind[draw], inc_e[m], face[m]
+
+
+def _group_half_edges(ha, hb, nv):
+    """Half-edges (ha -> hb, merged vertex ids below `nv`) grouped by edge: (low id, high id,
+    edge of each half-edge, half-edges per edge, half-edges sorted by edge, each edge's first
+    position in that order)."""
+    lo, hi = np.minimum(ha, hb), np.maximum(ha, hb)
+    key = edge_keys(np.zeros(len(lo), dtype=np.int64), lo, hi, nv)
+    _, inv, counts = np.unique(key, return_inverse=True, return_counts=True)
+    inv = inv.reshape(-1)
+    order = np.argsort(inv, kind="stable")
+    first = np.zeros(len(counts), dtype=np.int64)
+    first[1:] = np.cumsum(counts)[:-1]
+    return lo, hi, inv, counts, order, first
+
+
+def _part_kinds(projected, crease_angle, single, counts, order, first, h0, face, forward):
+    """Kind index per edge (-1: not drawn) for the edges of one part (`single`): a boundary
+    where one drawn face has it, a silhouette where a front- and a back-facing face meet, a
+    crease where their normals differ by more than `crease_angle` (degrees) and either face is
+    drawn, and a crease where more than two faces meet. `forward`: the half-edge runs from the
+    edge's lower merged id to its higher."""
+    kind = np.full(len(counts), -1)
     front = projected.front
     drawn = projected.drawn
-    single = ~multi
     kind[single & (counts == 1) & drawn[face[h0]]] = KINDS.index("boundary")
     two = np.nonzero(single & (counts == 2))[0]
     h1 = order[first[two] + 1]
@@ -253,17 +289,7 @@ def feature_edges(scene, projected, crease_angle, looks=None, tol=0.0):
     kind[two[crease]] = KINDS.index("crease")
     kind[two[sil]] = KINDS.index("silhouette")
     kind[single & (counts > 2)] = KINDS.index("crease")
-    if multi.any():
-        kind[multi] = _shared_kind(scene, tol, looks, multi, inv, h0, face, corner, va, vb, part, drawn)
-    draw = np.nonzero(kind >= 0)[0]
-    draw = draw[np.lexsort((hi[h0[draw]], lo[h0[draw]], part[h0[draw]]))]  # by part, as drawn before
-    seg = np.stack([va[h0[draw]], vb[h0[draw]]], axis=1)
-    # (edge, face) incidences for the drawn edges, to keep a face from hiding its own edges
-    remap = np.full(E, -1)
-    remap[draw] = np.arange(len(draw))
-    inc_e = remap[inv]
-    m = inc_e >= 0
-    return seg, kind[draw], inc_e[m], face[m]
+    return kind
 
 
 def _shared_kind(scene, tol, looks, multi, inv, h0, face, corner, va, vb, part, drawn):

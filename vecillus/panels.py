@@ -53,13 +53,41 @@ class Tiles:
 
 def flat_tiles(tri, planes, polys, area, rank, eps, width, height, drange, shared=None):
     """The flat panels' tiles, or None where there are none (`shared`: the triangles'
-    cull.shared_edges, if the caller has them)."""
+    cull.shared_edges, if the caller has them). Phases: the flat panels whose members do not
+    overlap (_flat_unions), their tiles (_tile_cut), each tile's depth range over it."""
     if not may_share_planes(planes, width, height, drange):
         return None
     pid, ref, slack = panels(tri, planes, width, height, drange, shared)
     if len(ref) == 0:
         return None
-    count = np.bincount(pid[pid >= 0], minlength=len(ref))
+    got = _flat_unions(pid, slack, polys, area, drange)
+    if got is None:
+        return None
+    member, ids, union = got
+    first = np.full(len(ref), len(rank))
+    np.minimum.at(first, pid[member], np.nonzero(member)[0])
+    pieces, p = _tile_cut(union)
+    tp = ids[p]
+    pl = ref[tp]
+    xy, which = shapely.get_coordinates(pieces, return_index=True)
+    z = pl[which, 0] * xy[:, 0] + pl[which, 1] * xy[:, 1] + pl[which, 2]
+    dmin = np.full(len(pieces), np.inf)
+    dmax = np.full(len(pieces), -np.inf)
+    np.minimum.at(dmin, which, z)
+    np.maximum.at(dmax, which, z)
+    s = slack[tp]
+    outline = np.full(len(ref), None, dtype=object)
+    outline[ids] = union
+    shapely.prepare(union)
+    return Tiles(member=member, panel=pid, geometry=pieces, tile_panel=tp, plane=pl,
+                 dmin=dmin - s, dmax=dmax + s, rank=rank[first[tp]], slack=s, outline=outline)
+
+
+def _flat_unions(pid, slack, polys, area, drange):
+    """The flat panels of at least MIN_MEMBERS triangles whose members do not overlap one
+    another (their union's area is their sum, to OVERLAP_TOL): (member mask per triangle,
+    panel ids, each panel's union), or None where there is none."""
+    count = np.bincount(pid[pid >= 0], minlength=len(slack))
     flat = (count >= MIN_MEMBERS) & (slack <= FLAT * drange)
     member = (pid >= 0) & flat[np.maximum(pid, 0)]
     if not member.any():
@@ -67,15 +95,19 @@ def flat_tiles(tri, planes, polys, area, rank, eps, width, height, drange, share
     mi = np.nonzero(member)[0]
     ids, union = grouped_union(polys[mi], pid[mi], coverage=True, repair="union")
     # members that overlap one another: their union is smaller than their sum
-    total = np.bincount(pid[mi], weights=area[mi], minlength=len(ref))[ids]
+    total = np.bincount(pid[mi], weights=area[mi], minlength=len(slack))[ids]
     ok = shapely.area(union) >= total * (1.0 - OVERLAP_TOL) - OVERLAP_AREA_PX2
     ids, union = ids[ok], union[ok]
     member &= np.isin(pid, ids)
     if not member.any():
         return None
-    first = np.full(len(ref), len(rank))
-    np.minimum.at(first, pid[member], np.nonzero(member)[0])
-    # a panel with few vertices is one tile; the others are cut by the grid tiles over their box
+    return member, ids, union
+
+
+def _tile_cut(union):
+    """The tiles of the panels `union`: a panel with few vertices is one tile; the others are
+    cut by the grid squares of side TILE over their box (and further, _cut). Returns (tiles,
+    index into `union` of each)."""
     simple = shapely.get_num_coordinates(union) <= FEW_VERTICES
     whole, whole_p = union[simple], np.nonzero(simple)[0]
     cut_p = np.nonzero(~simple)[0]
@@ -93,24 +125,8 @@ def flat_tiles(tri, planes, polys, area, rank, eps, width, height, drange, share
     p = cut_p[q]
     shapely.prepare(union[cut_p])
     meet = shapely.intersects(union[p], boxes)
-    boxes, p = boxes[meet], p[meet]
-    pieces, p = _cut(union, p, x0[meet], y0[meet], TILE)
-    pieces = np.concatenate([whole, pieces])
-    p = np.concatenate([whole_p, p])
-    tp = ids[p]
-    pl = ref[tp]
-    xy, which = shapely.get_coordinates(pieces, return_index=True)
-    z = pl[which, 0] * xy[:, 0] + pl[which, 1] * xy[:, 1] + pl[which, 2]
-    dmin = np.full(len(pieces), np.inf)
-    dmax = np.full(len(pieces), -np.inf)
-    np.minimum.at(dmin, which, z)
-    np.maximum.at(dmax, which, z)
-    s = slack[tp]
-    outline = np.full(len(ref), None, dtype=object)
-    outline[ids] = union
-    shapely.prepare(union)
-    return Tiles(member=member, panel=pid, geometry=pieces, tile_panel=tp, plane=pl,
-                 dmin=dmin - s, dmax=dmax + s, rank=rank[first[tp]], slack=s, outline=outline)
+    pieces, p = _cut(union, p[meet], x0[meet], y0[meet], TILE)
+    return np.concatenate([whole, pieces]), np.concatenate([whole_p, p])
 
 
 def may_share_planes(planes, width, height, drange):

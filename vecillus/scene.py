@@ -412,6 +412,9 @@ def load_scene(obj, transforms=None):
     """Read a mesh file, trimesh object or (vertices, faces) (or `MeshParts`) into a validated Scene.
 
     `transforms`: optional 4x4 matrices (or None) per part, applied to its vertices first.
+    Phases: the parts read and moved; each part checked (_checked_parts); the model's extent
+    checked; degenerate faces dropped, with a warning (_good_faces); vertices merged, closed
+    parts found and inward-wound ones flipped (_flipped).
     """
     parts, source, labels = _parts_of(obj)
 
@@ -425,6 +428,32 @@ def load_scene(obj, transforms=None):
                  for k, ((v, f), T) in enumerate(zip(parts, transforms))]
     moved = [transforms is not None and transforms[k] is not None and not np.array_equal(transforms[k], np.eye(4))
              for k in range(len(parts))]
+    V, F, P = _checked_parts(parts, source, where, moved)
+    used = V[np.unique(F)]
+    lo, hi = used.min(axis=0), used.max(axis=0)
+    span = float(np.abs(hi - lo).max())
+    if 0 < span < MIN_EXTENT:
+        raise VecillusError(source, f"the model spans only {span:.3g}, less than the {MIN_EXTENT:.0e} "
+                            "vecillus computes with (a wrong unit or scale?)")
+    diag = float(np.linalg.norm(hi - lo))
+    loose = ~np.isfinite(V).all(axis=1) | (np.abs(V) > COORD_LIMIT).any(axis=1)
+    if loose.any():  # only vertices no face uses can be so: put them where they cannot spoil the merge
+        V = V.copy()
+        V[loose] = used[0]
+    good, warnings = _good_faces(V, F, P, diag, source, labels, where, len(parts))
+    face_index = np.nonzero(good)[0]
+    F, P = F[good], P[good]
+    vid = merge_vertices(V, diag)
+    closed = _closed_parts(vid[F], P, len(parts))
+    return Scene(vertices=V, faces=F, face_index=face_index, part=P, closed=closed,
+                 flip=_flipped(V, F, P, closed, lo, len(parts)), vertex_id=vid, source=printable(source),
+                 warnings=tuple(warnings), n_loaded=int(len(good)))
+
+
+def _checked_parts(parts, source, where, moved):
+    """The parts' (vertices, faces) checked (shapes, face indices, finite coordinates within
+    COORD_LIMIT) and concatenated: (vertices (V, 3), faces (F, 3) int64, part per face (F,)).
+    Parts without faces are skipped; a scene with no face at all is an error."""
     verts, faces, part, offset = [], [], [], 0
     for k, (v, f) in enumerate(parts):
         if v.ndim != 2 or v.shape[1] != 3 or (len(v) and not np.issubdtype(v.dtype, np.number)):
@@ -454,20 +483,13 @@ def load_scene(obj, transforms=None):
         offset += len(v)
     if not faces:
         raise VecillusError(source, "mesh is empty: it has no triangles")
-    V = np.concatenate(verts)
-    F = np.concatenate(faces)
-    P = np.concatenate(part)
-    used = V[np.unique(F)]
-    lo, hi = used.min(axis=0), used.max(axis=0)
-    span = float(np.abs(hi - lo).max())
-    if 0 < span < MIN_EXTENT:
-        raise VecillusError(source, f"the model spans only {span:.3g}, less than the {MIN_EXTENT:.0e} "
-                            "vecillus computes with (a wrong unit or scale?)")
-    diag = float(np.linalg.norm(hi - lo))
-    loose = ~np.isfinite(V).all(axis=1) | (np.abs(V) > COORD_LIMIT).any(axis=1)
-    if loose.any():  # only vertices no face uses can be so: put them where they cannot spoil the merge
-        V = V.copy()
-        V[loose] = used[0]
+    return np.concatenate(verts), np.concatenate(faces), np.concatenate(part)
+
+
+def _good_faces(V, F, P, diag, source, labels, where, n_parts):
+    """Per face: not degenerate (no repeated corner, area above DEGENERATE of the diagonal
+    squared); and the warnings for the faces dropped (one per part for a scene file's parts).
+    A mesh with no good face is an error."""
     warnings = []
     tri = V[F]
     area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
@@ -476,27 +498,25 @@ def load_scene(obj, transforms=None):
     if diag == 0 or not good.any():
         raise VecillusError(source, "mesh has no triangle of non-zero area")
     if not good.all() and labels:  # a scene file's parts: a warning for each part that lost faces
-        dropped = np.bincount(P[~good], minlength=len(parts))
-        total = np.bincount(P, minlength=len(parts))
+        dropped = np.bincount(P[~good], minlength=n_parts)
+        total = np.bincount(P, minlength=n_parts)
         warnings += [f"{printable(source)}: {where(k)}dropped {int(dropped[k])} degenerate face(s) of {int(total[k])}"
                      for k in np.nonzero(dropped)[0].tolist()]
     elif not good.all():
         warnings.append(f"{printable(source)}: dropped {int((~good).sum())} degenerate face(s) of {len(F)}")
-    face_index = np.nonzero(good)[0]
-    F, P = F[good], P[good]
-    vid = merge_vertices(V, diag)
-    Fm = vid[F]
-    closed = _closed_parts(Fm, P, len(parts))
+    return good, warnings
+
+
+def _flipped(V, F, P, closed, lo, n_parts):
+    """Per face: wound inward on a closed part (whose signed volume, from the corner `lo`,
+    is negative), so that its normal is reversed."""
     flip = np.zeros(len(F), dtype=bool)
     if closed.any():
-        # Signed volume per part: a closed part wound inward has its normals reversed.
         c = V[F]
         vol = np.einsum("ij,ij->i", c[:, 0] - lo, np.cross(c[:, 1] - lo, c[:, 2] - lo))
-        pv = np.bincount(P, weights=vol, minlength=len(parts))
+        pv = np.bincount(P, weights=vol, minlength=n_parts)
         flip = (closed & (pv < 0))[P]
-    return Scene(vertices=V, faces=F, face_index=face_index, part=P, closed=closed,
-                 flip=flip, vertex_id=vid, source=printable(source), warnings=tuple(warnings),
-                 n_loaded=int(len(good)))
+    return flip
 
 
 def parts_around(scene, point, chunk=200_000):

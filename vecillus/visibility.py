@@ -200,25 +200,18 @@ def visible_fragments(tri, depth, area_eps, rank, piece_eps=None, page=None):
 
 def _visible(tri, depth, area_eps, rank, piece_eps=None, page=None):
     """The visible part of each render triangle. Returns (polygons, triangle index, depth,
-    and the overlapping pairs as triangle indices).
+    the overlapping pairs as triangle indices, and (index, Layering) where the scene was
+    resolved in depth layers, else None).
 
     Triangles and final fragments of area <= area_eps are dropped (they cannot show); the
     hidden pieces are kept down to piece_eps (far smaller), since a dropped piece would leave
-    a sliver of a hidden face overlapping the face in front of it."""
+    a sliver of a hidden face overlapping the face in front of it. Phases: the triangles kept
+    (_kept_triangles); a deep scene in layers (layers.py) or culled first (cull.py); then the
+    pairs, panels and culling of the general path, and the exact stage (_general)."""
     piece_eps = area_eps if piece_eps is None else piece_eps
-    T = len(tri)
-    exact_tri = tri
-    tri = snap(tri)
-    area = polygon_area(tri, np.full(T, 3))
-    ok = np.abs(area) > area_eps
-    idx = np.nonzero(ok)[0]
-    tri, depth, rank, exact_tri, area = tri[ok], depth[ok], rank[ok], exact_tri[ok], np.abs(area[ok])
+    idx, tri, depth, rank, area, planes, lines = _kept_triangles(tri, depth, rank, area_eps)
     if len(tri) == 0:
-        return np.empty(0, dtype=object), idx, np.empty(0), (idx, idx), None
-    # depth planes from the unsnapped corners: snapping moves a corner by up to 3e-8 px, which
-    # would put coplanar faces ~1e-10 apart in depth, above the tie tolerance
-    planes = depth_planes(exact_tri, depth)
-    lines = edge_halfplanes(tri)
+        return _no_fragments(idx)
     drange = max(float(depth.max() - depth.min()), TINY)
     eps = DEPTH_EPS * max(drange, float(np.abs(depth).max()))
     culled = False
@@ -233,10 +226,40 @@ def _visible(tri, depth, area_eps, rank, piece_eps=None, page=None):
         idx, tri, depth, rank, area, planes, lines = (x[kept] for x in (idx, tri, depth, rank, area, planes, lines))
         culled = True
     if len(tri) == 0:
-        return np.empty(0, dtype=object), idx, np.empty(0), (idx, idx), None
+        return _no_fragments(idx)
+    polys, planes, idx, ui, uj = _general(idx, tri, depth, rank, area, planes, lines, eps, drange, area_eps,
+                                          piece_eps, page, culled)
+    return _fragments(polys, planes, idx, ui, uj, area_eps) + (None,)
+
+
+def _kept_triangles(tri, depth, rank, area_eps):
+    """The render triangles larger than `area_eps`, snapped to the grid: (their indices, tri,
+    depth, rank, area (> 0), depth planes, edge lines). The depth planes come from the
+    unsnapped corners: snapping moves a corner by up to 3e-8 px, which would put coplanar faces
+    ~1e-10 apart in depth, above the tie tolerance."""
+    exact_tri = tri
+    tri = snap(tri)
+    area = polygon_area(tri, np.full(len(tri), 3))
+    ok = np.abs(area) > area_eps
+    idx = np.nonzero(ok)[0]
+    tri, depth, rank, exact_tri, area = tri[ok], depth[ok], rank[ok], exact_tri[ok], np.abs(area[ok])
+    if len(tri) == 0:
+        return idx, tri, depth, rank, area, np.zeros((0, 3)), np.zeros((0, 3, 3))
+    return idx, tri, depth, rank, area, depth_planes(exact_tri, depth), edge_halfplanes(tri)
+
+
+def _no_fragments(idx):
+    """_visible's answer where no triangle is left."""
+    return np.empty(0, dtype=object), idx, np.empty(0), (idx, idx), None
+
+
+def _general(idx, tri, depth, rank, area, planes, lines, eps, drange, area_eps, piece_eps, page, culled):
+    """The general path of _visible: flat panels (panels.py) occlude as tiles in place of their
+    triangles, the overlapping pairs are found, the z-pyramid runs where it pays (unless the
+    scene was culled already), and the exact stage resolves what is left. Returns (polygons,
+    planes, index, ui, uj) for the triangles that remain."""
     polys = triangle_polygons(tri)
     dmin, dmax = depth.min(axis=1), depth.max(axis=1)
-    # flat panels (panels.py) occlude as tiles in place of their triangles
     # (the shared edges serve both the panels and the culling that may follow)
     shared = None
     if page is not None and not culled and len(tri) >= CULL_MIN and may_share_planes(planes, page[0], page[1], drange):
@@ -256,7 +279,7 @@ def _visible(tri, depth, area_eps, rank, piece_eps=None, page=None):
                                                                 behind)
     polys = resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occluder, tiles, ti, tk,
                     area_eps, piece_eps, behind)
-    return _fragments(polys, planes, idx, ui, uj, area_eps) + (None,)
+    return polys, planes, idx, ui, uj
 
 
 def _fragments(polys, planes, idx, ui, uj, area_eps):
@@ -276,7 +299,13 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
     """The exact stage: each triangle's polygon (`polys`, changed in place and returned) less
     what the overlapping pairs (ui, uj) and the tile pairs (ti, tk) hide of it, with the two
     shortcuts of the module docstring and the covers test of cover.py first (`behind`: the
-    (triangle, panel) pairs tile_pairs dropped as wholly behind)."""
+    (triangle, panel) pairs tile_pairs dropped as wholly behind).
+
+    Phases: the ordered pairs and the triangles flat panels cover whole (_drop_covered); the
+    pieces tiles cut; shortcut (2) where occluders are few (_hidden_by_few); shortcut (1) by a
+    coverage union (_coverage_difference); convex pieces for the rest (_convex_pieces); the
+    triangles their areas or the overlap bound show hidden (_hidden_by_pieces); and the one
+    difference per occluded triangle (_subtract_pieces)."""
     if ti is None:
         ti = tk = np.zeros(0, dtype=np.int64)
     if behind is None:
@@ -286,13 +315,7 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
     # shortcut (1) of the module docstring, for most occluded triangles (on a torus at 100k
     # faces, 99 % of the occluding pairs lie wholly in front); only the others get pieces
     clash = clashing_owners(i, j, ui, uj, T)
-    gone = _covered(polys, dmin, eps, tiles, ti, tk, behind)
-    if len(gone):
-        polys[gone] = shapely.Polygon()
-        out = np.zeros(T, dtype=bool)
-        out[gone] = True
-        ti, tk = ti[~out[ti]], tk[~out[ti]]
-        i, j = i[~out[i]], j[~out[i]]
+    i, j, ti, tk = _drop_covered(polys, dmin, eps, tiles, ti, tk, behind, i, j)
     tile_cut = [_tile_pieces(tri, planes, tiles, ti[s:s + CHUNK], tk[s:s + CHUNK], eps, rank, piece_eps)
                 for s in range(0, len(ti), CHUNK)]
     tiled = np.zeros(T, dtype=bool)  # owners of tile pieces
@@ -302,8 +325,44 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
     general = clash.copy()
     general[i[dmax[j] + eps >= dmin[i]]] = True
     simple = ~general[i]
-    # shortcut (2) first where it is cheap (few occluders): most of these triangles are
-    # hidden whole, and the areas of their pieces say so with no overlay
+    simple = _hidden_by_few(tri, lines, polys, area, i, j, simple, clash, area_eps)
+    polys, simple = _coverage_difference(tri, polys, i, j, simple)
+    i, j = i[~simple], j[~simple]
+    pieces, owner, piece_area, padded = _convex_pieces(tri, planes, lines, i, j, eps, rank, piece_eps)
+    for p, o, a in tile_cut:
+        pieces.append(p)
+        owner.append(o)
+        piece_area.append(a)
+    if not pieces:
+        return polys
+    pieces, owner, piece_area = (np.concatenate(x) for x in (pieces, owner, piece_area))
+    gone = _hidden_by_pieces(tri, planes, lines, rank, eps, area, owner, piece_area, padded, ui, uj, clash,
+                             tiled, area_eps)
+    polys[gone] = shapely.Polygon()
+    rest = ~np.isin(owner, gone)
+    return _subtract_pieces(polys, pieces[rest], owner[rest])
+
+
+def _drop_covered(polys, dmin, eps, tiles, ti, tk, behind, i, j):
+    """resolve's first phase: the triangles flat panels hide whole (_covered) emptied in
+    `polys`, and their ordered pairs (i, j) and tile pairs (ti, tk) dropped. Returns
+    (i, j, ti, tk)."""
+    gone = _covered(polys, dmin, eps, tiles, ti, tk, behind)
+    if len(gone):
+        polys[gone] = shapely.Polygon()
+        out = np.zeros(len(polys), dtype=bool)
+        out[gone] = True
+        ti, tk = ti[~out[ti]], tk[~out[ti]]
+        i, j = i[~out[i]], j[~out[i]]
+    return i, j, ti, tk
+
+
+def _hidden_by_few(tri, lines, polys, area, i, j, simple, clash, area_eps):
+    """Shortcut (2) first where it is cheap: the `simple` pairs (occluders wholly in front, none
+    overlapping another) of triangles with at most FEW occluders. Most of these triangles are
+    hidden whole, and the areas of their pieces say so with no overlay; they are emptied in
+    `polys`. Returns `simple` without the pairs of the triangles found hidden."""
+    T = len(tri)
     few = np.nonzero(simple & (np.bincount(i, minlength=T)[i] <= FEW))[0]
     if len(few):
         fi, fj = i[few], j[few]
@@ -315,6 +374,14 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
         hidden = np.zeros(T, dtype=bool)
         hidden[gone] = True
         simple &= ~hidden[i]
+    return simple
+
+
+def _coverage_difference(tri, polys, i, j, simple):
+    """Shortcut (1): for the `simple` pairs, each owner less the coverage union of its
+    occluders. Returns (polys, simple); where GEOS fails on near-degenerate input the polygons
+    start again from the triangles and every pair goes the sure, general way (simple all
+    False)."""
     if simple.any():
         try:
             owned, cover = grouped_union(polys[j[simple]], i[simple], coverage=True, repair="union")
@@ -322,9 +389,15 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
         except shapely.errors.GEOSException:  # near-degenerate input: all by the sure path
             polys = triangle_polygons(tri)
             simple[:] = False
-    i, j = i[~simple], j[~simple]
+    return polys, simple
+
+
+def _convex_pieces(tri, planes, lines, i, j, eps, rank, piece_eps):
+    """The convex pieces the ordered pairs (i, j) hide, CHUNK pairs at a time: lists of
+    pieces (shapely Polygons), owners and areas, and of the same pieces as padded polygons
+    with their occluder, (V, n, owner, occluder, area), for the overlap bound."""
     pieces, owner, piece_area = [], [], []
-    padded = []  # the triangle pieces as padded polygons, with their occluder (for the bound)
+    padded = []
     for s in range(0, len(i), CHUNK):
         ii, jj = i[s:s + CHUNK], j[s:s + CHUNK]
         V, n = hidden_pieces(tri, planes, lines, ii, jj, eps, rank)
@@ -340,25 +413,27 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
             owner.append(ii[keep][ok])
             piece_area.append(a[keep][ok])
             padded.append((V[keep][ok], n[keep][ok], ii[keep][ok], jj[keep][ok], a[keep][ok]))
-    for p, o, a in tile_cut:
-        pieces.append(p)
-        owner.append(o)
-        piece_area.append(a)
-    if pieces:
-        pieces, owner, piece_area = (np.concatenate(x) for x in (pieces, owner, piece_area))
-        # shortcut (2): many of these are hidden whole, shown by area with no overlay
-        gone = hidden_by_area(area, owner, piece_area, clash, area_eps)
-        if padded:
-            # where occluders overlap, a lower bound of the pieces' union (cover.py)
-            V, n, o, q, a = (np.concatenate(x) for x in zip(*padded))
-            gone = np.union1d(gone, hidden_by_overlap_bound(tri, planes, lines, rank, eps, area, V, n, o, q, a,
-                                                            ui, uj, clash & ~tiled, area_eps))
-        polys[gone] = shapely.Polygon()
-        rest = ~np.isin(owner, gone)
-        pieces, owner, piece_area = pieces[rest], owner[rest], piece_area[rest]
+    return pieces, owner, piece_area, padded
+
+
+def _hidden_by_pieces(tri, planes, lines, rank, eps, area, owner, piece_area, padded, ui, uj, clash, tiled,
+                      area_eps):
+    """The triangles their pieces hide whole with no overlay: shortcut (2) by adding up areas,
+    and, where occluders overlap, a lower bound of the pieces' union (cover.py). Returns the
+    triangle indices."""
+    gone = hidden_by_area(area, owner, piece_area, clash, area_eps)
+    if padded:
+        V, n, o, q, a = (np.concatenate(x) for x in zip(*padded))
+        gone = np.union1d(gone, hidden_by_overlap_bound(tri, planes, lines, rank, eps, area, V, n, o, q, a,
+                                                        ui, uj, clash & ~tiled, area_eps))
+    return gone
+
+
+def _subtract_pieces(polys, pieces, owner):
+    """The last phase: each occluded triangle less the union of its pieces. The union of a
+    face's convex pieces needs no fixed grid (OverlayNG's own snapping copes); the difference
+    that makes the fragment is snap-rounded. Returns `polys`."""
     if len(pieces):
-        # the union of a face's convex pieces needs no fixed grid (OverlayNG's own snapping
-        # copes); the difference that makes the fragment is snap-rounded
         try:
             occluded, occluder = grouped_union(pieces, owner, grid_size=None)
             polys[occluded] = shapely.difference(polys[occluded], occluder, grid_size=GRID)
