@@ -6,10 +6,14 @@ vertex, so a triangle clipped by c planes fits in 3 + c slots. Every operation i
 array operation over all M polygons; there is no loop over polygons.
 """
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import NDArray
 
 
-def clip_halfspace(V, n, f):
+def clip_halfspace(V: NDArray[np.float64], n: NDArray[np.int64],
+                   f: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Clip polygons V (M,K,D) with counts n by {f >= 0}; f (M,K) is f at each vertex.
 
     f must be affine along edges (true for a half-plane in the polygon's own coordinates, and
@@ -37,7 +41,7 @@ def clip_halfspace(V, n, f):
     return out, n_out
 
 
-def polygon_area(V, n):
+def polygon_area(V: NDArray[np.float64], n: NDArray[np.int64]) -> NDArray[np.float64]:
     """Signed area (counter-clockwise positive) of padded 2D polygons."""
     K = V.shape[1]
     idx = np.arange(K)
@@ -49,7 +53,7 @@ def polygon_area(V, n):
     return 0.5 * np.where(valid, x * yn - xn * y, 0.0).sum(axis=1)
 
 
-def fan_triangles(V, n):
+def fan_triangles(V: NDArray[np.float64], n: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Split padded convex polygons into triangles (fan from vertex 0).
 
     Returns (T, 3, D) triangles and the index of the polygon each came from.

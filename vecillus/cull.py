@@ -37,7 +37,10 @@ more than its outlines).
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
+from numpy.typing import NDArray
 
 from vecillus.tolerances import CELL_DELTA, HUGE, PLANE_TOL
 
@@ -48,7 +51,10 @@ START_SPAN = 2.0  # a triangle or edge starts at the finest level where it spans
 class _Grid:
     """Cell geometry of every level: cell side, columns and rows."""
 
-    def __init__(self, width, height):
+    def __init__(self, width: float, height: float) -> None:
+        """The levels of a page `width` x `height` (px): level 0 has cells of side
+        `s` >= 1 px, at most MAX_CELLS of them; each level above halves the columns and rows,
+        up to a top level of at most 2 x 2 cells."""
         self.s = max(1.0, float(np.sqrt(width * height / MAX_CELLS)))
         nx, ny = int(np.ceil(width / self.s)), int(np.ceil(height / self.s))
         self.nx, self.ny, self.side = [nx], [ny], [self.s]
@@ -58,22 +64,24 @@ class _Grid:
             self.side.append(self.side[-1] * 2)
         self.top = len(self.nx) - 1
 
-    def size(self, l):
+    def size(self, l: int) -> int:
+        """The number of cells of level l."""
         return self.nx[l] * self.ny[l]
 
-    def box(self, l, cell):
+    def box(self, l: int,
+            cell: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Corners (x0, y0, x1, y1) of cells, page units."""
         S = self.side[l]
         x0 = (cell % self.nx[l]).astype(float) * S
         y0 = (cell // self.nx[l]).astype(float) * S
         return x0, y0, x0 + S, y0 + S
 
-    def start_level(self, extent):
+    def start_level(self, extent: NDArray[np.float64]) -> NDArray[np.int64]:
         """The finest level where an extent (page units) spans at most START_SPAN cells."""
         ratio = np.maximum(extent / (self.s * START_SPAN), 1.0)
         return np.minimum(np.ceil(np.log2(ratio)).astype(np.int64), self.top)
 
-    def children(self, l, cell):
+    def children(self, l: int, cell: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """(index into `cell`, child cell at level l - 1) for every child inside the grid."""
         nx, cx, cy = self.nx[l], self.nx[l - 1], self.ny[l - 1]
         r, c = cell // nx, cell % nx
@@ -83,7 +91,8 @@ class _Grid:
         ok = (rr < cy) & (cc < cx)
         return k[ok], rr[ok] * cx + cc[ok]
 
-    def pool(self, l, values, reduce, pad):
+    def pool(self, l: int, values: NDArray[np.float64], reduce: Callable[..., NDArray[np.float64]],
+             pad: float) -> NDArray[np.float64]:
         """Per cell of level l + 1, `reduce` over its four children's values at level l (cells
         beyond the grid's edge count as `pad`)."""
         nx, ny = self.nx[l], self.ny[l]
@@ -91,13 +100,14 @@ class _Grid:
         a[:ny, :nx] = values.reshape(ny, nx)
         return reduce(a.reshape(self.ny[l + 1], 2, self.nx[l + 1], 2), axis=(1, 3)).reshape(-1)
 
-    def spread(self, l, values):
+    def spread(self, l: int, values: NDArray[np.float64]) -> NDArray[np.float64]:
         """Per cell of level l - 1, the value of its parent at level l."""
         a = values.reshape(self.ny[l], self.nx[l])
         a = np.repeat(np.repeat(a, 2, axis=0), 2, axis=1)
         return a[:self.ny[l - 1], :self.nx[l - 1]].reshape(-1)
 
-    def bbox_cells(self, l, lo, hi):
+    def bbox_cells(self, l: int, lo: NDArray[np.float64],
+                   hi: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """(item, cell) for the cells at level l of each item's box [lo, hi] (a few each)."""
         S = self.side[l]
         c0 = np.clip(np.floor((lo[:, 0] - CELL_DELTA) / S), 0, self.nx[l] - 1).astype(np.int64)
@@ -113,7 +123,8 @@ class _Grid:
         return item, row * self.nx[l] + col
 
 
-def _tri_touches(tri, lines, x0, y0, x1, y1):
+def _tri_touches(tri: NDArray[np.float64], lines: NDArray[np.float64], x0: NDArray[np.float64],
+                 y0: NDArray[np.float64], x1: NDArray[np.float64], y1: NDArray[np.float64]) -> NDArray[np.bool_]:
     """Closed triangle meets closed box (within CELL_DELTA): no separating axis among the box's two
     and the triangle's three edge normals."""
     lo, hi = tri.min(axis=1), tri.max(axis=1)
@@ -125,7 +136,8 @@ def _tri_touches(tri, lines, x0, y0, x1, y1):
     return ok
 
 
-def _seg_touches(p0, p1, x0, y0, x1, y1):
+def _seg_touches(p0: NDArray[np.float64], p1: NDArray[np.float64], x0: NDArray[np.float64],
+                 y0: NDArray[np.float64], x1: NDArray[np.float64], y1: NDArray[np.float64]) -> NDArray[np.bool_]:
     """Closed segment meets closed box (within CELL_DELTA): boxes overlap and the box's corners do
     not all lie strictly on one side of the segment's line."""
     lo, hi = np.minimum(p0, p1), np.maximum(p0, p1)
@@ -139,7 +151,9 @@ def _seg_touches(p0, p1, x0, y0, x1, y1):
     return ok & (fmax >= -tol) & (fmin <= tol)
 
 
-def _plane_range(planes, x0, y0, x1, y1):
+def _plane_range(planes: NDArray[np.float64], x0: NDArray[np.float64], y0: NDArray[np.float64],
+                 x1: NDArray[np.float64],
+                 y1: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Least and greatest value of each plane over its box (the corners its slopes pick)."""
     a, b, c = planes[:, 0], planes[:, 1], planes[:, 2]
     lo = a * np.where(a > 0, x0, x1) + b * np.where(b > 0, y0, y1) + c
@@ -147,7 +161,7 @@ def _plane_range(planes, x0, y0, x1, y1):
     return lo, hi
 
 
-def shared_edges(tri):
+def shared_edges(tri: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Edges that two triangles share from opposite sides on the page: pairs (h0, h1) of
     half-edge indices (triangle * 3 + corner; the edge runs from that corner to the next), where
     the two triangles' corners agree bit for bit and their third corners lie on either side."""
@@ -168,7 +182,8 @@ def shared_edges(tri):
     h0, h1 = order[:-1][pair], order[1:][pair]
     d = b[h0] - a[h0]
 
-    def side(v):
+    def side(v: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Which side (-1, 0, +1) of each shared edge's line the points `v` (E, 2) lie on."""
         return np.sign(d[:, 0] * (v[:, 1] - a[h0, 1]) - d[:, 1] * (v[:, 0] - a[h0, 0]))
 
     opposite = side(third[h0]) * side(third[h1]) < 0
@@ -176,7 +191,7 @@ def shared_edges(tri):
     return h0[opposite], h1[opposite]
 
 
-def components(n, a, b):
+def components(n: int, a: NDArray[np.int64], b: NDArray[np.int64]) -> NDArray[np.int64]:
     """Connected components of n nodes joined by edges (a, b): the least node of each node's
     component (hooking of roots and pointer jumping, all edges at once)."""
     p = np.arange(n)
@@ -195,7 +210,8 @@ def components(n, a, b):
     return p
 
 
-def panels(tri, planes, width, height, drange, shared=None):
+def panels(tri: NDArray[np.float64], planes: NDArray[np.float64], width: float, height: float, drange: float,
+           shared: tuple[NDArray[np.int64], NDArray[np.int64]] | None = None) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
     """Panel id per triangle (-1 for edge-on triangles, whose planes are not finite), each
     panel's reference plane (its first triangle's) and slack (how far its triangles' planes
     stray from the reference anywhere on the page). A panel is a set of triangles joined
@@ -204,7 +220,7 @@ def panels(tri, planes, width, height, drange, shared=None):
     T = len(planes)
     h0, h1 = shared_edges(tri) if shared is None else shared
     with np.errstate(over="ignore", invalid="ignore"):  # edge-on planes: inf
-        good = np.isfinite(planes).all(axis=1) & (np.abs(planes) < HUGE).all(axis=1)
+        good = np.logical_and.reduce(np.isfinite(planes) & (np.abs(planes) < HUGE), axis=1)
         t0, t1 = h0 // 3, h1 // 3
         d = planes[t0] - planes[t1]
         gap = np.abs(d[:, 0]) * width + np.abs(d[:, 1]) * height + np.abs(d[:, 2])
@@ -224,7 +240,8 @@ def panels(tri, planes, width, height, drange, shared=None):
     return pid, ref, slack
 
 
-def boundary_edges(pid, shared):
+def boundary_edges(pid: NDArray[np.int64],
+                   shared: tuple[NDArray[np.int64], NDArray[np.int64]]) -> NDArray[np.bool_]:
     """Per half-edge (T*3,): True unless it is shared (shared_edges) with a triangle of the same
     panel."""
     h0, h1 = shared
@@ -235,7 +252,9 @@ def boundary_edges(pid, shared):
     return out
 
 
-def hidden_by_cells(tri, planes, lines, eps, width, height, drange, shared=None):
+def hidden_by_cells(tri: NDArray[np.float64], planes: NDArray[np.float64], lines: NDArray[np.float64], eps: float,
+                    width: float, height: float, drange: float,
+                    shared: tuple[NDArray[np.int64], NDArray[np.int64]] | None = None) -> NDArray[np.bool_]:
     """Boolean per render triangle: proved hidden by the z-pyramid (module docstring). `tri`
     (T, 3, 2) page corners, `planes` (T, 3) depth planes, `lines` (T, 3, 3) inside-positive edge
     lines, `eps` the depth tolerance, `drange` the depth range (for the panel key); `shared`,
@@ -253,7 +272,10 @@ def hidden_by_cells(tri, planes, lines, eps, width, height, drange, shared=None)
     return _test(g, tri, lines, planes, t_level, far, least, eps, width, height) & good
 
 
-def _build(g, tri, lines, planes, pid, ref, slack, t_level, eps, shared):
+def _build(g: _Grid, tri: NDArray[np.float64], lines: NDArray[np.float64], planes: NDArray[np.float64],
+           pid: NDArray[np.int64], ref: NDArray[np.float64], slack: NDArray[np.float64],
+           t_level: NDArray[np.int64], eps: float,
+           shared: tuple[NDArray[np.int64], NDArray[np.int64]]) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]]:
     """The far depth of every cell of every level (inf where nothing is proved), top-down:
     at each level the panel triangles that start there or were split from above are paired
     with the cells they touch, the cells they cover take the panel's bound (_cover_cells), and
@@ -287,7 +309,9 @@ def _build(g, tri, lines, planes, pid, ref, slack, t_level, eps, shared):
     return _far_and_least(g, anc)
 
 
-def _thick_panels(g, tri, pid, ref, t_level, shared):
+def _thick_panels(g: _Grid, tri: NDArray[np.float64], pid: NDArray[np.int64], ref: NDArray[np.float64],
+                  t_level: NDArray[np.int64],
+                  shared: tuple[NDArray[np.int64], NDArray[np.int64]]) -> tuple[NDArray[np.int64], tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]]]:
     """The triangles of panels thick enough to hold a whole cell, and those panels' boundary
     edges as (p, q, lo, hi, panel, top level): rasterised at every level from 0 up to where
     they are needed, their triangle's own level for a panel of one triangle, the top for larger
@@ -313,7 +337,8 @@ def _thick_panels(g, tri, pid, ref, t_level, shared):
     t_area = 0.5 * np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
     p_area = np.bincount(pid[pid >= 0], weights=t_area[pid >= 0], minlength=len(ref))
     thick = 2.0 * p_area >= g.s * perim
-    e_own, bnd_p, bnd_q, e_pid = (x[thick[e_pid]] for x in (e_own, bnd_p, bnd_q, e_pid))
+    wide = thick[e_pid]
+    e_own, bnd_p, bnd_q, e_pid = e_own[wide], bnd_p[wide], bnd_q[wide], e_pid[wide]
     e_top = np.where(npanel[e_pid] > 1, g.top, t_level[e_own])
     e_lo, e_hi = np.minimum(bnd_p, bnd_q), np.maximum(bnd_p, bnd_q)
     members = np.nonzero(pid >= 0)[0]
@@ -321,7 +346,12 @@ def _thick_panels(g, tri, pid, ref, t_level, shared):
     return members, (bnd_p, bnd_q, e_lo, e_hi, e_pid, e_top)
 
 
-def _cover_cells(g, l, t, c, x0, y0, x1, y1, lines, pid, ref, slack, edges, anc_l):
+def _cover_cells(g: _Grid, l: int, t: NDArray[np.int64], c: NDArray[np.int64], x0: NDArray[np.float64],
+                 y0: NDArray[np.float64], x1: NDArray[np.float64], y1: NDArray[np.float64],
+                 lines: NDArray[np.float64], pid: NDArray[np.int64], ref: NDArray[np.float64],
+                 slack: NDArray[np.float64],
+                 edges: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]],
+                 anc_l: NDArray[np.float64]) -> NDArray[np.bool_]:
     """For the (triangle t, cell c) pairs of level l: which pairs' (panel, cell) keys cover
     their cell (a triangle of the panel holds its centre and no boundary edge of the panel
     meets it); each covered cell's `anc_l` lowered, in place, to the panel's bound over it.
@@ -357,7 +387,8 @@ def _cover_cells(g, l, t, c, x0, y0, x1, y1, lines, pid, ref, slack, edges, anc_
     return cov[inv]
 
 
-def _far_and_least(g, anc):
+def _far_and_least(g: _Grid,
+                   anc: list[NDArray[np.float64]]) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]]:
     """Bottom-up from the top-down bounds `anc`: a cell whose children all have a far depth
     has the largest of theirs (a child off the grid is off the page, where nothing is covered:
     it counts as inf); and the least far depth anywhere inside each cell, since a triangle
@@ -372,7 +403,8 @@ def _far_and_least(g, anc):
     return far, least
 
 
-def _segment_cells(g, l, p0, p1, lo, hi):
+def _segment_cells(g: _Grid, l: int, p0: NDArray[np.float64], p1: NDArray[np.float64], lo: NDArray[np.float64],
+                   hi: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """(segment, cell) at level l for every cell each closed segment meets: its box's cells,
     kept where the segment's line passes through them. Long segments are cut into pieces of
     at most START_SPAN cells first, so the boxes stay small."""
@@ -393,11 +425,13 @@ def _segment_cells(g, l, p0, p1, lo, hi):
     return seg[it][ok], ic[ok]
 
 
-def _test(g, tri, lines, planes, t_level, far, least, eps, width, height):
+def _test(g: _Grid, tri: NDArray[np.float64], lines: NDArray[np.float64], planes: NDArray[np.float64],
+          t_level: NDArray[np.int64], far: list[NDArray[np.float64]], least: list[NDArray[np.float64]], eps: float,
+          width: float, height: float) -> NDArray[np.bool_]:
     """Per triangle: every cell its footprint meets is, at some level, behind a far depth."""
     inside_page = ((tri[:, :, 0] >= 0).all(axis=1) & (tri[:, :, 0] <= width).all(axis=1)
                    & (tri[:, :, 1] >= 0).all(axis=1) & (tri[:, :, 1] <= height).all(axis=1))
-    alive = inside_page & np.isfinite(planes).all(axis=1)
+    alive = inside_page & np.logical_and.reduce(np.isfinite(planes), axis=1)
     carry_t = np.zeros(0, np.int64)
     carry_c = np.zeros(0, np.int64)
     for l in range(g.top, -1, -1):
@@ -423,7 +457,7 @@ def _test(g, tri, lines, planes, t_level, far, least, eps, width, height):
     return alive
 
 
-def depth_complexity(tri, width, height, area):
+def depth_complexity(tri: NDArray[np.float64], width: float, height: float, area: NDArray[np.float64]) -> float:
     """How many triangles lie over a point of the drawing, on average: their total area over
     the area they cover, this counted in cells of a coarse grid (about 50 across the page): a
     cell counts if a triangle contains its centre or has a corner in it. Cheap (a few cells

@@ -4,20 +4,25 @@ Every overlay snap-rounds to tolerances.GRID (page units, 1/2^24 px): overlays w
 precision model are robust, and the grid is far below what any output can show.
 """
 
+from __future__ import annotations
+
+from typing import Any, Iterator, Literal
+
 import numpy as np
 import shapely
+from numpy.typing import ArrayLike, NDArray
 
 from vecillus.tolerances import GRID
 
 UNION_BATCH = 1_000_000  # geometries unioned per GEOS call in grouped_union
 
 
-def snap(a):
+def snap(a: ArrayLike) -> NDArray[np.float64]:
     """Round coordinates to the overlay grid."""
     return np.round(np.asarray(a) / GRID) * GRID
 
 
-def polygons_from_padded(V, n):
+def polygons_from_padded(V: NDArray[np.float64], n: NDArray[np.int64]) -> NDArray[np.object_]:
     """Shapely polygons from padded rings V (M, K, 2) with vertex counts n (M,)."""
     M, K, _ = V.shape
     valid = np.arange(K)[None, :] < n[:, None]
@@ -27,14 +32,14 @@ def polygons_from_padded(V, n):
     return _polygons(coords[mask], np.asarray(n) + 1)
 
 
-def triangle_polygons(tri):
+def triangle_polygons(tri: ArrayLike) -> NDArray[np.object_]:
     """Shapely polygons from triangles (M, 3, 2)."""
     tri = np.asarray(tri, dtype=float)
     coords = np.concatenate([tri, tri[:, :1]], axis=1).reshape(-1, 2)
     return _polygons(coords, np.full(len(tri), 4))
 
 
-def _polygons(coords, ring_sizes):
+def _polygons(coords: NDArray[np.float64], ring_sizes: NDArray[np.int64]) -> NDArray[np.object_]:
     """One single-ring polygon per closed ring, the rings' coordinates back to back; by
     from_ragged_array, some 40 % faster than linearrings then polygons."""
     if len(ring_sizes) == 0:
@@ -45,7 +50,8 @@ def _polygons(coords, ring_sizes):
                                      (ring_offsets, geom_offsets))
 
 
-def grouped_union(geoms, groups, grid_size=GRID, coverage=False, repair="collect"):
+def grouped_union(geoms: ArrayLike, groups: ArrayLike, grid_size: float | None = GRID, coverage: bool = False,
+                  repair: Literal["collect", "union"] = "collect") -> tuple[NDArray[np.int64], NDArray[np.object_]]:
     """Union of `geoms` per group id; returns (unique group ids, one geometry each).
 
     Groups of one are passed through; larger groups are unioned in buckets of similar size,
@@ -79,7 +85,9 @@ def grouped_union(geoms, groups, grid_size=GRID, coverage=False, repair="collect
     return uniq, out
 
 
-def _union_rows(geoms, order, start, counts, sel, out, grid_size, coverage, repair):
+def _union_rows(geoms: NDArray[np.object_], order: NDArray[np.int64], start: NDArray[np.int64],
+                counts: NDArray[np.int64], sel: NDArray[np.int64], out: NDArray[np.object_],
+                grid_size: float | None, coverage: bool, repair: Literal["collect", "union"]) -> None:
     """grouped_union for the groups `sel` of one bucket: one padded 2D array, one call."""
     n = counts[sel]
     pad = np.full((len(sel), int(n.max())), None, dtype=object)
@@ -92,7 +100,8 @@ def _union_rows(geoms, order, start, counts, sel, out, grid_size, coverage, repa
         out[sel] = shapely.union_all(pad, grid_size=grid_size, axis=1)
 
 
-def _coverage_union(pad, repair="collect"):
+def _coverage_union(pad: NDArray[np.object_],
+                    repair: Literal["collect", "union"] = "collect") -> NDArray[np.object_]:
     """Row-wise coverage union of a None-padded 2D array; invalid rows kept as collections
     or unioned in full (see grouped_union)."""
     try:
@@ -112,14 +121,15 @@ def _coverage_union(pad, repair="collect"):
     return u
 
 
-def polygonal(geom):
+def polygonal(geom: Any) -> Any:
     """Only the polygons of a geometry (overlays can leave zero-area lines and points)."""
     parts = shapely.get_parts(geom)
     parts = parts[shapely.get_type_id(parts) == 3]
     return shapely.multipolygons(parts) if len(parts) != 1 else parts[0]
 
 
-def expanded_ranges(lo, count, block):
+def expanded_ranges(lo: NDArray[np.int64], count: NDArray[np.int64],
+                    block: int) -> Iterator[tuple[int, int, NDArray[np.int64]]]:
     """For ranges [lo[k], lo[k] + count[k]), yield (s, e, idx): the ranges s..e-1 expanded into
     one index array, in blocks of about `block` indices (bounds the memory of the expansion)."""
     csum = np.cumsum(count)

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
+from numpy.typing import NDArray
 
 from vecillus.geom import grouped_union, triangle_polygons
 from vecillus.tolerances import GRID
@@ -40,7 +41,7 @@ class Layering:
     layer: np.ndarray
     steps: list
 
-    def in_front(self, layer):
+    def in_front(self, layer: NDArray[np.int64]) -> list[NDArray[np.int64]]:
         """Per step, the index of the block in front of `layer`'s block to take away (-1: none)."""
         out = []
         for k in range(len(self.steps)):
@@ -49,7 +50,8 @@ class Layering:
         return out
 
 
-def layers_of(dmin, dmax, eps):
+def layers_of(dmin: NDArray[np.float64], dmax: NDArray[np.float64],
+              eps: float) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]] | None:
     """Layer index per triangle (front to back), or None if there are fewer than two layers or
     one holds more than MAX_LAYER triangles."""
     T = len(dmin)
@@ -65,7 +67,10 @@ def layers_of(dmin, dmax, eps):
     return layer, order, pos_layer
 
 
-def layered_visible(tri, planes, lines, area, rank, depth, eps, area_eps, piece_eps):
+def layered_visible(tri: NDArray[np.float64], planes: NDArray[np.float64], lines: NDArray[np.float64],
+                    area: NDArray[np.float64], rank: NDArray[np.int64], depth: NDArray[np.float64], eps: float,
+                    area_eps: float,
+                    piece_eps: float) -> tuple[NDArray[np.object_], NDArray[np.int64], NDArray[np.int64], Layering] | None:
     """Each triangle's visible polygon, the overlapping pairs (within layers) and the
     Layering, or None where the scene has no layers (module docstring)."""
     from vecillus.visibility import _SeparatingAxes, resolve  # (visibility imports this module)

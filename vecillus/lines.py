@@ -14,14 +14,23 @@ A face never hides an edge of its own, so a line lying on a visible face stays v
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any, Sequence
+
 import numpy as np
 import shapely
+from numpy.typing import NDArray
 
 from vecillus.clip import polygon_area
 from vecillus.scene import edge_keys
 from vecillus.projection import clip_planes, depth_of, page_xy
 from vecillus.tolerances import COINCIDE, DEPTH_EPS, MIN_HIDDEN_PX, MIN_LINE_PX, SWEEP_END, SWEEP_WIDEN, TINY, UNTOUCHED_T
 from vecillus.visibility import depth_planes, edge_halfplanes
+
+if TYPE_CHECKING:
+    from vecillus.layers import Layering
+    from vecillus.projection import Projected
+    from vecillus.scene import Scene
+    from vecillus.style import Material, Style
 
 # painting order, heaviest on top; "material": edges where two parts meet, "intersection":
 # where faces pass through each other
@@ -30,11 +39,12 @@ CHUNK = 1_000_000
 BETA = 1 / 64  # cell of line directions in which edges are sought that lie along one another
 
 
-def part_looks(style, materials, n_parts):
+def part_looks(style: Style, materials: Sequence[Material | None] | None, n_parts: int) -> NDArray[np.int64]:
     """An id per part, equal for parts painted alike (the same shading model, colour and metal
     axis): between coplanar faces of parts that look alike no material line is drawn."""
     from vecillus.style import style_for
-    ids, out = {}, np.zeros(max(int(n_parts), 1), dtype=np.int64)
+    ids: dict[tuple[Any, Any], int] = {}
+    out = np.zeros(max(int(n_parts), 1), dtype=np.int64)
     for p in range(int(n_parts)):
         m = materials[p] if materials and p < len(materials) else None
         key = (style_for(style, m).shading, m.axis if m is not None else None)
@@ -42,18 +52,20 @@ def part_looks(style, materials, n_parts):
     return out
 
 
-def scene_tolerance(scene):
+def scene_tolerance(scene: Scene) -> float:
     """COINCIDE times the diagonal of the scene's bounding box (world units)."""
     used = scene.vertices[scene.faces.reshape(-1)]
     return COINCIDE * float(np.linalg.norm(used.max(axis=0) - used.min(axis=0))) if len(used) else 0.0
 
 
-def _unit(v):
+def _unit(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rows of `v` (..., 3) scaled to unit length (zero rows stay zero)."""
     n = np.linalg.norm(v, axis=-1, keepdims=True)
     return v / np.where(n > 0, n, 1.0)
 
 
-def _collinear_pairs(P, Q, tol, diag):
+def _collinear_pairs(P: NDArray[np.float64], Q: NDArray[np.float64], tol: float,
+                     diag: float) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Pairs (i, j) of segments P -> Q that may lie along one line and overlap. Segments are
     binned by their line: its direction (cells of BETA) and its foot point (the nearest to
     the centre, seen along a fixed axis; cells of 2 BETA of the diagonal). A segment whose
@@ -83,7 +95,8 @@ def _collinear_pairs(P, Q, tol, diag):
     return _sweep(key, lo, hi, seg, n)
 
 
-def _line_cells(P, Q, tol, diag):
+def _line_cells(P: NDArray[np.float64], Q: NDArray[np.float64], tol: float,
+                diag: float) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]]:
     """_collinear_pairs' binning: per entry (a segment, or a second one for a segment nearly
     across the fixed axis, binned with its direction reversed too), the segment `idx`, its unit
     direction U (E, 3), and every cell (C, 4) its margin reaches with the entry `ent` (C,) it
@@ -124,7 +137,8 @@ def _line_cells(P, Q, tol, diag):
     return idx, U, cells, ent
 
 
-def _sweep(key, lo, hi, seg, n):
+def _sweep(key: NDArray[np.int64], lo: NDArray[np.float64], hi: NDArray[np.float64], seg: NDArray[np.int64],
+           n: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """_collinear_pairs' sweep: in each bin (`key`), sorted by start, an interval [lo, hi]
     along the line meets the later ones that start before it ends. Returns the distinct
     unordered segment pairs (a, b), a < b, of the `n` segments."""
@@ -145,7 +159,9 @@ def _sweep(key, lo, hi, seg, n):
     return a[keep], b[keep]
 
 
-def _split_along(scene, tol, lone, face, corner, ha, hb, va, vb):
+def _split_along(scene: Scene, tol: float, lone: NDArray[np.bool_], face: NDArray[np.int64],
+                 corner: NDArray[np.int64], ha: NDArray[np.int64], hb: NDArray[np.int64], va: NDArray[np.int64],
+                 vb: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]] | None:
     """Half-edges without a partner in their part, cut at every vertex of another such
     half-edge that lies on them (within `tol`, strictly between the ends): where edges overlap
     along a line (a T-junction, or two tessellations of one border), the pieces are then
@@ -191,7 +207,8 @@ def _split_along(scene, tol, lone, face, corner, ha, hb, va, vb):
             np.concatenate([va[keep], bv[:-1][nxt]]), np.concatenate([vb[keep], bv[1:][nxt]]))
 
 
-def _runs(inv, part, order, first):
+def _runs(inv: NDArray[np.int64], part: NDArray[np.int64], order: NDArray[np.int64],
+          first: NDArray[np.int64]) -> NDArray[np.bool_]:
     """Per half-edge: the only one of its part on its edge (edges: `inv`, sorted by `order`,
     groups starting at `first`; half-edges of an edge come in face order, so by part)."""
     ps = part[order]
@@ -205,7 +222,8 @@ def _runs(inv, part, order, first):
     return lone
 
 
-def feature_edges(scene, projected, crease_angle, looks=None, tol=0.0):
+def feature_edges(scene: Scene, projected: Projected, crease_angle: float, looks: NDArray[np.int64] | None = None,
+                  tol: float = 0.0) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
     """Edges to draw: (vertex pairs (E, 2), kind index (E,), incident (edge, face) pairs).
 
     Half-edges are keyed by their merged vertex pair, across parts. One with no partner in
@@ -251,7 +269,8 @@ def feature_edges(scene, projected, crease_angle, looks=None, tol=0.0):
     return seg, kind[draw], inc_e[m], face[m]
 
 
-def _group_half_edges(ha, hb, nv):
+def _group_half_edges(ha: NDArray[np.int64], hb: NDArray[np.int64],
+                      nv: int) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
     """Half-edges (ha -> hb, merged vertex ids below `nv`) grouped by edge: (low id, high id,
     edge of each half-edge, half-edges per edge, half-edges sorted by edge, each edge's first
     position in that order)."""
@@ -265,7 +284,9 @@ def _group_half_edges(ha, hb, nv):
     return lo, hi, inv, counts, order, first
 
 
-def _part_kinds(projected, crease_angle, single, counts, order, first, h0, face, forward):
+def _part_kinds(projected: Projected, crease_angle: float, single: NDArray[np.bool_], counts: NDArray[np.int64],
+                order: NDArray[np.int64], first: NDArray[np.int64], h0: NDArray[np.int64], face: NDArray[np.int64],
+                forward: NDArray[np.bool_]) -> NDArray[np.int64]:
     """Kind index per edge (-1: not drawn) for the edges of one part (`single`): a boundary
     where one drawn face has it, a silhouette where a front- and a back-facing face meet, a
     crease where their normals differ by more than `crease_angle` (degrees) and either face is
@@ -292,7 +313,10 @@ def _part_kinds(projected, crease_angle, single, counts, order, first, h0, face,
     return kind
 
 
-def _shared_kind(scene, tol, looks, multi, inv, h0, face, corner, va, vb, part, drawn):
+def _shared_kind(scene: Scene, tol: float, looks: NDArray[np.int64], multi: NDArray[np.bool_],
+                 inv: NDArray[np.int64], h0: NDArray[np.int64], face: NDArray[np.int64], corner: NDArray[np.int64],
+                 va: NDArray[np.int64], vb: NDArray[np.int64], part: NDArray[np.int64],
+                 drawn: NDArray[np.bool_]) -> NDArray[np.int64]:
     """Kinds of the edges several parts share. Where every face on the edge lies in the plane
     of its first face (its far corner within `tol`), the edge is flat: a boundary if the faces
     all lie on one side of it, a material line if the looks on one side are not those on the
@@ -331,7 +355,8 @@ def _shared_kind(scene, tol, looks, multi, inv, h0, face, corner, va, vb, part, 
     return kind[multi]
 
 
-def _clip_segments(c0, c1):
+def _clip_segments(c0: NDArray[np.float64],
+                   c1: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Liang-Barsky in clip space against the near plane and guard band: (t0, t1) per segment."""
     d0, d1 = clip_planes(c0), clip_planes(c1)
     t0 = np.zeros(len(c0))
@@ -347,7 +372,8 @@ def _clip_segments(c0, c1):
     return t0, t1
 
 
-def _interval(h0, h1, closed=False):
+def _interval(h0: NDArray[np.float64], h1: NDArray[np.float64],
+              closed: NDArray[np.bool_] | bool = False) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Where h0 + t (h1 - h0) > 0 for t in R: (lo, hi), possibly empty (lo >= hi). Where h is
     0 all along, the segment counts as inside where `closed` (a bool array) says so."""
     dh = h1 - h0
@@ -360,7 +386,9 @@ def _interval(h0, h1, closed=False):
     return lo, hi
 
 
-def _inside_triangle(lines, t, q0, q1, lo, hi, ties=False):
+def _inside_triangle(lines: NDArray[np.float64], t: NDArray[np.int64], q0: NDArray[np.float64],
+                     q1: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64],
+                     ties: bool = False) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The parameter interval [lo, hi] of the segments q0 -> q1, narrowed to where they lie
     inside triangles t (whose edge lines are lines[t]). With `ties` (lines from
     shared_edge_halfplanes), a segment lying exactly on an edge line counts as inside the one
@@ -375,7 +403,7 @@ def _inside_triangle(lines, t, q0, q1, lo, hi, ties=False):
     return lo, hi
 
 
-def shared_edge_halfplanes(tri):
+def shared_edge_halfplanes(tri: NDArray[np.float64]) -> NDArray[np.float64]:
     """edge_halfplanes, with each edge's line computed from its two corners taken in one fixed
     order (the lesser point first), then signed so that inside is positive. Two triangles that
     share an edge (the same corners, bit for bit) then get lines that are exact negatives of
@@ -397,7 +425,8 @@ def shared_edge_halfplanes(tri):
     return np.stack([A, B, C], axis=-1) * sign[..., None]
 
 
-def _edge_segments(scene, projected, crease_angle, looks=None, tol=0.0):
+def _edge_segments(scene: Scene, projected: Projected, crease_angle: float, looks: NDArray[np.int64] | None = None,
+                   tol: float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]] | None:
     """Feature edges as page segments: (p0, p1, z0, z1, kind, own (segment, face) pairs)."""
     seg, kind, inc_e, inc_f = feature_edges(scene, projected, crease_angle, looks, tol)
     if len(seg) == 0:
@@ -418,7 +447,10 @@ def _edge_segments(scene, projected, crease_angle, looks=None, tol=0.0):
             kind, inc_e[m], inc_f[m])
 
 
-def _intersection_segments(scene, projected, planes, lines, eps, pairs=None, tol=0.0):
+def _intersection_segments(scene: Scene, projected: Projected, planes: NDArray[np.float64],
+                           lines: NDArray[np.float64], eps: float,
+                           pairs: tuple[NDArray[np.int64], NDArray[np.int64]] | None = None,
+                           tol: float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]] | None:
     """Where faces pass through each other: for every overlapping pair of render triangles
     that share no vertex and are not coplanar, the line where their depth planes agree,
     clipped to both triangles on the page (six half-planes, Liang-Barsky, all pairs at once).
@@ -426,7 +458,7 @@ def _intersection_segments(scene, projected, planes, lines, eps, pairs=None, tol
     two agree within `tol` wherever they overlap and do not cross along any line."""
     from vecillus.visibility import overlapping_pairs
     tri, dep = projected.tri, projected.depth
-    good = np.isfinite(planes).all(axis=1)
+    good = np.logical_and.reduce(np.isfinite(planes), axis=1)
     i, j = pairs if pairs is not None else overlapping_pairs(tri, lines)
     k = good[i] & good[j]
     i, j = i[k], j[k]
@@ -470,7 +502,7 @@ def _intersection_segments(scene, projected, planes, lines, eps, pairs=None, tol
     return a, b, za, zb, np.full(n, KINDS.index("intersection")), own_seg, own_face
 
 
-def _coplanar(scene, fi, fj, tol):
+def _coplanar(scene: Scene, fi: NDArray[np.int64], fj: NDArray[np.int64], tol: float) -> NDArray[np.bool_]:
     """Per face pair: do the corners of one lie within `tol` of the other's plane?"""
     ti, tj = scene.vertices[scene.faces[fi]], scene.vertices[scene.faces[fj]]
     ni = _unit(np.cross(ti[:, 1] - ti[:, 0], ti[:, 2] - ti[:, 0]))
@@ -480,13 +512,15 @@ def _coplanar(scene, fi, fj, tol):
     return np.minimum(di, dj) <= tol
 
 
-def visible_lines(scene, projected, crease_angle, intersections=True, pairs=None, layering=None,
-                  looks=None):
+def visible_lines(scene: Scene, projected: Projected, crease_angle: float, intersections: bool = True,
+                  pairs: tuple[NDArray[np.int64], NDArray[np.int64]] | None = None,
+                  layering: Layering | None = None,
+                  looks: NDArray[np.int64] | None = None) -> dict[str, list[Any]]:
     """Visible feature lines per kind: dict kind -> list of shapely LineStrings (page units).
     `pairs`: the overlapping render-triangle pairs visibility found, if it ran; `layering`:
     the depth layers it resolved the scene in, if it did (layers.py); `looks`: an id per part,
     equal for parts painted alike (part_looks; None: all alike)."""
-    out = {k: [] for k in KINDS}
+    out: dict[str, list[Any]] = {k: [] for k in KINDS}
     tri, dep = projected.tri, projected.depth
     planes = depth_planes(tri, dep)
     lines = edge_halfplanes(tri)
@@ -496,11 +530,11 @@ def visible_lines(scene, projected, crease_angle, intersections=True, pairs=None
     groups = [_edge_segments(scene, projected, crease_angle, looks, tol)]
     if intersections and len(tri):
         groups.append(_intersection_segments(scene, projected, planes, lines, eps, pairs, tol))
-    groups = [g for g in groups if g is not None]
-    if not groups:
+    found = [g for g in groups if g is not None]
+    if not found:
         return out
     offset, parts = 0, []
-    for p0, p1, z0, z1, kind, own_s, own_f in groups:
+    for p0, p1, z0, z1, kind, own_s, own_f in found:
         parts.append((p0, p1, z0, z1, kind, own_s + offset, own_f))
         offset += len(p0)
     p0, p1, z0, z1, kind, inc_e, inc_f = (np.concatenate(x) for x in zip(*parts))
@@ -518,7 +552,7 @@ def visible_lines(scene, projected, crease_angle, intersections=True, pairs=None
         seg_layer[seg_layer == np.iinfo(np.int64).max] = -1
     vis_seg, vis_lo, vis_hi = _hidden_line_removal(scene, projected, planes, shared_edge_halfplanes(tri), eps,
                                                    p0, p1, z0, z1, inc_e, inc_f, layering, seg_layer)
-    if layering is not None:
+    if layering is not None and seg_layer is not None:  # (both or neither)
         vis_seg, vis_lo, vis_hi = _behind_layers(layering, seg_layer, p0, p1, vis_seg, vis_lo, vis_hi)
     q0 = p0[vis_seg] + vis_lo[:, None] * (p1 - p0)[vis_seg]
     q1 = p0[vis_seg] + vis_hi[:, None] * (p1 - p0)[vis_seg]
@@ -529,7 +563,10 @@ def visible_lines(scene, projected, crease_angle, intersections=True, pairs=None
     return _chain(out, kind[vis_seg[long]], np.arange(long.sum()), q0[long], q1[long])
 
 
-def _chain(out, kind, idx, q0, q1):
+def _chain(out: dict[str, list[Any]], kind: NDArray[np.int64], idx: NDArray[np.int64], q0: NDArray[np.float64],
+           q1: NDArray[np.float64]) -> dict[str, list[Any]]:
+    """`out` (kind -> lines) with the segments q0[k] -> q1[k] (page units) of each kind,
+    kind[idx], chained into LineStrings by shapely.line_merge (in KINDS order). Returns `out`."""
     for ki, name in enumerate(KINDS):
         m = kind[idx] == ki
         if not m.any():
@@ -540,14 +577,16 @@ def _chain(out, kind, idx, q0, q1):
     return out
 
 
-def _candidates(tri, p0, p1, layering, seg_layer):
+def _candidates(tri: NDArray[np.float64], p0: NDArray[np.float64], p1: NDArray[np.float64],
+                layering: Layering | None,
+                seg_layer: NDArray[np.int64] | None) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """(segment, triangle) pairs to test: boxes that overlap (an STRtree). With layers, a
     segment of a layer meets only its own layer's triangles here (those in front of its layer
     are taken away afterwards, _behind_layers), and the triangles of no layer as before."""
     lo_t, hi_t = tri.min(axis=1), tri.max(axis=1)
     slo, shi = np.minimum(p0, p1), np.maximum(p0, p1)
     boxes = shapely.box(slo[:, 0], slo[:, 1], shi[:, 0], shi[:, 1])
-    if layering is None:
+    if layering is None or seg_layer is None:  # (both or neither)
         return shapely.STRtree(shapely.box(lo_t[:, 0], lo_t[:, 1], hi_t[:, 0], hi_t[:, 1])).query(boxes)
     layer = layering.layer
     out_s, out_t = [], []
@@ -570,7 +609,9 @@ def _candidates(tri, p0, p1, layering, seg_layer):
     return np.concatenate(out_s), np.concatenate(out_t)
 
 
-def _behind_layers(layering, seg_layer, p0, p1, seg, lo, hi):
+def _behind_layers(layering: Layering, seg_layer: NDArray[np.int64], p0: NDArray[np.float64],
+                   p1: NDArray[np.float64], seg: NDArray[np.int64], lo: NDArray[np.float64],
+                   hi: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
     """The visible intervals of segments in layers, less what the layers in front cover: at
     each halving step, the union of the block in front (Layering.in_front); the segments of
     no layer as they are."""
@@ -608,11 +649,14 @@ def _behind_layers(layering, seg_layer, p0, p1, seg, lo, hi):
     return seg[o], lo[o], hi[o]
 
 
-def _hidden_line_removal(scene, projected, planes, lines, eps, p0, p1, z0, z1, inc_e, inc_f, layering=None,
-                         seg_layer=None):
+def _hidden_line_removal(scene: Scene, projected: Projected, planes: NDArray[np.float64],
+                         lines: NDArray[np.float64], eps: float, p0: NDArray[np.float64], p1: NDArray[np.float64],
+                         z0: NDArray[np.float64], z1: NDArray[np.float64], inc_e: NDArray[np.int64],
+                         inc_f: NDArray[np.int64], layering: Layering | None = None,
+                         seg_layer: NDArray[np.int64] | None = None) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
     """Visible parameter intervals (segment, t0, t1) of page segments with affine depth."""
     tri, dep = projected.tri, projected.depth
-    good = np.isfinite(planes).all(axis=1)
+    good = np.logical_and.reduce(np.isfinite(planes), axis=1)
     si, tj = _candidates(tri, p0, p1, layering, seg_layer)
     k = good[tj] & (dep.min(axis=1)[tj] < np.maximum(z0, z1)[si] - eps)
     si, tj = si[k], tj[k]
@@ -640,7 +684,8 @@ def _hidden_line_removal(scene, projected, planes, lines, eps, p0, p1, z0, z1, i
     return _visible_intervals(len(p0), np.concatenate(H_seg), np.concatenate(H_lo), np.concatenate(H_hi))
 
 
-def _visible_intervals(n_seg, seg, lo, hi):
+def _visible_intervals(n_seg: int, seg: NDArray[np.int64], lo: NDArray[np.float64],
+                       hi: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
     """Complement in [0, 1] of the union of hidden intervals, per segment (vectorised)."""
     order = np.lexsort((lo, seg))
     seg, lo, hi = seg[order], lo[order], hi[order]

@@ -11,11 +11,17 @@ are clipped in clip space before the divide.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from vecillus.clip import clip_halfspace, fan_triangles
 from vecillus.shading import unit
+
+if TYPE_CHECKING:
+    from vecillus.camera import Camera
+    from vecillus.scene import Scene
 
 GUARD = 4.0  # clip-space guard band: |x|, |y| <= GUARD * w, i.e. 1.5 pages beyond each edge
 
@@ -39,13 +45,13 @@ class Projected:
     face_whole: np.ndarray  # (F,) bool: drawn and not cut by the near plane or guard band
 
 
-def near_of(proj):
+def near_of(proj: NDArray[np.float64]) -> float:
     """The near distance of a perspective projection matrix (OpenGL form)."""
     A, B = proj[2, 2], proj[2, 3]
     return B / (A - 1.0)
 
 
-def page_xy(clip_xyw, width, height):
+def page_xy(clip_xyw: NDArray[np.float64], width: float, height: float) -> NDArray[np.float64]:
     """Clip (x, y, w) -> SVG user units: page_x = (x+1)/2 W, page_y = (1-y)/2 H."""
     w = clip_xyw[..., 2]
     x = clip_xyw[..., 0] / w
@@ -53,20 +59,29 @@ def page_xy(clip_xyw, width, height):
     return np.stack([(x + 1.0) * 0.5 * width, (1.0 - y) * 0.5 * height], axis=-1)
 
 
-def depth_of(clip, perspective, near):
+def depth_of(clip: NDArray[np.float64], perspective: bool, near: float) -> NDArray[np.float64]:
     """Depth that is affine on the page, nearer = smaller."""
     if perspective:
         return -near / clip[..., 3]
     return clip[..., 2] / clip[..., 3]
 
 
-def clip_planes(clip):
+def clip_planes(clip: NDArray[np.float64]) -> NDArray[np.float64]:
     """Signed distances to the near plane and the guard band, >= 0 inside; (..., 5)."""
     x, y, z, w = clip[..., 0], clip[..., 1], clip[..., 2], clip[..., 3]
     return np.stack([z + w, GUARD * w - x, GUARD * w + x, GUARD * w - y, GUARD * w + y], axis=-1)
 
 
-def project(scene, camera):
+def project(scene: Scene, camera: Camera) -> Projected:
+    """The scene through the camera: a Projected with every drawn face (front-facing, or
+    of an open part) as render triangles on the page.
+
+    Vertices go to clip space (V, 4) and view space; face normals (F, 3) come from the view-space
+    winding (reversed where scene.flip says the part is wound inward), and a face is `front`
+    where it faces the eye. Faces wholly inside the near plane and the guard band stay one
+    triangle each; faces cut by them are clipped in clip space (before the divide, so nothing
+    behind the eye reaches the page) and fanned into triangles (T, 3, 2) with their depth (T, 3)
+    and face (T,). `face_page` keeps the page corners (F, 3, 2) of the faces left whole."""
     V = scene.vertices
     Vh = np.concatenate([V, np.ones((len(V), 1))], axis=1)
     clip = Vh @ camera.mvp.T
@@ -88,7 +103,7 @@ def project(scene, camera):
     tc = clip[F[faces]]  # (T, 3, 4)
     d = clip_planes(tc)  # (T, 3, 5)
     inside = (d >= 0).all(axis=(1, 2))
-    out = (d < 0).all(axis=1).any(axis=1)  # all three corners outside one plane
+    out = np.logical_and.reduce(d < 0, axis=1).any(axis=1)  # all three corners outside one plane
     keep_tc, keep_face = [tc[inside]], [faces[inside]]
     cut = ~inside & ~out
     if cut.any():

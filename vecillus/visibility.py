@@ -38,17 +38,22 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import shapely
+from numpy.typing import NDArray
 
 from vecillus.clip import clip_halfspace, polygon_area
 from vecillus.cull import depth_complexity, hidden_by_cells, shared_edges
 from vecillus.geom import expanded_ranges, grouped_union, polygons_from_padded, snap, triangle_polygons
-from vecillus.layers import layered_visible
+from vecillus.layers import Layering, layered_visible
 from vecillus.cover import hidden_by_overlap_bound, hidden_under, panel_candidates
-from vecillus.panels import flat_tiles, may_share_planes, tile_pairs
+from vecillus.panels import Tiles, flat_tiles, may_share_planes, tile_pairs
 from vecillus.tolerances import DEPTH_EPS, GRID, SEPARATION_PX, TINY
+
+if TYPE_CHECKING:
+    from vecillus.projection import Projected
 
 CHUNK = 400_000  # triangle pairs clipped per numpy pass (bounds peak memory)
 FEW = 32  # occluders up to which a triangle is first tested for being hidden whole by area
@@ -63,14 +68,16 @@ CULL_MIN = 10_000  # render triangles below which the z-pyramid's fixed cost (a 
 
 @dataclass(frozen=True)
 class Fragments:
-    geometry: np.ndarray  # shapely Polygons, page units
-    face: np.ndarray  # scene face ordinal of each fragment
-    depth: np.ndarray  # depth at each fragment's representative point, nearer = smaller
-    pairs: tuple = None  # unordered overlapping render-triangle pairs (i < j)
-    layering: object = None  # layers.Layering of a scene resolved in depth layers, else None
+    """The visible fragments of a projection, N of them, in no particular order."""
+    geometry: NDArray[np.object_]  # (N,) shapely Polygons, page units
+    face: NDArray[np.int64]  # (N,) scene face ordinal of each fragment
+    depth: NDArray[np.float64]  # (N,) depth at each fragment's representative point, nearer = smaller
+    # unordered overlapping render-triangle pairs (i < j), as two (M,) arrays
+    pairs: tuple[NDArray[np.int64], NDArray[np.int64]] | None = None
+    layering: Layering | None = None  # the depth layers of a scene resolved in them, else None
 
 
-def depth_planes(tri, depth):
+def depth_planes(tri: NDArray[np.float64], depth: NDArray[np.float64]) -> NDArray[np.float64]:
     """Per triangle (a, b, c) with depth = a x + b y + c on the page; (T, 3)."""
     e1 = np.concatenate([tri[:, 1] - tri[:, 0], (depth[:, 1] - depth[:, 0])[:, None]], axis=1)
     e2 = np.concatenate([tri[:, 2] - tri[:, 0], (depth[:, 2] - depth[:, 0])[:, None]], axis=1)
@@ -82,7 +89,7 @@ def depth_planes(tri, depth):
     return np.stack([a, b, c], axis=1)
 
 
-def edge_halfplanes(tri):
+def edge_halfplanes(tri: NDArray[np.float64]) -> NDArray[np.float64]:
     """Per triangle, 3 lines (A, B, C) with A x + B y + C >= 0 inside; (T, 3, 3)."""
     p = tri
     q = np.roll(tri, -1, axis=1)
@@ -94,7 +101,9 @@ def edge_halfplanes(tri):
     return np.stack([A, B, C], axis=-1) * s[:, None, None]
 
 
-def overlapping_pairs(tri, lines, polys=None, among=None, reach=None):
+def overlapping_pairs(tri: NDArray[np.float64], lines: NDArray[np.float64],
+                      polys: NDArray[np.object_] | None = None, among: NDArray[np.bool_] | None = None,
+                      reach: tuple[NDArray[np.float64], NDArray[np.float64], float] | None = None) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Unordered pairs (i < j) of triangles whose interiors may overlap on the page: boxes
     from an STRtree, then the separating-axis test. Visibility and intersection lines both
     start from these, so they are found once per render. `polys`, the triangles as shapely
@@ -118,7 +127,7 @@ def overlapping_pairs(tri, lines, polys=None, among=None, reach=None):
         i += s
         j = sub[j]
         k = (i < j) if among is None else ((i < j) | ~among[i]) & (i != j)
-        if reach is not None:
+        if reach is not None and among is not None:  # (reach is given with among)
             dmin, dmax, eps = reach
             k &= among[i] | (dmin[j] < dmax[i] + eps)
         i, j = i[k], j[k]
@@ -130,7 +139,9 @@ def overlapping_pairs(tri, lines, polys=None, among=None, reach=None):
     return np.concatenate(out_i), np.concatenate(out_j)
 
 
-def ordered_pairs(i, j, dmin, dmax, eps, occluder=None):
+def ordered_pairs(i: NDArray[np.int64], j: NDArray[np.int64], dmin: NDArray[np.float64], dmax: NDArray[np.float64],
+                  eps: float,
+                  occluder: NDArray[np.bool_] | None = None) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """From unordered overlapping pairs, the ordered (i, j) where j may hide part of i (and
     j is an `occluder`, if a mask is given)."""
     a = dmin[j] < dmax[i] + eps
@@ -143,18 +154,21 @@ def ordered_pairs(i, j, dmin, dmax, eps, occluder=None):
 
 class _SeparatingAxes:
     """Separating-axis test on the page: pairs are apart where an edge line of one triangle
-    has the whole other triangle on its outside (within SEPARATION_PX: pieces that thin are dropped
-    anyway). Most candidate pairs are neighbours that only touch, so this cheap test saves
+    has the whole other triangle on its outside (within SEPARATION_PX: pieces that
+    thin are dropped anyway). Most candidate pairs are neighbours that only touch, so this cheap test saves
     most of the clipping. The coordinates and line coefficients are kept as separate
     contiguous arrays, and the second direction is tested only on the pairs the first leaves
     (a neighbour across an edge is always caught by the first)."""
 
-    def __init__(self, tri, lines):
+    def __init__(self, tri: NDArray[np.float64], lines: NDArray[np.float64]) -> None:
+        """Page corners `tri` (T, 3, 2) and inside-positive edge lines `lines` (T, 3, 3)."""
         self.x, self.y = np.ascontiguousarray(tri[..., 0]), np.ascontiguousarray(tri[..., 1])
         self.A, self.B, self.C = (np.ascontiguousarray(lines[..., k]) for k in range(3))
         self.tol = SEPARATION_PX * np.hypot(self.A, self.B)
 
-    def overlapping(self, i, j):
+    def overlapping(self, i: NDArray[np.int64], j: NDArray[np.int64]) -> NDArray[np.bool_]:
+        """Per candidate pair (i[k], j[k]): False where an edge line of either triangle
+        proves the two apart (the first direction for all pairs, the second for those left)."""
         keep = np.ones(len(i), dtype=bool)
         for a, b in ((i, j), (j, i)):
             at = np.nonzero(keep)[0]
@@ -169,7 +183,8 @@ class _SeparatingAxes:
         return keep
 
 
-def overlap_pieces(tri, lines, i, j):
+def overlap_pieces(tri: NDArray[np.float64], lines: NDArray[np.float64], i: NDArray[np.int64],
+                   j: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Convex pieces tri_i ∩ tri_j, as padded polygons (M, 6, 2) and counts."""
     V = tri[i]
     n = np.full(len(i), 3)
@@ -180,7 +195,9 @@ def overlap_pieces(tri, lines, i, j):
     return V, n
 
 
-def hidden_pieces(tri, planes, lines, i, j, eps, rank):
+def hidden_pieces(tri: NDArray[np.float64], planes: NDArray[np.float64], lines: NDArray[np.float64],
+                  i: NDArray[np.int64], j: NDArray[np.int64], eps: float,
+                  rank: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Convex pieces tri_i ∩ tri_j ∩ {j in front}, as padded polygons (M, 7, 2) and counts.
     `rank` orders coplanar ties (the face index: the lower one is in front)."""
     V, n = overlap_pieces(tri, lines, i, j)
@@ -192,13 +209,17 @@ def hidden_pieces(tri, planes, lines, i, j, eps, rank):
     return V, n
 
 
-def visible_fragments(tri, depth, area_eps, rank, piece_eps=None, page=None):
+def visible_fragments(tri: NDArray[np.float64], depth: NDArray[np.float64], area_eps: float,
+                      rank: NDArray[np.int64], piece_eps: float | None = None,
+                      page: tuple[float, float] | None = None) -> tuple[NDArray[np.object_], NDArray[np.int64], NDArray[np.float64], tuple[NDArray[np.int64], NDArray[np.int64]]]:
     """The visible part of each render triangle: (polygons, triangle index, depth, the
     overlapping pairs as triangle indices); see _visible."""
     return _visible(tri, depth, area_eps, rank, piece_eps, page)[:4]
 
 
-def _visible(tri, depth, area_eps, rank, piece_eps=None, page=None):
+def _visible(tri: NDArray[np.float64], depth: NDArray[np.float64], area_eps: float, rank: NDArray[np.int64],
+             piece_eps: float | None = None,
+             page: tuple[float, float] | None = None) -> tuple[NDArray[np.object_], NDArray[np.int64], NDArray[np.float64], tuple[NDArray[np.int64], NDArray[np.int64]], tuple[NDArray[np.int64], Layering] | None]:
     """The visible part of each render triangle. Returns (polygons, triangle index, depth,
     the overlapping pairs as triangle indices, and (index, Layering) where the scene was
     resolved in depth layers, else None).
@@ -223,7 +244,8 @@ def _visible(tri, depth, area_eps, rank, piece_eps=None, page=None):
             polys, ui, uj, lay = layered
             return _fragments(polys, planes, idx, ui, uj, area_eps) + ((idx, lay),)
         kept = ~hidden_by_cells(tri, planes, lines, eps, page[0], page[1], drange)
-        idx, tri, depth, rank, area, planes, lines = (x[kept] for x in (idx, tri, depth, rank, area, planes, lines))
+        idx, rank = idx[kept], rank[kept]
+        tri, depth, area, planes, lines = tri[kept], depth[kept], area[kept], planes[kept], lines[kept]
         culled = True
     if len(tri) == 0:
         return _no_fragments(idx)
@@ -232,7 +254,8 @@ def _visible(tri, depth, area_eps, rank, piece_eps=None, page=None):
     return _fragments(polys, planes, idx, ui, uj, area_eps) + (None,)
 
 
-def _kept_triangles(tri, depth, rank, area_eps):
+def _kept_triangles(tri: NDArray[np.float64], depth: NDArray[np.float64], rank: NDArray[np.int64],
+                    area_eps: float) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """The render triangles larger than `area_eps`, snapped to the grid: (their indices, tri,
     depth, rank, area (> 0), depth planes, edge lines). The depth planes come from the
     unsnapped corners: snapping moves a corner by up to 3e-8 px, which would put coplanar faces
@@ -248,12 +271,15 @@ def _kept_triangles(tri, depth, rank, area_eps):
     return idx, tri, depth, rank, area, depth_planes(exact_tri, depth), edge_halfplanes(tri)
 
 
-def _no_fragments(idx):
+def _no_fragments(idx: NDArray[np.int64]) -> tuple[NDArray[np.object_], NDArray[np.int64], NDArray[np.float64], tuple[NDArray[np.int64], NDArray[np.int64]], None]:
     """_visible's answer where no triangle is left."""
     return np.empty(0, dtype=object), idx, np.empty(0), (idx, idx), None
 
 
-def _general(idx, tri, depth, rank, area, planes, lines, eps, drange, area_eps, piece_eps, page, culled):
+def _general(idx: NDArray[np.int64], tri: NDArray[np.float64], depth: NDArray[np.float64], rank: NDArray[np.int64],
+             area: NDArray[np.float64], planes: NDArray[np.float64], lines: NDArray[np.float64], eps: float,
+             drange: float, area_eps: float, piece_eps: float, page: tuple[float, float] | None,
+             culled: bool) -> tuple[NDArray[np.object_], NDArray[np.float64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
     """The general path of _visible: flat panels (panels.py) occlude as tiles in place of their
     triangles, the overlapping pairs are found, the z-pyramid runs where it pays (unless the
     scene was culled already), and the exact stage resolves what is left. Returns (polygons,
@@ -282,7 +308,9 @@ def _general(idx, tri, depth, rank, area, planes, lines, eps, drange, area_eps, 
     return polys, planes, idx, ui, uj
 
 
-def _fragments(polys, planes, idx, ui, uj, area_eps):
+def _fragments(polys: NDArray[np.object_], planes: NDArray[np.float64], idx: NDArray[np.int64],
+               ui: NDArray[np.int64], uj: NDArray[np.int64],
+               area_eps: float) -> tuple[NDArray[np.object_], NDArray[np.int64], NDArray[np.float64], tuple[NDArray[np.int64], NDArray[np.int64]]]:
     """visible_fragments' answer from each render triangle's visible polygon."""
     parts, src = shapely.get_parts(polys, return_index=True)
     keep = shapely.area(parts) > area_eps
@@ -294,8 +322,13 @@ def _fragments(polys, planes, idx, ui, uj, area_eps):
     return parts, idx[src], dep, (idx[ui], idx[uj])
 
 
-def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occluder=None, tiles=None,
-            ti=None, tk=None, area_eps=0.0, piece_eps=0.0, behind=None):
+def resolve(tri: NDArray[np.float64], planes: NDArray[np.float64], lines: NDArray[np.float64],
+            polys: NDArray[np.object_], area: NDArray[np.float64], rank: NDArray[np.int64],
+            dmin: NDArray[np.float64], dmax: NDArray[np.float64], eps: float, ui: NDArray[np.int64],
+            uj: NDArray[np.int64], occluder: NDArray[np.bool_] | None = None, tiles: Tiles | None = None,
+            ti: NDArray[np.int64] | None = None, tk: NDArray[np.int64] | None = None, area_eps: float = 0.0,
+            piece_eps: float = 0.0,
+            behind: tuple[NDArray[np.int64], NDArray[np.int64]] | None = None) -> NDArray[np.object_]:
     """The exact stage: each triangle's polygon (`polys`, changed in place and returned) less
     what the overlapping pairs (ui, uj) and the tile pairs (ti, tk) hide of it, with the two
     shortcuts of the module docstring and the covers test of cover.py first (`behind`: the
@@ -306,7 +339,7 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
     coverage union (_coverage_difference); convex pieces for the rest (_convex_pieces); the
     triangles their areas or the overlap bound show hidden (_hidden_by_pieces); and the one
     difference per occluded triangle (_subtract_pieces)."""
-    if ti is None:
+    if ti is None or tk is None:
         ti = tk = np.zeros(0, dtype=np.int64)
     if behind is None:
         behind = (np.zeros(0, dtype=np.int64),) * 2
@@ -317,7 +350,7 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
     clash = clashing_owners(i, j, ui, uj, T)
     i, j, ti, tk = _drop_covered(polys, dmin, eps, tiles, ti, tk, behind, i, j)
     tile_cut = [_tile_pieces(tri, planes, tiles, ti[s:s + CHUNK], tk[s:s + CHUNK], eps, rank, piece_eps)
-                for s in range(0, len(ti), CHUNK)]
+                for s in range(0, len(ti), CHUNK)] if tiles is not None else []
     tiled = np.zeros(T, dtype=bool)  # owners of tile pieces
     for _, o, _ in tile_cut:
         tiled[o] = True
@@ -328,14 +361,14 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
     simple = _hidden_by_few(tri, lines, polys, area, i, j, simple, clash, area_eps)
     polys, simple = _coverage_difference(tri, polys, i, j, simple)
     i, j = i[~simple], j[~simple]
-    pieces, owner, piece_area, padded = _convex_pieces(tri, planes, lines, i, j, eps, rank, piece_eps)
+    piece_list, owner_list, area_list, padded = _convex_pieces(tri, planes, lines, i, j, eps, rank, piece_eps)
     for p, o, a in tile_cut:
-        pieces.append(p)
-        owner.append(o)
-        piece_area.append(a)
-    if not pieces:
+        piece_list.append(p)
+        owner_list.append(o)
+        area_list.append(a)
+    if not piece_list:
         return polys
-    pieces, owner, piece_area = (np.concatenate(x) for x in (pieces, owner, piece_area))
+    pieces, owner, piece_area = np.concatenate(piece_list), np.concatenate(owner_list), np.concatenate(area_list)
     gone = _hidden_by_pieces(tri, planes, lines, rank, eps, area, owner, piece_area, padded, ui, uj, clash,
                              tiled, area_eps)
     polys[gone] = shapely.Polygon()
@@ -343,7 +376,10 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
     return _subtract_pieces(polys, pieces[rest], owner[rest])
 
 
-def _drop_covered(polys, dmin, eps, tiles, ti, tk, behind, i, j):
+def _drop_covered(polys: NDArray[np.object_], dmin: NDArray[np.float64], eps: float, tiles: Tiles | None,
+                  ti: NDArray[np.int64], tk: NDArray[np.int64],
+                  behind: tuple[NDArray[np.int64], NDArray[np.int64]], i: NDArray[np.int64],
+                  j: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
     """resolve's first phase: the triangles flat panels hide whole (_covered) emptied in
     `polys`, and their ordered pairs (i, j) and tile pairs (ti, tk) dropped. Returns
     (i, j, ti, tk)."""
@@ -357,7 +393,9 @@ def _drop_covered(polys, dmin, eps, tiles, ti, tk, behind, i, j):
     return i, j, ti, tk
 
 
-def _hidden_by_few(tri, lines, polys, area, i, j, simple, clash, area_eps):
+def _hidden_by_few(tri: NDArray[np.float64], lines: NDArray[np.float64], polys: NDArray[np.object_],
+                   area: NDArray[np.float64], i: NDArray[np.int64], j: NDArray[np.int64],
+                   simple: NDArray[np.bool_], clash: NDArray[np.bool_], area_eps: float) -> NDArray[np.bool_]:
     """Shortcut (2) first where it is cheap: the `simple` pairs (occluders wholly in front, none
     overlapping another) of triangles with at most FEW occluders. Most of these triangles are
     hidden whole, and the areas of their pieces say so with no overlay; they are emptied in
@@ -377,7 +415,9 @@ def _hidden_by_few(tri, lines, polys, area, i, j, simple, clash, area_eps):
     return simple
 
 
-def _coverage_difference(tri, polys, i, j, simple):
+def _coverage_difference(tri: NDArray[np.float64], polys: NDArray[np.object_], i: NDArray[np.int64],
+                         j: NDArray[np.int64],
+                         simple: NDArray[np.bool_]) -> tuple[NDArray[np.object_], NDArray[np.bool_]]:
     """Shortcut (1): for the `simple` pairs, each owner less the coverage union of its
     occluders. Returns (polys, simple); where GEOS fails on near-degenerate input the polygons
     start again from the triangles and every pair goes the sure, general way (simple all
@@ -392,7 +432,9 @@ def _coverage_difference(tri, polys, i, j, simple):
     return polys, simple
 
 
-def _convex_pieces(tri, planes, lines, i, j, eps, rank, piece_eps):
+def _convex_pieces(tri: NDArray[np.float64], planes: NDArray[np.float64], lines: NDArray[np.float64],
+                   i: NDArray[np.int64], j: NDArray[np.int64], eps: float, rank: NDArray[np.int64],
+                   piece_eps: float) -> tuple[list[NDArray[np.object_]], list[NDArray[np.int64]], list[NDArray[np.float64]], list[tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]]]:
     """The convex pieces the ordered pairs (i, j) hide, CHUNK pairs at a time: lists of
     pieces (shapely Polygons), owners and areas, and of the same pieces as padded polygons
     with their occluder, (V, n, owner, occluder, area), for the overlap bound."""
@@ -416,8 +458,12 @@ def _convex_pieces(tri, planes, lines, i, j, eps, rank, piece_eps):
     return pieces, owner, piece_area, padded
 
 
-def _hidden_by_pieces(tri, planes, lines, rank, eps, area, owner, piece_area, padded, ui, uj, clash, tiled,
-                      area_eps):
+def _hidden_by_pieces(tri: NDArray[np.float64], planes: NDArray[np.float64], lines: NDArray[np.float64],
+                      rank: NDArray[np.int64], eps: float, area: NDArray[np.float64], owner: NDArray[np.int64],
+                      piece_area: NDArray[np.float64],
+                      padded: list[tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]],
+                      ui: NDArray[np.int64], uj: NDArray[np.int64], clash: NDArray[np.bool_],
+                      tiled: NDArray[np.bool_], area_eps: float) -> NDArray[np.int64]:
     """The triangles their pieces hide whole with no overlay: shortcut (2) by adding up areas,
     and, where occluders overlap, a lower bound of the pieces' union (cover.py). Returns the
     triangle indices."""
@@ -429,7 +475,8 @@ def _hidden_by_pieces(tri, planes, lines, rank, eps, area, owner, piece_area, pa
     return gone
 
 
-def _subtract_pieces(polys, pieces, owner):
+def _subtract_pieces(polys: NDArray[np.object_], pieces: NDArray[np.object_],
+                     owner: NDArray[np.int64]) -> NDArray[np.object_]:
     """The last phase: each occluded triangle less the union of its pieces. The union of a
     face's convex pieces needs no fixed grid (OverlayNG's own snapping copes); the difference
     that makes the fragment is snap-rounded. Returns `polys`."""
@@ -442,7 +489,9 @@ def _subtract_pieces(polys, pieces, owner):
     return polys
 
 
-def _covered(polys, dmin, eps, tiles, ti, tk, behind):
+def _covered(polys: NDArray[np.object_], dmin: NDArray[np.float64], eps: float, tiles: Tiles | None,
+             ti: NDArray[np.int64], tk: NDArray[np.int64],
+             behind: tuple[NDArray[np.int64], NDArray[np.int64]]) -> NDArray[np.int64]:
     """The triangles with tile pairs that flat panels hide whole (cover.py): they need no
     pieces. Returns their indices."""
     if tiles is None or len(ti) == 0:
@@ -451,7 +500,9 @@ def _covered(polys, dmin, eps, tiles, ti, tk, behind):
     return hidden_under(t, g, alone, together, tiles.outline, polys)
 
 
-def _cull_pays(tri, dmin, dmax, eps, ui, uj, occluder, ti, tk, tiles):
+def _cull_pays(tri: NDArray[np.float64], dmin: NDArray[np.float64], dmax: NDArray[np.float64], eps: float,
+               ui: NDArray[np.int64], uj: NDArray[np.int64], occluder: NDArray[np.bool_] | None,
+               ti: NDArray[np.int64], tk: NDArray[np.int64], tiles: Tiles | None) -> bool:
     """Whether to run the z-pyramid (cull.py says why what it drops is safe to drop): from
     CULL_MIN triangles, where a quarter of them lie wholly behind an occluder (a triangle or
     a tile) whose box holds theirs. A triangle that reaches out of every such box is seldom
@@ -460,7 +511,10 @@ def _cull_pays(tri, dmin, dmax, eps, ui, uj, occluder, ti, tk, tiles):
         return False
     lo, hi = tri.min(axis=1), tri.max(axis=1)
 
-    def behind(a, b_dmax, b_lo, b_hi):
+    def behind(a: NDArray[np.int64], b_dmax: NDArray[np.float64], b_lo: NDArray[np.float64],
+               b_hi: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Per pair: triangle `a` lies wholly behind an occluder of greatest depth
+        `b_dmax` (beyond 2 eps) whose box [b_lo, b_hi] holds a's box."""
         return ((b_dmax + 2 * eps < dmin[a]) & (b_lo[:, 0] <= lo[a, 0]) & (b_lo[:, 1] <= lo[a, 1])
                 & (b_hi[:, 0] >= hi[a, 0]) & (b_hi[:, 1] >= hi[a, 1]))
 
@@ -474,8 +528,13 @@ def _cull_pays(tri, dmin, dmax, eps, ui, uj, occluder, ti, tk, tiles):
     return front.mean() >= CULL_WORTH
 
 
-def _drop_culled(kept, idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax, occluder, ui, uj, ti, tk,
-                 tiles, behind):
+def _drop_culled(kept: NDArray[np.bool_], idx: NDArray[np.int64], tri: NDArray[np.float64],
+                 depth: NDArray[np.float64], rank: NDArray[np.int64], area: NDArray[np.float64],
+                 planes: NDArray[np.float64], lines: NDArray[np.float64], polys: NDArray[np.object_],
+                 dmin: NDArray[np.float64], dmax: NDArray[np.float64], occluder: NDArray[np.bool_] | None,
+                 ui: NDArray[np.int64], uj: NDArray[np.int64], ti: NDArray[np.int64], tk: NDArray[np.int64],
+                 tiles: Tiles | None,
+                 behind: tuple[NDArray[np.int64], NDArray[np.int64]]) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.object_], NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_] | None, NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], Tiles | None, tuple[NDArray[np.int64], NDArray[np.int64]]]:
     """Everything indexed by render triangle, with the culled ones gone and the pairs renumbered
     (the tiles stay whole: a panel's culled triangles are hidden surface, right as occluders)."""
     new = np.cumsum(kept) - 1
@@ -487,13 +546,16 @@ def _drop_culled(kept, idx, tri, depth, rank, area, planes, lines, polys, dmin, 
     behind = (new[behind[0][own]], behind[1][own])
     if tiles is not None:
         tiles = dataclasses.replace(tiles, member=tiles.member[kept], panel=tiles.panel[kept])
-        occluder = occluder[kept]
-    idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax = (
-        x[kept] for x in (idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax))
+        occluder = None if occluder is None else occluder[kept]  # (given with the tiles)
+    idx, rank = idx[kept], rank[kept]
+    tri, depth, area, planes, lines = tri[kept], depth[kept], area[kept], planes[kept], lines[kept]
+    polys, dmin, dmax = polys[kept], dmin[kept], dmax[kept]
     return idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax, occluder, ui, uj, ti, tk, tiles, behind
 
 
-def _tile_pieces(tri, planes, tiles, i, k, eps, rank, piece_eps):
+def _tile_pieces(tri: NDArray[np.float64], planes: NDArray[np.float64], tiles: Tiles, i: NDArray[np.int64],
+                 k: NDArray[np.int64], eps: float, rank: NDArray[np.int64],
+                 piece_eps: float) -> tuple[NDArray[np.object_], NDArray[np.int64], NDArray[np.float64]]:
     """Pieces tri_i ∩ tile_k ∩ {the tile in front}: the triangle clipped by the depth
     half-plane in numpy (the tile's panel is one plane), then cut by the tile in GEOS.
     Returns (pieces, owner, area)."""
@@ -516,7 +578,8 @@ def _tile_pieces(tri, planes, tiles, i, k, eps, rank, piece_eps):
     return parts[big], i[ok][src[big]], a[big]
 
 
-def clashing_owners(i, j, ui, uj, T):
+def clashing_owners(i: NDArray[np.int64], j: NDArray[np.int64], ui: NDArray[np.int64], uj: NDArray[np.int64],
+                    T: int) -> NDArray[np.bool_]:
     """Per render triangle: True where two of the triangles that may hide part of it (the
     ordered pairs (i, j): j may hide i) overlap each other on the page, by the overlapping
     pairs (ui, uj). Where no two occluders of a triangle overlap, the parts of it they hide
@@ -542,7 +605,8 @@ def clashing_owners(i, j, ui, uj, T):
     return clash
 
 
-def hidden_by_area(area, owner, piece_area, clash, area_eps):
+def hidden_by_area(area: NDArray[np.float64], owner: NDArray[np.int64], piece_area: NDArray[np.float64],
+                   clash: NDArray[np.bool_], area_eps: float) -> NDArray[np.int64]:
     """Triangles shown hidden without an overlay: no two of their occluders overlap (so the
     pieces are interior-disjoint and their union's area is the sum of theirs) and the pieces
     leave less than `area_eps` uncovered (a remainder that small is dropped as too small to
@@ -552,7 +616,8 @@ def hidden_by_area(area, owner, piece_area, clash, area_eps):
     return groups[(area[groups] - covered <= area_eps) & ~clash[groups]]
 
 
-def _careful_difference(polys, pieces, owner):
+def _careful_difference(polys: NDArray[np.object_], pieces: NDArray[np.object_],
+                        owner: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.object_]]:
     """The slow, sure path when an overlay fails on near-degenerate input: face by face,
     pieces made valid, snap-rounded throughout."""
     occluded = np.unique(owner)
@@ -572,13 +637,13 @@ def _careful_difference(polys, pieces, owner):
     return occluded, out
 
 
-def on_page(tri, width, height):
+def on_page(tri: NDArray[np.float64], width: float, height: float) -> NDArray[np.bool_]:
     """Render triangles that reach the page at all (the rest can hide nothing on it)."""
     lo, hi = tri.min(axis=1), tri.max(axis=1)
     return (hi[:, 0] >= 0) & (lo[:, 0] <= width) & (hi[:, 1] >= 0) & (lo[:, 1] <= height)
 
 
-def compute_fragments(projected, area_eps, piece_eps=None):
+def compute_fragments(projected: Projected, area_eps: float, piece_eps: float | None = None) -> Fragments:
     """Visible fragments, each clipped to exactly what shows. Triangles off the page or
     smaller than `area_eps` never get this far."""
     keep = np.nonzero(on_page(projected.tri, projected.width, projected.height))[0]
@@ -587,9 +652,9 @@ def compute_fragments(projected, area_eps, piece_eps=None):
                                             (projected.width, projected.height))
     layering = None
     if lay is not None:  # the layers, by render triangle of the projection
-        idx, lay = lay
+        idx, resolved = lay
         layer = np.full(len(projected.tri), -1, dtype=np.int64)
-        layer[keep[idx]] = lay.layer
-        layering = dataclasses.replace(lay, layer=layer)
+        layer[keep[idx]] = resolved.layer
+        layering = dataclasses.replace(resolved, layer=layer)
     return Fragments(geometry=polys, face=projected.tri_face[keep[t]], depth=dep, pairs=(keep[pi], keep[pj]),
                      layering=layering)
