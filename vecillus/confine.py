@@ -17,6 +17,7 @@ the mesh's own folder by trimesh's file resolver, so they stay inside an allowed
 from __future__ import annotations
 
 import os
+from typing import Iterable, Sequence
 
 from vecillus.errors import VecillusError
 
@@ -25,13 +26,14 @@ class PathNotAllowed(VecillusError):
     """A path outside the allowed folders (a VecillusError: reported like any bad input)."""
 
 
-def _real(path):
+def _real(path: str | os.PathLike[str]) -> str:
+    """`path` with '~' expanded and every symlink it can follow resolved, absolute."""
     # os.path.realpath, not Path.resolve: it follows every symlink it can and, unlike
     # Path.resolve in Python 3.11, does not raise on a symlink loop (the reader reports that)
     return os.path.realpath(os.path.expanduser(os.fspath(path)))
 
 
-def is_allowed(path, allowed):
+def is_allowed(path: str | os.PathLike[str], allowed: Iterable[str | os.PathLike[str]] | None) -> bool:
     """Is `path`, symlinks resolved, inside one of the `allowed` folders (or is allowed None)?"""
     if allowed is None:
         return True
@@ -43,7 +45,8 @@ def is_allowed(path, allowed):
     return False
 
 
-def check_path(path, allowed, source=None, key=None):
+def check_path(path: str | os.PathLike[str], allowed: Sequence[str | os.PathLike[str]] | None,
+               source: str | os.PathLike[str] | None = None, key: str | None = None) -> None:
     """Raise PathNotAllowed unless `path` is inside an allowed folder (see is_allowed).
 
     The error names `source` and `key` when given (a scene file and its 'parts[0].mesh'),
@@ -55,7 +58,7 @@ def check_path(path, allowed, source=None, key=None):
     shown = os.fspath(path)
     real = _real(path)
     where = f" (it leads to {real})" if real != os.path.abspath(os.path.expanduser(shown)) else ""
-    folders = ", ".join(_real(f) for f in allowed) or "none"
+    folders = ", ".join(_real(f) for f in allowed or ()) or "none"
     problem = f"is outside the allowed folders ({folders}){where}"
     if source is None:
         raise PathNotAllowed(shown, problem)

@@ -6,9 +6,12 @@ It is a `ValueError`, so callers that catch ValueError around a render (bad valu
 plain ValueErrors before) keep working.
 """
 
+from __future__ import annotations
+
 import contextlib
 import contextvars
 import reprlib
+from typing import Iterator
 
 from vecillus.names import printable
 
@@ -16,19 +19,23 @@ from vecillus.names import printable
 class VecillusError(ValueError):
     """Bad input: the message names the file or key and the problem."""
 
-    def __init__(self, source, problem):
+    def __init__(self, source: object, problem: object) -> None:
+        """The error `source: problem`, both made printable (a file name may hold bytes
+        that are not UTF-8, or control characters)."""
         self.source = printable(source)  # a file name may hold bytes that are not UTF-8
         self.problem = printable(problem)
         super().__init__(f"{self.source}: {self.problem}")
 
-    def __reduce__(self):  # pickles with both fields (process pools, dask)
+    def __reduce__(self) -> tuple[type[VecillusError], tuple[str, str]]:  # pickles with both fields (process pools, dask)
+        """Pickle with both fields (process pools, dask)."""
         return type(self), (self.source, self.problem)
 
 
 class _ShortRepr(reprlib.Repr):
     """reprlib with tighter limits; its cost is bounded by them, not by the value's size."""
 
-    def __init__(self, limit):
+    def __init__(self, limit: int) -> None:
+        """Limits for a repr of at most about `limit` characters."""
         super().__init__()
         self.maxlevel = 3
         self.maxlist = self.maxtuple = self.maxset = self.maxfrozenset = self.maxdeque = 6
@@ -38,12 +45,15 @@ class _ShortRepr(reprlib.Repr):
         self.maxlong = 40
         self.maxother = 70
 
-    def repr_int(self, x, level):
+    def repr_int(self, x: int, level: int) -> str:
+        """An int's repr, or a note of its size for a huge one (repr() of a huge int is slow,
+        or refused past 4300 digits)."""
         if x.bit_length() > 200:  # repr() of a huge int is slow, or refused past 4300 digits
             return f"<an integer of {x.bit_length()} bits>"
         return super().repr_int(x, level)
 
-    def repr_instance(self, x, level):
+    def repr_instance(self, x: object, level: int) -> str:
+        """An object's repr, or `<TypeName>` where its __repr__ fails."""
         try:
             return super().repr_instance(x, level)
         except Exception:
@@ -54,7 +64,7 @@ QUOTE_LIMIT = 80  # characters of a value quoted in a message
 PATH_QUOTE_LIMIT = 240  # ... of a file name, which the user needs whole more often
 
 
-def quote(value, limit=QUOTE_LIMIT):
+def quote(value: object, limit: int = QUOTE_LIMIT) -> str:
     """`repr(value)` shortened to at most `limit` characters, for messages that quote user input.
 
     A value read from YAML may be a small document whose aliases expand to millions of items; the
@@ -72,7 +82,7 @@ _OPTION_FORMS = {"cli": "--{key}", "sphinx": ":{key}:", "python": "{key}"}
 
 
 @contextlib.contextmanager
-def front_end(name):
+def front_end(name: str) -> Iterator[None]:
     """Name options in messages as front end `name` does (cli, sphinx or python) inside."""
     token = _FRONT_END.set(name)
     try:
@@ -81,19 +91,19 @@ def front_end(name):
         _FRONT_END.reset(token)
 
 
-def option_name(key):
+def option_name(key: str) -> str:
     """`key` as the current front end spells the option: --view, :view: or view."""
     return _OPTION_FORMS[_FRONT_END.get()].format(key=key)
 
 
-def override_source(dotted):
+def override_source(dotted: str) -> str:
     """The source of a message about a style override: `--set shading.b` on the command line,
     `:set: shading.b` in Sphinx, `overrides shading.b` in Python."""
     name = "overrides" if _FRONT_END.get() == "python" else option_name("set")
     return f"{name} {dotted}"
 
 
-def option_source(key, value, text=None):
+def option_source(key: str, value: object, text: str | None = None) -> str:
     """The source of a message about an option's value: `--view iso` (`text`, the value as the
     user typed it, shortened by the caller), `:view: iso`, or in Python `view='iso'`."""
     if _FRONT_END.get() == "python":

@@ -18,6 +18,8 @@ from __future__ import annotations
 import contextlib
 import signal
 import threading
+from types import FrameType
+from typing import Any, Callable, Iterable, Iterator, Literal
 
 SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
 
@@ -25,19 +27,21 @@ SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if h
 class Interrupted(KeyboardInterrupt):
     """A run stopped by a signal; a KeyboardInterrupt, so code that handles Ctrl-C handles it."""
 
-    def __init__(self, signum):
+    def __init__(self, signum: int) -> None:
+        """The run stopped by signal `signum`; the message is the signal's name."""
         self.signum = int(signum)
         super().__init__(signal_name(signum))
 
 
-def signal_name(signum):
+def signal_name(signum: int) -> str:
+    """The name of signal `signum` (SIGTERM, ...), or 'signal N' for one Python does not name."""
     try:
         return signal.Signals(signum).name
     except ValueError:
         return f"signal {signum}"
 
 
-def exit_code(exc):
+def exit_code(exc: BaseException) -> int:
     """128 + the signal number (SIGINT for a plain KeyboardInterrupt)."""
     return 128 + getattr(exc, "signum", signal.SIGINT)
 
@@ -48,7 +52,8 @@ _action = None  # what a signal does now: set by handle_signals() or a worker's 
 _fired = False
 
 
-def _raise_once(signum):
+def _raise_once(signum: int) -> None:
+    """The action of handle_signals: raise Interrupted for the first signal, ignore the rest."""
     global _fired
     if _fired:
         return  # already stopping: let the clean-up finish
@@ -56,7 +61,8 @@ def _raise_once(signum):
     raise Interrupted(signum)
 
 
-def _handler(signum, frame):
+def _handler(signum: int, frame: FrameType | None) -> None:
+    """The signal handler: inside deferred() the signal is kept for later, else acted upon."""
     global _pending
     if _depth:
         if _pending is None:
@@ -67,7 +73,7 @@ def _handler(signum, frame):
 
 
 @contextlib.contextmanager
-def deferred():
+def deferred() -> Iterator[None]:
     """Hold signals back (main thread) until the block ends, then act on the first one."""
     global _depth, _pending
     if threading.current_thread() is not threading.main_thread():
@@ -84,7 +90,8 @@ def deferred():
                 _action(signum)
 
 
-def install(action, signals=SIGNALS, respect_ignored=True):
+def install(action: Callable[[int], None], signals: Iterable[int] = SIGNALS,
+            respect_ignored: bool = True) -> dict[int, Any]:
     """Route `signals` to `action(signum)` (main thread); returns {signal: old handler}."""
     global _action, _fired
     _action, _fired = action, False
@@ -106,11 +113,13 @@ def install(action, signals=SIGNALS, respect_ignored=True):
 class handle_signals:
     """Context manager: turn SIGINT, SIGTERM and SIGHUP into `Interrupted` (main thread only)."""
 
-    def __enter__(self):
+    def __enter__(self) -> handle_signals:
+        """Install the handler for SIGINT, SIGTERM and SIGHUP (main thread only)."""
         self._old = install(_raise_once)
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> Literal[False]:
+        """Put the previous handlers back; exceptions pass through."""
         global _action
         for s, old in self._old.items():
             signal.signal(s, old)

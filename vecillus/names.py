@@ -10,7 +10,7 @@ such bytes as backslash escapes: b'bad\\xff.stl' prints as `bad\\xff.stl`.
 from __future__ import annotations
 
 
-def printable(text):
+def printable(text: object) -> str:
     """`text` (str, or anything str() takes) with every byte that is not UTF-8 shown as
     `\\xNN` and every unprintable character (newline, tab, ESC, ...) as its escape."""
     s = str(text)

@@ -18,22 +18,27 @@ import os
 import threading
 import time
 import warnings
+from typing import Any, TextIO
 
 DELAY = 2.0  # seconds before the line first shows
 INTERVAL = 0.5  # seconds between redraws within a stage (the elapsed time moves)
 
 
 class Progress:
-    def __init__(self, stream, delay=None, interval=None, prefix="vecillus: "):
+    def __init__(self, stream: TextIO, delay: float | None = None, interval: float | None = None,
+                 prefix: str = "vecillus: ") -> None:
+        """A progress line on `stream`, first drawn `delay` seconds from now (DELAY) and redrawn
+        every `interval` seconds (INTERVAL) by a daemon thread; Python warnings shown meanwhile
+        erase the line first."""
         self.stream = stream
         self.delay = DELAY if delay is None else delay
         self.interval = INTERVAL if interval is None else interval
         self.prefix = prefix
         self.t0 = time.monotonic()
-        self.expected = []  # stage names, in order
+        self.expected: list[str] = []  # stage names, in order
         self.done = 0
-        self.stage = None  # the stage running, if any
-        self.last = None  # the stage started last
+        self.stage: str | None = None  # the stage running, if any
+        self.last: str | None = None  # the stage started last
         self.shown = False  # past the delay: the line is drawn (or will be at once)
         self._width = 0  # characters of the line now on the terminal
         self._text = ""  # and what they say
@@ -45,14 +50,16 @@ class Progress:
         self._thread.start()
 
     # -------------------------------------------------------------- the stages
-    def expect(self, *names):
+    def expect(self, *names: str) -> None:
         """Stages that come next, before those expected earlier and not yet started (a caller
         expects its own stages, then the library it calls expects its stages, which run first)."""
         with self._lock:
             at = self.done + (self.stage is not None)
             self.expected[at:at] = names
 
-    def start(self, name):
+    def start(self, name: str) -> None:
+        """Stage `name` begins (added to the expected stages if it was not expected); the line
+        shows from now on once the delay has passed."""
         with self._lock:
             if name not in self.expected[self.done:]:
                 self.expected.insert(self.done, name)
@@ -61,20 +68,23 @@ class Progress:
                 self.shown = True
             self._draw()
 
-    def end(self, name):
+    def end(self, name: str) -> None:
+        """Stage `name` is done."""
         with self._lock:
             self.done = min(self.done + 1, len(self.expected))
             self.stage = None
 
     # -------------------------------------------------------------- the line
-    def line(self):
+    def line(self) -> str:
+        """The line's text: percentage of stages done, the stage running, the seconds so far."""
         total = max(len(self.expected), 1)
         pct = int(100 * self.done / total)
         what = self.stage or self.last or "starting"
         secs = time.monotonic() - self.t0
         return f"{self.prefix}{pct:3d}% {what} ({self.done} of {total} stages done) {secs:.0f} s"
 
-    def _draw(self):
+    def _draw(self) -> None:
+        """Redraw the line in place, if it shows and its text changed (cut to the terminal width)."""
         if not self.shown:
             return
         text = self.line()[: self._columns() - 1]  # a wrapped line could not be redrawn in place
@@ -83,14 +93,14 @@ class Progress:
         self._write("\r" + text.ljust(self._width))
         self._width, self._text = len(text), text
 
-    def clear(self):
+    def clear(self) -> None:
         """Erase the line (it comes back at the next redraw)."""
         with self._lock:
             if self._width:
                 self._write("\r" + " " * self._width + "\r")
                 self._width = 0
 
-    def close(self):
+    def close(self) -> None:
         """Stop redrawing and erase the line; idempotent."""
         self._stop.set()
         if self._thread.is_alive() and self._thread is not threading.current_thread():
@@ -101,20 +111,24 @@ class Progress:
         if warnings.showwarning == self._warning:
             warnings.showwarning = self._showwarning
 
-    def __enter__(self):
+    def __enter__(self) -> Progress:
+        """The progress line itself (closed when the block ends)."""
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
+        """Close the line (exceptions pass through)."""
         self.close()
 
     # -------------------------------------------------------------- internals
-    def _columns(self):
+    def _columns(self) -> int:
+        """The terminal's width in characters (80 where the stream is no terminal)."""
         try:
             return os.get_terminal_size(self.stream.fileno()).columns or 80
         except (AttributeError, ValueError, OSError):
             return 80
 
-    def _write(self, text):
+    def _write(self, text: str) -> None:
+        """Write to the stream; a closed or broken stream stops the drawing."""
         try:
             self.stream.write(text)
             self.stream.flush()
@@ -122,7 +136,8 @@ class Progress:
             self.shown = False
             self._stop.set()
 
-    def _tick(self):
+    def _tick(self) -> None:
+        """The redraw thread: after the delay, draw, then redraw every interval until closed."""
         if self._stop.wait(self.delay):
             return
         while True:
@@ -134,6 +149,8 @@ class Progress:
             if self._stop.wait(self.interval):
                 return
 
-    def _warning(self, *args, **kwargs):
+    def _warning(self, *args: Any, **kwargs: Any) -> None:
+        """warnings.showwarning while the line shows: the line erased first, so the warning
+        prints on a clean line."""
         self.clear()
         self._showwarning(*args, **kwargs)

@@ -17,9 +17,10 @@ import sys
 import threading
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator
+from typing import IO, Any, Callable, Iterator, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from vecillus.errors import VecillusError
 from vecillus.names import printable
@@ -42,7 +43,8 @@ class Scene:
     n_loaded: int = 0  # faces in the file, degenerate ones included
 
     @property
-    def n_parts(self):
+    def n_parts(self) -> int:
+        """The number of parts (closed or not)."""
         return len(self.closed)
 
 
@@ -101,7 +103,7 @@ DECOMPRESSED_RATIO = 20  # ... or to 20 times its own size, whichever is more
 _CHUNK = 2 ** 20
 
 
-def mesh_format(name):
+def mesh_format(name: str | os.PathLike[str]) -> str:
     """The format of a mesh file by its name: its extension, lower case, or tar.gz/tar.bz2."""
     low = str(name).lower()
     for two in ("tar.gz", "tar.bz2"):
@@ -110,17 +112,17 @@ def mesh_format(name):
     return low.rsplit(".", 1)[-1] if "." in low else ""
 
 
-def _os_problem(e, path):
+def _os_problem(e: OSError, path: str | os.PathLike[str]) -> str:
     """A phrase for an OSError met opening or reading a mesh file."""
     if e.errno == errno.ENOENT:
         return "broken symlink (its target does not exist)" if os.path.islink(path) else "no such file"
     return {errno.ELOOP: "symlink loop (too many levels of symbolic links)",
             errno.EACCES: "permission denied", errno.EPERM: "permission denied",
             errno.ENOTDIR: "a folder in the path is a file", errno.ENAMETOOLONG: "file name too long",
-            errno.EISDIR: "is a directory, not a mesh file"}.get(e.errno, f"cannot read: {e.strerror or e}")
+            errno.EISDIR: "is a directory, not a mesh file"}.get(e.errno or 0, f"cannot read: {e.strerror or e}")
 
 
-def _stat_file(path):
+def _stat_file(path: str | os.PathLike[str]) -> os.stat_result:
     """os.stat of a mesh file that must be a regular file; every OS error (missing, symlink
     loop, permission) and a folder, device or pipe as one VecillusError naming the file."""
     try:
@@ -134,7 +136,7 @@ def _stat_file(path):
     return st
 
 
-def decompressed_limit(compressed_size):
+def decompressed_limit(compressed_size: int) -> int:
     """How many bytes a compressed mesh of `compressed_size` bytes may expand to: at least
     MIN_DECOMPRESSED, else DECOMPRESSED_RATIO times its size; VECILLUS_MAX_DECOMPRESSED
     (bytes, or with a K, M or G suffix: powers of 1024) sets the limit instead."""
@@ -152,7 +154,8 @@ def decompressed_limit(compressed_size):
     return int(value)
 
 
-def _size(n):
+def _size(n: float) -> str:
+    """A byte count for messages: `n` in GiB, MiB or KiB (4 significant digits), or bytes."""
     for unit, k in (("GiB", 2 ** 30), ("MiB", 2 ** 20), ("KiB", 2 ** 10)):
         if n >= k:
             return f"{n / k:.4g} {unit}"
@@ -162,10 +165,12 @@ def _size(n):
 class _Budget:
     """Counts the bytes an archive expands to; past the limit, one error naming the file."""
 
-    def __init__(self, path, compressed_size):
+    def __init__(self, path: str | os.PathLike[str], compressed_size: int) -> None:
+        """The budget of the archive `path`, `compressed_size` bytes on disk (decompressed_limit)."""
         self.path, self.limit, self.used = path, decompressed_limit(compressed_size), 0
 
-    def take(self, n):
+    def take(self, n: int) -> None:
+        """Count `n` more bytes; past the limit, a VecillusError naming the file and the limit."""
         self.used += n
         if self.used > self.limit:
             how = (f"the limit {MAX_DECOMPRESSED_ENV} sets" if os.environ.get(MAX_DECOMPRESSED_ENV, "").strip()
@@ -173,7 +178,7 @@ class _Budget:
             raise VecillusError(self.path, f"decompresses to more than {_size(self.limit)} ({how}; "
                                 f"set {MAX_DECOMPRESSED_ENV}=BYTES to allow more)")
 
-    def read(self, stream, declared=None):
+    def read(self, stream: IO[bytes] | io.BufferedIOBase, declared: int | None = None) -> bytes:
         """All of `stream`, a chunk at a time, each chunk counted before the next is read."""
         if declared is not None and self.used + declared > self.limit:
             self.take(declared)  # refused before reading: a ZIP member gives at most its declared size
@@ -186,7 +191,7 @@ class _Budget:
             out += chunk
 
 
-def _unpack(data, kind, path):
+def _unpack(data: bytes, kind: str, path: str | os.PathLike[str]) -> dict[str, bytes]:
     """{member name: bytes} of an archive, in the archive's order (trimesh's), expanded a
     chunk at a time within the decompressed_limit."""
     import bz2
@@ -205,9 +210,9 @@ def _unpack(data, kind, path):
             return members
         except (zipfile.BadZipFile, zipfile.LargeZipFile, NotImplementedError, RuntimeError, EOFError) as e:
             raise VecillusError(path, f"cannot read ZIP archive: {_first_line(e)}") from None
-    opener = gzip.GzipFile if kind == "tar.gz" else bz2.BZ2File
     try:
-        raw = budget.read(opener(fileobj=io.BytesIO(data)) if opener is gzip.GzipFile else opener(io.BytesIO(data)))
+        stream = gzip.GzipFile(fileobj=io.BytesIO(data)) if kind == "tar.gz" else bz2.BZ2File(io.BytesIO(data))
+        raw = budget.read(stream)
     except VecillusError:  # (a ValueError too): the size limit, already worded
         raise
     except (OSError, EOFError, ValueError) as e:
@@ -216,17 +221,18 @@ def _unpack(data, kind, path):
         return {Path(path).name[:-4]: raw}
     try:
         with tarfile.open(fileobj=io.BytesIO(raw), mode="r:") as tar:
-            return {info.name: tar.extractfile(info).read() for info in tar.getmembers() if info.isfile()}
+            return {info.name: (tar.extractfile(info) or io.BytesIO()).read() for info in tar.getmembers() if info.isfile()}
     except (tarfile.TarError, OSError, EOFError) as e:
         raise VecillusError(path, f"cannot read TAR archive: {_first_line(e)}") from None
 
 
-def _first_line(e):
+def _first_line(e: BaseException) -> str:
+    """The first line of an exception's message, or its class name if it has none."""
     text = str(e).strip()
     return text.splitlines()[0] if text else type(e).__name__
 
 
-def _obj_problem(data):
+def _obj_problem(data: bytes) -> str | None:
     """The first face of an OBJ file that refers to a vertex the file lacks, or None."""
     lines = [ln.split() for ln in bytes(data).decode("utf-8", "replace").splitlines()]
     total = sum(1 for words in lines if words and words[0] == "v")
@@ -250,7 +256,8 @@ def _obj_problem(data):
     return None
 
 
-def _load_one(data, kind, path, resolver, where=""):
+def _load_one(data: bytes, kind: str, path: str | os.PathLike[str], resolver: Any,
+              where: str = "") -> list[tuple[NDArray[np.float64], NDArray[np.int64]]]:
     """Parts of one mesh file's bytes (not an archive) in trimesh's order."""
     if kind == "stl":  # read here (vecillus.stlfile), so a render need not import trimesh
         arrays = read_stl(data)
@@ -275,7 +282,7 @@ def _load_one(data, kind, path, resolver, where=""):
     return parts
 
 
-def read_mesh(path):
+def read_mesh(path: str | os.PathLike[str]) -> list[tuple[NDArray[np.float64], NDArray[np.int64]]]:
     """Parts (vertices, faces) of a mesh file, by the same rules as
     `trimesh.load(path, force="mesh", process=False)`: any file name (bytes that are not UTF-8
     included), archives expanded within `decompressed_limit`, every failure one VecillusError."""
@@ -316,7 +323,7 @@ def read_mesh(path):
     return parts
 
 
-def _parts_of(obj):
+def _parts_of(obj: Any) -> tuple[list[tuple[NDArray[np.float64], NDArray[np.int64]]], str, tuple[str, ...] | None]:
     """(parts, source, labels): labels name each part in messages, or None."""
     if isinstance(obj, MeshParts):
         return [(np.asarray(v, np.float64), np.asarray(f)) for v, f in obj.meshes], obj.source, tuple(obj.labels)
@@ -334,7 +341,7 @@ def _parts_of(obj):
     raise VecillusError(repr(type(obj).__name__), "expected a path, a trimesh object or (vertices, faces)")
 
 
-def real_array(values, source, what):
+def real_array(values: Any, source: str, what: str) -> NDArray[np.float64]:
     """`values` as a float64 array; complex numbers (numpy would drop their imaginary parts
     with only a warning) and anything not a number are a VecillusError."""
     try:
@@ -348,7 +355,8 @@ def real_array(values, source, what):
         raise VecillusError(source, f"{what} must be numbers") from None
 
 
-def _transform(v, T, source, where=""):
+def _transform(v: NDArray[np.float64], T: Any, source: str, where: str = "") -> NDArray[np.float64]:
+    """Vertices `v` (N, 3) through the 4x4 `T` (checked: finite, that shape), divided by w."""
     T = real_array(T, source, "a part transform")
     if T.shape != (4, 4) or not np.isfinite(T).all():
         raise VecillusError(source, where + "a part transform must be a finite 4x4 matrix")
@@ -360,7 +368,7 @@ def _transform(v, T, source, where=""):
 # COORD_LIMIT and MIN_EXTENT (tolerances.py) bound the coordinates a transform gives too.
 
 
-def merge_vertices(vertices, scale):
+def merge_vertices(vertices: NDArray[np.float64], scale: float) -> NDArray[np.int64]:
     """Merged id per vertex: vertices equal after quantising to MERGE_QUANTUM of the scene scale."""
     lo = vertices.min(axis=0)
     q = np.round((vertices - lo) / (scale * MERGE_QUANTUM)).astype(np.int64)
@@ -377,7 +385,8 @@ def merge_vertices(vertices, scale):
     return inverse
 
 
-def edge_keys(part, a, b, n_vertices):
+def edge_keys(part: NDArray[np.int64], a: NDArray[np.int64], b: NDArray[np.int64],
+              n_vertices: int) -> NDArray[np.int64]:
     """One int64 key per (part, a, b), ordered like the rows (fast 1D unique and sort)."""
     nv = np.int64(max(int(n_vertices), 1))
     if (int(part.max()) + 1 if len(part) else 1) * int(nv) * int(nv) >= 2 ** 62:
@@ -385,7 +394,7 @@ def edge_keys(part, a, b, n_vertices):
     return (part.astype(np.int64) * nv + a) * nv + b
 
 
-def _closed_parts(faces_m, part, n_parts):
+def _closed_parts(faces_m: NDArray[np.int64], part: NDArray[np.int64], n_parts: int) -> NDArray[np.bool_]:
     """Per part: is every directed edge matched by exactly one reverse edge?"""
     closed = np.zeros(n_parts, dtype=bool)
     if len(faces_m) == 0:
@@ -408,7 +417,7 @@ def _closed_parts(faces_m, part, n_parts):
 
 
 @np.errstate(all="ignore")  # overflow and NaN are checked below, with one message each
-def load_scene(obj, transforms=None):
+def load_scene(obj: Any, transforms: Sequence[Any] | None = None) -> Scene:
     """Read a mesh file, trimesh object or (vertices, faces) (or `MeshParts`) into a validated Scene.
 
     `transforms`: optional 4x4 matrices (or None) per part, applied to its vertices first.
@@ -418,7 +427,8 @@ def load_scene(obj, transforms=None):
     """
     parts, source, labels = _parts_of(obj)
 
-    def where(k):  # a part's label in messages, if it has one
+    def where(k: int) -> str:  # a part's label in messages, if it has one
+        """Part k's label and a colon, to begin a message with, if the parts have labels."""
         return f"{labels[k]}: " if labels else ""
 
     if transforms is not None:
@@ -450,7 +460,9 @@ def load_scene(obj, transforms=None):
                  warnings=tuple(warnings), n_loaded=int(len(good)))
 
 
-def _checked_parts(parts, source, where, moved):
+def _checked_parts(parts: list[tuple[NDArray[np.float64], NDArray[np.int64]]], source: str,
+                   where: Callable[[int], str],
+                   moved: list[bool]) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]]:
     """The parts' (vertices, faces) checked (shapes, face indices, finite coordinates within
     COORD_LIMIT) and concatenated: (vertices (V, 3), faces (F, 3) int64, part per face (F,)).
     Parts without faces are skipped; a scene with no face at all is an error."""
@@ -486,7 +498,9 @@ def _checked_parts(parts, source, where, moved):
     return np.concatenate(verts), np.concatenate(faces), np.concatenate(part)
 
 
-def _good_faces(V, F, P, diag, source, labels, where, n_parts):
+def _good_faces(V: NDArray[np.float64], F: NDArray[np.int64], P: NDArray[np.int64], diag: float, source: str,
+                labels: tuple[str, ...] | None, where: Callable[[int], str],
+                n_parts: int) -> tuple[NDArray[np.bool_], list[str]]:
     """Per face: not degenerate (no repeated corner, area above DEGENERATE of the diagonal
     squared); and the warnings for the faces dropped (one per part for a scene file's parts).
     A mesh with no good face is an error."""
@@ -507,7 +521,8 @@ def _good_faces(V, F, P, diag, source, labels, where, n_parts):
     return good, warnings
 
 
-def _flipped(V, F, P, closed, lo, n_parts):
+def _flipped(V: NDArray[np.float64], F: NDArray[np.int64], P: NDArray[np.int64], closed: NDArray[np.bool_],
+             lo: NDArray[np.float64], n_parts: int) -> NDArray[np.bool_]:
     """Per face: wound inward on a closed part (whose signed volume, from the corner `lo`,
     is negative), so that its normal is reversed."""
     flip = np.zeros(len(F), dtype=bool)
@@ -519,7 +534,7 @@ def _flipped(V, F, P, closed, lo, n_parts):
     return flip
 
 
-def parts_around(scene, point, chunk=200_000):
+def parts_around(scene: Scene, point: ArrayLike, chunk: int = 200_000) -> list[int]:
     """The closed parts that enclose `point` (world coordinates), as sorted part ids.
 
     A part encloses a point when its winding number there is about +-1: the solid angles

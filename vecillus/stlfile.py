@@ -13,15 +13,17 @@ is wrong with the file (truncated, trailing data, not an STL file, ...).
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 _HEADER = 84  # 80 bytes of anything, then the uint32 triangle count
 _TRIANGLE = np.dtype([("normal", "<f4", (3,)), ("vertices", "<f4", (3, 3)), ("attribute", "<u2")])
 
 
-def read_stl(source):
+def read_stl(source: bytes | bytearray | memoryview | str | os.PathLike[str]) -> tuple[NDArray[np.float64], NDArray[np.int64]] | None:
     """(vertices (3F, 3) float64, faces (F, 3) int64) of an STL file (a path, or its bytes),
     or None (ask trimesh)."""
     data = source if isinstance(source, (bytes, bytearray, memoryview)) else Path(source).read_bytes()
@@ -32,7 +34,10 @@ def read_stl(source):
     return _ascii(data)
 
 
-def _binary(data, count):
+def _binary(data: bytes | bytearray | memoryview,
+            count: int) -> tuple[NDArray[np.float64], NDArray[np.int64]] | None:
+    """The triangles of a binary STL of `count` triangles (its size checked by the caller), or
+    None for none: three vertices per triangle, as trimesh loads them with process=False."""
     if count == 0:
         return None
     tri = np.frombuffer(data, dtype=_TRIANGLE, count=count, offset=_HEADER)
@@ -40,7 +45,7 @@ def _binary(data, count):
     return vertices, np.arange(3 * count, dtype=np.int64).reshape(-1, 3)
 
 
-def _ascii(data):
+def _ascii(data: bytes | bytearray | memoryview) -> tuple[NDArray[np.float64], NDArray[np.int64]] | None:
     """One solid, parsed the way trimesh.exchange.stl.load_stl_ascii parses it."""
     try:
         text = bytes(data).decode("utf-8").strip().lower()
@@ -62,7 +67,7 @@ def _ascii(data):
     return numbers.reshape(-1, 3), np.arange(len(chunks), dtype=np.int64).reshape(-1, 3)
 
 
-def _looks_ascii(data):
+def _looks_ascii(data: bytes | bytearray | memoryview) -> bool:
     """Does the file begin like an ASCII STL ('solid', then text)? Binary headers may begin
     with 'solid' too, so the first kilobyte must also be text."""
     head = bytes(data[:1024])
@@ -75,7 +80,7 @@ def _looks_ascii(data):
     return b"\0" not in head
 
 
-def stl_problem(data):
+def stl_problem(data: bytes | bytearray | memoryview) -> str | None:
     """What is wrong with an STL file that neither reader gives triangles: one phrase, or
     None when nothing more specific than the reader's own message can be said."""
     n = len(data)
@@ -96,7 +101,10 @@ def stl_problem(data):
             f"the file has {surplus} bytes more")
 
 
-def _ascii_problem(data):
+def _ascii_problem(data: bytes) -> str | None:
+    """What is wrong with an ASCII STL trimesh read no triangles from (text not UTF-8, no
+    'endsolid', a vertex line without three numbers, no vertex, vertices not three per
+    facet), or None."""
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as e:

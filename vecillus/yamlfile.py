@@ -16,9 +16,13 @@ Files larger than `MAX_BYTES` are refused before they are parsed: PyYAML parses 
 kilobytes a second, and no style, scene or manifest comes near that size.
 """
 
+from __future__ import annotations
+
+import os
 import re
 import sys
 from pathlib import Path
+from typing import Any
 
 import yaml
 from yaml.nodes import MappingNode, ScalarNode, SequenceNode
@@ -53,12 +57,14 @@ class Loader(yaml.SafeLoader):
         ch: [(tag, rx) for tag, rx in rules if tag != _FLOAT_TAG]
         for ch, rules in yaml.SafeLoader.yaml_implicit_resolvers.items()}
 
-    def __init__(self, stream):
+    def __init__(self, stream: str | bytes) -> None:
+        """A loader of `stream` that counts how deep it is in nested nodes."""
         super().__init__(stream)
         self._depth = 0
 
     # -- limits, on the composed node graph
-    def compose_node(self, parent, index):
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        """Compose a node, refusing nesting deeper than MAX_DEPTH as written."""
         self._depth += 1
         try:
             if self._depth > MAX_DEPTH:
@@ -68,16 +74,17 @@ class Loader(yaml.SafeLoader):
         finally:
             self._depth -= 1
 
-    def compose_document(self):
+    def compose_document(self) -> Any:
+        """Compose the document, then refuse it if its aliases expand past the limits."""
         node = super().compose_document()
         _check_expanded(node)
         return node
 
-    def compose_mapping_node(self, anchor):
+    def compose_mapping_node(self, anchor: Any) -> Any:
         """Refuse a key given twice, checked here on the mapping as written: the constructor
         later copies merged (`<<`) entries into it, and those may be overridden."""
         node = super().compose_mapping_node(anchor)
-        seen = {}  # key -> line of its first appearance
+        seen: dict[Any, int] = {}  # key -> line of its first appearance
         for key_node, _ in node.value:
             if not isinstance(key_node, ScalarNode) or key_node.tag == _MERGE_TAG:
                 continue  # a list or mapping as a key is refused as unhashable anyway
@@ -89,7 +96,9 @@ class Loader(yaml.SafeLoader):
         return node
 
     # -- integers
-    def construct_yaml_int(self, node):
+    def construct_yaml_int(self, node: Any) -> Any:
+        """An int, refused where it has more digits than Python converts or is larger
+        than any float (no option takes one that large)."""
         try:
             value = super().construct_yaml_int(node)
         except ValueError:  # more digits than Python converts (sys.get_int_max_str_digits)
@@ -103,21 +112,24 @@ Loader.add_implicit_resolver(_FLOAT_TAG, _FLOAT, list("-+0123456789."))
 Loader.add_constructor("tag:yaml.org,2002:int", Loader.construct_yaml_int)
 
 
-def _check_expanded(root):
+def _check_expanded(root: Any) -> None:
     """Refuse `root` if expanding its aliases passes MAX_NODES or MAX_DEPTH, or never ends.
 
     Each node's expanded size and height are computed once (an alias is the same node object
     again), so the cost is the size of the document, not of its expansion."""
     if root is None:
         return
-    known = {}  # id(node) -> (expanded node count, expanded height)
+    known: dict[int, tuple[int, int]] = {}  # id(node) -> (expanded node count, expanded height)
     on_path = set()
 
-    def deep(node):
+    def deep(node: Any) -> LimitError:
+        """The error for `node` nested past MAX_DEPTH."""
         return LimitError(None, None, f"aliases nest it more than {MAX_DEPTH} levels deep (the limit)",
                           node.start_mark)
 
-    def visit(node, depth):
+    def visit(node: Any, depth: int) -> tuple[int, int]:
+        """(expanded node count, expanded height) of `node`, met at `depth`; raises
+        LimitError past the limits or on an alias that holds itself."""
         key = id(node)
         if key in known:
             size, height = known[key]
@@ -150,7 +162,7 @@ def _check_expanded(root):
     visit(root, 1)
 
 
-def _load(text):
+def _load(text: str) -> Any:
     """The document in `text`, through `Loader`; raises yaml.YAMLError."""
     loader = Loader(text)
     try:
@@ -170,12 +182,13 @@ def _load(text):
         loader.dispose()
 
 
-def _where(e):
+def _where(e: yaml.MarkedYAMLError) -> str:
+    """' at line N' for a YAML error that has a position, else ''."""
     mark = getattr(e, "problem_mark", None)
     return f" at line {mark.line + 1}" if mark is not None else ""
 
 
-def parse_value(text, source):
+def parse_value(text: str, source: str) -> Any:
     """A `--set` value: `text` read as YAML, or `text` itself if it is not valid YAML.
 
     Limits and duplicate keys raise VecillusError naming `source`, as in a file."""
@@ -190,7 +203,8 @@ def parse_value(text, source):
         return text
 
 
-def read_yaml_mapping(path, what, empty_ok=False):
+def read_yaml_mapping(path: str | os.PathLike[str], what: str,
+                      empty_ok: bool = False) -> tuple[str, dict[Any, Any]]:
     """(text, mapping) of a YAML file that must hold a mapping; errors name the file.
     With empty_ok, an empty file is an empty mapping."""
     path = Path(path)
