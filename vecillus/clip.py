@@ -8,12 +8,14 @@ array operation over all M polygons; there is no loop over polygons.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
 import numpy as np
-from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from vecillus.geom import Floats, Ints
 
 
-def clip_halfspace(V: NDArray[np.float64], n: NDArray[np.int64],
-                   f: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+def clip_halfspace(V: Floats, n: Ints, f: Floats) -> tuple[Floats, Ints]:
     """Clip polygons V (M,K,D) with counts n by {f >= 0}; f (M,K) is f at each vertex.
 
     f must be affine along edges (true for a half-plane in the polygon's own coordinates, and
@@ -41,7 +43,7 @@ def clip_halfspace(V: NDArray[np.float64], n: NDArray[np.int64],
     return out, n_out
 
 
-def polygon_area(V: NDArray[np.float64], n: NDArray[np.int64]) -> NDArray[np.float64]:
+def polygon_area(V: Floats, n: Ints) -> Floats:
     """Signed area (counter-clockwise positive) of padded 2D polygons."""
     K = V.shape[1]
     idx = np.arange(K)
@@ -50,10 +52,11 @@ def polygon_area(V: NDArray[np.float64], n: NDArray[np.int64]) -> NDArray[np.flo
     x, y = V[..., 0], V[..., 1]
     xn = np.take_along_axis(x, nxt, axis=1)
     yn = np.take_along_axis(y, nxt, axis=1)
-    return 0.5 * np.where(valid, x * yn - xn * y, 0.0).sum(axis=1)
+    area: Floats = 0.5 * np.where(valid, x * yn - xn * y, 0.0).sum(axis=1)
+    return area
 
 
-def fan_triangles(V: NDArray[np.float64], n: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+def fan_triangles(V: Floats, n: Ints) -> tuple[Floats, Ints]:
     """Split padded convex polygons into triangles (fan from vertex 0).
 
     Returns (T, 3, D) triangles and the index of the polygon each came from.

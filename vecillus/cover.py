@@ -34,16 +34,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import shapely
-from numpy.typing import NDArray
 
 from vecillus.geom import expanded_ranges, grouped_union
 
 if TYPE_CHECKING:
+    from vecillus.geom import Bools, Floats, Geoms, Ints
     from vecillus.panels import Tiles
 
 
-def hidden_under(t: NDArray[np.int64], g: NDArray[np.int64], alone: NDArray[np.bool_], together: NDArray[np.bool_],
-                 outline: NDArray[np.object_], polys: NDArray[np.object_]) -> NDArray[np.int64]:
+def hidden_under(t: Ints, g: Ints, alone: Bools, together: Bools, outline: Geoms, polys: Geoms) -> Ints:
     """The triangles, among the candidate (triangle t, panel g) pairs, that the panels
     hide whole: first each pair with `alone` (the surface may be tested by itself), then for
     the rest the union of their pairs with `together`. `outline`: the surfaces' prepared
@@ -87,7 +86,7 @@ def hidden_under(t: NDArray[np.int64], g: NDArray[np.int64], alone: NDArray[np.b
     return np.union1d(hit, more)
 
 
-def all_per_pair(key: NDArray[np.int64], ok: NDArray[np.bool_]) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
+def all_per_pair(key: Ints, ok: Bools) -> tuple[Ints, Bools]:
     """For pairs keyed by (triangle, surface) as one integer, the distinct keys and whether
     `ok` holds for every pair of the key."""
     if len(key) == 0:
@@ -98,9 +97,8 @@ def all_per_pair(key: NDArray[np.int64], ok: NDArray[np.bool_]) -> tuple[NDArray
     return key[start], np.logical_and.reduceat(ok, start)
 
 
-def panel_candidates(tiles: Tiles, dmin: NDArray[np.float64], eps: float, ti: NDArray[np.int64],
-                     tk: NDArray[np.int64],
-                     behind: tuple[NDArray[np.int64], NDArray[np.int64]]) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_], NDArray[np.bool_]]:
+def panel_candidates(tiles: Tiles, dmin: Floats, eps: float, ti: Ints, tk: Ints,
+                     behind: tuple[Ints, Ints]) -> tuple[Ints, Ints, Bools, Bools]:
     """(triangle, panel, alone, together) from the tile pairs: alone where every tile of the
     panel that meets the triangle lies in front of it, together where moreover none of its
     tiles was dropped as lying behind it (`behind`: (triangle, panel) arrays, tile_pairs)."""
@@ -113,11 +111,9 @@ MAX_PIECES = 16  # pieces of a triangle up to which the bound is tried (more ove
 EXPAND = 4_000_000  # (piece, overlapping occluder) probes at a time (bounds memory)
 
 
-def hidden_by_overlap_bound(tri: NDArray[np.float64], planes: NDArray[np.float64], lines: NDArray[np.float64],
-                            rank: NDArray[np.int64], eps: float, area: NDArray[np.float64], V: NDArray[np.float64],
-                            n: NDArray[np.int64], owner: NDArray[np.int64], occ: NDArray[np.int64],
-                            piece_area: NDArray[np.float64], ui: NDArray[np.int64], uj: NDArray[np.int64],
-                            which: NDArray[np.bool_], area_eps: float) -> NDArray[np.int64]:
+def hidden_by_overlap_bound(tri: Floats, planes: Floats, lines: Floats, rank: Ints, eps: float, area: Floats,
+                            V: Floats, n: Ints, owner: Ints, occ: Ints, piece_area: Floats, ui: Ints, uj: Ints,
+                            which: Bools, area_eps: float) -> Ints:
     """Triangles among `which` (a mask) that their convex pieces hide whole by Bonferroni's
     bound (module docstring): pieces as padded polygons V, n, with their owner triangle, the
     occluder `occ` that makes each, and their areas. Two pieces of one triangle can overlap
@@ -140,7 +136,7 @@ def hidden_by_overlap_bound(tri: NDArray[np.float64], planes: NDArray[np.float64
     if len(owner) == 0:
         return np.zeros(0, dtype=np.int64)
     pa, pb = _piece_pairs(len(tri), V, n, owner, occ, ui, uj)
-    both: NDArray[np.float64] = np.zeros(len(cand))
+    both: Floats = np.zeros(len(cand))
     if len(pa):
         # P_a ∩ P_b: P_a clipped by the three edges and the depth half-plane of b's occluder
         W, c = V[pa], n[pa]
@@ -156,9 +152,7 @@ def hidden_by_overlap_bound(tri: NDArray[np.float64], planes: NDArray[np.float64
     return cand[worth & (total - both >= area[cand] - area_eps)]
 
 
-def _piece_pairs(T: int, V: NDArray[np.float64], n: NDArray[np.int64], owner: NDArray[np.int64],
-                 occ: NDArray[np.int64], ui: NDArray[np.int64],
-                 uj: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+def _piece_pairs(T: int, V: Floats, n: Ints, owner: Ints, occ: Ints, ui: Ints, uj: Ints) -> tuple[Ints, Ints]:
     """The unordered pairs (pa, pb) of pieces of one triangle whose occluders overlap (by the
     overlapping triangle pairs (ui, uj) of the T triangles) and whose boxes meet: the only
     pairs that can overlap. Found by sorted keys, EXPAND probes at a time."""

@@ -37,12 +37,14 @@ more than its outlines).
 
 from __future__ import annotations
 
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
-from numpy.typing import NDArray
 
 from vecillus.tolerances import CELL_DELTA, HUGE, PLANE_TOL
+
+if TYPE_CHECKING:
+    from vecillus.geom import Bools, Floats, Ints
 
 MAX_CELLS = 2_000_000  # cells of level 0: one px each, coarser on very large pages
 START_SPAN = 2.0  # a triangle or edge starts at the finest level where it spans <= 2 cells
@@ -68,20 +70,19 @@ class _Grid:
         """The number of cells of level l."""
         return self.nx[l] * self.ny[l]
 
-    def box(self, l: int,
-            cell: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    def box(self, l: int, cell: Ints) -> tuple[Floats, Floats, Floats, Floats]:
         """Corners (x0, y0, x1, y1) of cells, page units."""
         S = self.side[l]
         x0 = (cell % self.nx[l]).astype(float) * S
         y0 = (cell // self.nx[l]).astype(float) * S
         return x0, y0, x0 + S, y0 + S
 
-    def start_level(self, extent: NDArray[np.float64]) -> NDArray[np.int64]:
+    def start_level(self, extent: Floats) -> Ints:
         """The finest level where an extent (page units) spans at most START_SPAN cells."""
         ratio = np.maximum(extent / (self.s * START_SPAN), 1.0)
         return np.minimum(np.ceil(np.log2(ratio)).astype(np.int64), self.top)
 
-    def children(self, l: int, cell: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    def children(self, l: int, cell: Ints) -> tuple[Ints, Ints]:
         """(index into `cell`, child cell at level l - 1) for every child inside the grid."""
         nx, cx, cy = self.nx[l], self.nx[l - 1], self.ny[l - 1]
         r, c = cell // nx, cell % nx
@@ -91,8 +92,7 @@ class _Grid:
         ok = (rr < cy) & (cc < cx)
         return k[ok], rr[ok] * cx + cc[ok]
 
-    def pool(self, l: int, values: NDArray[np.float64], reduce: Callable[..., NDArray[np.float64]],
-             pad: float) -> NDArray[np.float64]:
+    def pool(self, l: int, values: Floats, reduce: Callable[..., Floats], pad: float) -> Floats:
         """Per cell of level l + 1, `reduce` over its four children's values at level l (cells
         beyond the grid's edge count as `pad`)."""
         nx, ny = self.nx[l], self.ny[l]
@@ -100,14 +100,13 @@ class _Grid:
         a[:ny, :nx] = values.reshape(ny, nx)
         return reduce(a.reshape(self.ny[l + 1], 2, self.nx[l + 1], 2), axis=(1, 3)).reshape(-1)
 
-    def spread(self, l: int, values: NDArray[np.float64]) -> NDArray[np.float64]:
+    def spread(self, l: int, values: Floats) -> Floats:
         """Per cell of level l - 1, the value of its parent at level l."""
         a = values.reshape(self.ny[l], self.nx[l])
         a = np.repeat(np.repeat(a, 2, axis=0), 2, axis=1)
         return a[:self.ny[l - 1], :self.nx[l - 1]].reshape(-1)
 
-    def bbox_cells(self, l: int, lo: NDArray[np.float64],
-                   hi: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    def bbox_cells(self, l: int, lo: Floats, hi: Floats) -> tuple[Ints, Ints]:
         """(item, cell) for the cells at level l of each item's box [lo, hi] (a few each)."""
         S = self.side[l]
         c0 = np.clip(np.floor((lo[:, 0] - CELL_DELTA) / S), 0, self.nx[l] - 1).astype(np.int64)
@@ -123,12 +122,12 @@ class _Grid:
         return item, row * self.nx[l] + col
 
 
-def _tri_touches(tri: NDArray[np.float64], lines: NDArray[np.float64], x0: NDArray[np.float64],
-                 y0: NDArray[np.float64], x1: NDArray[np.float64], y1: NDArray[np.float64]) -> NDArray[np.bool_]:
+def _tri_touches(tri: Floats, lines: Floats, x0: Floats, y0: Floats, x1: Floats, y1: Floats) -> Bools:
     """Closed triangle meets closed box (within CELL_DELTA): no separating axis among the box's two
     and the triangle's three edge normals."""
     lo, hi = tri.min(axis=1), tri.max(axis=1)
-    ok = (lo[:, 0] <= x1 + CELL_DELTA) & (hi[:, 0] >= x0 - CELL_DELTA) & (lo[:, 1] <= y1 + CELL_DELTA) & (hi[:, 1] >= y0 - CELL_DELTA)
+    ok: Bools = ((lo[:, 0] <= x1 + CELL_DELTA) & (hi[:, 0] >= x0 - CELL_DELTA)
+                             & (lo[:, 1] <= y1 + CELL_DELTA) & (hi[:, 1] >= y0 - CELL_DELTA))
     for k in range(3):
         A, B, C = lines[:, k, 0], lines[:, k, 1], lines[:, k, 2]
         best = A * np.where(A > 0, x1, x0) + B * np.where(B > 0, y1, y0) + C
@@ -136,8 +135,7 @@ def _tri_touches(tri: NDArray[np.float64], lines: NDArray[np.float64], x0: NDArr
     return ok
 
 
-def _seg_touches(p0: NDArray[np.float64], p1: NDArray[np.float64], x0: NDArray[np.float64],
-                 y0: NDArray[np.float64], x1: NDArray[np.float64], y1: NDArray[np.float64]) -> NDArray[np.bool_]:
+def _seg_touches(p0: Floats, p1: Floats, x0: Floats, y0: Floats, x1: Floats, y1: Floats) -> Bools:
     """Closed segment meets closed box (within CELL_DELTA): boxes overlap and the box's corners do
     not all lie strictly on one side of the segment's line."""
     lo, hi = np.minimum(p0, p1), np.maximum(p0, p1)
@@ -151,9 +149,7 @@ def _seg_touches(p0: NDArray[np.float64], p1: NDArray[np.float64], x0: NDArray[n
     return ok & (fmax >= -tol) & (fmin <= tol)
 
 
-def _plane_range(planes: NDArray[np.float64], x0: NDArray[np.float64], y0: NDArray[np.float64],
-                 x1: NDArray[np.float64],
-                 y1: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _plane_range(planes: Floats, x0: Floats, y0: Floats, x1: Floats, y1: Floats) -> tuple[Floats, Floats]:
     """Least and greatest value of each plane over its box (the corners its slopes pick)."""
     a, b, c = planes[:, 0], planes[:, 1], planes[:, 2]
     lo = a * np.where(a > 0, x0, x1) + b * np.where(b > 0, y0, y1) + c
@@ -161,7 +157,7 @@ def _plane_range(planes: NDArray[np.float64], x0: NDArray[np.float64], y0: NDArr
     return lo, hi
 
 
-def shared_edges(tri: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+def shared_edges(tri: Floats) -> tuple[Ints, Ints]:
     """Edges that two triangles share from opposite sides on the page: pairs (h0, h1) of
     half-edge indices (triangle * 3 + corner; the edge runs from that corner to the next), where
     the two triangles' corners agree bit for bit and their third corners lie on either side."""
@@ -182,16 +178,17 @@ def shared_edges(tri: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[n
     h0, h1 = order[:-1][pair], order[1:][pair]
     d = b[h0] - a[h0]
 
-    def side(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    def side(v: Floats) -> Floats:
         """Which side (-1, 0, +1) of each shared edge's line the points `v` (E, 2) lie on."""
-        return np.sign(d[:, 0] * (v[:, 1] - a[h0, 1]) - d[:, 1] * (v[:, 0] - a[h0, 0]))
+        s: Floats = np.sign(d[:, 0] * (v[:, 1] - a[h0, 1]) - d[:, 1] * (v[:, 0] - a[h0, 0]))
+        return s
 
     opposite = side(third[h0]) * side(third[h1]) < 0
     opposite &= (h0 // 3) != (h1 // 3)
     return h0[opposite], h1[opposite]
 
 
-def components(n: int, a: NDArray[np.int64], b: NDArray[np.int64]) -> NDArray[np.int64]:
+def components(n: int, a: Ints, b: Ints) -> Ints:
     """Connected components of n nodes joined by edges (a, b): the least node of each node's
     component (hooking of roots and pointer jumping, all edges at once)."""
     p = np.arange(n)
@@ -210,8 +207,8 @@ def components(n: int, a: NDArray[np.int64], b: NDArray[np.int64]) -> NDArray[np
     return p
 
 
-def panels(tri: NDArray[np.float64], planes: NDArray[np.float64], width: float, height: float, drange: float,
-           shared: tuple[NDArray[np.int64], NDArray[np.int64]] | None = None) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+def panels(tri: Floats, planes: Floats, width: float, height: float, drange: float,
+           shared: tuple[Ints, Ints] | None = None) -> tuple[Ints, Floats, Floats]:
     """Panel id per triangle (-1 for edge-on triangles, whose planes are not finite), each
     panel's reference plane (its first triangle's) and slack (how far its triangles' planes
     stray from the reference anywhere on the page). A panel is a set of triangles joined
@@ -240,8 +237,7 @@ def panels(tri: NDArray[np.float64], planes: NDArray[np.float64], width: float, 
     return pid, ref, slack
 
 
-def boundary_edges(pid: NDArray[np.int64],
-                   shared: tuple[NDArray[np.int64], NDArray[np.int64]]) -> NDArray[np.bool_]:
+def boundary_edges(pid: Ints, shared: tuple[Ints, Ints]) -> Bools:
     """Per half-edge (T*3,): True unless it is shared (shared_edges) with a triangle of the same
     panel."""
     h0, h1 = shared
@@ -252,9 +248,8 @@ def boundary_edges(pid: NDArray[np.int64],
     return out
 
 
-def hidden_by_cells(tri: NDArray[np.float64], planes: NDArray[np.float64], lines: NDArray[np.float64], eps: float,
-                    width: float, height: float, drange: float,
-                    shared: tuple[NDArray[np.int64], NDArray[np.int64]] | None = None) -> NDArray[np.bool_]:
+def hidden_by_cells(tri: Floats, planes: Floats, lines: Floats, eps: float, width: float, height: float,
+                    drange: float, shared: tuple[Ints, Ints] | None = None) -> Bools:
     """Boolean per render triangle: proved hidden by the z-pyramid (module docstring). `tri`
     (T, 3, 2) page corners, `planes` (T, 3) depth planes, `lines` (T, 3, 3) inside-positive edge
     lines, `eps` the depth tolerance, `drange` the depth range (for the panel key); `shared`,
@@ -272,10 +267,8 @@ def hidden_by_cells(tri: NDArray[np.float64], planes: NDArray[np.float64], lines
     return _test(g, tri, lines, planes, t_level, far, least, eps, width, height) & good
 
 
-def _build(g: _Grid, tri: NDArray[np.float64], lines: NDArray[np.float64], planes: NDArray[np.float64],
-           pid: NDArray[np.int64], ref: NDArray[np.float64], slack: NDArray[np.float64],
-           t_level: NDArray[np.int64], eps: float,
-           shared: tuple[NDArray[np.int64], NDArray[np.int64]]) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]]:
+def _build(g: _Grid, tri: Floats, lines: Floats, planes: Floats, pid: Ints, ref: Floats, slack: Floats,
+           t_level: Ints, eps: float, shared: tuple[Ints, Ints]) -> tuple[list[Floats], list[Floats]]:
     """The far depth of every cell of every level (inf where nothing is proved), top-down:
     at each level the panel triangles that start there or were split from above are paired
     with the cells they touch, the cells they cover take the panel's bound (_cover_cells), and
@@ -309,9 +302,8 @@ def _build(g: _Grid, tri: NDArray[np.float64], lines: NDArray[np.float64], plane
     return _far_and_least(g, anc)
 
 
-def _thick_panels(g: _Grid, tri: NDArray[np.float64], pid: NDArray[np.int64], ref: NDArray[np.float64],
-                  t_level: NDArray[np.int64],
-                  shared: tuple[NDArray[np.int64], NDArray[np.int64]]) -> tuple[NDArray[np.int64], tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]]]:
+def _thick_panels(g: _Grid, tri: Floats, pid: Ints, ref: Floats, t_level: Ints,
+                  shared: tuple[Ints, Ints]) -> tuple[Ints, tuple[Floats, Floats, Floats, Floats, Ints, Ints]]:
     """The triangles of panels thick enough to hold a whole cell, and those panels' boundary
     edges as (p, q, lo, hi, panel, top level): rasterised at every level from 0 up to where
     they are needed, their triangle's own level for a panel of one triangle, the top for larger
@@ -346,12 +338,9 @@ def _thick_panels(g: _Grid, tri: NDArray[np.float64], pid: NDArray[np.int64], re
     return members, (bnd_p, bnd_q, e_lo, e_hi, e_pid, e_top)
 
 
-def _cover_cells(g: _Grid, l: int, t: NDArray[np.int64], c: NDArray[np.int64], x0: NDArray[np.float64],
-                 y0: NDArray[np.float64], x1: NDArray[np.float64], y1: NDArray[np.float64],
-                 lines: NDArray[np.float64], pid: NDArray[np.int64], ref: NDArray[np.float64],
-                 slack: NDArray[np.float64],
-                 edges: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]],
-                 anc_l: NDArray[np.float64]) -> NDArray[np.bool_]:
+def _cover_cells(g: _Grid, l: int, t: Ints, c: Ints, x0: Floats, y0: Floats, x1: Floats, y1: Floats, lines: Floats,
+                 pid: Ints, ref: Floats, slack: Floats, edges: tuple[Floats, Floats, Floats, Floats, Ints, Ints],
+                 anc_l: Floats) -> Bools:
     """For the (triangle t, cell c) pairs of level l: which pairs' (panel, cell) keys cover
     their cell (a triangle of the panel holds its centre and no boundary edge of the panel
     meets it); each covered cell's `anc_l` lowered, in place, to the panel's bound over it.
@@ -384,11 +373,11 @@ def _cover_cells(g: _Grid, l: int, t: NDArray[np.int64], c: NDArray[np.int64], x
     _, top = _plane_range(ref[upid], bx0, by0, bx1, by1)
     bound = top + slack[upid]
     np.minimum.at(anc_l, ucell[cov], bound[cov])
-    return cov[inv]
+    covered: Bools = cov[inv]
+    return covered
 
 
-def _far_and_least(g: _Grid,
-                   anc: list[NDArray[np.float64]]) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]]]:
+def _far_and_least(g: _Grid, anc: list[Floats]) -> tuple[list[Floats], list[Floats]]:
     """Bottom-up from the top-down bounds `anc`: a cell whose children all have a far depth
     has the largest of theirs (a child off the grid is off the page, where nothing is covered:
     it counts as inf); and the least far depth anywhere inside each cell, since a triangle
@@ -403,8 +392,7 @@ def _far_and_least(g: _Grid,
     return far, least
 
 
-def _segment_cells(g: _Grid, l: int, p0: NDArray[np.float64], p1: NDArray[np.float64], lo: NDArray[np.float64],
-                   hi: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+def _segment_cells(g: _Grid, l: int, p0: Floats, p1: Floats, lo: Floats, hi: Floats) -> tuple[Ints, Ints]:
     """(segment, cell) at level l for every cell each closed segment meets: its box's cells,
     kept where the segment's line passes through them. Long segments are cut into pieces of
     at most START_SPAN cells first, so the boxes stay small."""
@@ -425,13 +413,12 @@ def _segment_cells(g: _Grid, l: int, p0: NDArray[np.float64], p1: NDArray[np.flo
     return seg[it][ok], ic[ok]
 
 
-def _test(g: _Grid, tri: NDArray[np.float64], lines: NDArray[np.float64], planes: NDArray[np.float64],
-          t_level: NDArray[np.int64], far: list[NDArray[np.float64]], least: list[NDArray[np.float64]], eps: float,
-          width: float, height: float) -> NDArray[np.bool_]:
+def _test(g: _Grid, tri: Floats, lines: Floats, planes: Floats, t_level: Ints, far: list[Floats],
+          least: list[Floats], eps: float, width: float, height: float) -> Bools:
     """Per triangle: every cell its footprint meets is, at some level, behind a far depth."""
     inside_page = ((tri[:, :, 0] >= 0).all(axis=1) & (tri[:, :, 0] <= width).all(axis=1)
                    & (tri[:, :, 1] >= 0).all(axis=1) & (tri[:, :, 1] <= height).all(axis=1))
-    alive = inside_page & np.logical_and.reduce(np.isfinite(planes), axis=1)
+    alive: Bools = inside_page & np.logical_and.reduce(np.isfinite(planes), axis=1)
     carry_t = np.zeros(0, np.int64)
     carry_c = np.zeros(0, np.int64)
     for l in range(g.top, -1, -1):
@@ -457,7 +444,7 @@ def _test(g: _Grid, tri: NDArray[np.float64], lines: NDArray[np.float64], planes
     return alive
 
 
-def depth_complexity(tri: NDArray[np.float64], width: float, height: float, area: NDArray[np.float64]) -> float:
+def depth_complexity(tri: Floats, width: float, height: float, area: Floats) -> float:
     """How many triangles lie over a point of the drawing, on average: their total area over
     the area they cover, this counted in cells of a coarse grid (about 50 across the page): a
     cell counts if a triangle contains its centre or has a corner in it. Cheap (a few cells

@@ -6,23 +6,29 @@ precision model are robust, and the grid is far below what any output can show.
 
 from __future__ import annotations
 
-from typing import Any, Iterator, Literal
+from typing import Any, Iterator, Literal, TypeAlias
 
 import numpy as np
 import shapely
 from numpy.typing import ArrayLike, NDArray
 
-from vecillus.tolerances import GRID
+from vecillus.tolerances import GRID as GRID  # (re-exported: the overlays elsewhere import it from here)
+
+# The array types the geometry modules annotate with (shapes are given where they are used):
+Floats: TypeAlias = NDArray[np.float64]  # coordinates, depths, areas, plane coefficients
+Ints: TypeAlias = NDArray[np.int64]  # indices (of triangles, faces, vertices, cells), counts, ids
+Bools: TypeAlias = NDArray[np.bool_]  # masks
+Geoms: TypeAlias = NDArray[np.object_]  # shapely geometries (Polygons, ..., or None)
 
 UNION_BATCH = 1_000_000  # geometries unioned per GEOS call in grouped_union
 
 
-def snap(a: ArrayLike) -> NDArray[np.float64]:
+def snap(a: ArrayLike) -> Floats:
     """Round coordinates to the overlay grid."""
     return np.round(np.asarray(a) / GRID) * GRID
 
 
-def polygons_from_padded(V: NDArray[np.float64], n: NDArray[np.int64]) -> NDArray[np.object_]:
+def polygons_from_padded(V: Floats, n: Ints) -> Geoms:
     """Shapely polygons from padded rings V (M, K, 2) with vertex counts n (M,)."""
     M, K, _ = V.shape
     valid = np.arange(K)[None, :] < n[:, None]
@@ -32,26 +38,27 @@ def polygons_from_padded(V: NDArray[np.float64], n: NDArray[np.int64]) -> NDArra
     return _polygons(coords[mask], np.asarray(n) + 1)
 
 
-def triangle_polygons(tri: ArrayLike) -> NDArray[np.object_]:
+def triangle_polygons(tri: ArrayLike) -> Geoms:
     """Shapely polygons from triangles (M, 3, 2)."""
     tri = np.asarray(tri, dtype=float)
     coords = np.concatenate([tri, tri[:, :1]], axis=1).reshape(-1, 2)
     return _polygons(coords, np.full(len(tri), 4))
 
 
-def _polygons(coords: NDArray[np.float64], ring_sizes: NDArray[np.int64]) -> NDArray[np.object_]:
+def _polygons(coords: Floats, ring_sizes: Ints) -> Geoms:
     """One single-ring polygon per closed ring, the rings' coordinates back to back; by
     from_ragged_array, some 40 % faster than linearrings then polygons."""
     if len(ring_sizes) == 0:
         return np.empty(0, dtype=object)
     ring_offsets = np.concatenate([[0], np.cumsum(ring_sizes)]).astype(np.int64)
     geom_offsets = np.arange(len(ring_sizes) + 1, dtype=np.int64)
-    return shapely.from_ragged_array(shapely.GeometryType.POLYGON, np.ascontiguousarray(coords, dtype=float),
-                                     (ring_offsets, geom_offsets))
+    out: Geoms = shapely.from_ragged_array(shapely.GeometryType.POLYGON, np.ascontiguousarray(coords, dtype=float),
+                                         (ring_offsets, geom_offsets))
+    return out
 
 
 def grouped_union(geoms: ArrayLike, groups: ArrayLike, grid_size: float | None = GRID, coverage: bool = False,
-                  repair: Literal["collect", "union"] = "collect") -> tuple[NDArray[np.int64], NDArray[np.object_]]:
+                  repair: Literal["collect", "union"] = "collect") -> tuple[Ints, Geoms]:
     """Union of `geoms` per group id; returns (unique group ids, one geometry each).
 
     Groups of one are passed through; larger groups are unioned in buckets of similar size,
@@ -85,8 +92,7 @@ def grouped_union(geoms: ArrayLike, groups: ArrayLike, grid_size: float | None =
     return uniq, out
 
 
-def _union_rows(geoms: NDArray[np.object_], order: NDArray[np.int64], start: NDArray[np.int64],
-                counts: NDArray[np.int64], sel: NDArray[np.int64], out: NDArray[np.object_],
+def _union_rows(geoms: Geoms, order: Ints, start: Ints, counts: Ints, sel: Ints, out: Geoms,
                 grid_size: float | None, coverage: bool, repair: Literal["collect", "union"]) -> None:
     """grouped_union for the groups `sel` of one bucket: one padded 2D array, one call."""
     n = counts[sel]
@@ -100,10 +106,10 @@ def _union_rows(geoms: NDArray[np.object_], order: NDArray[np.int64], start: NDA
         out[sel] = shapely.union_all(pad, grid_size=grid_size, axis=1)
 
 
-def _coverage_union(pad: NDArray[np.object_],
-                    repair: Literal["collect", "union"] = "collect") -> NDArray[np.object_]:
+def _coverage_union(pad: Geoms, repair: Literal["collect", "union"] = "collect") -> Geoms:
     """Row-wise coverage union of a None-padded 2D array; invalid rows kept as collections
     or unioned in full (see grouped_union)."""
+    u: Geoms
     try:
         u = shapely.coverage_union_all(pad, axis=1)
         bad = ~shapely.is_valid(u)
@@ -128,8 +134,7 @@ def polygonal(geom: Any) -> Any:
     return shapely.multipolygons(parts) if len(parts) != 1 else parts[0]
 
 
-def expanded_ranges(lo: NDArray[np.int64], count: NDArray[np.int64],
-                    block: int) -> Iterator[tuple[int, int, NDArray[np.int64]]]:
+def expanded_ranges(lo: Ints, count: Ints, block: int) -> Iterator[tuple[int, int, Ints]]:
     """For ranges [lo[k], lo[k] + count[k]), yield (s, e, idx): the ranges s..e-1 expanded into
     one index array, in blocks of about `block` indices (bounds the memory of the expansion)."""
     csum = np.cumsum(count)

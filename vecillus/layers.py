@@ -20,14 +20,17 @@ that cross in depth, a layer larger than MAX_LAYER) is left to the general path.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
 from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from numpy.typing import NDArray
 
 from vecillus.geom import grouped_union, triangle_polygons
 from vecillus.tolerances import GRID
+
+if TYPE_CHECKING:
+    from vecillus.geom import Floats, Geoms, Ints
 
 MAX_LAYER = 32  # triangles at most in one layer (all its pairs are tried)
 
@@ -39,9 +42,9 @@ class Layering:
     holds layers b * 2^step .. (b + 1) * 2^step - 1), so that whatever lies in a layer can take
     away everything in front of it in log2(layers) differences (lines.py does so for edges)."""
     layer: np.ndarray
-    steps: list
+    steps: list[Geoms]
 
-    def in_front(self, layer: NDArray[np.int64]) -> list[NDArray[np.int64]]:
+    def in_front(self, layer: Ints) -> list[Ints]:
         """Per step, the index of the block in front of `layer`'s block to take away (-1: none)."""
         out = []
         for k in range(len(self.steps)):
@@ -50,8 +53,7 @@ class Layering:
         return out
 
 
-def layers_of(dmin: NDArray[np.float64], dmax: NDArray[np.float64],
-              eps: float) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]] | None:
+def layers_of(dmin: Floats, dmax: Floats, eps: float) -> tuple[Ints, Ints, Ints] | None:
     """Layer index per triangle (front to back), or None if there are fewer than two layers or
     one holds more than MAX_LAYER triangles."""
     T = len(dmin)
@@ -67,10 +69,8 @@ def layers_of(dmin: NDArray[np.float64], dmax: NDArray[np.float64],
     return layer, order, pos_layer
 
 
-def layered_visible(tri: NDArray[np.float64], planes: NDArray[np.float64], lines: NDArray[np.float64],
-                    area: NDArray[np.float64], rank: NDArray[np.int64], depth: NDArray[np.float64], eps: float,
-                    area_eps: float,
-                    piece_eps: float) -> tuple[NDArray[np.object_], NDArray[np.int64], NDArray[np.int64], Layering] | None:
+def layered_visible(tri: Floats, planes: Floats, lines: Floats, area: Floats, rank: Ints, depth: Floats,
+                    eps: float, area_eps: float, piece_eps: float) -> tuple[Geoms, Ints, Ints, Layering] | None:
     """Each triangle's visible polygon, the overlapping pairs (within layers) and the
     Layering, or None where the scene has no layers (module docstring)."""
     from vecillus.visibility import _SeparatingAxes, resolve  # (visibility imports this module)

@@ -18,7 +18,6 @@ from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 import shapely
-from numpy.typing import NDArray
 
 from vecillus.clip import polygon_area
 from vecillus.scene import edge_keys
@@ -27,6 +26,7 @@ from vecillus.tolerances import COINCIDE, DEPTH_EPS, MIN_HIDDEN_PX, MIN_LINE_PX,
 from vecillus.visibility import depth_planes, edge_halfplanes
 
 if TYPE_CHECKING:
+    from vecillus.geom import Bools, Floats, Ints
     from vecillus.layers import Layering
     from vecillus.projection import Projected
     from vecillus.scene import Scene
@@ -39,7 +39,7 @@ CHUNK = 1_000_000
 BETA = 1 / 64  # cell of line directions in which edges are sought that lie along one another
 
 
-def part_looks(style: Style, materials: Sequence[Material | None] | None, n_parts: int) -> NDArray[np.int64]:
+def part_looks(style: Style, materials: Sequence[Material | None] | None, n_parts: int) -> Ints:
     """An id per part, equal for parts painted alike (the same shading model, colour and metal
     axis): between coplanar faces of parts that look alike no material line is drawn."""
     from vecillus.style import style_for
@@ -58,14 +58,13 @@ def scene_tolerance(scene: Scene) -> float:
     return COINCIDE * float(np.linalg.norm(used.max(axis=0) - used.min(axis=0))) if len(used) else 0.0
 
 
-def _unit(v: NDArray[np.float64]) -> NDArray[np.float64]:
+def _unit(v: Floats) -> Floats:
     """Rows of `v` (..., 3) scaled to unit length (zero rows stay zero)."""
     n = np.linalg.norm(v, axis=-1, keepdims=True)
     return v / np.where(n > 0, n, 1.0)
 
 
-def _collinear_pairs(P: NDArray[np.float64], Q: NDArray[np.float64], tol: float,
-                     diag: float) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+def _collinear_pairs(P: Floats, Q: Floats, tol: float, diag: float) -> tuple[Ints, Ints]:
     """Pairs (i, j) of segments P -> Q that may lie along one line and overlap. Segments are
     binned by their line: its direction (cells of BETA) and its foot point (the nearest to
     the centre, seen along a fixed axis; cells of 2 BETA of the diagonal). A segment whose
@@ -95,8 +94,7 @@ def _collinear_pairs(P: NDArray[np.float64], Q: NDArray[np.float64], tol: float,
     return _sweep(key, lo, hi, seg, n)
 
 
-def _line_cells(P: NDArray[np.float64], Q: NDArray[np.float64], tol: float,
-                diag: float) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]]:
+def _line_cells(P: Floats, Q: Floats, tol: float, diag: float) -> tuple[Ints, Floats, Ints, Ints]:
     """_collinear_pairs' binning: per entry (a segment, or a second one for a segment nearly
     across the fixed axis, binned with its direction reversed too), the segment `idx`, its unit
     direction U (E, 3), and every cell (C, 4) its margin reaches with the entry `ent` (C,) it
@@ -137,8 +135,7 @@ def _line_cells(P: NDArray[np.float64], Q: NDArray[np.float64], tol: float,
     return idx, U, cells, ent
 
 
-def _sweep(key: NDArray[np.int64], lo: NDArray[np.float64], hi: NDArray[np.float64], seg: NDArray[np.int64],
-           n: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+def _sweep(key: Ints, lo: Floats, hi: Floats, seg: Ints, n: int) -> tuple[Ints, Ints]:
     """_collinear_pairs' sweep: in each bin (`key`), sorted by start, an interval [lo, hi]
     along the line meets the later ones that start before it ends. Returns the distinct
     unordered segment pairs (a, b), a < b, of the `n` segments."""
@@ -159,9 +156,8 @@ def _sweep(key: NDArray[np.int64], lo: NDArray[np.float64], hi: NDArray[np.float
     return a[keep], b[keep]
 
 
-def _split_along(scene: Scene, tol: float, lone: NDArray[np.bool_], face: NDArray[np.int64],
-                 corner: NDArray[np.int64], ha: NDArray[np.int64], hb: NDArray[np.int64], va: NDArray[np.int64],
-                 vb: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]] | None:
+def _split_along(scene: Scene, tol: float, lone: Bools, face: Ints, corner: Ints, ha: Ints, hb: Ints, va: Ints,
+                 vb: Ints) -> tuple[Ints, Ints, Ints, Ints, Ints, Ints] | None:
     """Half-edges without a partner in their part, cut at every vertex of another such
     half-edge that lies on them (within `tol`, strictly between the ends): where edges overlap
     along a line (a T-junction, or two tessellations of one border), the pieces are then
@@ -207,8 +203,7 @@ def _split_along(scene: Scene, tol: float, lone: NDArray[np.bool_], face: NDArra
             np.concatenate([va[keep], bv[:-1][nxt]]), np.concatenate([vb[keep], bv[1:][nxt]]))
 
 
-def _runs(inv: NDArray[np.int64], part: NDArray[np.int64], order: NDArray[np.int64],
-          first: NDArray[np.int64]) -> NDArray[np.bool_]:
+def _runs(inv: Ints, part: Ints, order: Ints, first: Ints) -> Bools:
     """Per half-edge: the only one of its part on its edge (edges: `inv`, sorted by `order`,
     groups starting at `first`; half-edges of an edge come in face order, so by part)."""
     ps = part[order]
@@ -222,8 +217,8 @@ def _runs(inv: NDArray[np.int64], part: NDArray[np.int64], order: NDArray[np.int
     return lone
 
 
-def feature_edges(scene: Scene, projected: Projected, crease_angle: float, looks: NDArray[np.int64] | None = None,
-                  tol: float = 0.0) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+def feature_edges(scene: Scene, projected: Projected, crease_angle: float, looks: Ints | None = None,
+                  tol: float = 0.0) -> tuple[Ints, Ints, Ints, Ints]:
     """Edges to draw: (vertex pairs (E, 2), kind index (E,), incident (edge, face) pairs).
 
     Half-edges are keyed by their merged vertex pair, across parts. One with no partner in
@@ -269,8 +264,7 @@ def feature_edges(scene: Scene, projected: Projected, crease_angle: float, looks
     return seg, kind[draw], inc_e[m], face[m]
 
 
-def _group_half_edges(ha: NDArray[np.int64], hb: NDArray[np.int64],
-                      nv: int) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+def _group_half_edges(ha: Ints, hb: Ints, nv: int) -> tuple[Ints, Ints, Ints, Ints, Ints, Ints]:
     """Half-edges (ha -> hb, merged vertex ids below `nv`) grouped by edge: (low id, high id,
     edge of each half-edge, half-edges per edge, half-edges sorted by edge, each edge's first
     position in that order)."""
@@ -284,9 +278,8 @@ def _group_half_edges(ha: NDArray[np.int64], hb: NDArray[np.int64],
     return lo, hi, inv, counts, order, first
 
 
-def _part_kinds(projected: Projected, crease_angle: float, single: NDArray[np.bool_], counts: NDArray[np.int64],
-                order: NDArray[np.int64], first: NDArray[np.int64], h0: NDArray[np.int64], face: NDArray[np.int64],
-                forward: NDArray[np.bool_]) -> NDArray[np.int64]:
+def _part_kinds(projected: Projected, crease_angle: float, single: Bools, counts: Ints, order: Ints, first: Ints,
+                h0: Ints, face: Ints, forward: Bools) -> Ints:
     """Kind index per edge (-1: not drawn) for the edges of one part (`single`): a boundary
     where one drawn face has it, a silhouette where a front- and a back-facing face meet, a
     crease where their normals differ by more than `crease_angle` (degrees) and either face is
@@ -313,10 +306,8 @@ def _part_kinds(projected: Projected, crease_angle: float, single: NDArray[np.bo
     return kind
 
 
-def _shared_kind(scene: Scene, tol: float, looks: NDArray[np.int64], multi: NDArray[np.bool_],
-                 inv: NDArray[np.int64], h0: NDArray[np.int64], face: NDArray[np.int64], corner: NDArray[np.int64],
-                 va: NDArray[np.int64], vb: NDArray[np.int64], part: NDArray[np.int64],
-                 drawn: NDArray[np.bool_]) -> NDArray[np.int64]:
+def _shared_kind(scene: Scene, tol: float, looks: Ints, multi: Bools, inv: Ints, h0: Ints, face: Ints,
+                 corner: Ints, va: Ints, vb: Ints, part: Ints, drawn: Bools) -> Ints:
     """Kinds of the edges several parts share. Where every face on the edge lies in the plane
     of its first face (its far corner within `tol`), the edge is flat: a boundary if the faces
     all lie on one side of it, a material line if the looks on one side are not those on the
@@ -355,8 +346,7 @@ def _shared_kind(scene: Scene, tol: float, looks: NDArray[np.int64], multi: NDAr
     return kind[multi]
 
 
-def _clip_segments(c0: NDArray[np.float64],
-                   c1: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _clip_segments(c0: Floats, c1: Floats) -> tuple[Floats, Floats]:
     """Liang-Barsky in clip space against the near plane and guard band: (t0, t1) per segment."""
     d0, d1 = clip_planes(c0), clip_planes(c1)
     t0 = np.zeros(len(c0))
@@ -372,8 +362,7 @@ def _clip_segments(c0: NDArray[np.float64],
     return t0, t1
 
 
-def _interval(h0: NDArray[np.float64], h1: NDArray[np.float64],
-              closed: NDArray[np.bool_] | bool = False) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _interval(h0: Floats, h1: Floats, closed: Bools | bool = False) -> tuple[Floats, Floats]:
     """Where h0 + t (h1 - h0) > 0 for t in R: (lo, hi), possibly empty (lo >= hi). Where h is
     0 all along, the segment counts as inside where `closed` (a bool array) says so."""
     dh = h1 - h0
@@ -386,9 +375,8 @@ def _interval(h0: NDArray[np.float64], h1: NDArray[np.float64],
     return lo, hi
 
 
-def _inside_triangle(lines: NDArray[np.float64], t: NDArray[np.int64], q0: NDArray[np.float64],
-                     q1: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64],
-                     ties: bool = False) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _inside_triangle(lines: Floats, t: Ints, q0: Floats, q1: Floats, lo: Floats, hi: Floats,
+                     ties: bool = False) -> tuple[Floats, Floats]:
     """The parameter interval [lo, hi] of the segments q0 -> q1, narrowed to where they lie
     inside triangles t (whose edge lines are lines[t]). With `ties` (lines from
     shared_edge_halfplanes), a segment lying exactly on an edge line counts as inside the one
@@ -403,7 +391,7 @@ def _inside_triangle(lines: NDArray[np.float64], t: NDArray[np.int64], q0: NDArr
     return lo, hi
 
 
-def shared_edge_halfplanes(tri: NDArray[np.float64]) -> NDArray[np.float64]:
+def shared_edge_halfplanes(tri: Floats) -> Floats:
     """edge_halfplanes, with each edge's line computed from its two corners taken in one fixed
     order (the lesser point first), then signed so that inside is positive. Two triangles that
     share an edge (the same corners, bit for bit) then get lines that are exact negatives of
@@ -422,11 +410,12 @@ def shared_edge_halfplanes(tri: NDArray[np.float64]) -> NDArray[np.float64]:
     C = -(A * a[..., 0] + B * a[..., 1])
     s = np.sign(polygon_area(tri, np.full(len(tri), 3)))
     sign = np.where(swap, -1.0, 1.0) * s[:, None]
-    return np.stack([A, B, C], axis=-1) * sign[..., None]
+    out: Floats = np.stack([A, B, C], axis=-1) * sign[..., None]
+    return out
 
 
-def _edge_segments(scene: Scene, projected: Projected, crease_angle: float, looks: NDArray[np.int64] | None = None,
-                   tol: float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]] | None:
+def _edge_segments(scene: Scene, projected: Projected, crease_angle: float, looks: Ints | None = None,
+                   tol: float = 0.0) -> tuple[Floats, Floats, Floats, Floats, Ints, Ints, Ints] | None:
     """Feature edges as page segments: (p0, p1, z0, z1, kind, own (segment, face) pairs)."""
     seg, kind, inc_e, inc_f = feature_edges(scene, projected, crease_angle, looks, tol)
     if len(seg) == 0:
@@ -447,10 +436,9 @@ def _edge_segments(scene: Scene, projected: Projected, crease_angle: float, look
             kind, inc_e[m], inc_f[m])
 
 
-def _intersection_segments(scene: Scene, projected: Projected, planes: NDArray[np.float64],
-                           lines: NDArray[np.float64], eps: float,
-                           pairs: tuple[NDArray[np.int64], NDArray[np.int64]] | None = None,
-                           tol: float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]] | None:
+def _intersection_segments(scene: Scene, projected: Projected, planes: Floats, lines: Floats, eps: float,
+                           pairs: tuple[Ints, Ints] | None = None,
+                           tol: float = 0.0) -> tuple[Floats, Floats, Floats, Floats, Ints, Ints, Ints] | None:
     """Where faces pass through each other: for every overlapping pair of render triangles
     that share no vertex and are not coplanar, the line where their depth planes agree,
     clipped to both triangles on the page (six half-planes, Liang-Barsky, all pairs at once).
@@ -502,20 +490,20 @@ def _intersection_segments(scene: Scene, projected: Projected, planes: NDArray[n
     return a, b, za, zb, np.full(n, KINDS.index("intersection")), own_seg, own_face
 
 
-def _coplanar(scene: Scene, fi: NDArray[np.int64], fj: NDArray[np.int64], tol: float) -> NDArray[np.bool_]:
+def _coplanar(scene: Scene, fi: Ints, fj: Ints, tol: float) -> Bools:
     """Per face pair: do the corners of one lie within `tol` of the other's plane?"""
     ti, tj = scene.vertices[scene.faces[fi]], scene.vertices[scene.faces[fj]]
     ni = _unit(np.cross(ti[:, 1] - ti[:, 0], ti[:, 2] - ti[:, 0]))
     nj = _unit(np.cross(tj[:, 1] - tj[:, 0], tj[:, 2] - tj[:, 0]))
     dj = np.abs(np.einsum("ikj,ij->ik", tj - ti[:, :1], ni)).max(axis=1)
     di = np.abs(np.einsum("ikj,ij->ik", ti - tj[:, :1], nj)).max(axis=1)
-    return np.minimum(di, dj) <= tol
+    flat: Bools = np.minimum(di, dj) <= tol
+    return flat
 
 
 def visible_lines(scene: Scene, projected: Projected, crease_angle: float, intersections: bool = True,
-                  pairs: tuple[NDArray[np.int64], NDArray[np.int64]] | None = None,
-                  layering: Layering | None = None,
-                  looks: NDArray[np.int64] | None = None) -> dict[str, list[Any]]:
+                  pairs: tuple[Ints, Ints] | None = None, layering: Layering | None = None,
+                  looks: Ints | None = None) -> dict[str, list[Any]]:
     """Visible feature lines per kind: dict kind -> list of shapely LineStrings (page units).
     `pairs`: the overlapping render-triangle pairs visibility found, if it ran; `layering`:
     the depth layers it resolved the scene in, if it did (layers.py); `looks`: an id per part,
@@ -563,8 +551,7 @@ def visible_lines(scene: Scene, projected: Projected, crease_angle: float, inter
     return _chain(out, kind[vis_seg[long]], np.arange(long.sum()), q0[long], q1[long])
 
 
-def _chain(out: dict[str, list[Any]], kind: NDArray[np.int64], idx: NDArray[np.int64], q0: NDArray[np.float64],
-           q1: NDArray[np.float64]) -> dict[str, list[Any]]:
+def _chain(out: dict[str, list[Any]], kind: Ints, idx: Ints, q0: Floats, q1: Floats) -> dict[str, list[Any]]:
     """`out` (kind -> lines) with the segments q0[k] -> q1[k] (page units) of each kind,
     kind[idx], chained into LineStrings by shapely.line_merge (in KINDS order). Returns `out`."""
     for ki, name in enumerate(KINDS):
@@ -577,9 +564,8 @@ def _chain(out: dict[str, list[Any]], kind: NDArray[np.int64], idx: NDArray[np.i
     return out
 
 
-def _candidates(tri: NDArray[np.float64], p0: NDArray[np.float64], p1: NDArray[np.float64],
-                layering: Layering | None,
-                seg_layer: NDArray[np.int64] | None) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+def _candidates(tri: Floats, p0: Floats, p1: Floats, layering: Layering | None,
+                seg_layer: Ints | None) -> tuple[Ints, Ints]:
     """(segment, triangle) pairs to test: boxes that overlap (an STRtree). With layers, a
     segment of a layer meets only its own layer's triangles here (those in front of its layer
     are taken away afterwards, _behind_layers), and the triangles of no layer as before."""
@@ -587,7 +573,8 @@ def _candidates(tri: NDArray[np.float64], p0: NDArray[np.float64], p1: NDArray[n
     slo, shi = np.minimum(p0, p1), np.maximum(p0, p1)
     boxes = shapely.box(slo[:, 0], slo[:, 1], shi[:, 0], shi[:, 1])
     if layering is None or seg_layer is None:  # (both or neither)
-        return shapely.STRtree(shapely.box(lo_t[:, 0], lo_t[:, 1], hi_t[:, 0], hi_t[:, 1])).query(boxes)
+        s_all, t_all = shapely.STRtree(shapely.box(lo_t[:, 0], lo_t[:, 1], hi_t[:, 0], hi_t[:, 1])).query(boxes)
+        return s_all, t_all
     layer = layering.layer
     out_s, out_t = [], []
     for among, segs in ((layer < 0, np.arange(len(p0))), (layer >= 0, np.nonzero(seg_layer < 0)[0])):
@@ -609,9 +596,8 @@ def _candidates(tri: NDArray[np.float64], p0: NDArray[np.float64], p1: NDArray[n
     return np.concatenate(out_s), np.concatenate(out_t)
 
 
-def _behind_layers(layering: Layering, seg_layer: NDArray[np.int64], p0: NDArray[np.float64],
-                   p1: NDArray[np.float64], seg: NDArray[np.int64], lo: NDArray[np.float64],
-                   hi: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+def _behind_layers(layering: Layering, seg_layer: Ints, p0: Floats, p1: Floats, seg: Ints, lo: Floats,
+                   hi: Floats) -> tuple[Ints, Floats, Floats]:
     """The visible intervals of segments in layers, less what the layers in front cover: at
     each halving step, the union of the block in front (Layering.in_front); the segments of
     no layer as they are."""
@@ -649,11 +635,10 @@ def _behind_layers(layering: Layering, seg_layer: NDArray[np.int64], p0: NDArray
     return seg[o], lo[o], hi[o]
 
 
-def _hidden_line_removal(scene: Scene, projected: Projected, planes: NDArray[np.float64],
-                         lines: NDArray[np.float64], eps: float, p0: NDArray[np.float64], p1: NDArray[np.float64],
-                         z0: NDArray[np.float64], z1: NDArray[np.float64], inc_e: NDArray[np.int64],
-                         inc_f: NDArray[np.int64], layering: Layering | None = None,
-                         seg_layer: NDArray[np.int64] | None = None) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+def _hidden_line_removal(scene: Scene, projected: Projected, planes: Floats, lines: Floats, eps: float, p0: Floats,
+                         p1: Floats, z0: Floats, z1: Floats, inc_e: Ints, inc_f: Ints,
+                         layering: Layering | None = None,
+                         seg_layer: Ints | None = None) -> tuple[Ints, Floats, Floats]:
     """Visible parameter intervals (segment, t0, t1) of page segments with affine depth."""
     tri, dep = projected.tri, projected.depth
     good = np.logical_and.reduce(np.isfinite(planes), axis=1)
@@ -684,8 +669,7 @@ def _hidden_line_removal(scene: Scene, projected: Projected, planes: NDArray[np.
     return _visible_intervals(len(p0), np.concatenate(H_seg), np.concatenate(H_lo), np.concatenate(H_hi))
 
 
-def _visible_intervals(n_seg: int, seg: NDArray[np.int64], lo: NDArray[np.float64],
-                       hi: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+def _visible_intervals(n_seg: int, seg: Ints, lo: Floats, hi: Floats) -> tuple[Ints, Floats, Floats]:
     """Complement in [0, 1] of the union of hidden intervals, per segment (vectorised)."""
     order = np.lexsort((lo, seg))
     seg, lo, hi = seg[order], lo[order], hi[order]

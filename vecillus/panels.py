@@ -22,15 +22,18 @@ about 1e-9 of the page on the page, far below what any output resolves.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
 from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from numpy.typing import NDArray
 
 from vecillus.cull import panels
 from vecillus.geom import grouped_union
 from vecillus.tolerances import FLAT, OVERLAP_AREA_PX2, OVERLAP_TOL, PLANE_BIN
+
+if TYPE_CHECKING:
+    from vecillus.geom import Bools, Floats, Geoms, Ints
 
 TILE = 32.0  # px: side of the tiles a panel is cut into (small enough that a tile has few vertices)
 FEW_VERTICES = 32  # a panel or tile with no more vertices than this is not cut (further)
@@ -52,9 +55,8 @@ class Tiles:
     outline: np.ndarray  # (P,) each flat panel's whole polygon (prepared), by panel id (None: not flat)
 
 
-def flat_tiles(tri: NDArray[np.float64], planes: NDArray[np.float64], polys: NDArray[np.object_],
-               area: NDArray[np.float64], rank: NDArray[np.int64], eps: float, width: float, height: float,
-               drange: float, shared: tuple[NDArray[np.int64], NDArray[np.int64]] | None = None) -> Tiles | None:
+def flat_tiles(tri: Floats, planes: Floats, polys: Geoms, area: Floats, rank: Ints, eps: float, width: float,
+               height: float, drange: float, shared: tuple[Ints, Ints] | None = None) -> Tiles | None:
     """The flat panels' tiles, or None where there are none (`shared`: the triangles'
     cull.shared_edges, if the caller has them). Phases: the flat panels whose members do not
     overlap (_flat_unions), their tiles (_tile_cut), each tile's depth range over it."""
@@ -86,9 +88,8 @@ def flat_tiles(tri: NDArray[np.float64], planes: NDArray[np.float64], polys: NDA
                  dmin=dmin - s, dmax=dmax + s, rank=rank[first[tp]], slack=s, outline=outline)
 
 
-def _flat_unions(pid: NDArray[np.int64], slack: NDArray[np.float64], polys: NDArray[np.object_],
-                 area: NDArray[np.float64],
-                 drange: float) -> tuple[NDArray[np.bool_], NDArray[np.int64], NDArray[np.object_]] | None:
+def _flat_unions(pid: Ints, slack: Floats, polys: Geoms, area: Floats,
+                 drange: float) -> tuple[Bools, Ints, Geoms] | None:
     """The flat panels of at least MIN_MEMBERS triangles whose members do not overlap one
     another (their union's area is their sum, to OVERLAP_TOL): (member mask per triangle,
     panel ids, each panel's union), or None where there is none."""
@@ -109,7 +110,7 @@ def _flat_unions(pid: NDArray[np.int64], slack: NDArray[np.float64], polys: NDAr
     return member, ids, union
 
 
-def _tile_cut(union: NDArray[np.object_]) -> tuple[NDArray[np.object_], NDArray[np.int64]]:
+def _tile_cut(union: Geoms) -> tuple[Geoms, Ints]:
     """The tiles of the panels `union`: a panel with few vertices is one tile; the others are
     cut by the grid squares of side TILE over their box (and further, _cut). Returns (tiles,
     index into `union` of each)."""
@@ -134,7 +135,7 @@ def _tile_cut(union: NDArray[np.object_]) -> tuple[NDArray[np.object_], NDArray[
     return np.concatenate([whole, pieces]), np.concatenate([whole_p, p])
 
 
-def may_share_planes(planes: NDArray[np.float64], width: float, height: float, drange: float) -> bool:
+def may_share_planes(planes: Floats, width: float, height: float, drange: float) -> bool:
     """Whether MIN_MEMBERS triangles may lie in one plane: their planes rounded coarsely (to
     PLANE_BIN of the depth range over the page) and counted. A smooth mesh, where no two triangles
     share a plane, skips the panels at the cost of one sort of T numbers."""
@@ -148,8 +149,7 @@ def may_share_planes(planes: NDArray[np.float64], width: float, height: float, d
     return bool(len(count)) and int(count.max()) >= MIN_MEMBERS
 
 
-def _cut(union: NDArray[np.object_], p: NDArray[np.int64], x0: NDArray[np.float64], y0: NDArray[np.float64],
-         side: float) -> tuple[NDArray[np.object_], NDArray[np.int64]]:
+def _cut(union: Geoms, p: Ints, x0: Floats, y0: Floats, side: float) -> tuple[Geoms, Ints]:
     """The panels `union[p]` cut by the squares (x0, y0, side); a piece with more than
     FEW_VERTICES vertices is cut again by the four quarters of its square (a quadtree, down to
     MIN_TILE), so that no tile carries much of a panel's outline. Returns (pieces, panel index)."""
@@ -171,8 +171,7 @@ def _cut(union: NDArray[np.object_], p: NDArray[np.int64], x0: NDArray[np.float6
     return np.concatenate(out), np.concatenate(out_p)
 
 
-def tile_pairs(tiles: Tiles, polys: NDArray[np.object_], dmax: NDArray[np.float64],
-               eps: float) -> tuple[NDArray[np.int64], NDArray[np.int64], tuple[NDArray[np.int64], NDArray[np.int64]]]:
+def tile_pairs(tiles: Tiles, polys: Geoms, dmax: Floats, eps: float) -> tuple[Ints, Ints, tuple[Ints, Ints]]:
     """(owner triangle, tile) pairs where the tile may hide part of the triangle: their
     interiors meet on the page (GEOS's exact tests), the tile is of another panel, and it
     reaches in front of the triangle's deepest point. Also the distinct (triangle, panel) of the

@@ -14,12 +14,12 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import NDArray
 
 from vecillus.clip import clip_halfspace, fan_triangles
 from vecillus.shading import unit
 
 if TYPE_CHECKING:
+    from vecillus.geom import Floats
     from vecillus.camera import Camera
     from vecillus.scene import Scene
 
@@ -45,13 +45,13 @@ class Projected:
     face_whole: np.ndarray  # (F,) bool: drawn and not cut by the near plane or guard band
 
 
-def near_of(proj: NDArray[np.float64]) -> float:
+def near_of(proj: Floats) -> float:
     """The near distance of a perspective projection matrix (OpenGL form)."""
     A, B = proj[2, 2], proj[2, 3]
     return B / (A - 1.0)
 
 
-def page_xy(clip_xyw: NDArray[np.float64], width: float, height: float) -> NDArray[np.float64]:
+def page_xy(clip_xyw: Floats, width: float, height: float) -> Floats:
     """Clip (x, y, w) -> SVG user units: page_x = (x+1)/2 W, page_y = (1-y)/2 H."""
     w = clip_xyw[..., 2]
     x = clip_xyw[..., 0] / w
@@ -59,14 +59,14 @@ def page_xy(clip_xyw: NDArray[np.float64], width: float, height: float) -> NDArr
     return np.stack([(x + 1.0) * 0.5 * width, (1.0 - y) * 0.5 * height], axis=-1)
 
 
-def depth_of(clip: NDArray[np.float64], perspective: bool, near: float) -> NDArray[np.float64]:
+def depth_of(clip: Floats, perspective: bool, near: float) -> Floats:
     """Depth that is affine on the page, nearer = smaller."""
     if perspective:
         return -near / clip[..., 3]
     return clip[..., 2] / clip[..., 3]
 
 
-def clip_planes(clip: NDArray[np.float64]) -> NDArray[np.float64]:
+def clip_planes(clip: Floats) -> Floats:
     """Signed distances to the near plane and the guard band, >= 0 inside; (..., 5)."""
     x, y, z, w = clip[..., 0], clip[..., 1], clip[..., 2], clip[..., 3]
     return np.stack([z + w, GUARD * w - x, GUARD * w + x, GUARD * w - y, GUARD * w + y], axis=-1)

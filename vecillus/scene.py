@@ -17,15 +17,18 @@ import sys
 import threading
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any, Callable, Iterator, Sequence
+from typing import IO, TYPE_CHECKING, Any, Callable, Iterator, Sequence
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from vecillus.errors import VecillusError
 from vecillus.names import printable
 from vecillus.stlfile import read_stl, stl_problem
 from vecillus.tolerances import COORD_LIMIT, DEGENERATE, MERGE_QUANTUM, MIN_EXTENT
+
+if TYPE_CHECKING:
+    from vecillus.geom import Bools, Floats, Ints
 
 
 
@@ -39,7 +42,7 @@ class Scene:
     flip: np.ndarray  # (F,) bool: face winding is inward on a closed part (normal reversed)
     vertex_id: np.ndarray  # (V,) merged vertex id (coincident vertices share one id)
     source: str  # the file (or "<arrays>", ...), printable: for messages
-    warnings: tuple = ()
+    warnings: tuple[str, ...] = ()
     n_loaded: int = 0  # faces in the file, degenerate ones included
 
     @property
@@ -89,9 +92,9 @@ def import_trimesh() -> Any:
 class MeshParts:
     """Meshes read already, each with the name its errors give it (a scene file's parts):
     `load_scene(MeshParts(...))` names `source` and the part's label in every message."""
-    meshes: tuple  # ((vertices, faces), ...), one per part
+    meshes: tuple[tuple[ArrayLike, ArrayLike], ...]  # ((vertices, faces), ...), one per part
     source: str  # what every message names first, e.g. the scene file
-    labels: tuple  # per part, e.g. "'parts[1]' (shaft)"
+    labels: tuple[str, ...]  # per part, e.g. "'parts[1]' (shaft)"
 
 
 # ------------------------------------------------------------------ reading files
@@ -257,7 +260,7 @@ def _obj_problem(data: bytes) -> str | None:
 
 
 def _load_one(data: bytes, kind: str, path: str | os.PathLike[str], resolver: Any,
-              where: str = "") -> list[tuple[NDArray[np.float64], NDArray[np.int64]]]:
+              where: str = "") -> list[tuple[Floats, Ints]]:
     """Parts of one mesh file's bytes (not an archive) in trimesh's order."""
     if kind == "stl":  # read here (vecillus.stlfile), so a render need not import trimesh
         arrays = read_stl(data)
@@ -282,7 +285,7 @@ def _load_one(data: bytes, kind: str, path: str | os.PathLike[str], resolver: An
     return parts
 
 
-def read_mesh(path: str | os.PathLike[str]) -> list[tuple[NDArray[np.float64], NDArray[np.int64]]]:
+def read_mesh(path: str | os.PathLike[str]) -> list[tuple[Floats, Ints]]:
     """Parts (vertices, faces) of a mesh file, by the same rules as
     `trimesh.load(path, force="mesh", process=False)`: any file name (bytes that are not UTF-8
     included), archives expanded within `decompressed_limit`, every failure one VecillusError."""
@@ -323,7 +326,7 @@ def read_mesh(path: str | os.PathLike[str]) -> list[tuple[NDArray[np.float64], N
     return parts
 
 
-def _parts_of(obj: Any) -> tuple[list[tuple[NDArray[np.float64], NDArray[np.int64]]], str, tuple[str, ...] | None]:
+def _parts_of(obj: Any) -> tuple[list[tuple[Floats, Ints]], str, tuple[str, ...] | None]:
     """(parts, source, labels): labels name each part in messages, or None."""
     if isinstance(obj, MeshParts):
         return [(np.asarray(v, np.float64), np.asarray(f)) for v, f in obj.meshes], obj.source, tuple(obj.labels)
@@ -341,7 +344,7 @@ def _parts_of(obj: Any) -> tuple[list[tuple[NDArray[np.float64], NDArray[np.int6
     raise VecillusError(repr(type(obj).__name__), "expected a path, a trimesh object or (vertices, faces)")
 
 
-def real_array(values: Any, source: str, what: str) -> NDArray[np.float64]:
+def real_array(values: Any, source: str, what: str) -> Floats:
     """`values` as a float64 array; complex numbers (numpy would drop their imaginary parts
     with only a warning) and anything not a number are a VecillusError."""
     try:
@@ -355,20 +358,21 @@ def real_array(values: Any, source: str, what: str) -> NDArray[np.float64]:
         raise VecillusError(source, f"{what} must be numbers") from None
 
 
-def _transform(v: NDArray[np.float64], T: Any, source: str, where: str = "") -> NDArray[np.float64]:
+def _transform(v: Floats, T: Any, source: str, where: str = "") -> Floats:
     """Vertices `v` (N, 3) through the 4x4 `T` (checked: finite, that shape), divided by w."""
     T = real_array(T, source, "a part transform")
     if T.shape != (4, 4) or not np.isfinite(T).all():
         raise VecillusError(source, where + "a part transform must be a finite 4x4 matrix")
     h = v @ T[:3, :3].T + T[:3, 3]
     w = v @ T[3, :3] + T[3, 3]
-    return h / w[:, None]
+    moved: Floats = h / w[:, None]
+    return moved
 
 
 # COORD_LIMIT and MIN_EXTENT (tolerances.py) bound the coordinates a transform gives too.
 
 
-def merge_vertices(vertices: NDArray[np.float64], scale: float) -> NDArray[np.int64]:
+def merge_vertices(vertices: Floats, scale: float) -> Ints:
     """Merged id per vertex: vertices equal after quantising to MERGE_QUANTUM of the scene scale."""
     lo = vertices.min(axis=0)
     q = np.round((vertices - lo) / (scale * MERGE_QUANTUM)).astype(np.int64)
@@ -385,8 +389,7 @@ def merge_vertices(vertices: NDArray[np.float64], scale: float) -> NDArray[np.in
     return inverse
 
 
-def edge_keys(part: NDArray[np.int64], a: NDArray[np.int64], b: NDArray[np.int64],
-              n_vertices: int) -> NDArray[np.int64]:
+def edge_keys(part: Ints, a: Ints, b: Ints, n_vertices: int) -> Ints:
     """One int64 key per (part, a, b), ordered like the rows (fast 1D unique and sort)."""
     nv = np.int64(max(int(n_vertices), 1))
     if (int(part.max()) + 1 if len(part) else 1) * int(nv) * int(nv) >= 2 ** 62:
@@ -394,7 +397,7 @@ def edge_keys(part: NDArray[np.int64], a: NDArray[np.int64], b: NDArray[np.int64
     return (part.astype(np.int64) * nv + a) * nv + b
 
 
-def _closed_parts(faces_m: NDArray[np.int64], part: NDArray[np.int64], n_parts: int) -> NDArray[np.bool_]:
+def _closed_parts(faces_m: Ints, part: Ints, n_parts: int) -> Bools:
     """Per part: is every directed edge matched by exactly one reverse edge?"""
     closed = np.zeros(n_parts, dtype=bool)
     if len(faces_m) == 0:
@@ -460,9 +463,8 @@ def load_scene(obj: Any, transforms: Sequence[Any] | None = None) -> Scene:
                  warnings=tuple(warnings), n_loaded=int(len(good)))
 
 
-def _checked_parts(parts: list[tuple[NDArray[np.float64], NDArray[np.int64]]], source: str,
-                   where: Callable[[int], str],
-                   moved: list[bool]) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]]:
+def _checked_parts(parts: list[tuple[Floats, Ints]], source: str, where: Callable[[int], str],
+                   moved: list[bool]) -> tuple[Floats, Ints, Ints]:
     """The parts' (vertices, faces) checked (shapes, face indices, finite coordinates within
     COORD_LIMIT) and concatenated: (vertices (V, 3), faces (F, 3) int64, part per face (F,)).
     Parts without faces are skipped; a scene with no face at all is an error."""
@@ -498,9 +500,8 @@ def _checked_parts(parts: list[tuple[NDArray[np.float64], NDArray[np.int64]]], s
     return np.concatenate(verts), np.concatenate(faces), np.concatenate(part)
 
 
-def _good_faces(V: NDArray[np.float64], F: NDArray[np.int64], P: NDArray[np.int64], diag: float, source: str,
-                labels: tuple[str, ...] | None, where: Callable[[int], str],
-                n_parts: int) -> tuple[NDArray[np.bool_], list[str]]:
+def _good_faces(V: Floats, F: Ints, P: Ints, diag: float, source: str, labels: tuple[str, ...] | None,
+                where: Callable[[int], str], n_parts: int) -> tuple[Bools, list[str]]:
     """Per face: not degenerate (no repeated corner, area above DEGENERATE of the diagonal
     squared); and the warnings for the faces dropped (one per part for a scene file's parts).
     A mesh with no good face is an error."""
@@ -521,8 +522,7 @@ def _good_faces(V: NDArray[np.float64], F: NDArray[np.int64], P: NDArray[np.int6
     return good, warnings
 
 
-def _flipped(V: NDArray[np.float64], F: NDArray[np.int64], P: NDArray[np.int64], closed: NDArray[np.bool_],
-             lo: NDArray[np.float64], n_parts: int) -> NDArray[np.bool_]:
+def _flipped(V: Floats, F: Ints, P: Ints, closed: Bools, lo: Floats, n_parts: int) -> Bools:
     """Per face: wound inward on a closed part (whose signed volume, from the corner `lo`,
     is negative), so that its normal is reversed."""
     flip = np.zeros(len(F), dtype=bool)

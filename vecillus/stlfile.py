@@ -13,17 +13,20 @@ is wrong with the file (truncated, trailing data, not an STL file, ...).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
 import os
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from vecillus.geom import Floats, Ints
 
 _HEADER = 84  # 80 bytes of anything, then the uint32 triangle count
 _TRIANGLE = np.dtype([("normal", "<f4", (3,)), ("vertices", "<f4", (3, 3)), ("attribute", "<u2")])
 
 
-def read_stl(source: bytes | bytearray | memoryview | str | os.PathLike[str]) -> tuple[NDArray[np.float64], NDArray[np.int64]] | None:
+def read_stl(source: bytes | bytearray | memoryview | str | os.PathLike[str]) -> tuple[Floats, Ints] | None:
     """(vertices (3F, 3) float64, faces (F, 3) int64) of an STL file (a path, or its bytes),
     or None (ask trimesh)."""
     data = source if isinstance(source, (bytes, bytearray, memoryview)) else Path(source).read_bytes()
@@ -34,8 +37,7 @@ def read_stl(source: bytes | bytearray | memoryview | str | os.PathLike[str]) ->
     return _ascii(data)
 
 
-def _binary(data: bytes | bytearray | memoryview,
-            count: int) -> tuple[NDArray[np.float64], NDArray[np.int64]] | None:
+def _binary(data: bytes | bytearray | memoryview, count: int) -> tuple[Floats, Ints] | None:
     """The triangles of a binary STL of `count` triangles (its size checked by the caller), or
     None for none: three vertices per triangle, as trimesh loads them with process=False."""
     if count == 0:
@@ -45,7 +47,7 @@ def _binary(data: bytes | bytearray | memoryview,
     return vertices, np.arange(3 * count, dtype=np.int64).reshape(-1, 3)
 
 
-def _ascii(data: bytes | bytearray | memoryview) -> tuple[NDArray[np.float64], NDArray[np.int64]] | None:
+def _ascii(data: bytes | bytearray | memoryview) -> tuple[Floats, Ints] | None:
     """One solid, parsed the way trimesh.exchange.stl.load_stl_ascii parses it."""
     try:
         text = bytes(data).decode("utf-8").strip().lower()

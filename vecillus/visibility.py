@@ -38,11 +38,10 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeAlias
 
 import numpy as np
 import shapely
-from numpy.typing import NDArray
 
 from vecillus.clip import clip_halfspace, polygon_area
 from vecillus.cull import depth_complexity, hidden_by_cells, shared_edges
@@ -53,6 +52,13 @@ from vecillus.panels import Tiles, flat_tiles, may_share_planes, tile_pairs
 from vecillus.tolerances import DEPTH_EPS, GRID, SEPARATION_PX, TINY
 
 if TYPE_CHECKING:
+    from vecillus.geom import Bools, Floats, Geoms, Ints
+
+    Pairs: TypeAlias = tuple[Ints, Ints]  # pairs of render triangles, as two (M,) arrays
+    Padded: TypeAlias = tuple[Floats, Ints, Ints, Ints, Floats]  # pieces: V, n, owner, occluder, area
+    # everything _visible indexes by render triangle, and the pairs (see _drop_culled)
+    Culled: TypeAlias = tuple[Ints, Floats, Floats, Ints, Floats, Floats, Floats, Geoms, Floats, Floats,
+                              Bools | None, Ints, Ints, Ints, Ints, Tiles | None, Pairs]
     from vecillus.projection import Projected
 
 CHUNK = 400_000  # triangle pairs clipped per numpy pass (bounds peak memory)
@@ -69,15 +75,15 @@ CULL_MIN = 10_000  # render triangles below which the z-pyramid's fixed cost (a 
 @dataclass(frozen=True)
 class Fragments:
     """The visible fragments of a projection, N of them, in no particular order."""
-    geometry: NDArray[np.object_]  # (N,) shapely Polygons, page units
-    face: NDArray[np.int64]  # (N,) scene face ordinal of each fragment
-    depth: NDArray[np.float64]  # (N,) depth at each fragment's representative point, nearer = smaller
+    geometry: Geoms  # (N,) shapely Polygons, page units
+    face: Ints  # (N,) scene face ordinal of each fragment
+    depth: Floats  # (N,) depth at each fragment's representative point, nearer = smaller
     # unordered overlapping render-triangle pairs (i < j), as two (M,) arrays
-    pairs: tuple[NDArray[np.int64], NDArray[np.int64]] | None = None
+    pairs: Pairs | None = None
     layering: Layering | None = None  # the depth layers of a scene resolved in them, else None
 
 
-def depth_planes(tri: NDArray[np.float64], depth: NDArray[np.float64]) -> NDArray[np.float64]:
+def depth_planes(tri: Floats, depth: Floats) -> Floats:
     """Per triangle (a, b, c) with depth = a x + b y + c on the page; (T, 3)."""
     e1 = np.concatenate([tri[:, 1] - tri[:, 0], (depth[:, 1] - depth[:, 0])[:, None]], axis=1)
     e2 = np.concatenate([tri[:, 2] - tri[:, 0], (depth[:, 2] - depth[:, 0])[:, None]], axis=1)
@@ -89,7 +95,7 @@ def depth_planes(tri: NDArray[np.float64], depth: NDArray[np.float64]) -> NDArra
     return np.stack([a, b, c], axis=1)
 
 
-def edge_halfplanes(tri: NDArray[np.float64]) -> NDArray[np.float64]:
+def edge_halfplanes(tri: Floats) -> Floats:
     """Per triangle, 3 lines (A, B, C) with A x + B y + C >= 0 inside; (T, 3, 3)."""
     p = tri
     q = np.roll(tri, -1, axis=1)
@@ -101,9 +107,8 @@ def edge_halfplanes(tri: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.stack([A, B, C], axis=-1) * s[:, None, None]
 
 
-def overlapping_pairs(tri: NDArray[np.float64], lines: NDArray[np.float64],
-                      polys: NDArray[np.object_] | None = None, among: NDArray[np.bool_] | None = None,
-                      reach: tuple[NDArray[np.float64], NDArray[np.float64], float] | None = None) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+def overlapping_pairs(tri: Floats, lines: Floats, polys: Geoms | None = None, among: Bools | None = None,
+                      reach: tuple[Floats, Floats, float] | None = None) -> Pairs:
     """Unordered pairs (i < j) of triangles whose interiors may overlap on the page: boxes
     from an STRtree, then the separating-axis test. Visibility and intersection lines both
     start from these, so they are found once per render. `polys`, the triangles as shapely
@@ -139,9 +144,8 @@ def overlapping_pairs(tri: NDArray[np.float64], lines: NDArray[np.float64],
     return np.concatenate(out_i), np.concatenate(out_j)
 
 
-def ordered_pairs(i: NDArray[np.int64], j: NDArray[np.int64], dmin: NDArray[np.float64], dmax: NDArray[np.float64],
-                  eps: float,
-                  occluder: NDArray[np.bool_] | None = None) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+def ordered_pairs(i: Ints, j: Ints, dmin: Floats, dmax: Floats, eps: float,
+                  occluder: Bools | None = None) -> Pairs:
     """From unordered overlapping pairs, the ordered (i, j) where j may hide part of i (and
     j is an `occluder`, if a mask is given)."""
     a = dmin[j] < dmax[i] + eps
@@ -160,13 +164,13 @@ class _SeparatingAxes:
     contiguous arrays, and the second direction is tested only on the pairs the first leaves
     (a neighbour across an edge is always caught by the first)."""
 
-    def __init__(self, tri: NDArray[np.float64], lines: NDArray[np.float64]) -> None:
+    def __init__(self, tri: Floats, lines: Floats) -> None:
         """Page corners `tri` (T, 3, 2) and inside-positive edge lines `lines` (T, 3, 3)."""
         self.x, self.y = np.ascontiguousarray(tri[..., 0]), np.ascontiguousarray(tri[..., 1])
         self.A, self.B, self.C = (np.ascontiguousarray(lines[..., k]) for k in range(3))
         self.tol = SEPARATION_PX * np.hypot(self.A, self.B)
 
-    def overlapping(self, i: NDArray[np.int64], j: NDArray[np.int64]) -> NDArray[np.bool_]:
+    def overlapping(self, i: Ints, j: Ints) -> Bools:
         """Per candidate pair (i[k], j[k]): False where an edge line of either triangle
         proves the two apart (the first direction for all pairs, the second for those left)."""
         keep = np.ones(len(i), dtype=bool)
@@ -183,8 +187,7 @@ class _SeparatingAxes:
         return keep
 
 
-def overlap_pieces(tri: NDArray[np.float64], lines: NDArray[np.float64], i: NDArray[np.int64],
-                   j: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+def overlap_pieces(tri: Floats, lines: Floats, i: Ints, j: Ints) -> tuple[Floats, Ints]:
     """Convex pieces tri_i ∩ tri_j, as padded polygons (M, 6, 2) and counts."""
     V = tri[i]
     n = np.full(len(i), 3)
@@ -195,9 +198,8 @@ def overlap_pieces(tri: NDArray[np.float64], lines: NDArray[np.float64], i: NDAr
     return V, n
 
 
-def hidden_pieces(tri: NDArray[np.float64], planes: NDArray[np.float64], lines: NDArray[np.float64],
-                  i: NDArray[np.int64], j: NDArray[np.int64], eps: float,
-                  rank: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+def hidden_pieces(tri: Floats, planes: Floats, lines: Floats, i: Ints, j: Ints, eps: float,
+                  rank: Ints) -> tuple[Floats, Ints]:
     """Convex pieces tri_i ∩ tri_j ∩ {j in front}, as padded polygons (M, 7, 2) and counts.
     `rank` orders coplanar ties (the face index: the lower one is in front)."""
     V, n = overlap_pieces(tri, lines, i, j)
@@ -209,17 +211,16 @@ def hidden_pieces(tri: NDArray[np.float64], planes: NDArray[np.float64], lines: 
     return V, n
 
 
-def visible_fragments(tri: NDArray[np.float64], depth: NDArray[np.float64], area_eps: float,
-                      rank: NDArray[np.int64], piece_eps: float | None = None,
-                      page: tuple[float, float] | None = None) -> tuple[NDArray[np.object_], NDArray[np.int64], NDArray[np.float64], tuple[NDArray[np.int64], NDArray[np.int64]]]:
+def visible_fragments(tri: Floats, depth: Floats, area_eps: float, rank: Ints, piece_eps: float | None = None,
+                      page: tuple[float, float] | None = None) -> tuple[Geoms, Ints, Floats, Pairs]:
     """The visible part of each render triangle: (polygons, triangle index, depth, the
     overlapping pairs as triangle indices); see _visible."""
     return _visible(tri, depth, area_eps, rank, piece_eps, page)[:4]
 
 
-def _visible(tri: NDArray[np.float64], depth: NDArray[np.float64], area_eps: float, rank: NDArray[np.int64],
-             piece_eps: float | None = None,
-             page: tuple[float, float] | None = None) -> tuple[NDArray[np.object_], NDArray[np.int64], NDArray[np.float64], tuple[NDArray[np.int64], NDArray[np.int64]], tuple[NDArray[np.int64], Layering] | None]:
+def _visible(tri: Floats, depth: Floats, area_eps: float, rank: Ints, piece_eps: float | None = None,
+             page: tuple[float, float] | None = None
+             ) -> tuple[Geoms, Ints, Floats, Pairs, tuple[Ints, Layering] | None]:
     """The visible part of each render triangle. Returns (polygons, triangle index, depth,
     the overlapping pairs as triangle indices, and (index, Layering) where the scene was
     resolved in depth layers, else None).
@@ -254,8 +255,8 @@ def _visible(tri: NDArray[np.float64], depth: NDArray[np.float64], area_eps: flo
     return _fragments(polys, planes, idx, ui, uj, area_eps) + (None,)
 
 
-def _kept_triangles(tri: NDArray[np.float64], depth: NDArray[np.float64], rank: NDArray[np.int64],
-                    area_eps: float) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+def _kept_triangles(tri: Floats, depth: Floats, rank: Ints,
+                    area_eps: float) -> tuple[Ints, Floats, Floats, Ints, Floats, Floats, Floats]:
     """The render triangles larger than `area_eps`, snapped to the grid: (their indices, tri,
     depth, rank, area (> 0), depth planes, edge lines). The depth planes come from the
     unsnapped corners: snapping moves a corner by up to 3e-8 px, which would put coplanar faces
@@ -271,15 +272,14 @@ def _kept_triangles(tri: NDArray[np.float64], depth: NDArray[np.float64], rank: 
     return idx, tri, depth, rank, area, depth_planes(exact_tri, depth), edge_halfplanes(tri)
 
 
-def _no_fragments(idx: NDArray[np.int64]) -> tuple[NDArray[np.object_], NDArray[np.int64], NDArray[np.float64], tuple[NDArray[np.int64], NDArray[np.int64]], None]:
+def _no_fragments(idx: Ints) -> tuple[Geoms, Ints, Floats, Pairs, None]:
     """_visible's answer where no triangle is left."""
     return np.empty(0, dtype=object), idx, np.empty(0), (idx, idx), None
 
 
-def _general(idx: NDArray[np.int64], tri: NDArray[np.float64], depth: NDArray[np.float64], rank: NDArray[np.int64],
-             area: NDArray[np.float64], planes: NDArray[np.float64], lines: NDArray[np.float64], eps: float,
-             drange: float, area_eps: float, piece_eps: float, page: tuple[float, float] | None,
-             culled: bool) -> tuple[NDArray[np.object_], NDArray[np.float64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+def _general(idx: Ints, tri: Floats, depth: Floats, rank: Ints, area: Floats, planes: Floats, lines: Floats,
+             eps: float, drange: float, area_eps: float, piece_eps: float, page: tuple[float, float] | None,
+             culled: bool) -> tuple[Geoms, Floats, Ints, Ints, Ints]:
     """The general path of _visible: flat panels (panels.py) occlude as tiles in place of their
     triangles, the overlapping pairs are found, the z-pyramid runs where it pays (unless the
     scene was culled already), and the exact stage resolves what is left. Returns (polygons,
@@ -308,9 +308,8 @@ def _general(idx: NDArray[np.int64], tri: NDArray[np.float64], depth: NDArray[np
     return polys, planes, idx, ui, uj
 
 
-def _fragments(polys: NDArray[np.object_], planes: NDArray[np.float64], idx: NDArray[np.int64],
-               ui: NDArray[np.int64], uj: NDArray[np.int64],
-               area_eps: float) -> tuple[NDArray[np.object_], NDArray[np.int64], NDArray[np.float64], tuple[NDArray[np.int64], NDArray[np.int64]]]:
+def _fragments(polys: Geoms, planes: Floats, idx: Ints, ui: Ints, uj: Ints,
+               area_eps: float) -> tuple[Geoms, Ints, Floats, Pairs]:
     """visible_fragments' answer from each render triangle's visible polygon."""
     parts, src = shapely.get_parts(polys, return_index=True)
     keep = shapely.area(parts) > area_eps
@@ -322,13 +321,10 @@ def _fragments(polys: NDArray[np.object_], planes: NDArray[np.float64], idx: NDA
     return parts, idx[src], dep, (idx[ui], idx[uj])
 
 
-def resolve(tri: NDArray[np.float64], planes: NDArray[np.float64], lines: NDArray[np.float64],
-            polys: NDArray[np.object_], area: NDArray[np.float64], rank: NDArray[np.int64],
-            dmin: NDArray[np.float64], dmax: NDArray[np.float64], eps: float, ui: NDArray[np.int64],
-            uj: NDArray[np.int64], occluder: NDArray[np.bool_] | None = None, tiles: Tiles | None = None,
-            ti: NDArray[np.int64] | None = None, tk: NDArray[np.int64] | None = None, area_eps: float = 0.0,
-            piece_eps: float = 0.0,
-            behind: tuple[NDArray[np.int64], NDArray[np.int64]] | None = None) -> NDArray[np.object_]:
+def resolve(tri: Floats, planes: Floats, lines: Floats, polys: Geoms, area: Floats, rank: Ints, dmin: Floats,
+            dmax: Floats, eps: float, ui: Ints, uj: Ints, occluder: Bools | None = None,
+            tiles: Tiles | None = None, ti: Ints | None = None, tk: Ints | None = None, area_eps: float = 0.0,
+            piece_eps: float = 0.0, behind: Pairs | None = None) -> Geoms:
     """The exact stage: each triangle's polygon (`polys`, changed in place and returned) less
     what the overlapping pairs (ui, uj) and the tile pairs (ti, tk) hide of it, with the two
     shortcuts of the module docstring and the covers test of cover.py first (`behind`: the
@@ -376,10 +372,8 @@ def resolve(tri: NDArray[np.float64], planes: NDArray[np.float64], lines: NDArra
     return _subtract_pieces(polys, pieces[rest], owner[rest])
 
 
-def _drop_covered(polys: NDArray[np.object_], dmin: NDArray[np.float64], eps: float, tiles: Tiles | None,
-                  ti: NDArray[np.int64], tk: NDArray[np.int64],
-                  behind: tuple[NDArray[np.int64], NDArray[np.int64]], i: NDArray[np.int64],
-                  j: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+def _drop_covered(polys: Geoms, dmin: Floats, eps: float, tiles: Tiles | None, ti: Ints, tk: Ints, behind: Pairs,
+                  i: Ints, j: Ints) -> tuple[Ints, Ints, Ints, Ints]:
     """resolve's first phase: the triangles flat panels hide whole (_covered) emptied in
     `polys`, and their ordered pairs (i, j) and tile pairs (ti, tk) dropped. Returns
     (i, j, ti, tk)."""
@@ -393,9 +387,8 @@ def _drop_covered(polys: NDArray[np.object_], dmin: NDArray[np.float64], eps: fl
     return i, j, ti, tk
 
 
-def _hidden_by_few(tri: NDArray[np.float64], lines: NDArray[np.float64], polys: NDArray[np.object_],
-                   area: NDArray[np.float64], i: NDArray[np.int64], j: NDArray[np.int64],
-                   simple: NDArray[np.bool_], clash: NDArray[np.bool_], area_eps: float) -> NDArray[np.bool_]:
+def _hidden_by_few(tri: Floats, lines: Floats, polys: Geoms, area: Floats, i: Ints, j: Ints, simple: Bools,
+                   clash: Bools, area_eps: float) -> Bools:
     """Shortcut (2) first where it is cheap: the `simple` pairs (occluders wholly in front, none
     overlapping another) of triangles with at most FEW occluders. Most of these triangles are
     hidden whole, and the areas of their pieces say so with no overlay; they are emptied in
@@ -415,9 +408,7 @@ def _hidden_by_few(tri: NDArray[np.float64], lines: NDArray[np.float64], polys: 
     return simple
 
 
-def _coverage_difference(tri: NDArray[np.float64], polys: NDArray[np.object_], i: NDArray[np.int64],
-                         j: NDArray[np.int64],
-                         simple: NDArray[np.bool_]) -> tuple[NDArray[np.object_], NDArray[np.bool_]]:
+def _coverage_difference(tri: Floats, polys: Geoms, i: Ints, j: Ints, simple: Bools) -> tuple[Geoms, Bools]:
     """Shortcut (1): for the `simple` pairs, each owner less the coverage union of its
     occluders. Returns (polys, simple); where GEOS fails on near-degenerate input the polygons
     start again from the triangles and every pair goes the sure, general way (simple all
@@ -432,9 +423,8 @@ def _coverage_difference(tri: NDArray[np.float64], polys: NDArray[np.object_], i
     return polys, simple
 
 
-def _convex_pieces(tri: NDArray[np.float64], planes: NDArray[np.float64], lines: NDArray[np.float64],
-                   i: NDArray[np.int64], j: NDArray[np.int64], eps: float, rank: NDArray[np.int64],
-                   piece_eps: float) -> tuple[list[NDArray[np.object_]], list[NDArray[np.int64]], list[NDArray[np.float64]], list[tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]]]:
+def _convex_pieces(tri: Floats, planes: Floats, lines: Floats, i: Ints, j: Ints, eps: float, rank: Ints,
+                   piece_eps: float) -> tuple[list[Geoms], list[Ints], list[Floats], list[Padded]]:
     """The convex pieces the ordered pairs (i, j) hide, CHUNK pairs at a time: lists of
     pieces (shapely Polygons), owners and areas, and of the same pieces as padded polygons
     with their occluder, (V, n, owner, occluder, area), for the overlap bound."""
@@ -458,12 +448,9 @@ def _convex_pieces(tri: NDArray[np.float64], planes: NDArray[np.float64], lines:
     return pieces, owner, piece_area, padded
 
 
-def _hidden_by_pieces(tri: NDArray[np.float64], planes: NDArray[np.float64], lines: NDArray[np.float64],
-                      rank: NDArray[np.int64], eps: float, area: NDArray[np.float64], owner: NDArray[np.int64],
-                      piece_area: NDArray[np.float64],
-                      padded: list[tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]],
-                      ui: NDArray[np.int64], uj: NDArray[np.int64], clash: NDArray[np.bool_],
-                      tiled: NDArray[np.bool_], area_eps: float) -> NDArray[np.int64]:
+def _hidden_by_pieces(tri: Floats, planes: Floats, lines: Floats, rank: Ints, eps: float, area: Floats,
+                      owner: Ints, piece_area: Floats, padded: list[Padded], ui: Ints, uj: Ints, clash: Bools,
+                      tiled: Bools, area_eps: float) -> Ints:
     """The triangles their pieces hide whole with no overlay: shortcut (2) by adding up areas,
     and, where occluders overlap, a lower bound of the pieces' union (cover.py). Returns the
     triangle indices."""
@@ -475,8 +462,7 @@ def _hidden_by_pieces(tri: NDArray[np.float64], planes: NDArray[np.float64], lin
     return gone
 
 
-def _subtract_pieces(polys: NDArray[np.object_], pieces: NDArray[np.object_],
-                     owner: NDArray[np.int64]) -> NDArray[np.object_]:
+def _subtract_pieces(polys: Geoms, pieces: Geoms, owner: Ints) -> Geoms:
     """The last phase: each occluded triangle less the union of its pieces. The union of a
     face's convex pieces needs no fixed grid (OverlayNG's own snapping copes); the difference
     that makes the fragment is snap-rounded. Returns `polys`."""
@@ -489,9 +475,8 @@ def _subtract_pieces(polys: NDArray[np.object_], pieces: NDArray[np.object_],
     return polys
 
 
-def _covered(polys: NDArray[np.object_], dmin: NDArray[np.float64], eps: float, tiles: Tiles | None,
-             ti: NDArray[np.int64], tk: NDArray[np.int64],
-             behind: tuple[NDArray[np.int64], NDArray[np.int64]]) -> NDArray[np.int64]:
+def _covered(polys: Geoms, dmin: Floats, eps: float, tiles: Tiles | None, ti: Ints, tk: Ints,
+             behind: Pairs) -> Ints:
     """The triangles with tile pairs that flat panels hide whole (cover.py): they need no
     pieces. Returns their indices."""
     if tiles is None or len(ti) == 0:
@@ -500,9 +485,8 @@ def _covered(polys: NDArray[np.object_], dmin: NDArray[np.float64], eps: float, 
     return hidden_under(t, g, alone, together, tiles.outline, polys)
 
 
-def _cull_pays(tri: NDArray[np.float64], dmin: NDArray[np.float64], dmax: NDArray[np.float64], eps: float,
-               ui: NDArray[np.int64], uj: NDArray[np.int64], occluder: NDArray[np.bool_] | None,
-               ti: NDArray[np.int64], tk: NDArray[np.int64], tiles: Tiles | None) -> bool:
+def _cull_pays(tri: Floats, dmin: Floats, dmax: Floats, eps: float, ui: Ints, uj: Ints, occluder: Bools | None,
+               ti: Ints, tk: Ints, tiles: Tiles | None) -> bool:
     """Whether to run the z-pyramid (cull.py says why what it drops is safe to drop): from
     CULL_MIN triangles, where a quarter of them lie wholly behind an occluder (a triangle or
     a tile) whose box holds theirs. A triangle that reaches out of every such box is seldom
@@ -511,12 +495,12 @@ def _cull_pays(tri: NDArray[np.float64], dmin: NDArray[np.float64], dmax: NDArra
         return False
     lo, hi = tri.min(axis=1), tri.max(axis=1)
 
-    def behind(a: NDArray[np.int64], b_dmax: NDArray[np.float64], b_lo: NDArray[np.float64],
-               b_hi: NDArray[np.float64]) -> NDArray[np.bool_]:
+    def behind(a: Ints, b_dmax: Floats, b_lo: Floats, b_hi: Floats) -> Bools:
         """Per pair: triangle `a` lies wholly behind an occluder of greatest depth
         `b_dmax` (beyond 2 eps) whose box [b_lo, b_hi] holds a's box."""
-        return ((b_dmax + 2 * eps < dmin[a]) & (b_lo[:, 0] <= lo[a, 0]) & (b_lo[:, 1] <= lo[a, 1])
-                & (b_hi[:, 0] >= hi[a, 0]) & (b_hi[:, 1] >= hi[a, 1]))
+        held: Bools = ((b_dmax + 2 * eps < dmin[a]) & (b_lo[:, 0] <= lo[a, 0]) & (b_lo[:, 1] <= lo[a, 1])
+                                 & (b_hi[:, 0] >= hi[a, 0]) & (b_hi[:, 1] >= hi[a, 1]))
+        return held
 
     front = np.zeros(len(tri), dtype=bool)
     front[ui[behind(ui, dmax[uj], lo[uj], hi[uj])]] = True
@@ -525,16 +509,12 @@ def _cull_pays(tri: NDArray[np.float64], dmin: NDArray[np.float64], dmax: NDArra
     if tiles is not None:
         b = shapely.bounds(tiles.geometry[tk])
         front[ti[behind(ti, tiles.dmax[tk], b[:, :2], b[:, 2:])]] = True
-    return front.mean() >= CULL_WORTH
+    return bool(front.mean() >= CULL_WORTH)
 
 
-def _drop_culled(kept: NDArray[np.bool_], idx: NDArray[np.int64], tri: NDArray[np.float64],
-                 depth: NDArray[np.float64], rank: NDArray[np.int64], area: NDArray[np.float64],
-                 planes: NDArray[np.float64], lines: NDArray[np.float64], polys: NDArray[np.object_],
-                 dmin: NDArray[np.float64], dmax: NDArray[np.float64], occluder: NDArray[np.bool_] | None,
-                 ui: NDArray[np.int64], uj: NDArray[np.int64], ti: NDArray[np.int64], tk: NDArray[np.int64],
-                 tiles: Tiles | None,
-                 behind: tuple[NDArray[np.int64], NDArray[np.int64]]) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.object_], NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_] | None, NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], Tiles | None, tuple[NDArray[np.int64], NDArray[np.int64]]]:
+def _drop_culled(kept: Bools, idx: Ints, tri: Floats, depth: Floats, rank: Ints, area: Floats, planes: Floats,
+                 lines: Floats, polys: Geoms, dmin: Floats, dmax: Floats, occluder: Bools | None, ui: Ints,
+                 uj: Ints, ti: Ints, tk: Ints, tiles: Tiles | None, behind: Pairs) -> Culled:
     """Everything indexed by render triangle, with the culled ones gone and the pairs renumbered
     (the tiles stay whole: a panel's culled triangles are hidden surface, right as occluders)."""
     new = np.cumsum(kept) - 1
@@ -553,9 +533,8 @@ def _drop_culled(kept: NDArray[np.bool_], idx: NDArray[np.int64], tri: NDArray[n
     return idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax, occluder, ui, uj, ti, tk, tiles, behind
 
 
-def _tile_pieces(tri: NDArray[np.float64], planes: NDArray[np.float64], tiles: Tiles, i: NDArray[np.int64],
-                 k: NDArray[np.int64], eps: float, rank: NDArray[np.int64],
-                 piece_eps: float) -> tuple[NDArray[np.object_], NDArray[np.int64], NDArray[np.float64]]:
+def _tile_pieces(tri: Floats, planes: Floats, tiles: Tiles, i: Ints, k: Ints, eps: float, rank: Ints,
+                 piece_eps: float) -> tuple[Geoms, Ints, Floats]:
     """Pieces tri_i ∩ tile_k ∩ {the tile in front}: the triangle clipped by the depth
     half-plane in numpy (the tile's panel is one plane), then cut by the tile in GEOS.
     Returns (pieces, owner, area)."""
@@ -578,8 +557,7 @@ def _tile_pieces(tri: NDArray[np.float64], planes: NDArray[np.float64], tiles: T
     return parts[big], i[ok][src[big]], a[big]
 
 
-def clashing_owners(i: NDArray[np.int64], j: NDArray[np.int64], ui: NDArray[np.int64], uj: NDArray[np.int64],
-                    T: int) -> NDArray[np.bool_]:
+def clashing_owners(i: Ints, j: Ints, ui: Ints, uj: Ints, T: int) -> Bools:
     """Per render triangle: True where two of the triangles that may hide part of it (the
     ordered pairs (i, j): j may hide i) overlap each other on the page, by the overlapping
     pairs (ui, uj). Where no two occluders of a triangle overlap, the parts of it they hide
@@ -605,8 +583,7 @@ def clashing_owners(i: NDArray[np.int64], j: NDArray[np.int64], ui: NDArray[np.i
     return clash
 
 
-def hidden_by_area(area: NDArray[np.float64], owner: NDArray[np.int64], piece_area: NDArray[np.float64],
-                   clash: NDArray[np.bool_], area_eps: float) -> NDArray[np.int64]:
+def hidden_by_area(area: Floats, owner: Ints, piece_area: Floats, clash: Bools, area_eps: float) -> Ints:
     """Triangles shown hidden without an overlay: no two of their occluders overlap (so the
     pieces are interior-disjoint and their union's area is the sum of theirs) and the pieces
     leave less than `area_eps` uncovered (a remainder that small is dropped as too small to
@@ -616,8 +593,7 @@ def hidden_by_area(area: NDArray[np.float64], owner: NDArray[np.int64], piece_ar
     return groups[(area[groups] - covered <= area_eps) & ~clash[groups]]
 
 
-def _careful_difference(polys: NDArray[np.object_], pieces: NDArray[np.object_],
-                        owner: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.object_]]:
+def _careful_difference(polys: Geoms, pieces: Geoms, owner: Ints) -> tuple[Ints, Geoms]:
     """The slow, sure path when an overlay fails on near-degenerate input: face by face,
     pieces made valid, snap-rounded throughout."""
     occluded = np.unique(owner)
@@ -637,10 +613,11 @@ def _careful_difference(polys: NDArray[np.object_], pieces: NDArray[np.object_],
     return occluded, out
 
 
-def on_page(tri: NDArray[np.float64], width: float, height: float) -> NDArray[np.bool_]:
+def on_page(tri: Floats, width: float, height: float) -> Bools:
     """Render triangles that reach the page at all (the rest can hide nothing on it)."""
     lo, hi = tri.min(axis=1), tri.max(axis=1)
-    return (hi[:, 0] >= 0) & (lo[:, 0] <= width) & (hi[:, 1] >= 0) & (lo[:, 1] <= height)
+    reach: Bools = (hi[:, 0] >= 0) & (lo[:, 0] <= width) & (hi[:, 1] >= 0) & (lo[:, 1] <= height)
+    return reach
 
 
 def compute_fragments(projected: Projected, area_eps: float, piece_eps: float | None = None) -> Fragments:
