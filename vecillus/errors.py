@@ -26,7 +26,7 @@ class VecillusError(ValueError):
         self.problem = printable(problem)
         super().__init__(f"{self.source}: {self.problem}")
 
-    def __reduce__(self) -> tuple[type[VecillusError], tuple[str, str]]:  # pickles with both fields (process pools, dask)
+    def __reduce__(self) -> tuple[type[VecillusError], tuple[str, str]]:
         """Pickle with both fields (process pools, dask)."""
         return type(self), (self.source, self.problem)
 

@@ -2,6 +2,7 @@
 
 Every overlay snap-rounds to tolerances.GRID (page units, 1/2^24 px): overlays with a fixed
 precision model are robust, and the grid is far below what any output can show.
+The array types the core's signatures use (Floats, Ints, Bools, Geoms) are named here too.
 """
 
 from __future__ import annotations

@@ -19,7 +19,7 @@ from vecillus.clip import clip_halfspace, fan_triangles
 from vecillus.shading import unit
 
 if TYPE_CHECKING:
-    from vecillus.geom import Floats
+    from vecillus.geom import Bools, Floats, Ints
     from vecillus.camera import Camera
     from vecillus.scene import Scene
 
@@ -81,7 +81,7 @@ def project(scene: Scene, camera: Camera) -> Projected:
     where it faces the eye. Faces wholly inside the near plane and the guard band stay one
     triangle each; faces cut by them are clipped in clip space (before the divide, so nothing
     behind the eye reaches the page) and fanned into triangles (T, 3, 2) with their depth (T, 3)
-    and face (T,). `face_page` keeps the page corners (F, 3, 2) of the faces left whole."""
+    and face (T,) (_clipped). `face_page` keeps the page corners (F, 3, 2) of the faces left whole."""
     V = scene.vertices
     Vh = np.concatenate([V, np.ones((len(V), 1))], axis=1)
     clip = Vh @ camera.mvp.T
@@ -99,6 +99,23 @@ def project(scene: Scene, camera: Camera) -> Projected:
     drawn = front | ~scene.closed[scene.part]
     near = near_of(camera.proj) if camera.perspective else 0.0
 
+    tc, tri_face, whole = _clipped(clip, F, drawn)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        face_page = page_xy(clip[F][..., [0, 1, 3]], camera.width, camera.height)
+    face_page[~whole] = 0.0
+    tri = page_xy(tc[..., [0, 1, 3]], camera.width, camera.height)
+    depth = depth_of(tc, camera.perspective, near)
+    return Projected(clip=clip, normals=n, front=front, drawn=drawn, view_dirs=to_eye,
+                     tri=tri, depth=depth, tri_face=tri_face, width=camera.width,
+                     height=camera.height, perspective=camera.perspective, near=near,
+                     view_rotation=camera.view[:3, :3], face_page=face_page, face_whole=whole)
+
+
+def _clipped(clip: Floats, F: Ints, drawn: Bools) -> tuple[Floats, Ints, Bools]:
+    """The drawn faces as clip-space triangles (T, 3, 4) with their face (T,): whole where all
+    three corners are inside the near plane and the guard band, dropped where all lie outside
+    one plane, else clipped by the five planes (all cut triangles at once) and fanned. Also
+    the faces left whole (F,)."""
     faces = np.nonzero(drawn)[0]
     tc = clip[F[faces]]  # (T, 3, 4)
     d = clip_planes(tc)  # (T, 3, 5)
@@ -116,14 +133,4 @@ def project(scene: Scene, camera: Camera) -> Projected:
         keep_face.append(faces[cut][src])
     whole = np.zeros(len(F), dtype=bool)
     whole[faces[inside]] = True
-    with np.errstate(divide="ignore", invalid="ignore"):
-        face_page = page_xy(clip[F][..., [0, 1, 3]], camera.width, camera.height)
-    face_page[~whole] = 0.0
-    tc = np.concatenate(keep_tc)
-    tri_face = np.concatenate(keep_face)
-    tri = page_xy(tc[..., [0, 1, 3]], camera.width, camera.height)
-    depth = depth_of(tc, camera.perspective, near)
-    return Projected(clip=clip, normals=n, front=front, drawn=drawn, view_dirs=to_eye,
-                     tri=tri, depth=depth, tri_face=tri_face, width=camera.width,
-                     height=camera.height, perspective=camera.perspective, near=near,
-                     view_rotation=camera.view[:3, :3], face_page=face_page, face_whole=whole)
+    return np.concatenate(keep_tc), np.concatenate(keep_face), whole
