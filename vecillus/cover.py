@@ -30,13 +30,19 @@ adding up would count twice.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import shapely
 
 from vecillus.geom import expanded_ranges, grouped_union
 
+if TYPE_CHECKING:
+    from vecillus.geom import Bools, Floats, Geoms, Ints
+    from vecillus.panels import Tiles
 
-def hidden_under(t, g, alone, together, outline, polys):
+
+def hidden_under(t: Ints, g: Ints, alone: Bools, together: Bools, outline: Geoms, polys: Geoms) -> Ints:
     """The triangles, among the candidate (triangle t, panel g) pairs, that the panels
     hide whole: first each pair with `alone` (the surface may be tested by itself), then for
     the rest the union of their pairs with `together`. `outline`: the surfaces' prepared
@@ -80,7 +86,7 @@ def hidden_under(t, g, alone, together, outline, polys):
     return np.union1d(hit, more)
 
 
-def all_per_pair(key, ok):
+def all_per_pair(key: Ints, ok: Bools) -> tuple[Ints, Bools]:
     """For pairs keyed by (triangle, surface) as one integer, the distinct keys and whether
     `ok` holds for every pair of the key."""
     if len(key) == 0:
@@ -91,7 +97,8 @@ def all_per_pair(key, ok):
     return key[start], np.logical_and.reduceat(ok, start)
 
 
-def panel_candidates(tiles, dmin, eps, ti, tk, behind):
+def panel_candidates(tiles: Tiles, dmin: Floats, eps: float, ti: Ints, tk: Ints,
+                     behind: tuple[Ints, Ints]) -> tuple[Ints, Ints, Bools, Bools]:
     """(triangle, panel, alone, together) from the tile pairs: alone where every tile of the
     panel that meets the triangle lies in front of it, together where moreover none of its
     tiles was dropped as lying behind it (`behind`: (triangle, panel) arrays, tile_pairs)."""
@@ -104,16 +111,16 @@ MAX_PIECES = 16  # pieces of a triangle up to which the bound is tried (more ove
 EXPAND = 4_000_000  # (piece, overlapping occluder) probes at a time (bounds memory)
 
 
-def hidden_by_overlap_bound(tri, planes, lines, rank, eps, area, V, n, owner, occ, piece_area, ui, uj, which,
-                            area_eps):
+def hidden_by_overlap_bound(tri: Floats, planes: Floats, lines: Floats, rank: Ints, eps: float, area: Floats,
+                            V: Floats, n: Ints, owner: Ints, occ: Ints, piece_area: Floats, ui: Ints, uj: Ints,
+                            which: Bools, area_eps: float) -> Ints:
     """Triangles among `which` (a mask) that their convex pieces hide whole by Bonferroni's
     bound (module docstring): pieces as padded polygons V, n, with their owner triangle, the
     occluder `occ` that makes each, and their areas. Two pieces of one triangle can overlap
     only where their occluders do, so the pairs of pieces come from the overlapping pairs of
-    triangles (ui, uj). Returns the triangle indices."""
+    triangles (ui, uj) (_piece_pairs). Returns the triangle indices."""
     from vecillus.clip import clip_halfspace, polygon_area
 
-    T = len(tri)
     k = which[owner]
     V, n, owner, occ, piece_area = V[k], n[k], owner[k], occ[k], piece_area[k]
     if len(owner) == 0:
@@ -128,6 +135,27 @@ def hidden_by_overlap_bound(tri, planes, lines, rank, eps, area, V, n, owner, oc
     V, n, owner, occ, piece_area, inv = V[k], n[k], owner[k], occ[k], piece_area[k], inv[k]
     if len(owner) == 0:
         return np.zeros(0, dtype=np.int64)
+    pa, pb = _piece_pairs(len(tri), V, n, owner, occ, ui, uj)
+    both: Floats = np.zeros(len(cand))
+    if len(pa):
+        # P_a ∩ P_b: P_a clipped by the three edges and the depth half-plane of b's occluder
+        W, c = V[pa], n[pa]
+        t, j = owner[pa], occ[pb]
+        for e in range(3):
+            L = lines[j, e]
+            W, c = clip_halfspace(W, c, W[..., 0] * L[:, None, 0] + W[..., 1] * L[:, None, 1] + L[:, None, 2])
+        D = planes[t] - planes[j]
+        off = np.where(rank[t] < rank[j], eps, -eps)
+        W, c = clip_halfspace(W, c, W[..., 0] * D[:, None, 0] + W[..., 1] * D[:, None, 1] + (D[:, 2] - off)[:, None])
+        inter = np.where(c >= 3, np.abs(polygon_area(W, c)), 0.0)
+        both = np.bincount(inv[pa], weights=inter, minlength=len(cand)).astype(np.float64, copy=False)
+    return cand[worth & (total - both >= area[cand] - area_eps)]
+
+
+def _piece_pairs(T: int, V: Floats, n: Ints, owner: Ints, occ: Ints, ui: Ints, uj: Ints) -> tuple[Ints, Ints]:
+    """The unordered pairs (pa, pb) of pieces of one triangle whose occluders overlap (by the
+    overlapping triangle pairs (ui, uj) of the T triangles) and whose boxes meet: the only
+    pairs that can overlap. Found by sorted keys, EXPAND probes at a time."""
     keys = owner.astype(np.int64) * T + occ
     by_key = np.argsort(keys, kind="stable")
     skeys = keys[by_key]
@@ -155,17 +183,4 @@ def hidden_by_overlap_bound(tri, planes, lines, rank, eps, area, V, n, owner, oc
     valid = (np.arange(K)[None, :] < n[:, None])[..., None]
     lo, hi = np.where(valid, V, np.inf).min(axis=1), np.where(valid, V, -np.inf).max(axis=1)
     meet = (lo[pa] < hi[pb]).all(axis=1) & (lo[pb] < hi[pa]).all(axis=1)
-    pa, pb = pa[meet], pb[meet]
-    both = np.zeros(len(cand))
-    if len(pa):
-        W, c = V[pa], n[pa]
-        t, j = owner[pa], occ[pb]
-        for e in range(3):
-            L = lines[j, e]
-            W, c = clip_halfspace(W, c, W[..., 0] * L[:, None, 0] + W[..., 1] * L[:, None, 1] + L[:, None, 2])
-        D = planes[t] - planes[j]
-        off = np.where(rank[t] < rank[j], eps, -eps)
-        W, c = clip_halfspace(W, c, W[..., 0] * D[:, None, 0] + W[..., 1] * D[:, None, 1] + (D[:, 2] - off)[:, None])
-        inter = np.where(c >= 3, np.abs(polygon_area(W, c)), 0.0)
-        both = np.bincount(inv[pa], weights=inter, minlength=len(cand))
-    return cand[worth & (total - both >= area[cand] - area_eps)]
+    return pa[meet], pb[meet]

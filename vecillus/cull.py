@@ -37,18 +37,26 @@ more than its outlines).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Callable
+
 import numpy as np
 
+from vecillus.tolerances import CELL_DELTA, HUGE, PLANE_TOL
+
+if TYPE_CHECKING:
+    from vecillus.geom import Bools, Floats, Ints
+
 MAX_CELLS = 2_000_000  # cells of level 0: one px each, coarser on very large pages
-DELTA = 1e-7  # px: touch tests are widened by this much, so rounding never loses a cell
-PLANE_TOL = 1e-9  # neighbours join a panel where their planes agree to this fraction of the depth range
 START_SPAN = 2.0  # a triangle or edge starts at the finest level where it spans <= 2 cells
 
 
 class _Grid:
     """Cell geometry of every level: cell side, columns and rows."""
 
-    def __init__(self, width, height):
+    def __init__(self, width: float, height: float) -> None:
+        """The levels of a page `width` x `height` (px): level 0 has cells of side
+        `s` >= 1 px, at most MAX_CELLS of them; each level above halves the columns and rows,
+        up to a top level of at most 2 x 2 cells."""
         self.s = max(1.0, float(np.sqrt(width * height / MAX_CELLS)))
         nx, ny = int(np.ceil(width / self.s)), int(np.ceil(height / self.s))
         self.nx, self.ny, self.side = [nx], [ny], [self.s]
@@ -58,22 +66,23 @@ class _Grid:
             self.side.append(self.side[-1] * 2)
         self.top = len(self.nx) - 1
 
-    def size(self, l):
+    def size(self, l: int) -> int:
+        """The number of cells of level l."""
         return self.nx[l] * self.ny[l]
 
-    def box(self, l, cell):
+    def box(self, l: int, cell: Ints) -> tuple[Floats, Floats, Floats, Floats]:
         """Corners (x0, y0, x1, y1) of cells, page units."""
         S = self.side[l]
         x0 = (cell % self.nx[l]).astype(float) * S
         y0 = (cell // self.nx[l]).astype(float) * S
         return x0, y0, x0 + S, y0 + S
 
-    def start_level(self, extent):
+    def start_level(self, extent: Floats) -> Ints:
         """The finest level where an extent (page units) spans at most START_SPAN cells."""
         ratio = np.maximum(extent / (self.s * START_SPAN), 1.0)
         return np.minimum(np.ceil(np.log2(ratio)).astype(np.int64), self.top)
 
-    def children(self, l, cell):
+    def children(self, l: int, cell: Ints) -> tuple[Ints, Ints]:
         """(index into `cell`, child cell at level l - 1) for every child inside the grid."""
         nx, cx, cy = self.nx[l], self.nx[l - 1], self.ny[l - 1]
         r, c = cell // nx, cell % nx
@@ -83,7 +92,7 @@ class _Grid:
         ok = (rr < cy) & (cc < cx)
         return k[ok], rr[ok] * cx + cc[ok]
 
-    def pool(self, l, values, reduce, pad):
+    def pool(self, l: int, values: Floats, reduce: Callable[..., Floats], pad: float) -> Floats:
         """Per cell of level l + 1, `reduce` over its four children's values at level l (cells
         beyond the grid's edge count as `pad`)."""
         nx, ny = self.nx[l], self.ny[l]
@@ -91,19 +100,19 @@ class _Grid:
         a[:ny, :nx] = values.reshape(ny, nx)
         return reduce(a.reshape(self.ny[l + 1], 2, self.nx[l + 1], 2), axis=(1, 3)).reshape(-1)
 
-    def spread(self, l, values):
+    def spread(self, l: int, values: Floats) -> Floats:
         """Per cell of level l - 1, the value of its parent at level l."""
         a = values.reshape(self.ny[l], self.nx[l])
         a = np.repeat(np.repeat(a, 2, axis=0), 2, axis=1)
         return a[:self.ny[l - 1], :self.nx[l - 1]].reshape(-1)
 
-    def bbox_cells(self, l, lo, hi):
+    def bbox_cells(self, l: int, lo: Floats, hi: Floats) -> tuple[Ints, Ints]:
         """(item, cell) for the cells at level l of each item's box [lo, hi] (a few each)."""
         S = self.side[l]
-        c0 = np.clip(np.floor((lo[:, 0] - DELTA) / S), 0, self.nx[l] - 1).astype(np.int64)
-        c1 = np.clip(np.floor((hi[:, 0] + DELTA) / S), 0, self.nx[l] - 1).astype(np.int64)
-        r0 = np.clip(np.floor((lo[:, 1] - DELTA) / S), 0, self.ny[l] - 1).astype(np.int64)
-        r1 = np.clip(np.floor((hi[:, 1] + DELTA) / S), 0, self.ny[l] - 1).astype(np.int64)
+        c0 = np.clip(np.floor((lo[:, 0] - CELL_DELTA) / S), 0, self.nx[l] - 1).astype(np.int64)
+        c1 = np.clip(np.floor((hi[:, 0] + CELL_DELTA) / S), 0, self.nx[l] - 1).astype(np.int64)
+        r0 = np.clip(np.floor((lo[:, 1] - CELL_DELTA) / S), 0, self.ny[l] - 1).astype(np.int64)
+        r1 = np.clip(np.floor((hi[:, 1] + CELL_DELTA) / S), 0, self.ny[l] - 1).astype(np.int64)
         w, h = c1 - c0 + 1, r1 - r0 + 1
         n = w * h
         item = np.repeat(np.arange(len(lo)), n)
@@ -113,33 +122,34 @@ class _Grid:
         return item, row * self.nx[l] + col
 
 
-def _tri_touches(tri, lines, x0, y0, x1, y1):
-    """Closed triangle meets closed box (within DELTA): no separating axis among the box's two
+def _tri_touches(tri: Floats, lines: Floats, x0: Floats, y0: Floats, x1: Floats, y1: Floats) -> Bools:
+    """Closed triangle meets closed box (within CELL_DELTA): no separating axis among the box's two
     and the triangle's three edge normals."""
     lo, hi = tri.min(axis=1), tri.max(axis=1)
-    ok = (lo[:, 0] <= x1 + DELTA) & (hi[:, 0] >= x0 - DELTA) & (lo[:, 1] <= y1 + DELTA) & (hi[:, 1] >= y0 - DELTA)
+    ok: Bools = ((lo[:, 0] <= x1 + CELL_DELTA) & (hi[:, 0] >= x0 - CELL_DELTA)
+                             & (lo[:, 1] <= y1 + CELL_DELTA) & (hi[:, 1] >= y0 - CELL_DELTA))
     for k in range(3):
         A, B, C = lines[:, k, 0], lines[:, k, 1], lines[:, k, 2]
         best = A * np.where(A > 0, x1, x0) + B * np.where(B > 0, y1, y0) + C
-        ok &= best >= -DELTA * np.hypot(A, B)
+        ok &= best >= -CELL_DELTA * np.hypot(A, B)
     return ok
 
 
-def _seg_touches(p0, p1, x0, y0, x1, y1):
-    """Closed segment meets closed box (within DELTA): boxes overlap and the box's corners do
+def _seg_touches(p0: Floats, p1: Floats, x0: Floats, y0: Floats, x1: Floats, y1: Floats) -> Bools:
+    """Closed segment meets closed box (within CELL_DELTA): boxes overlap and the box's corners do
     not all lie strictly on one side of the segment's line."""
     lo, hi = np.minimum(p0, p1), np.maximum(p0, p1)
-    ok = (lo[:, 0] <= x1 + DELTA) & (hi[:, 0] >= x0 - DELTA) & (lo[:, 1] <= y1 + DELTA) & (hi[:, 1] >= y0 - DELTA)
+    ok = (lo[:, 0] <= x1 + CELL_DELTA) & (hi[:, 0] >= x0 - CELL_DELTA) & (lo[:, 1] <= y1 + CELL_DELTA) & (hi[:, 1] >= y0 - CELL_DELTA)
     d = p1 - p0
     A, B = -d[:, 1], d[:, 0]
     C = -(A * p0[:, 0] + B * p0[:, 1])
     fmax = A * np.where(A > 0, x1, x0) + B * np.where(B > 0, y1, y0) + C
     fmin = A * np.where(A > 0, x0, x1) + B * np.where(B > 0, y0, y1) + C
-    tol = DELTA * np.hypot(A, B)
+    tol = CELL_DELTA * np.hypot(A, B)
     return ok & (fmax >= -tol) & (fmin <= tol)
 
 
-def _plane_range(planes, x0, y0, x1, y1):
+def _plane_range(planes: Floats, x0: Floats, y0: Floats, x1: Floats, y1: Floats) -> tuple[Floats, Floats]:
     """Least and greatest value of each plane over its box (the corners its slopes pick)."""
     a, b, c = planes[:, 0], planes[:, 1], planes[:, 2]
     lo = a * np.where(a > 0, x0, x1) + b * np.where(b > 0, y0, y1) + c
@@ -147,7 +157,7 @@ def _plane_range(planes, x0, y0, x1, y1):
     return lo, hi
 
 
-def shared_edges(tri):
+def shared_edges(tri: Floats) -> tuple[Ints, Ints]:
     """Edges that two triangles share from opposite sides on the page: pairs (h0, h1) of
     half-edge indices (triangle * 3 + corner; the edge runs from that corner to the next), where
     the two triangles' corners agree bit for bit and their third corners lie on either side."""
@@ -168,15 +178,17 @@ def shared_edges(tri):
     h0, h1 = order[:-1][pair], order[1:][pair]
     d = b[h0] - a[h0]
 
-    def side(v):
-        return np.sign(d[:, 0] * (v[:, 1] - a[h0, 1]) - d[:, 1] * (v[:, 0] - a[h0, 0]))
+    def side(v: Floats) -> Floats:
+        """Which side (-1, 0, +1) of each shared edge's line the points `v` (E, 2) lie on."""
+        s: Floats = np.sign(d[:, 0] * (v[:, 1] - a[h0, 1]) - d[:, 1] * (v[:, 0] - a[h0, 0]))
+        return s
 
     opposite = side(third[h0]) * side(third[h1]) < 0
     opposite &= (h0 // 3) != (h1 // 3)
     return h0[opposite], h1[opposite]
 
 
-def components(n, a, b):
+def components(n: int, a: Ints, b: Ints) -> Ints:
     """Connected components of n nodes joined by edges (a, b): the least node of each node's
     component (hooking of roots and pointer jumping, all edges at once)."""
     p = np.arange(n)
@@ -195,7 +207,8 @@ def components(n, a, b):
     return p
 
 
-def panels(tri, planes, width, height, drange, shared=None):
+def panels(tri: Floats, planes: Floats, width: float, height: float, drange: float,
+           shared: tuple[Ints, Ints] | None = None) -> tuple[Ints, Floats, Floats]:
     """Panel id per triangle (-1 for edge-on triangles, whose planes are not finite), each
     panel's reference plane (its first triangle's) and slack (how far its triangles' planes
     stray from the reference anywhere on the page). A panel is a set of triangles joined
@@ -204,7 +217,7 @@ def panels(tri, planes, width, height, drange, shared=None):
     T = len(planes)
     h0, h1 = shared_edges(tri) if shared is None else shared
     with np.errstate(over="ignore", invalid="ignore"):  # edge-on planes: inf
-        good = np.isfinite(planes).all(axis=1) & (np.abs(planes) < 1e300).all(axis=1)
+        good = np.logical_and.reduce(np.isfinite(planes) & (np.abs(planes) < HUGE), axis=1)
         t0, t1 = h0 // 3, h1 // 3
         d = planes[t0] - planes[t1]
         gap = np.abs(d[:, 0]) * width + np.abs(d[:, 1]) * height + np.abs(d[:, 2])
@@ -224,7 +237,7 @@ def panels(tri, planes, width, height, drange, shared=None):
     return pid, ref, slack
 
 
-def boundary_edges(pid, shared):
+def boundary_edges(pid: Ints, shared: tuple[Ints, Ints]) -> Bools:
     """Per half-edge (T*3,): True unless it is shared (shared_edges) with a triangle of the same
     panel."""
     h0, h1 = shared
@@ -235,7 +248,8 @@ def boundary_edges(pid, shared):
     return out
 
 
-def hidden_by_cells(tri, planes, lines, eps, width, height, drange, shared=None):
+def hidden_by_cells(tri: Floats, planes: Floats, lines: Floats, eps: float, width: float, height: float,
+                    drange: float, shared: tuple[Ints, Ints] | None = None) -> Bools:
     """Boolean per render triangle: proved hidden by the z-pyramid (module docstring). `tri`
     (T, 3, 2) page corners, `planes` (T, 3) depth planes, `lines` (T, 3, 3) inside-positive edge
     lines, `eps` the depth tolerance, `drange` the depth range (for the panel key); `shared`,
@@ -253,39 +267,16 @@ def hidden_by_cells(tri, planes, lines, eps, width, height, drange, shared=None)
     return _test(g, tri, lines, planes, t_level, far, least, eps, width, height) & good
 
 
-def _build(g, tri, lines, planes, pid, ref, slack, t_level, eps, shared):
-    """The far depth of every cell of every level (inf where nothing is proved)."""
-    T = len(tri)
-    npanel = np.bincount(pid[pid >= 0], minlength=len(ref))
-    # boundary edges, rasterised at every level from 0 up to where they are needed: their
-    # triangle's own level for a panel of one triangle, the top for larger panels (a key at
-    # any level must see every boundary edge of its panel that meets the cell)
-    bnd = boundary_edges(pid, shared)
-    e_all = np.repeat(np.arange(T), 3)
-    e_keep = bnd & (pid[e_all] >= 0)
-    e_own = e_all[e_keep]
-    bnd_p = tri.reshape(-1, 2)[e_keep]
-    bnd_q = np.roll(tri, -1, axis=1).reshape(-1, 2)[e_keep]
-    e_pid = pid[e_own]
-    # a panel too thin to hold a whole cell covers none: a triangle that holds a square of side
-    # s has an inscribed radius r >= s/2, and 2 area / perimeter = 2r; a strip that does is s
-    # wide, and 2 area / perimeter is about its width. The test only saves work, it is no part
-    # of the proof (leaving a panel out proves less), so it is applied to every panel: slivers,
-    # strips and most triangles of a fine mesh drop out
-    e_len = np.hypot(*(bnd_q - bnd_p).T)
-    perim = np.bincount(e_pid, weights=e_len, minlength=len(ref))
-    d1, d2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
-    t_area = 0.5 * np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
-    p_area = np.bincount(pid[pid >= 0], weights=t_area[pid >= 0], minlength=len(ref))
-    thick = 2.0 * p_area >= g.s * perim
-    e_own, bnd_p, bnd_q, e_pid = (x[thick[e_pid]] for x in (e_own, bnd_p, bnd_q, e_pid))
-    e_top = np.where(npanel[e_pid] > 1, g.top, t_level[e_own])
-    e_lo, e_hi = np.minimum(bnd_p, bnd_q), np.maximum(bnd_p, bnd_q)
+def _build(g: _Grid, tri: Floats, lines: Floats, planes: Floats, pid: Ints, ref: Floats, slack: Floats,
+           t_level: Ints, eps: float, shared: tuple[Ints, Ints]) -> tuple[list[Floats], list[Floats]]:
+    """The far depth of every cell of every level (inf where nothing is proved), top-down:
+    at each level the panel triangles that start there or were split from above are paired
+    with the cells they touch, the cells they cover take the panel's bound (_cover_cells), and
+    what is not covered is split to the level below. Returns (far, least) (_far_and_least)."""
+    members, edges = _thick_panels(g, tri, pid, ref, t_level, shared)
     anc = [np.full(g.size(l), np.inf) for l in range(g.top + 1)]
     carry_t = np.zeros(0, np.int64)
     carry_c = np.zeros(0, np.int64)
-    members = np.nonzero(pid >= 0)[0]
-    members = members[thick[pid[members]]]
     for l in range(g.top, -1, -1):
         if l < g.top:
             anc[l] = np.minimum(anc[l], g.spread(l + 1, anc[l + 1]))
@@ -300,54 +291,108 @@ def _build(g, tri, lines, planes, pid, ref, slack, t_level, eps, shared):
         if len(t) == 0:
             carry_t, carry_c = t, c
             continue
-        n = g.size(l)
-        key = pid[t] * n + c
-        # the panel's boundary edges at this level, where they reach a cell of a live key
-        sel = np.nonzero((e_top >= l))[0]
-        sel = sel[np.isin(e_pid[sel], np.unique(pid[t]))]
-        crossed = np.zeros(0, np.int64)
-        if len(sel):
-            ei, ec = _segment_cells(g, l, bnd_p[sel], bnd_q[sel], e_lo[sel], e_hi[sel])
-            crossed = np.unique(e_pid[sel][ei] * n + ec)
-        cxm, cym = (x0 + x1) * 0.5, (y0 + y1) * 0.5
-        L = lines[t]
-        centre_in = ((L[:, :, 0] * cxm[:, None] + L[:, :, 1] * cym[:, None] + L[:, :, 2]) > 0).all(axis=1)
-        ukey, inv = np.unique(key, return_inverse=True)
-        inv = inv.reshape(-1)
-        has_centre = np.zeros(len(ukey), dtype=bool)
-        has_centre[inv[centre_in]] = True
-        if len(crossed):
-            pos = np.minimum(np.searchsorted(crossed, ukey), len(crossed) - 1)
-            hit = crossed[pos] == ukey
-        else:
-            hit = np.zeros(len(ukey), dtype=bool)
-        cov = has_centre & ~hit
-        upid, ucell = ukey // n, ukey % n
-        bx0, by0, bx1, by1 = g.box(l, ucell)
-        _, top = _plane_range(ref[upid], bx0, by0, bx1, by1)
-        bound = top + slack[upid]
-        np.minimum.at(anc[l], ucell[cov], bound[cov])
+        covered = _cover_cells(g, l, t, c, x0, y0, x1, y1, lines, pid, ref, slack, edges, anc[l])
         if l == 0:
             break
         # split what is not covered, unless it is already deeper than a proved far depth
         zlo, _ = _plane_range(planes[t], x0, y0, x1, y1)
-        split = ~cov[inv] & ~(zlo > anc[l][c] + 2.0 * eps)
+        split = ~covered & ~(zlo > anc[l][c] + 2.0 * eps)
         k, child = g.children(l, c[split])
         carry_t, carry_c = t[split][k], child
-    # bottom-up: a cell whose children all have a far depth has the largest of theirs (a
-    # child off the grid is off the page, where nothing is covered: it counts as inf)
+    return _far_and_least(g, anc)
+
+
+def _thick_panels(g: _Grid, tri: Floats, pid: Ints, ref: Floats, t_level: Ints,
+                  shared: tuple[Ints, Ints]) -> tuple[Ints, tuple[Floats, Floats, Floats, Floats, Ints, Ints]]:
+    """The triangles of panels thick enough to hold a whole cell, and those panels' boundary
+    edges as (p, q, lo, hi, panel, top level): rasterised at every level from 0 up to where
+    they are needed, their triangle's own level for a panel of one triangle, the top for larger
+    panels (a key at any level must see every boundary edge of its panel that meets the cell).
+
+    A panel too thin to hold a whole cell covers none: a triangle that holds a square of side
+    s has an inscribed radius r >= s/2, and 2 area / perimeter = 2r; a strip that does is s
+    wide, and 2 area / perimeter is about its width. The test only saves work, it is no part
+    of the proof (leaving a panel out proves less), so it is applied to every panel: slivers,
+    strips and most triangles of a fine mesh drop out."""
+    T = len(tri)
+    npanel = np.bincount(pid[pid >= 0], minlength=len(ref))
+    bnd = boundary_edges(pid, shared)
+    e_all = np.repeat(np.arange(T), 3)
+    e_keep = bnd & (pid[e_all] >= 0)
+    e_own = e_all[e_keep]
+    bnd_p = tri.reshape(-1, 2)[e_keep]
+    bnd_q = np.roll(tri, -1, axis=1).reshape(-1, 2)[e_keep]
+    e_pid = pid[e_own]
+    e_len = np.hypot(*(bnd_q - bnd_p).T)
+    perim = np.bincount(e_pid, weights=e_len, minlength=len(ref))
+    d1, d2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    t_area = 0.5 * np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+    p_area = np.bincount(pid[pid >= 0], weights=t_area[pid >= 0], minlength=len(ref))
+    thick = 2.0 * p_area >= g.s * perim
+    wide = thick[e_pid]
+    e_own, bnd_p, bnd_q, e_pid = e_own[wide], bnd_p[wide], bnd_q[wide], e_pid[wide]
+    e_top = np.where(npanel[e_pid] > 1, g.top, t_level[e_own])
+    e_lo, e_hi = np.minimum(bnd_p, bnd_q), np.maximum(bnd_p, bnd_q)
+    members = np.nonzero(pid >= 0)[0]
+    members = members[thick[pid[members]]]
+    return members, (bnd_p, bnd_q, e_lo, e_hi, e_pid, e_top)
+
+
+def _cover_cells(g: _Grid, l: int, t: Ints, c: Ints, x0: Floats, y0: Floats, x1: Floats, y1: Floats, lines: Floats,
+                 pid: Ints, ref: Floats, slack: Floats, edges: tuple[Floats, Floats, Floats, Floats, Ints, Ints],
+                 anc_l: Floats) -> Bools:
+    """For the (triangle t, cell c) pairs of level l: which pairs' (panel, cell) keys cover
+    their cell (a triangle of the panel holds its centre and no boundary edge of the panel
+    meets it); each covered cell's `anc_l` lowered, in place, to the panel's bound over it.
+    Returns the covered flag per pair."""
+    bnd_p, bnd_q, e_lo, e_hi, e_pid, e_top = edges
+    n = g.size(l)
+    key = pid[t] * n + c
+    # the panel's boundary edges at this level, where they reach a cell of a live key
+    sel = np.nonzero((e_top >= l))[0]
+    sel = sel[np.isin(e_pid[sel], np.unique(pid[t]))]
+    crossed = np.zeros(0, np.int64)
+    if len(sel):
+        ei, ec = _segment_cells(g, l, bnd_p[sel], bnd_q[sel], e_lo[sel], e_hi[sel])
+        crossed = np.unique(e_pid[sel][ei] * n + ec)
+    cxm, cym = (x0 + x1) * 0.5, (y0 + y1) * 0.5
+    L = lines[t]
+    centre_in = ((L[:, :, 0] * cxm[:, None] + L[:, :, 1] * cym[:, None] + L[:, :, 2]) > 0).all(axis=1)
+    ukey, inv = np.unique(key, return_inverse=True)
+    inv = inv.reshape(-1)
+    has_centre = np.zeros(len(ukey), dtype=bool)
+    has_centre[inv[centre_in]] = True
+    if len(crossed):
+        pos = np.minimum(np.searchsorted(crossed, ukey), len(crossed) - 1)
+        hit = crossed[pos] == ukey
+    else:
+        hit = np.zeros(len(ukey), dtype=bool)
+    cov = has_centre & ~hit
+    upid, ucell = ukey // n, ukey % n
+    bx0, by0, bx1, by1 = g.box(l, ucell)
+    _, top = _plane_range(ref[upid], bx0, by0, bx1, by1)
+    bound = top + slack[upid]
+    np.minimum.at(anc_l, ucell[cov], bound[cov])
+    covered: Bools = cov[inv]
+    return covered
+
+
+def _far_and_least(g: _Grid, anc: list[Floats]) -> tuple[list[Floats], list[Floats]]:
+    """Bottom-up from the top-down bounds `anc`: a cell whose children all have a far depth
+    has the largest of theirs (a child off the grid is off the page, where nothing is covered:
+    it counts as inf); and the least far depth anywhere inside each cell, since a triangle
+    that is not behind it even at its deepest point over the cell cannot pass any cell below.
+    Returns (far, least), one array per level."""
     far = [anc[0]]
     for l in range(1, g.top + 1):
         far.append(np.minimum(anc[l], g.pool(l - 1, far[l - 1], np.max, np.inf)))
-    # and the least far depth anywhere inside each cell: a triangle that is not behind it even
-    # at its deepest point over the cell cannot pass any cell below
     least = [far[0]]
     for l in range(1, g.top + 1):
         least.append(np.minimum(far[l], g.pool(l - 1, least[l - 1], np.min, np.inf)))
     return far, least
 
 
-def _segment_cells(g, l, p0, p1, lo, hi):
+def _segment_cells(g: _Grid, l: int, p0: Floats, p1: Floats, lo: Floats, hi: Floats) -> tuple[Ints, Ints]:
     """(segment, cell) at level l for every cell each closed segment meets: its box's cells,
     kept where the segment's line passes through them. Long segments are cut into pieces of
     at most START_SPAN cells first, so the boxes stay small."""
@@ -362,17 +407,18 @@ def _segment_cells(g, l, p0, p1, lo, hi):
     b = p0[seg] + t1[:, None] * (p1 - p0)[seg]
     # the pieces' ends are rounded: each piece's box is widened a little; the touch test is
     # against the whole segment, and exact (separating axes of a box and a segment)
-    it, ic = g.bbox_cells(l, np.minimum(a, b) - DELTA, np.maximum(a, b) + DELTA)
+    it, ic = g.bbox_cells(l, np.minimum(a, b) - CELL_DELTA, np.maximum(a, b) + CELL_DELTA)
     x0, y0, x1, y1 = g.box(l, ic)
     ok = _seg_touches(p0[seg[it]], p1[seg[it]], x0, y0, x1, y1)
     return seg[it][ok], ic[ok]
 
 
-def _test(g, tri, lines, planes, t_level, far, least, eps, width, height):
+def _test(g: _Grid, tri: Floats, lines: Floats, planes: Floats, t_level: Ints, far: list[Floats],
+          least: list[Floats], eps: float, width: float, height: float) -> Bools:
     """Per triangle: every cell its footprint meets is, at some level, behind a far depth."""
     inside_page = ((tri[:, :, 0] >= 0).all(axis=1) & (tri[:, :, 0] <= width).all(axis=1)
                    & (tri[:, :, 1] >= 0).all(axis=1) & (tri[:, :, 1] <= height).all(axis=1))
-    alive = inside_page & np.isfinite(planes).all(axis=1)
+    alive: Bools = inside_page & np.logical_and.reduce(np.isfinite(planes), axis=1)
     carry_t = np.zeros(0, np.int64)
     carry_c = np.zeros(0, np.int64)
     for l in range(g.top, -1, -1):
@@ -398,7 +444,7 @@ def _test(g, tri, lines, planes, t_level, far, least, eps, width, height):
     return alive
 
 
-def depth_complexity(tri, width, height, area):
+def depth_complexity(tri: Floats, width: float, height: float, area: Floats) -> float:
     """How many triangles lie over a point of the drawing, on average: their total area over
     the area they cover, this counted in cells of a coarse grid (about 50 across the page): a
     cell counts if a triangle contains its centre or has a corner in it. Cheap (a few cells

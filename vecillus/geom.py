@@ -1,25 +1,35 @@
 """Shapely helpers that work on whole arrays: padded polygons to geometries, grouped unions.
 
-GRID is the snap-rounding grid of every overlay, in page units (px): overlays with a fixed
-precision model are robust (no topology errors, no slivers of noise), and the grid is far
-below what any output can show (1/2^24 px, about 6e-8 px).
+Every overlay snap-rounds to tolerances.GRID (page units, 1/2^24 px): overlays with a fixed
+precision model are robust, and the grid is far below what any output can show.
+The array types the core's signatures use (Floats, Ints, Bools, Geoms) are named here too.
 """
 
-from typing import Any
+from __future__ import annotations
+
+from typing import Any, Iterator, Literal, TypeAlias
 
 import numpy as np
 import shapely
+from numpy.typing import ArrayLike, NDArray
 
-GRID = 2.0 ** -24
+from vecillus.tolerances import GRID as GRID  # (re-exported: the overlays elsewhere import it from here)
+
+# The array types the geometry modules annotate with (shapes are given where they are used):
+Floats: TypeAlias = NDArray[np.float64]  # coordinates, depths, areas, plane coefficients
+Ints: TypeAlias = NDArray[np.int64]  # indices (of triangles, faces, vertices, cells), counts, ids
+Bools: TypeAlias = NDArray[np.bool_]  # masks
+Geoms: TypeAlias = NDArray[np.object_]  # shapely geometries (Polygons, ..., or None)
+
 UNION_BATCH = 1_000_000  # geometries unioned per GEOS call in grouped_union
 
 
-def snap(a):
+def snap(a: ArrayLike) -> Floats:
     """Round coordinates to the overlay grid."""
     return np.round(np.asarray(a) / GRID) * GRID
 
 
-def polygons_from_padded(V: np.ndarray, n: np.ndarray) -> np.ndarray:
+def polygons_from_padded(V: Floats, n: Ints) -> Geoms:
     """Shapely polygons from padded rings V (M, K, 2) with vertex counts n (M,)."""
     M, K, _ = V.shape
     valid = np.arange(K)[None, :] < n[:, None]
@@ -29,26 +39,27 @@ def polygons_from_padded(V: np.ndarray, n: np.ndarray) -> np.ndarray:
     return _polygons(coords[mask], np.asarray(n) + 1)
 
 
-def triangle_polygons(tri: np.ndarray) -> np.ndarray:
+def triangle_polygons(tri: ArrayLike) -> Geoms:
     """Shapely polygons from triangles (M, 3, 2)."""
     tri = np.asarray(tri, dtype=float)
     coords = np.concatenate([tri, tri[:, :1]], axis=1).reshape(-1, 2)
     return _polygons(coords, np.full(len(tri), 4))
 
 
-def _polygons(coords, ring_sizes):
+def _polygons(coords: Floats, ring_sizes: Ints) -> Geoms:
     """One single-ring polygon per closed ring, the rings' coordinates back to back; by
     from_ragged_array, some 40 % faster than linearrings then polygons."""
     if len(ring_sizes) == 0:
         return np.empty(0, dtype=object)
     ring_offsets = np.concatenate([[0], np.cumsum(ring_sizes)]).astype(np.int64)
     geom_offsets = np.arange(len(ring_sizes) + 1, dtype=np.int64)
-    return shapely.from_ragged_array(shapely.GeometryType.POLYGON, np.ascontiguousarray(coords, dtype=float),
-                                     (ring_offsets, geom_offsets))
+    out: Geoms = shapely.from_ragged_array(shapely.GeometryType.POLYGON, np.ascontiguousarray(coords, dtype=float),
+                                         (ring_offsets, geom_offsets))
+    return out
 
 
-def grouped_union(geoms: np.ndarray, groups: np.ndarray, grid_size: float | None = GRID, coverage: bool = False,
-                  repair: str = "collect") -> tuple[np.ndarray, np.ndarray]:
+def grouped_union(geoms: ArrayLike, groups: ArrayLike, grid_size: float | None = GRID, coverage: bool = False,
+                  repair: Literal["collect", "union"] = "collect") -> tuple[Ints, Geoms]:
     """Union of `geoms` per group id; returns (unique group ids, one geometry each).
 
     Groups of one are passed through; larger groups are unioned in buckets of similar size,
@@ -82,7 +93,8 @@ def grouped_union(geoms: np.ndarray, groups: np.ndarray, grid_size: float | None
     return uniq, out
 
 
-def _union_rows(geoms, order, start, counts, sel, out, grid_size, coverage, repair):
+def _union_rows(geoms: Geoms, order: Ints, start: Ints, counts: Ints, sel: Ints, out: Geoms,
+                grid_size: float | None, coverage: bool, repair: Literal["collect", "union"]) -> None:
     """grouped_union for the groups `sel` of one bucket: one padded 2D array, one call."""
     n = counts[sel]
     pad = np.full((len(sel), int(n.max())), None, dtype=object)
@@ -95,9 +107,10 @@ def _union_rows(geoms, order, start, counts, sel, out, grid_size, coverage, repa
         out[sel] = shapely.union_all(pad, grid_size=grid_size, axis=1)
 
 
-def _coverage_union(pad, repair="collect"):
+def _coverage_union(pad: Geoms, repair: Literal["collect", "union"] = "collect") -> Geoms:
     """Row-wise coverage union of a None-padded 2D array; invalid rows kept as collections
     or unioned in full (see grouped_union)."""
+    u: Geoms
     try:
         u = shapely.coverage_union_all(pad, axis=1)
         bad = ~shapely.is_valid(u)
@@ -122,7 +135,7 @@ def polygonal(geom: Any) -> Any:
     return shapely.multipolygons(parts) if len(parts) != 1 else parts[0]
 
 
-def expanded_ranges(lo, count, block):
+def expanded_ranges(lo: Ints, count: Ints, block: int) -> Iterator[tuple[int, int, Ints]]:
     """For ranges [lo[k], lo[k] + count[k]), yield (s, e, idx): the ranges s..e-1 expanded into
     one index array, in blocks of about `block` indices (bounds the memory of the expansion)."""
     csum = np.cumsum(count)

@@ -14,30 +14,37 @@ A face never hides an edge of its own, so a line lying on a visible face stays v
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any, Sequence
+
 import numpy as np
 import shapely
 
 from vecillus.clip import polygon_area
 from vecillus.scene import edge_keys
 from vecillus.projection import clip_planes, depth_of, page_xy
-from vecillus.visibility import DEPTH_EPS, depth_planes, edge_halfplanes
+from vecillus.tolerances import COINCIDE, DEPTH_EPS, MIN_HIDDEN_PX, MIN_LINE_PX, SWEEP_END, SWEEP_WIDEN, TINY, UNTOUCHED_T
+from vecillus.visibility import depth_planes, edge_halfplanes
+
+if TYPE_CHECKING:
+    from vecillus.geom import Bools, Floats, Ints
+    from vecillus.layers import Layering
+    from vecillus.projection import Projected
+    from vecillus.scene import Scene
+    from vecillus.style import Material, Style
 
 # painting order, heaviest on top; "material": edges where two parts meet, "intersection":
 # where faces pass through each other
 KINDS = ("crease", "material", "intersection", "boundary", "silhouette")
 CHUNK = 1_000_000
-# Relative to the scene's diagonal: a vertex this near an edge's line lies on it, and a face
-# whose corners are this near another face's plane lies in it (float32 files, as most STL
-# exports are, round coordinates to 6e-8 of their size; on an 800 px page this is 1e-3 px)
-COINCIDE = 1e-6
 BETA = 1 / 64  # cell of line directions in which edges are sought that lie along one another
 
 
-def part_looks(style, materials, n_parts):
+def part_looks(style: Style, materials: Sequence[Material | None] | None, n_parts: int) -> Ints:
     """An id per part, equal for parts painted alike (the same shading model, colour and metal
     axis): between coplanar faces of parts that look alike no material line is drawn."""
     from vecillus.style import style_for
-    ids, out = {}, np.zeros(max(int(n_parts), 1), dtype=np.int64)
+    ids: dict[tuple[Any, Any], int] = {}
+    out = np.zeros(max(int(n_parts), 1), dtype=np.int64)
     for p in range(int(n_parts)):
         m = materials[p] if materials and p < len(materials) else None
         key = (style_for(style, m).shading, m.axis if m is not None else None)
@@ -45,18 +52,19 @@ def part_looks(style, materials, n_parts):
     return out
 
 
-def scene_tolerance(scene):
+def scene_tolerance(scene: Scene) -> float:
     """COINCIDE times the diagonal of the scene's bounding box (world units)."""
     used = scene.vertices[scene.faces.reshape(-1)]
     return COINCIDE * float(np.linalg.norm(used.max(axis=0) - used.min(axis=0))) if len(used) else 0.0
 
 
-def _unit(v):
+def _unit(v: Floats) -> Floats:
+    """Rows of `v` (..., 3) scaled to unit length (zero rows stay zero)."""
     n = np.linalg.norm(v, axis=-1, keepdims=True)
     return v / np.where(n > 0, n, 1.0)
 
 
-def _collinear_pairs(P, Q, tol, diag):
+def _collinear_pairs(P: Floats, Q: Floats, tol: float, diag: float) -> tuple[Ints, Ints]:
     """Pairs (i, j) of segments P -> Q that may lie along one line and overlap. Segments are
     binned by their line: its direction (cells of BETA) and its foot point (the nearest to
     the centre, seen along a fixed axis; cells of 2 BETA of the diagonal). A segment whose
@@ -65,8 +73,35 @@ def _collinear_pairs(P, Q, tol, diag):
     share a bin; in each bin an interval sweep along the line pairs those that overlap.
     Margins are capped at half a cell: a segment shorter than 4 tol / BETA may be missed."""
     n = len(P)
+    idx, U, cells, ent = _line_cells(P, Q, tol, diag)
+    key = cells[:, 0]
+    for c in range(1, 4):
+        key = key * 2048 + cells[:, c]
+    # bins holding one segment pair nothing
+    o = np.argsort(key, kind="stable")
+    key, ent = key[o], ent[o]
+    new = np.concatenate([[True], key[1:] != key[:-1]])
+    size = np.diff(np.append(np.nonzero(new)[0], len(key)))
+    shared = np.repeat(size, size) > 1
+    key, ent = key[shared], ent[shared]
+    seg = idx[ent]
+    t0 = np.einsum("ij,ij->i", P[seg], U[ent])
+    t1 = np.einsum("ij,ij->i", Q[seg], U[ent])
+    lo = np.minimum(t0, t1)
+    hi = np.maximum(t0, t1) + 2 * tol
+    if len(key) == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    return _sweep(key, lo, hi, seg, n)
+
+
+def _line_cells(P: Floats, Q: Floats, tol: float, diag: float) -> tuple[Ints, Floats, Ints, Ints]:
+    """_collinear_pairs' binning: per entry (a segment, or a second one for a segment nearly
+    across the fixed axis, binned with its direction reversed too), the segment `idx`, its unit
+    direction U (E, 3), and every cell (C, 4) its margin reaches with the entry `ent` (C,) it
+    holds; coordinates are offset by 1024 so that they are non-negative."""
+    n = len(P)
     d = Q - P
-    length = np.maximum(np.linalg.norm(d, axis=1), 1e-300)
+    length = np.maximum(np.linalg.norm(d, axis=1), TINY)
     u = d / length[:, None]
     w = np.array([0.6, 0.48, 0.64])  # a generic axis: a line's direction points along it
     e1 = _unit(np.cross(w, [0.0, 0.0, 1.0]))
@@ -78,7 +113,7 @@ def _collinear_pairs(P, Q, tol, diag):
     idx = np.concatenate([np.arange(n), np.nonzero(both)[0]])
     U = np.concatenate([u, -u[both]])
     turn = turn[idx]
-    diag = max(diag, 1e-300)
+    diag = max(diag, TINY)
     centre = (P.min(axis=0) + P.max(axis=0)) / 2 if n else np.zeros(3)
     A = P[idx] - centre
     foot = A - np.einsum("ij,ij->i", A, U)[:, None] * U  # seen along w: nearer lines stay nearer
@@ -97,30 +132,19 @@ def _collinear_pairs(P, Q, tol, diag):
     extra = (first[many][:, None, :] + bits[None, :, :])[ok]
     cells = np.concatenate([first, extra])
     ent = np.concatenate([np.arange(len(idx)), np.repeat(many, ok.sum(axis=1))])
-    key = cells[:, 0]
-    for c in range(1, 4):
-        key = key * 2048 + cells[:, c]
-    # bins holding one segment pair nothing
-    o = np.argsort(key, kind="stable")
-    key, ent = key[o], ent[o]
-    new = np.concatenate([[True], key[1:] != key[:-1]])
-    size = np.diff(np.append(np.nonzero(new)[0], len(key)))
-    shared = np.repeat(size, size) > 1
-    key, ent = key[shared], ent[shared]
-    seg = idx[ent]
-    t0 = np.einsum("ij,ij->i", P[seg], U[ent])
-    t1 = np.einsum("ij,ij->i", Q[seg], U[ent])
-    lo = np.minimum(t0, t1)
-    hi = np.maximum(t0, t1) + 2 * tol
-    if len(key) == 0:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    return idx, U, cells, ent
+
+
+def _sweep(key: Ints, lo: Floats, hi: Floats, seg: Ints, n: int) -> tuple[Ints, Ints]:
+    """_collinear_pairs' sweep: in each bin (`key`), sorted by start, an interval [lo, hi]
+    along the line meets the later ones that start before it ends. Returns the distinct
+    unordered segment pairs (a, b), a < b, of the `n` segments."""
     o = np.lexsort((lo, key))
     key, lo, hi, seg = key[o], lo[o], hi[o], seg[o]
-    # the sweep: in each bin (sorted by start), i meets the later j that start before i ends
     block = np.cumsum(np.concatenate([[0], key[1:] != key[:-1]]))
-    span = max(float(hi.max() - lo.min()), 1e-300) * (1 + 1e-9)
+    span = max(float(hi.max() - lo.min()), TINY) * (1 + SWEEP_WIDEN)
     pos = block + (lo - lo.min()) / span
-    end = np.searchsorted(pos, block + np.minimum((hi - lo.min()) / span, 1 - 1e-12), "right")
+    end = np.searchsorted(pos, block + np.minimum((hi - lo.min()) / span, 1 - SWEEP_END), "right")
     start = np.arange(len(pos)) + 1
     cnt = np.maximum(end - start, 0)
     i = np.repeat(np.arange(len(pos)), cnt)
@@ -132,7 +156,8 @@ def _collinear_pairs(P, Q, tol, diag):
     return a[keep], b[keep]
 
 
-def _split_along(scene, tol, lone, face, corner, ha, hb, va, vb):
+def _split_along(scene: Scene, tol: float, lone: Bools, face: Ints, corner: Ints, ha: Ints, hb: Ints, va: Ints,
+                 vb: Ints) -> tuple[Ints, Ints, Ints, Ints, Ints, Ints] | None:
     """Half-edges without a partner in their part, cut at every vertex of another such
     half-edge that lies on them (within `tol`, strictly between the ends): where edges overlap
     along a line (a T-junction, or two tessellations of one border), the pieces are then
@@ -178,7 +203,7 @@ def _split_along(scene, tol, lone, face, corner, ha, hb, va, vb):
             np.concatenate([va[keep], bv[:-1][nxt]]), np.concatenate([vb[keep], bv[1:][nxt]]))
 
 
-def _runs(inv, part, order, first):
+def _runs(inv: Ints, part: Ints, order: Ints, first: Ints) -> Bools:
     """Per half-edge: the only one of its part on its edge (edges: `inv`, sorted by `order`,
     groups starting at `first`; half-edges of an edge come in face order, so by part)."""
     ps = part[order]
@@ -192,55 +217,77 @@ def _runs(inv, part, order, first):
     return lone
 
 
-def feature_edges(scene, projected, crease_angle, looks=None, tol=0.0):
+def feature_edges(scene: Scene, projected: Projected, crease_angle: float, looks: Ints | None = None,
+                  tol: float = 0.0) -> tuple[Ints, Ints, Ints, Ints]:
     """Edges to draw: (vertex pairs (E, 2), kind index (E,), incident (edge, face) pairs).
 
     Half-edges are keyed by their merged vertex pair, across parts. One with no partner in
     its part is first cut where other such half-edges lie along it (`_split_along`), so an
     edge that lies along other edges of its surface (a T-junction) is classified with the
     faces on both sides, not drawn as a boundary. Edges of one part: boundaries (one face),
-    silhouettes, creases (non-manifold edges count as creases). Edges of several parts:
-    material lines, except where all their faces are coplanar (within `tol`): there a
+    silhouettes, creases (non-manifold edges count as creases; _part_kinds). Edges of several
+    parts: material lines, except where all their faces are coplanar (within `tol`): there a
     boundary if all the faces lie on one side, a material line only if the looks (`looks`, an
     id per part) differ from one side to the other (_shared_kind)."""
     F = scene.faces
-    vid = scene.vertex_id
-    nv = int(vid.max()) + 1
-    a = vid[F]
+    nv = int(scene.vertex_id.max()) + 1
+    a = scene.vertex_id[F]
     ha, hb = a.reshape(-1), a[:, [1, 2, 0]].reshape(-1)  # merged ids of each directed edge
     va = F.reshape(-1)  # actual vertex indices of the directed edge
     vb = F[:, [1, 2, 0]].reshape(-1)
     face = np.repeat(np.arange(len(F)), 3)
     corner = np.tile(np.arange(3), len(F))  # the edge runs from this corner of its face
     looks = np.zeros(scene.n_parts, dtype=np.int64) if looks is None else np.asarray(looks)
-
-    def group(ha, hb):
-        lo, hi = np.minimum(ha, hb), np.maximum(ha, hb)
-        key = edge_keys(np.zeros(len(lo), dtype=np.int64), lo, hi, nv)
-        _, inv, counts = np.unique(key, return_inverse=True, return_counts=True)
-        inv = inv.reshape(-1)
-        order = np.argsort(inv, kind="stable")
-        first = np.zeros(len(counts), dtype=np.int64)
-        first[1:] = np.cumsum(counts)[:-1]
-        return lo, hi, inv, counts, order, first
-
-    lo, hi, inv, counts, order, first = group(ha, hb)
+    lo, hi, inv, counts, order, first = _group_half_edges(ha, hb, nv)
     lone = _runs(inv, scene.part[face], order, first)
     cut = _split_along(scene, tol, lone, face, corner, ha, hb, va, vb) if lone.any() and tol > 0 else None
     if cut is not None:
         face, corner, ha, hb, va, vb = cut
-        lo, hi, inv, counts, order, first = group(ha, hb)
+        lo, hi, inv, counts, order, first = _group_half_edges(ha, hb, nv)
     part = scene.part[face]
-    forward = ha == lo  # this face traverses the edge low -> high
     h0 = order[first]  # first half-edge of each edge
     E = len(counts)
     pmin = np.minimum.reduceat(part[order], first) if E else np.zeros(0, dtype=np.int64)
     pmax = np.maximum.reduceat(part[order], first) if E else np.zeros(0, dtype=np.int64)
     multi = pmin != pmax
-    kind = np.full(E, -1)
+    kind = _part_kinds(projected, crease_angle, ~multi, counts, order, first, h0, face, ha == lo)
+    if multi.any():
+        kind[multi] = _shared_kind(scene, tol, looks, multi, inv, h0, face, corner, va, vb, part, projected.drawn)
+    draw = np.nonzero(kind >= 0)[0]
+    draw = draw[np.lexsort((hi[h0[draw]], lo[h0[draw]], part[h0[draw]]))]  # by part, as drawn before
+    seg = np.stack([va[h0[draw]], vb[h0[draw]]], axis=1)
+    # (edge, face) incidences for the drawn edges, to keep a face from hiding its own edges
+    remap = np.full(E, -1)
+    remap[draw] = np.arange(len(draw))
+    inc_e = remap[inv]
+    m = inc_e >= 0
+    return seg, kind[draw], inc_e[m], face[m]
+
+
+def _group_half_edges(ha: Ints, hb: Ints, nv: int) -> tuple[Ints, Ints, Ints, Ints, Ints, Ints]:
+    """Half-edges (ha -> hb, merged vertex ids below `nv`) grouped by edge: (low id, high id,
+    edge of each half-edge, half-edges per edge, half-edges sorted by edge, each edge's first
+    position in that order)."""
+    lo, hi = np.minimum(ha, hb), np.maximum(ha, hb)
+    key = edge_keys(np.zeros(len(lo), dtype=np.int64), lo, hi, nv)
+    _, inv, counts = np.unique(key, return_inverse=True, return_counts=True)
+    inv = inv.reshape(-1)
+    order = np.argsort(inv, kind="stable")
+    first = np.zeros(len(counts), dtype=np.int64)
+    first[1:] = np.cumsum(counts)[:-1]
+    return lo, hi, inv, counts, order, first
+
+
+def _part_kinds(projected: Projected, crease_angle: float, single: Bools, counts: Ints, order: Ints, first: Ints,
+                h0: Ints, face: Ints, forward: Bools) -> Ints:
+    """Kind index per edge (-1: not drawn) for the edges of one part (`single`): a boundary
+    where one drawn face has it, a silhouette where a front- and a back-facing face meet, a
+    crease where their normals differ by more than `crease_angle` (degrees) and either face is
+    drawn, and a crease where more than two faces meet. `forward`: the half-edge runs from the
+    edge's lower merged id to its higher."""
+    kind = np.full(len(counts), -1)
     front = projected.front
     drawn = projected.drawn
-    single = ~multi
     kind[single & (counts == 1) & drawn[face[h0]]] = KINDS.index("boundary")
     two = np.nonzero(single & (counts == 2))[0]
     h1 = order[first[two] + 1]
@@ -256,20 +303,11 @@ def feature_edges(scene, projected, crease_angle, looks=None, tol=0.0):
     kind[two[crease]] = KINDS.index("crease")
     kind[two[sil]] = KINDS.index("silhouette")
     kind[single & (counts > 2)] = KINDS.index("crease")
-    if multi.any():
-        kind[multi] = _shared_kind(scene, tol, looks, multi, inv, h0, face, corner, va, vb, part, drawn)
-    draw = np.nonzero(kind >= 0)[0]
-    draw = draw[np.lexsort((hi[h0[draw]], lo[h0[draw]], part[h0[draw]]))]  # by part, as drawn before
-    seg = np.stack([va[h0[draw]], vb[h0[draw]]], axis=1)
-    # (edge, face) incidences for the drawn edges, to keep a face from hiding its own edges
-    remap = np.full(E, -1)
-    remap[draw] = np.arange(len(draw))
-    inc_e = remap[inv]
-    m = inc_e >= 0
-    return seg, kind[draw], inc_e[m], face[m]
+    return kind
 
 
-def _shared_kind(scene, tol, looks, multi, inv, h0, face, corner, va, vb, part, drawn):
+def _shared_kind(scene: Scene, tol: float, looks: Ints, multi: Bools, inv: Ints, h0: Ints, face: Ints,
+                 corner: Ints, va: Ints, vb: Ints, part: Ints, drawn: Bools) -> Ints:
     """Kinds of the edges several parts share. Where every face on the edge lies in the plane
     of its first face (its far corner within `tol`), the edge is flat: a boundary if the faces
     all lie on one side of it, a material line if the looks on one side are not those on the
@@ -308,7 +346,7 @@ def _shared_kind(scene, tol, looks, multi, inv, h0, face, corner, va, vb, part, 
     return kind[multi]
 
 
-def _clip_segments(c0, c1):
+def _clip_segments(c0: Floats, c1: Floats) -> tuple[Floats, Floats]:
     """Liang-Barsky in clip space against the near plane and guard band: (t0, t1) per segment."""
     d0, d1 = clip_planes(c0), clip_planes(c1)
     t0 = np.zeros(len(c0))
@@ -324,7 +362,7 @@ def _clip_segments(c0, c1):
     return t0, t1
 
 
-def _interval(h0, h1, closed=False):
+def _interval(h0: Floats, h1: Floats, closed: Bools | bool = False) -> tuple[Floats, Floats]:
     """Where h0 + t (h1 - h0) > 0 for t in R: (lo, hi), possibly empty (lo >= hi). Where h is
     0 all along, the segment counts as inside where `closed` (a bool array) says so."""
     dh = h1 - h0
@@ -337,7 +375,8 @@ def _interval(h0, h1, closed=False):
     return lo, hi
 
 
-def _inside_triangle(lines, t, q0, q1, lo, hi, ties=False):
+def _inside_triangle(lines: Floats, t: Ints, q0: Floats, q1: Floats, lo: Floats, hi: Floats,
+                     ties: bool = False) -> tuple[Floats, Floats]:
     """The parameter interval [lo, hi] of the segments q0 -> q1, narrowed to where they lie
     inside triangles t (whose edge lines are lines[t]). With `ties` (lines from
     shared_edge_halfplanes), a segment lying exactly on an edge line counts as inside the one
@@ -352,7 +391,7 @@ def _inside_triangle(lines, t, q0, q1, lo, hi, ties=False):
     return lo, hi
 
 
-def shared_edge_halfplanes(tri):
+def shared_edge_halfplanes(tri: Floats) -> Floats:
     """edge_halfplanes, with each edge's line computed from its two corners taken in one fixed
     order (the lesser point first), then signed so that inside is positive. Two triangles that
     share an edge (the same corners, bit for bit) then get lines that are exact negatives of
@@ -371,10 +410,12 @@ def shared_edge_halfplanes(tri):
     C = -(A * a[..., 0] + B * a[..., 1])
     s = np.sign(polygon_area(tri, np.full(len(tri), 3)))
     sign = np.where(swap, -1.0, 1.0) * s[:, None]
-    return np.stack([A, B, C], axis=-1) * sign[..., None]
+    out: Floats = np.stack([A, B, C], axis=-1) * sign[..., None]
+    return out
 
 
-def _edge_segments(scene, projected, crease_angle, looks=None, tol=0.0):
+def _edge_segments(scene: Scene, projected: Projected, crease_angle: float, looks: Ints | None = None,
+                   tol: float = 0.0) -> tuple[Floats, Floats, Floats, Floats, Ints, Ints, Ints] | None:
     """Feature edges as page segments: (p0, p1, z0, z1, kind, own (segment, face) pairs)."""
     seg, kind, inc_e, inc_f = feature_edges(scene, projected, crease_angle, looks, tol)
     if len(seg) == 0:
@@ -395,7 +436,9 @@ def _edge_segments(scene, projected, crease_angle, looks=None, tol=0.0):
             kind, inc_e[m], inc_f[m])
 
 
-def _intersection_segments(scene, projected, planes, lines, eps, pairs=None, tol=0.0):
+def _intersection_segments(scene: Scene, projected: Projected, planes: Floats, lines: Floats, eps: float,
+                           pairs: tuple[Ints, Ints] | None = None,
+                           tol: float = 0.0) -> tuple[Floats, Floats, Floats, Floats, Ints, Ints, Ints] | None:
     """Where faces pass through each other: for every overlapping pair of render triangles
     that share no vertex and are not coplanar, the line where their depth planes agree,
     clipped to both triangles on the page (six half-planes, Liang-Barsky, all pairs at once).
@@ -403,7 +446,7 @@ def _intersection_segments(scene, projected, planes, lines, eps, pairs=None, tol
     two agree within `tol` wherever they overlap and do not cross along any line."""
     from vecillus.visibility import overlapping_pairs
     tri, dep = projected.tri, projected.depth
-    good = np.isfinite(planes).all(axis=1)
+    good = np.logical_and.reduce(np.isfinite(planes), axis=1)
     i, j = pairs if pairs is not None else overlapping_pairs(tri, lines)
     k = good[i] & good[j]
     i, j = i[k], j[k]
@@ -434,7 +477,7 @@ def _intersection_segments(scene, projected, planes, lines, eps, pairs=None, tol
     lo, hi = np.zeros(len(i)), np.ones(len(i))
     for t in (i, j):
         lo, hi = _inside_triangle(lines, t, q0, q1, lo, hi)
-    hit = (hi - lo) * 2 * span > 1e-6
+    hit = (hi - lo) * 2 * span > MIN_LINE_PX
     i, j, q0, q1, lo, hi = i[hit], j[hit], q0[hit], q1[hit], lo[hit], hi[hit]
     a = q0 + lo[:, None] * (q1 - q0)
     b = q0 + hi[:, None] * (q1 - q0)
@@ -447,37 +490,39 @@ def _intersection_segments(scene, projected, planes, lines, eps, pairs=None, tol
     return a, b, za, zb, np.full(n, KINDS.index("intersection")), own_seg, own_face
 
 
-def _coplanar(scene, fi, fj, tol):
+def _coplanar(scene: Scene, fi: Ints, fj: Ints, tol: float) -> Bools:
     """Per face pair: do the corners of one lie within `tol` of the other's plane?"""
     ti, tj = scene.vertices[scene.faces[fi]], scene.vertices[scene.faces[fj]]
     ni = _unit(np.cross(ti[:, 1] - ti[:, 0], ti[:, 2] - ti[:, 0]))
     nj = _unit(np.cross(tj[:, 1] - tj[:, 0], tj[:, 2] - tj[:, 0]))
     dj = np.abs(np.einsum("ikj,ij->ik", tj - ti[:, :1], ni)).max(axis=1)
     di = np.abs(np.einsum("ikj,ij->ik", ti - tj[:, :1], nj)).max(axis=1)
-    return np.minimum(di, dj) <= tol
+    flat: Bools = np.minimum(di, dj) <= tol
+    return flat
 
 
-def visible_lines(scene, projected, crease_angle, intersections=True, pairs=None, layering=None,
-                  looks=None):
+def visible_lines(scene: Scene, projected: Projected, crease_angle: float, intersections: bool = True,
+                  pairs: tuple[Ints, Ints] | None = None, layering: Layering | None = None,
+                  looks: Ints | None = None) -> dict[str, list[Any]]:
     """Visible feature lines per kind: dict kind -> list of shapely LineStrings (page units).
     `pairs`: the overlapping render-triangle pairs visibility found, if it ran; `layering`:
     the depth layers it resolved the scene in, if it did (layers.py); `looks`: an id per part,
     equal for parts painted alike (part_looks; None: all alike)."""
-    out = {k: [] for k in KINDS}
+    out: dict[str, list[Any]] = {k: [] for k in KINDS}
     tri, dep = projected.tri, projected.depth
     planes = depth_planes(tri, dep)
     lines = edge_halfplanes(tri)
-    drange = max(float(dep.max() - dep.min()), 1e-300) if len(dep) else 1.0
+    drange = max(float(dep.max() - dep.min()), TINY) if len(dep) else 1.0
     eps = DEPTH_EPS * max(drange, float(np.abs(dep).max()) if len(dep) else 1.0)
     tol = scene_tolerance(scene)
     groups = [_edge_segments(scene, projected, crease_angle, looks, tol)]
     if intersections and len(tri):
         groups.append(_intersection_segments(scene, projected, planes, lines, eps, pairs, tol))
-    groups = [g for g in groups if g is not None]
-    if not groups:
+    found = [g for g in groups if g is not None]
+    if not found:
         return out
     offset, parts = 0, []
-    for p0, p1, z0, z1, kind, own_s, own_f in groups:
+    for p0, p1, z0, z1, kind, own_s, own_f in found:
         parts.append((p0, p1, z0, z1, kind, own_s + offset, own_f))
         offset += len(p0)
     p0, p1, z0, z1, kind, inc_e, inc_f = (np.concatenate(x) for x in zip(*parts))
@@ -495,18 +540,20 @@ def visible_lines(scene, projected, crease_angle, intersections=True, pairs=None
         seg_layer[seg_layer == np.iinfo(np.int64).max] = -1
     vis_seg, vis_lo, vis_hi = _hidden_line_removal(scene, projected, planes, shared_edge_halfplanes(tri), eps,
                                                    p0, p1, z0, z1, inc_e, inc_f, layering, seg_layer)
-    if layering is not None:
+    if layering is not None and seg_layer is not None:  # (both or neither)
         vis_seg, vis_lo, vis_hi = _behind_layers(layering, seg_layer, p0, p1, vis_seg, vis_lo, vis_hi)
     q0 = p0[vis_seg] + vis_lo[:, None] * (p1 - p0)[vis_seg]
     q1 = p0[vis_seg] + vis_hi[:, None] * (p1 - p0)[vis_seg]
     # exact endpoints where a piece reaches an uncut vertex, so chains join bit-exactly
     q0 = np.where((vis_lo == 0)[:, None], p0[vis_seg], q0)
     q1 = np.where((vis_hi == 1)[:, None], p1[vis_seg], q1)
-    long = np.linalg.norm(q1 - q0, axis=1) > 1e-6
+    long = np.linalg.norm(q1 - q0, axis=1) > MIN_LINE_PX
     return _chain(out, kind[vis_seg[long]], np.arange(long.sum()), q0[long], q1[long])
 
 
-def _chain(out, kind, idx, q0, q1):
+def _chain(out: dict[str, list[Any]], kind: Ints, idx: Ints, q0: Floats, q1: Floats) -> dict[str, list[Any]]:
+    """`out` (kind -> lines) with the segments q0[k] -> q1[k] (page units) of each kind,
+    kind[idx], chained into LineStrings by shapely.line_merge (in KINDS order). Returns `out`."""
     for ki, name in enumerate(KINDS):
         m = kind[idx] == ki
         if not m.any():
@@ -517,15 +564,17 @@ def _chain(out, kind, idx, q0, q1):
     return out
 
 
-def _candidates(tri, p0, p1, layering, seg_layer):
+def _candidates(tri: Floats, p0: Floats, p1: Floats, layering: Layering | None,
+                seg_layer: Ints | None) -> tuple[Ints, Ints]:
     """(segment, triangle) pairs to test: boxes that overlap (an STRtree). With layers, a
     segment of a layer meets only its own layer's triangles here (those in front of its layer
     are taken away afterwards, _behind_layers), and the triangles of no layer as before."""
     lo_t, hi_t = tri.min(axis=1), tri.max(axis=1)
     slo, shi = np.minimum(p0, p1), np.maximum(p0, p1)
     boxes = shapely.box(slo[:, 0], slo[:, 1], shi[:, 0], shi[:, 1])
-    if layering is None:
-        return shapely.STRtree(shapely.box(lo_t[:, 0], lo_t[:, 1], hi_t[:, 0], hi_t[:, 1])).query(boxes)
+    if layering is None or seg_layer is None:  # (both or neither)
+        s_all, t_all = shapely.STRtree(shapely.box(lo_t[:, 0], lo_t[:, 1], hi_t[:, 0], hi_t[:, 1])).query(boxes)
+        return s_all, t_all
     layer = layering.layer
     out_s, out_t = [], []
     for among, segs in ((layer < 0, np.arange(len(p0))), (layer >= 0, np.nonzero(seg_layer < 0)[0])):
@@ -547,7 +596,8 @@ def _candidates(tri, p0, p1, layering, seg_layer):
     return np.concatenate(out_s), np.concatenate(out_t)
 
 
-def _behind_layers(layering, seg_layer, p0, p1, seg, lo, hi):
+def _behind_layers(layering: Layering, seg_layer: Ints, p0: Floats, p1: Floats, seg: Ints, lo: Floats,
+                   hi: Floats) -> tuple[Ints, Floats, Floats]:
     """The visible intervals of segments in layers, less what the layers in front cover: at
     each halving step, the union of the block in front (Layering.in_front); the segments of
     no layer as they are."""
@@ -566,15 +616,15 @@ def _behind_layers(layering, seg_layer, p0, p1, seg, lo, hi):
         parts, src = parts[line], src[line]
         xy, which = shapely.get_coordinates(parts, return_index=True)
         d = (p1 - p0)[s[src]]
-        dd = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
+        dd = np.maximum(np.einsum("ij,ij->i", d, d), TINY)
         t = np.einsum("ij,ij->i", xy - p0[s[src]][which], d[which]) / dd[which]
         t_lo = np.full(len(parts), np.inf)
         t_hi = np.full(len(parts), -np.inf)
         np.minimum.at(t_lo, which, t)
         np.maximum.at(t_hi, which, t)
         # pieces the cover did not touch keep their exact ends
-        t_lo = np.where(np.abs(t_lo - lo[m][src]) < 1e-12, lo[m][src], t_lo)
-        t_hi = np.where(np.abs(t_hi - hi[m][src]) < 1e-12, hi[m][src], t_hi)
+        t_lo = np.where(np.abs(t_lo - lo[m][src]) < UNTOUCHED_T, lo[m][src], t_lo)
+        t_hi = np.where(np.abs(t_hi - hi[m][src]) < UNTOUCHED_T, hi[m][src], t_hi)
         keep = np.ones(len(seg), dtype=bool)
         keep[m] = False
         seg = np.concatenate([seg[keep], s[src]])
@@ -585,11 +635,13 @@ def _behind_layers(layering, seg_layer, p0, p1, seg, lo, hi):
     return seg[o], lo[o], hi[o]
 
 
-def _hidden_line_removal(scene, projected, planes, lines, eps, p0, p1, z0, z1, inc_e, inc_f, layering=None,
-                         seg_layer=None):
+def _hidden_line_removal(scene: Scene, projected: Projected, planes: Floats, lines: Floats, eps: float, p0: Floats,
+                         p1: Floats, z0: Floats, z1: Floats, inc_e: Ints, inc_f: Ints,
+                         layering: Layering | None = None,
+                         seg_layer: Ints | None = None) -> tuple[Ints, Floats, Floats]:
     """Visible parameter intervals (segment, t0, t1) of page segments with affine depth."""
     tri, dep = projected.tri, projected.depth
-    good = np.isfinite(planes).all(axis=1)
+    good = np.logical_and.reduce(np.isfinite(planes), axis=1)
     si, tj = _candidates(tri, p0, p1, layering, seg_layer)
     k = good[tj] & (dep.min(axis=1)[tj] < np.maximum(z0, z1)[si] - eps)
     si, tj = si[k], tj[k]
@@ -610,14 +662,14 @@ def _hidden_line_removal(scene, projected, planes, lines, eps, p0, p1, z0, z1, i
         lo, hi = np.maximum(lo, a_), np.minimum(hi, b_)
         length = np.linalg.norm(q1 - q0, axis=1)
         with np.errstate(invalid="ignore"):  # empty intervals can be (inf, 1) on 0-length ends
-            hit = (hi > lo) & ((hi - lo) * length > 1e-9)
+            hit = (hi > lo) & ((hi - lo) * length > MIN_HIDDEN_PX)
         H_lo.append(lo[hit])
         H_hi.append(hi[hit])
         H_seg.append(ii[hit])
     return _visible_intervals(len(p0), np.concatenate(H_seg), np.concatenate(H_lo), np.concatenate(H_hi))
 
 
-def _visible_intervals(n_seg, seg, lo, hi):
+def _visible_intervals(n_seg: int, seg: Ints, lo: Floats, hi: Floats) -> tuple[Ints, Floats, Floats]:
     """Complement in [0, 1] of the union of hidden intervals, per segment (vectorised)."""
     order = np.lexsort((lo, seg))
     seg, lo, hi = seg[order], lo[order], hi[order]

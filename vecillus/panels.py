@@ -22,6 +22,7 @@ about 1e-9 of the page on the page, far below what any output resolves.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,13 +30,15 @@ import shapely
 
 from vecillus.cull import panels
 from vecillus.geom import grouped_union
+from vecillus.tolerances import FLAT, OVERLAP_AREA_PX2, OVERLAP_TOL, PLANE_BIN
+
+if TYPE_CHECKING:
+    from vecillus.geom import Bools, Floats, Geoms, Ints
 
 TILE = 32.0  # px: side of the tiles a panel is cut into (small enough that a tile has few vertices)
 FEW_VERTICES = 32  # a panel or tile with no more vertices than this is not cut (further)
 MIN_TILE = 1.0  # px: the smallest tile
-FLAT = 1e-9  # a panel is flat if its planes stray from its reference by at most FLAT of the depth range
 MIN_MEMBERS = 3  # smaller panels gain nothing from merging
-OVERLAP_TOL = 1e-9  # relative: member areas may exceed their union's by this much (rounding)
 
 
 @dataclass(frozen=True)
@@ -52,15 +55,45 @@ class Tiles:
     outline: np.ndarray  # (P,) each flat panel's whole polygon (prepared), by panel id (None: not flat)
 
 
-def flat_tiles(tri, planes, polys, area, rank, eps, width, height, drange, shared=None):
+def flat_tiles(tri: Floats, planes: Floats, polys: Geoms, area: Floats, rank: Ints, eps: float, width: float,
+               height: float, drange: float, shared: tuple[Ints, Ints] | None = None) -> Tiles | None:
     """The flat panels' tiles, or None where there are none (`shared`: the triangles'
-    cull.shared_edges, if the caller has them)."""
+    cull.shared_edges, if the caller has them). Phases: the flat panels whose members do not
+    overlap (_flat_unions), their tiles (_tile_cut), each tile's depth range over it."""
     if not may_share_planes(planes, width, height, drange):
         return None
     pid, ref, slack = panels(tri, planes, width, height, drange, shared)
     if len(ref) == 0:
         return None
-    count = np.bincount(pid[pid >= 0], minlength=len(ref))
+    got = _flat_unions(pid, slack, polys, area, drange)
+    if got is None:
+        return None
+    member, ids, union = got
+    first = np.full(len(ref), len(rank))
+    np.minimum.at(first, pid[member], np.nonzero(member)[0])
+    pieces, p = _tile_cut(union)
+    tp = ids[p]
+    pl = ref[tp]
+    xy, which = shapely.get_coordinates(pieces, return_index=True)
+    z = pl[which, 0] * xy[:, 0] + pl[which, 1] * xy[:, 1] + pl[which, 2]
+    dmin = np.full(len(pieces), np.inf)
+    dmax = np.full(len(pieces), -np.inf)
+    np.minimum.at(dmin, which, z)
+    np.maximum.at(dmax, which, z)
+    s = slack[tp]
+    outline = np.full(len(ref), None, dtype=object)
+    outline[ids] = union
+    shapely.prepare(union)
+    return Tiles(member=member, panel=pid, geometry=pieces, tile_panel=tp, plane=pl,
+                 dmin=dmin - s, dmax=dmax + s, rank=rank[first[tp]], slack=s, outline=outline)
+
+
+def _flat_unions(pid: Ints, slack: Floats, polys: Geoms, area: Floats,
+                 drange: float) -> tuple[Bools, Ints, Geoms] | None:
+    """The flat panels of at least MIN_MEMBERS triangles whose members do not overlap one
+    another (their union's area is their sum, to OVERLAP_TOL): (member mask per triangle,
+    panel ids, each panel's union), or None where there is none."""
+    count = np.bincount(pid[pid >= 0], minlength=len(slack))
     flat = (count >= MIN_MEMBERS) & (slack <= FLAT * drange)
     member = (pid >= 0) & flat[np.maximum(pid, 0)]
     if not member.any():
@@ -68,15 +101,19 @@ def flat_tiles(tri, planes, polys, area, rank, eps, width, height, drange, share
     mi = np.nonzero(member)[0]
     ids, union = grouped_union(polys[mi], pid[mi], coverage=True, repair="union")
     # members that overlap one another: their union is smaller than their sum
-    total = np.bincount(pid[mi], weights=area[mi], minlength=len(ref))[ids]
-    ok = shapely.area(union) >= total * (1.0 - OVERLAP_TOL) - 1e-12
+    total = np.bincount(pid[mi], weights=area[mi], minlength=len(slack))[ids]
+    ok = shapely.area(union) >= total * (1.0 - OVERLAP_TOL) - OVERLAP_AREA_PX2
     ids, union = ids[ok], union[ok]
     member &= np.isin(pid, ids)
     if not member.any():
         return None
-    first = np.full(len(ref), len(rank))
-    np.minimum.at(first, pid[member], np.nonzero(member)[0])
-    # a panel with few vertices is one tile; the others are cut by the grid tiles over their box
+    return member, ids, union
+
+
+def _tile_cut(union: Geoms) -> tuple[Geoms, Ints]:
+    """The tiles of the panels `union`: a panel with few vertices is one tile; the others are
+    cut by the grid squares of side TILE over their box (and further, _cut). Returns (tiles,
+    index into `union` of each)."""
     simple = shapely.get_num_coordinates(union) <= FEW_VERTICES
     whole, whole_p = union[simple], np.nonzero(simple)[0]
     cut_p = np.nonzero(~simple)[0]
@@ -94,31 +131,15 @@ def flat_tiles(tri, planes, polys, area, rank, eps, width, height, drange, share
     p = cut_p[q]
     shapely.prepare(union[cut_p])
     meet = shapely.intersects(union[p], boxes)
-    boxes, p = boxes[meet], p[meet]
-    pieces, p = _cut(union, p, x0[meet], y0[meet], TILE)
-    pieces = np.concatenate([whole, pieces])
-    p = np.concatenate([whole_p, p])
-    tp = ids[p]
-    pl = ref[tp]
-    xy, which = shapely.get_coordinates(pieces, return_index=True)
-    z = pl[which, 0] * xy[:, 0] + pl[which, 1] * xy[:, 1] + pl[which, 2]
-    dmin = np.full(len(pieces), np.inf)
-    dmax = np.full(len(pieces), -np.inf)
-    np.minimum.at(dmin, which, z)
-    np.maximum.at(dmax, which, z)
-    s = slack[tp]
-    outline = np.full(len(ref), None, dtype=object)
-    outline[ids] = union
-    shapely.prepare(union)
-    return Tiles(member=member, panel=pid, geometry=pieces, tile_panel=tp, plane=pl,
-                 dmin=dmin - s, dmax=dmax + s, rank=rank[first[tp]], slack=s, outline=outline)
+    pieces, p = _cut(union, p[meet], x0[meet], y0[meet], TILE)
+    return np.concatenate([whole, pieces]), np.concatenate([whole_p, p])
 
 
-def may_share_planes(planes, width, height, drange):
+def may_share_planes(planes: Floats, width: float, height: float, drange: float) -> bool:
     """Whether MIN_MEMBERS triangles may lie in one plane: their planes rounded coarsely (to
-    1e-6 of the depth range over the page) and counted. A smooth mesh, where no two triangles
+    PLANE_BIN of the depth range over the page) and counted. A smooth mesh, where no two triangles
     share a plane, skips the panels at the cost of one sort of T numbers."""
-    q = 1e-6 * drange
+    q = PLANE_BIN * drange
     with np.errstate(over="ignore", invalid="ignore"):
         k = np.round(np.stack([planes[:, 0] * width / q, planes[:, 1] * height / q, planes[:, 2] / q], axis=1))
         ok = np.isfinite(k).all(axis=1) & (np.abs(k) < 2.0 ** 40).all(axis=1)
@@ -128,7 +149,7 @@ def may_share_planes(planes, width, height, drange):
     return bool(len(count)) and int(count.max()) >= MIN_MEMBERS
 
 
-def _cut(union, p, x0, y0, side):
+def _cut(union: Geoms, p: Ints, x0: Floats, y0: Floats, side: float) -> tuple[Geoms, Ints]:
     """The panels `union[p]` cut by the squares (x0, y0, side); a piece with more than
     FEW_VERTICES vertices is cut again by the four quarters of its square (a quadtree, down to
     MIN_TILE), so that no tile carries much of a panel's outline. Returns (pieces, panel index)."""
@@ -150,7 +171,7 @@ def _cut(union, p, x0, y0, side):
     return np.concatenate(out), np.concatenate(out_p)
 
 
-def tile_pairs(tiles, polys, dmax, eps):
+def tile_pairs(tiles: Tiles, polys: Geoms, dmax: Floats, eps: float) -> tuple[Ints, Ints, tuple[Ints, Ints]]:
     """(owner triangle, tile) pairs where the tile may hide part of the triangle: their
     interiors meet on the page (GEOS's exact tests), the tile is of another panel, and it
     reaches in front of the triangle's deepest point. Also the distinct (triangle, panel) of the

@@ -7,22 +7,29 @@ faces concatenated. Degenerate faces are dropped but every kept face remembers i
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import io
+import logging
 import os
 import stat
 import sys
+import threading
 from dataclasses import dataclass
 from pathlib import Path
+from typing import IO, TYPE_CHECKING, Any, Callable, Iterator, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from vecillus.errors import VecillusError
 from vecillus.names import printable
 from vecillus.stlfile import read_stl, stl_problem
+from vecillus.tolerances import COORD_LIMIT, DEGENERATE, MERGE_QUANTUM, MIN_EXTENT
 
-# Relative area below which a face counts as degenerate: area <= DEGENERATE * diag**2.
-DEGENERATE = 1e-14
+if TYPE_CHECKING:
+    from vecillus.geom import Bools, Floats, Ints
+
 
 
 @dataclass(frozen=True)
@@ -35,23 +42,49 @@ class Scene:
     flip: np.ndarray  # (F,) bool: face winding is inward on a closed part (normal reversed)
     vertex_id: np.ndarray  # (V,) merged vertex id (coincident vertices share one id)
     source: str  # the file (or "<arrays>", ...), printable: for messages
-    warnings: tuple = ()
+    warnings: tuple[str, ...] = ()
     n_loaded: int = 0  # faces in the file, degenerate ones included
 
     @property
-    def n_parts(self):
+    def n_parts(self) -> int:
+        """The number of parts (closed or not)."""
         return len(self.closed)
 
 
-def import_trimesh():
-    """trimesh, imported on first use (it costs ~0.5 s of start-up), its logging quietened."""
-    import logging
+_QUIET_LOCK = threading.Lock()
+_quiet_depth = 0  # nesting depth of quiet_trimesh (threads may load at once)
+_quiet_saved = logging.NOTSET  # trimesh's level before the outermost quiet_trimesh
+_NULL = logging.NullHandler()
 
-    import trimesh
+
+@contextlib.contextmanager
+def quiet_trimesh() -> Iterator[None]:
+    """trimesh's records below ERROR dropped while vecillus loads a mesh with it, and its
+    logger's level restored afterwards. trimesh logs a warning for every quirk of a file it
+    works around, and vecillus reports what matters in its own words; outside these calls the
+    logger is the user's to configure (nothing is changed at import)."""
+    global _quiet_depth, _quiet_saved
     log = logging.getLogger("trimesh")
-    log.setLevel(logging.ERROR)
-    if not log.handlers:  # without a handler, Python's last resort would print to stderr
-        log.addHandler(logging.NullHandler())
+    with _QUIET_LOCK:
+        if _quiet_depth == 0:
+            _quiet_saved = log.level
+            log.setLevel(logging.ERROR)
+            log.addHandler(_NULL)  # with no handler anywhere, Python's last resort prints to stderr
+        _quiet_depth += 1
+    try:
+        yield
+    finally:
+        with _QUIET_LOCK:
+            _quiet_depth -= 1
+            if _quiet_depth == 0:
+                log.removeHandler(_NULL)
+                log.setLevel(_quiet_saved)
+
+
+def import_trimesh() -> Any:
+    """trimesh, imported on first use (it costs ~0.5 s of start-up), quietly (quiet_trimesh)."""
+    with quiet_trimesh():
+        import trimesh
     return trimesh
 
 
@@ -59,9 +92,9 @@ def import_trimesh():
 class MeshParts:
     """Meshes read already, each with the name its errors give it (a scene file's parts):
     `load_scene(MeshParts(...))` names `source` and the part's label in every message."""
-    meshes: tuple  # ((vertices, faces), ...), one per part
+    meshes: tuple[tuple[ArrayLike, ArrayLike], ...]  # ((vertices, faces), ...), one per part
     source: str  # what every message names first, e.g. the scene file
-    labels: tuple  # per part, e.g. "'parts[1]' (shaft)"
+    labels: tuple[str, ...]  # per part, e.g. "'parts[1]' (shaft)"
 
 
 # ------------------------------------------------------------------ reading files
@@ -73,7 +106,7 @@ DECOMPRESSED_RATIO = 20  # ... or to 20 times its own size, whichever is more
 _CHUNK = 2 ** 20
 
 
-def mesh_format(name):
+def mesh_format(name: str | os.PathLike[str]) -> str:
     """The format of a mesh file by its name: its extension, lower case, or tar.gz/tar.bz2."""
     low = str(name).lower()
     for two in ("tar.gz", "tar.bz2"):
@@ -82,17 +115,17 @@ def mesh_format(name):
     return low.rsplit(".", 1)[-1] if "." in low else ""
 
 
-def _os_problem(e, path):
+def _os_problem(e: OSError, path: str | os.PathLike[str]) -> str:
     """A phrase for an OSError met opening or reading a mesh file."""
     if e.errno == errno.ENOENT:
         return "broken symlink (its target does not exist)" if os.path.islink(path) else "no such file"
     return {errno.ELOOP: "symlink loop (too many levels of symbolic links)",
             errno.EACCES: "permission denied", errno.EPERM: "permission denied",
             errno.ENOTDIR: "a folder in the path is a file", errno.ENAMETOOLONG: "file name too long",
-            errno.EISDIR: "is a directory, not a mesh file"}.get(e.errno, f"cannot read: {e.strerror or e}")
+            errno.EISDIR: "is a directory, not a mesh file"}.get(e.errno or 0, f"cannot read: {e.strerror or e}")
 
 
-def _stat_file(path):
+def _stat_file(path: str | os.PathLike[str]) -> os.stat_result:
     """os.stat of a mesh file that must be a regular file; every OS error (missing, symlink
     loop, permission) and a folder, device or pipe as one VecillusError naming the file."""
     try:
@@ -106,7 +139,7 @@ def _stat_file(path):
     return st
 
 
-def decompressed_limit(compressed_size):
+def decompressed_limit(compressed_size: int) -> int:
     """How many bytes a compressed mesh of `compressed_size` bytes may expand to: at least
     MIN_DECOMPRESSED, else DECOMPRESSED_RATIO times its size; VECILLUS_MAX_DECOMPRESSED
     (bytes, or with a K, M or G suffix: powers of 1024) sets the limit instead."""
@@ -124,7 +157,8 @@ def decompressed_limit(compressed_size):
     return int(value)
 
 
-def _size(n):
+def _size(n: float) -> str:
+    """A byte count for messages: `n` in GiB, MiB or KiB (4 significant digits), or bytes."""
     for unit, k in (("GiB", 2 ** 30), ("MiB", 2 ** 20), ("KiB", 2 ** 10)):
         if n >= k:
             return f"{n / k:.4g} {unit}"
@@ -134,10 +168,12 @@ def _size(n):
 class _Budget:
     """Counts the bytes an archive expands to; past the limit, one error naming the file."""
 
-    def __init__(self, path, compressed_size):
+    def __init__(self, path: str | os.PathLike[str], compressed_size: int) -> None:
+        """The budget of the archive `path`, `compressed_size` bytes on disk (decompressed_limit)."""
         self.path, self.limit, self.used = path, decompressed_limit(compressed_size), 0
 
-    def take(self, n):
+    def take(self, n: int) -> None:
+        """Count `n` more bytes; past the limit, a VecillusError naming the file and the limit."""
         self.used += n
         if self.used > self.limit:
             how = (f"the limit {MAX_DECOMPRESSED_ENV} sets" if os.environ.get(MAX_DECOMPRESSED_ENV, "").strip()
@@ -145,7 +181,7 @@ class _Budget:
             raise VecillusError(self.path, f"decompresses to more than {_size(self.limit)} ({how}; "
                                 f"set {MAX_DECOMPRESSED_ENV}=BYTES to allow more)")
 
-    def read(self, stream, declared=None):
+    def read(self, stream: IO[bytes] | io.BufferedIOBase, declared: int | None = None) -> bytes:
         """All of `stream`, a chunk at a time, each chunk counted before the next is read."""
         if declared is not None and self.used + declared > self.limit:
             self.take(declared)  # refused before reading: a ZIP member gives at most its declared size
@@ -158,7 +194,7 @@ class _Budget:
             out += chunk
 
 
-def _unpack(data, kind, path):
+def _unpack(data: bytes, kind: str, path: str | os.PathLike[str]) -> dict[str, bytes]:
     """{member name: bytes} of an archive, in the archive's order (trimesh's), expanded a
     chunk at a time within the decompressed_limit."""
     import bz2
@@ -177,9 +213,9 @@ def _unpack(data, kind, path):
             return members
         except (zipfile.BadZipFile, zipfile.LargeZipFile, NotImplementedError, RuntimeError, EOFError) as e:
             raise VecillusError(path, f"cannot read ZIP archive: {_first_line(e)}") from None
-    opener = gzip.GzipFile if kind == "tar.gz" else bz2.BZ2File
     try:
-        raw = budget.read(opener(fileobj=io.BytesIO(data)) if opener is gzip.GzipFile else opener(io.BytesIO(data)))
+        stream = gzip.GzipFile(fileobj=io.BytesIO(data)) if kind == "tar.gz" else bz2.BZ2File(io.BytesIO(data))
+        raw = budget.read(stream)
     except VecillusError:  # (a ValueError too): the size limit, already worded
         raise
     except (OSError, EOFError, ValueError) as e:
@@ -188,17 +224,18 @@ def _unpack(data, kind, path):
         return {Path(path).name[:-4]: raw}
     try:
         with tarfile.open(fileobj=io.BytesIO(raw), mode="r:") as tar:
-            return {info.name: tar.extractfile(info).read() for info in tar.getmembers() if info.isfile()}
+            return {info.name: (tar.extractfile(info) or io.BytesIO()).read() for info in tar.getmembers() if info.isfile()}
     except (tarfile.TarError, OSError, EOFError) as e:
         raise VecillusError(path, f"cannot read TAR archive: {_first_line(e)}") from None
 
 
-def _first_line(e):
+def _first_line(e: BaseException) -> str:
+    """The first line of an exception's message, or its class name if it has none."""
     text = str(e).strip()
     return text.splitlines()[0] if text else type(e).__name__
 
 
-def _obj_problem(data):
+def _obj_problem(data: bytes) -> str | None:
     """The first face of an OBJ file that refers to a vertex the file lacks, or None."""
     lines = [ln.split() for ln in bytes(data).decode("utf-8", "replace").splitlines()]
     total = sum(1 for words in lines if words and words[0] == "v")
@@ -222,7 +259,8 @@ def _obj_problem(data):
     return None
 
 
-def _load_one(data, kind, path, resolver, where=""):
+def _load_one(data: bytes, kind: str, path: str | os.PathLike[str], resolver: Any,
+              where: str = "") -> list[tuple[Floats, Ints]]:
     """Parts of one mesh file's bytes (not an archive) in trimesh's order."""
     if kind == "stl":  # read here (vecillus.stlfile), so a render need not import trimesh
         arrays = read_stl(data)
@@ -230,10 +268,11 @@ def _load_one(data, kind, path, resolver, where=""):
             return [arrays]
     trimesh = import_trimesh()
     try:
-        loaded = trimesh.load_scene(io.BytesIO(data), file_type=kind, resolver=resolver, process=False)
-        # (placing a scene's geometry can fail too: a broken OBJ gives a malformed transform)
-        parts = [(np.asarray(g.vertices, dtype=np.float64), np.asarray(g.faces))
-                 for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
+        with quiet_trimesh():
+            loaded = trimesh.load_scene(io.BytesIO(data), file_type=kind, resolver=resolver, process=False)
+            # (placing a scene's geometry can fail too: a broken OBJ gives a malformed transform)
+            parts = [(np.asarray(g.vertices, dtype=np.float64), np.asarray(g.faces))
+                     for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
     except MemoryError:
         raise
     except Exception as e:  # trimesh raises many kinds for corrupt files
@@ -246,7 +285,7 @@ def _load_one(data, kind, path, resolver, where=""):
     return parts
 
 
-def read_mesh(path):
+def read_mesh(path: str | os.PathLike[str]) -> list[tuple[Floats, Ints]]:
     """Parts (vertices, faces) of a mesh file, by the same rules as
     `trimesh.load(path, force="mesh", process=False)`: any file name (bytes that are not UTF-8
     included), archives expanded within `decompressed_limit`, every failure one VecillusError."""
@@ -287,7 +326,7 @@ def read_mesh(path):
     return parts
 
 
-def _parts_of(obj):
+def _parts_of(obj: Any) -> tuple[list[tuple[Floats, Ints]], str, tuple[str, ...] | None]:
     """(parts, source, labels): labels name each part in messages, or None."""
     if isinstance(obj, MeshParts):
         return [(np.asarray(v, np.float64), np.asarray(f)) for v, f in obj.meshes], obj.source, tuple(obj.labels)
@@ -297,14 +336,15 @@ def _parts_of(obj):
     if trimesh is not None and isinstance(obj, trimesh.Trimesh):
         return [(np.asarray(obj.vertices, np.float64), np.asarray(obj.faces))], "<trimesh>", None
     if trimesh is not None and isinstance(obj, trimesh.Scene):
-        parts = [g for g in obj.dump() if isinstance(g, trimesh.Trimesh)]
+        with quiet_trimesh():
+            parts = [g for g in obj.dump() if isinstance(g, trimesh.Trimesh)]
         return [(np.asarray(g.vertices, np.float64), np.asarray(g.faces)) for g in parts], "<scene>", None
     if isinstance(obj, (tuple, list)) and len(obj) == 2:
         return [(real_array(obj[0], "<arrays>", "vertices"), np.asarray(obj[1]))], "<arrays>", None
     raise VecillusError(repr(type(obj).__name__), "expected a path, a trimesh object or (vertices, faces)")
 
 
-def real_array(values, source, what):
+def real_array(values: Any, source: str, what: str) -> Floats:
     """`values` as a float64 array; complex numbers (numpy would drop their imaginary parts
     with only a warning) and anything not a number are a VecillusError."""
     try:
@@ -318,29 +358,24 @@ def real_array(values, source, what):
         raise VecillusError(source, f"{what} must be numbers") from None
 
 
-def _transform(v, T, source, where=""):
+def _transform(v: Floats, T: Any, source: str, where: str = "") -> Floats:
+    """Vertices `v` (N, 3) through the 4x4 `T` (checked: finite, that shape), divided by w."""
     T = real_array(T, source, "a part transform")
     if T.shape != (4, 4) or not np.isfinite(T).all():
         raise VecillusError(source, where + "a part transform must be a finite 4x4 matrix")
     h = v @ T[:3, :3].T + T[:3, 3]
     w = v @ T[3, :3] + T[3, 3]
-    return h / w[:, None]
+    moved: Floats = h / w[:, None]
+    return moved
 
 
-# Coordinates the pipeline computes with: it forms products of up to four of them (squared
-# lengths of cross products), summed over many faces; within 1e50 even sixth powers (1e300)
-# stay below float64's 1.8e308, and a model spanning at least 1e-50 keeps its fourth powers
-# above the smallest normal number (2.2e-308). Past these, overflow or underflow would make
-# the drawing wrong, so such coordinates are refused (a transform's scale counts: the bound
-# is on the coordinates it gives).
-COORD_LIMIT = 1e50
-MIN_EXTENT = 1e-50
+# COORD_LIMIT and MIN_EXTENT (tolerances.py) bound the coordinates a transform gives too.
 
 
-def merge_vertices(vertices, scale):
-    """Merged id per vertex: vertices equal after quantising to 1e-9 of the scene scale."""
+def merge_vertices(vertices: Floats, scale: float) -> Ints:
+    """Merged id per vertex: vertices equal after quantising to MERGE_QUANTUM of the scene scale."""
     lo = vertices.min(axis=0)
-    q = np.round((vertices - lo) / (scale * 1e-9)).astype(np.int64)
+    q = np.round((vertices - lo) / (scale * MERGE_QUANTUM)).astype(np.int64)
     if len(q) == 0:
         return np.zeros(0, dtype=np.int64)
     # np.unique(q, axis=0)'s ids (rows in lexicographic order), by a lexsort: 4x faster
@@ -354,7 +389,7 @@ def merge_vertices(vertices, scale):
     return inverse
 
 
-def edge_keys(part, a, b, n_vertices):
+def edge_keys(part: Ints, a: Ints, b: Ints, n_vertices: int) -> Ints:
     """One int64 key per (part, a, b), ordered like the rows (fast 1D unique and sort)."""
     nv = np.int64(max(int(n_vertices), 1))
     if (int(part.max()) + 1 if len(part) else 1) * int(nv) * int(nv) >= 2 ** 62:
@@ -362,7 +397,7 @@ def edge_keys(part, a, b, n_vertices):
     return (part.astype(np.int64) * nv + a) * nv + b
 
 
-def _closed_parts(faces_m, part, n_parts):
+def _closed_parts(faces_m: Ints, part: Ints, n_parts: int) -> Bools:
     """Per part: is every directed edge matched by exactly one reverse edge?"""
     closed = np.zeros(n_parts, dtype=bool)
     if len(faces_m) == 0:
@@ -385,14 +420,18 @@ def _closed_parts(faces_m, part, n_parts):
 
 
 @np.errstate(all="ignore")  # overflow and NaN are checked below, with one message each
-def load_scene(obj, transforms=None):
+def load_scene(obj: Any, transforms: Sequence[Any] | None = None) -> Scene:
     """Read a mesh file, trimesh object or (vertices, faces) (or `MeshParts`) into a validated Scene.
 
     `transforms`: optional 4x4 matrices (or None) per part, applied to its vertices first.
+    Phases: the parts read and moved; each part checked (_checked_parts); the model's extent
+    checked; degenerate faces dropped, with a warning (_good_faces); vertices merged, closed
+    parts found and inward-wound ones flipped (_flipped).
     """
     parts, source, labels = _parts_of(obj)
 
-    def where(k):  # a part's label in messages, if it has one
+    def where(k: int) -> str:  # a part's label in messages, if it has one
+        """Part k's label and a colon, to begin a message with, if the parts have labels."""
         return f"{labels[k]}: " if labels else ""
 
     if transforms is not None:
@@ -402,6 +441,33 @@ def load_scene(obj, transforms=None):
                  for k, ((v, f), T) in enumerate(zip(parts, transforms))]
     moved = [transforms is not None and transforms[k] is not None and not np.array_equal(transforms[k], np.eye(4))
              for k in range(len(parts))]
+    V, F, P = _checked_parts(parts, source, where, moved)
+    used = V[np.unique(F)]
+    lo, hi = used.min(axis=0), used.max(axis=0)
+    span = float(np.abs(hi - lo).max())
+    if 0 < span < MIN_EXTENT:
+        raise VecillusError(source, f"the model spans only {span:.3g}, less than the {MIN_EXTENT:.0e} "
+                            "vecillus computes with (a wrong unit or scale?)")
+    diag = float(np.linalg.norm(hi - lo))
+    loose = ~np.isfinite(V).all(axis=1) | (np.abs(V) > COORD_LIMIT).any(axis=1)
+    if loose.any():  # only vertices no face uses can be so: put them where they cannot spoil the merge
+        V = V.copy()
+        V[loose] = used[0]
+    good, warnings = _good_faces(V, F, P, diag, source, labels, where, len(parts))
+    face_index = np.nonzero(good)[0]
+    F, P = F[good], P[good]
+    vid = merge_vertices(V, diag)
+    closed = _closed_parts(vid[F], P, len(parts))
+    return Scene(vertices=V, faces=F, face_index=face_index, part=P, closed=closed,
+                 flip=_flipped(V, F, P, closed, lo, len(parts)), vertex_id=vid, source=printable(source),
+                 warnings=tuple(warnings), n_loaded=int(len(good)))
+
+
+def _checked_parts(parts: list[tuple[Floats, Ints]], source: str, where: Callable[[int], str],
+                   moved: list[bool]) -> tuple[Floats, Ints, Ints]:
+    """The parts' (vertices, faces) checked (shapes, face indices, finite coordinates within
+    COORD_LIMIT) and concatenated: (vertices (V, 3), faces (F, 3) int64, part per face (F,)).
+    Parts without faces are skipped; a scene with no face at all is an error."""
     verts, faces, part, offset = [], [], [], 0
     for k, (v, f) in enumerate(parts):
         if v.ndim != 2 or v.shape[1] != 3 or (len(v) and not np.issubdtype(v.dtype, np.number)):
@@ -431,20 +497,14 @@ def load_scene(obj, transforms=None):
         offset += len(v)
     if not faces:
         raise VecillusError(source, "mesh is empty: it has no triangles")
-    V = np.concatenate(verts)
-    F = np.concatenate(faces)
-    P = np.concatenate(part)
-    used = V[np.unique(F)]
-    lo, hi = used.min(axis=0), used.max(axis=0)
-    span = float(np.abs(hi - lo).max())
-    if 0 < span < MIN_EXTENT:
-        raise VecillusError(source, f"the model spans only {span:.3g}, less than the {MIN_EXTENT:.0e} "
-                            "vecillus computes with (a wrong unit or scale?)")
-    diag = float(np.linalg.norm(hi - lo))
-    loose = ~np.isfinite(V).all(axis=1) | (np.abs(V) > COORD_LIMIT).any(axis=1)
-    if loose.any():  # only vertices no face uses can be so: put them where they cannot spoil the merge
-        V = V.copy()
-        V[loose] = used[0]
+    return np.concatenate(verts), np.concatenate(faces), np.concatenate(part)
+
+
+def _good_faces(V: Floats, F: Ints, P: Ints, diag: float, source: str, labels: tuple[str, ...] | None,
+                where: Callable[[int], str], n_parts: int) -> tuple[Bools, list[str]]:
+    """Per face: not degenerate (no repeated corner, area above DEGENERATE of the diagonal
+    squared); and the warnings for the faces dropped (one per part for a scene file's parts).
+    A mesh with no good face is an error."""
     warnings = []
     tri = V[F]
     area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
@@ -453,30 +513,28 @@ def load_scene(obj, transforms=None):
     if diag == 0 or not good.any():
         raise VecillusError(source, "mesh has no triangle of non-zero area")
     if not good.all() and labels:  # a scene file's parts: a warning for each part that lost faces
-        dropped = np.bincount(P[~good], minlength=len(parts))
-        total = np.bincount(P, minlength=len(parts))
+        dropped = np.bincount(P[~good], minlength=n_parts)
+        total = np.bincount(P, minlength=n_parts)
         warnings += [f"{printable(source)}: {where(k)}dropped {int(dropped[k])} degenerate face(s) of {int(total[k])}"
                      for k in np.nonzero(dropped)[0].tolist()]
     elif not good.all():
         warnings.append(f"{printable(source)}: dropped {int((~good).sum())} degenerate face(s) of {len(F)}")
-    face_index = np.nonzero(good)[0]
-    F, P = F[good], P[good]
-    vid = merge_vertices(V, diag)
-    Fm = vid[F]
-    closed = _closed_parts(Fm, P, len(parts))
+    return good, warnings
+
+
+def _flipped(V: Floats, F: Ints, P: Ints, closed: Bools, lo: Floats, n_parts: int) -> Bools:
+    """Per face: wound inward on a closed part (whose signed volume, from the corner `lo`,
+    is negative), so that its normal is reversed."""
     flip = np.zeros(len(F), dtype=bool)
     if closed.any():
-        # Signed volume per part: a closed part wound inward has its normals reversed.
         c = V[F]
         vol = np.einsum("ij,ij->i", c[:, 0] - lo, np.cross(c[:, 1] - lo, c[:, 2] - lo))
-        pv = np.bincount(P, weights=vol, minlength=len(parts))
+        pv = np.bincount(P, weights=vol, minlength=n_parts)
         flip = (closed & (pv < 0))[P]
-    return Scene(vertices=V, faces=F, face_index=face_index, part=P, closed=closed,
-                 flip=flip, vertex_id=vid, source=printable(source), warnings=tuple(warnings),
-                 n_loaded=int(len(good)))
+    return flip
 
 
-def parts_around(scene, point, chunk=200_000):
+def parts_around(scene: Scene, point: ArrayLike, chunk: int = 200_000) -> list[int]:
     """The closed parts that enclose `point` (world coordinates), as sorted part ids.
 
     A part encloses a point when its winding number there is about +-1: the solid angles

@@ -38,21 +38,29 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, TypeAlias
 
 import numpy as np
 import shapely
 
 from vecillus.clip import clip_halfspace, polygon_area
 from vecillus.cull import depth_complexity, hidden_by_cells, shared_edges
-from vecillus.geom import GRID, expanded_ranges, grouped_union, polygons_from_padded, snap, triangle_polygons
-from vecillus.layers import layered_visible
+from vecillus.geom import expanded_ranges, grouped_union, polygons_from_padded, snap, triangle_polygons
+from vecillus.layers import Layering, layered_visible
 from vecillus.cover import hidden_by_overlap_bound, hidden_under, panel_candidates
-from vecillus.panels import flat_tiles, may_share_planes, tile_pairs
+from vecillus.panels import Tiles, flat_tiles, may_share_planes, tile_pairs
+from vecillus.tolerances import DEPTH_EPS, GRID, SEPARATION_PX, TINY
 
-# Depth tolerance, relative to the scene's depth range: far above the rounding of plane
-# evaluations (~1e-15), far below any real separation (a shell 1e-9 of the model thick seen
-# in perspective differs by ~3e-10 in depth)
-DEPTH_EPS = 1e-11
+if TYPE_CHECKING:
+    from vecillus.geom import Bools, Floats, Geoms, Ints
+
+    Pairs: TypeAlias = tuple[Ints, Ints]  # pairs of render triangles, as two (M,) arrays
+    Padded: TypeAlias = tuple[Floats, Ints, Ints, Ints, Floats]  # pieces: V, n, owner, occluder, area
+    # everything _visible indexes by render triangle, and the pairs (see _drop_culled)
+    Culled: TypeAlias = tuple[Ints, Floats, Floats, Ints, Floats, Floats, Floats, Geoms, Floats, Floats,
+                              Bools | None, Ints, Ints, Ints, Ints, Tiles | None, Pairs]
+    from vecillus.projection import Projected
+
 CHUNK = 400_000  # triangle pairs clipped per numpy pass (bounds peak memory)
 FEW = 32  # occluders up to which a triangle is first tested for being hidden whole by area
 EXPAND = 4_000_000  # (owner, occluder) pairs probed at a time in clashing_owners
@@ -66,14 +74,16 @@ CULL_MIN = 10_000  # render triangles below which the z-pyramid's fixed cost (a 
 
 @dataclass(frozen=True)
 class Fragments:
-    geometry: np.ndarray  # shapely Polygons, page units
-    face: np.ndarray  # scene face ordinal of each fragment
-    depth: np.ndarray  # depth at each fragment's representative point, nearer = smaller
-    pairs: tuple = None  # unordered overlapping render-triangle pairs (i < j)
-    layering: object = None  # layers.Layering of a scene resolved in depth layers, else None
+    """The visible fragments of a projection, N of them, in no particular order."""
+    geometry: Geoms  # (N,) shapely Polygons, page units
+    face: Ints  # (N,) scene face ordinal of each fragment
+    depth: Floats  # (N,) depth at each fragment's representative point, nearer = smaller
+    # unordered overlapping render-triangle pairs (i < j), as two (M,) arrays
+    pairs: Pairs | None = None
+    layering: Layering | None = None  # the depth layers of a scene resolved in them, else None
 
 
-def depth_planes(tri, depth):
+def depth_planes(tri: Floats, depth: Floats) -> Floats:
     """Per triangle (a, b, c) with depth = a x + b y + c on the page; (T, 3)."""
     e1 = np.concatenate([tri[:, 1] - tri[:, 0], (depth[:, 1] - depth[:, 0])[:, None]], axis=1)
     e2 = np.concatenate([tri[:, 2] - tri[:, 0], (depth[:, 2] - depth[:, 0])[:, None]], axis=1)
@@ -85,7 +95,7 @@ def depth_planes(tri, depth):
     return np.stack([a, b, c], axis=1)
 
 
-def edge_halfplanes(tri):
+def edge_halfplanes(tri: Floats) -> Floats:
     """Per triangle, 3 lines (A, B, C) with A x + B y + C >= 0 inside; (T, 3, 3)."""
     p = tri
     q = np.roll(tri, -1, axis=1)
@@ -97,7 +107,8 @@ def edge_halfplanes(tri):
     return np.stack([A, B, C], axis=-1) * s[:, None, None]
 
 
-def overlapping_pairs(tri, lines, polys=None, among=None, reach=None):
+def overlapping_pairs(tri: Floats, lines: Floats, polys: Geoms | None = None, among: Bools | None = None,
+                      reach: tuple[Floats, Floats, float] | None = None) -> Pairs:
     """Unordered pairs (i < j) of triangles whose interiors may overlap on the page: boxes
     from an STRtree, then the separating-axis test. Visibility and intersection lines both
     start from these, so they are found once per render. `polys`, the triangles as shapely
@@ -121,7 +132,7 @@ def overlapping_pairs(tri, lines, polys=None, among=None, reach=None):
         i += s
         j = sub[j]
         k = (i < j) if among is None else ((i < j) | ~among[i]) & (i != j)
-        if reach is not None:
+        if reach is not None and among is not None:  # (reach is given with among)
             dmin, dmax, eps = reach
             k &= among[i] | (dmin[j] < dmax[i] + eps)
         i, j = i[k], j[k]
@@ -133,7 +144,8 @@ def overlapping_pairs(tri, lines, polys=None, among=None, reach=None):
     return np.concatenate(out_i), np.concatenate(out_j)
 
 
-def ordered_pairs(i, j, dmin, dmax, eps, occluder=None):
+def ordered_pairs(i: Ints, j: Ints, dmin: Floats, dmax: Floats, eps: float,
+                  occluder: Bools | None = None) -> Pairs:
     """From unordered overlapping pairs, the ordered (i, j) where j may hide part of i (and
     j is an `occluder`, if a mask is given)."""
     a = dmin[j] < dmax[i] + eps
@@ -146,18 +158,21 @@ def ordered_pairs(i, j, dmin, dmax, eps, occluder=None):
 
 class _SeparatingAxes:
     """Separating-axis test on the page: pairs are apart where an edge line of one triangle
-    has the whole other triangle on its outside (within 1e-9 px: pieces that thin are dropped
-    anyway). Most candidate pairs are neighbours that only touch, so this cheap test saves
+    has the whole other triangle on its outside (within SEPARATION_PX: pieces that
+    thin are dropped anyway). Most candidate pairs are neighbours that only touch, so this cheap test saves
     most of the clipping. The coordinates and line coefficients are kept as separate
     contiguous arrays, and the second direction is tested only on the pairs the first leaves
     (a neighbour across an edge is always caught by the first)."""
 
-    def __init__(self, tri, lines):
+    def __init__(self, tri: Floats, lines: Floats) -> None:
+        """Page corners `tri` (T, 3, 2) and inside-positive edge lines `lines` (T, 3, 3)."""
         self.x, self.y = np.ascontiguousarray(tri[..., 0]), np.ascontiguousarray(tri[..., 1])
         self.A, self.B, self.C = (np.ascontiguousarray(lines[..., k]) for k in range(3))
-        self.tol = 1e-9 * np.hypot(self.A, self.B)
+        self.tol = SEPARATION_PX * np.hypot(self.A, self.B)
 
-    def overlapping(self, i, j):
+    def overlapping(self, i: Ints, j: Ints) -> Bools:
+        """Per candidate pair (i[k], j[k]): False where an edge line of either triangle
+        proves the two apart (the first direction for all pairs, the second for those left)."""
         keep = np.ones(len(i), dtype=bool)
         for a, b in ((i, j), (j, i)):
             at = np.nonzero(keep)[0]
@@ -172,7 +187,7 @@ class _SeparatingAxes:
         return keep
 
 
-def overlap_pieces(tri, lines, i, j):
+def overlap_pieces(tri: Floats, lines: Floats, i: Ints, j: Ints) -> tuple[Floats, Ints]:
     """Convex pieces tri_i ∩ tri_j, as padded polygons (M, 6, 2) and counts."""
     V = tri[i]
     n = np.full(len(i), 3)
@@ -183,7 +198,8 @@ def overlap_pieces(tri, lines, i, j):
     return V, n
 
 
-def hidden_pieces(tri, planes, lines, i, j, eps, rank):
+def hidden_pieces(tri: Floats, planes: Floats, lines: Floats, i: Ints, j: Ints, eps: float,
+                  rank: Ints) -> tuple[Floats, Ints]:
     """Convex pieces tri_i ∩ tri_j ∩ {j in front}, as padded polygons (M, 7, 2) and counts.
     `rank` orders coplanar ties (the face index: the lower one is in front)."""
     V, n = overlap_pieces(tri, lines, i, j)
@@ -195,34 +211,30 @@ def hidden_pieces(tri, planes, lines, i, j, eps, rank):
     return V, n
 
 
-def visible_fragments(tri, depth, area_eps, rank, piece_eps=None, page=None):
+def visible_fragments(tri: Floats, depth: Floats, area_eps: float, rank: Ints, piece_eps: float | None = None,
+                      page: tuple[float, float] | None = None) -> tuple[Geoms, Ints, Floats, Pairs]:
     """The visible part of each render triangle: (polygons, triangle index, depth, the
     overlapping pairs as triangle indices); see _visible."""
     return _visible(tri, depth, area_eps, rank, piece_eps, page)[:4]
 
 
-def _visible(tri, depth, area_eps, rank, piece_eps=None, page=None):
+def _visible(tri: Floats, depth: Floats, area_eps: float, rank: Ints, piece_eps: float | None = None,
+             page: tuple[float, float] | None = None
+             ) -> tuple[Geoms, Ints, Floats, Pairs, tuple[Ints, Layering] | None]:
     """The visible part of each render triangle. Returns (polygons, triangle index, depth,
-    and the overlapping pairs as triangle indices).
+    the overlapping pairs as triangle indices, and (index, Layering) where the scene was
+    resolved in depth layers, else None).
 
     Triangles and final fragments of area <= area_eps are dropped (they cannot show); the
     hidden pieces are kept down to piece_eps (far smaller), since a dropped piece would leave
-    a sliver of a hidden face overlapping the face in front of it."""
+    a sliver of a hidden face overlapping the face in front of it. Phases: the triangles kept
+    (_kept_triangles); a deep scene in layers (layers.py) or culled first (cull.py); then the
+    pairs, panels and culling of the general path, and the exact stage (_general)."""
     piece_eps = area_eps if piece_eps is None else piece_eps
-    T = len(tri)
-    exact_tri = tri
-    tri = snap(tri)
-    area = polygon_area(tri, np.full(T, 3))
-    ok = np.abs(area) > area_eps
-    idx = np.nonzero(ok)[0]
-    tri, depth, rank, exact_tri, area = tri[ok], depth[ok], rank[ok], exact_tri[ok], np.abs(area[ok])
+    idx, tri, depth, rank, area, planes, lines = _kept_triangles(tri, depth, rank, area_eps)
     if len(tri) == 0:
-        return np.empty(0, dtype=object), idx, np.empty(0), (idx, idx), None
-    # depth planes from the unsnapped corners: snapping moves a corner by up to 3e-8 px, which
-    # would put coplanar faces ~1e-10 apart in depth, above the tie tolerance
-    planes = depth_planes(exact_tri, depth)
-    lines = edge_halfplanes(tri)
-    drange = max(float(depth.max() - depth.min()), 1e-300)
+        return _no_fragments(idx)
+    drange = max(float(depth.max() - depth.min()), TINY)
     eps = DEPTH_EPS * max(drange, float(np.abs(depth).max()))
     culled = False
     if page is not None and depth_complexity(tri, page[0], page[1], area) >= DEEP:
@@ -233,13 +245,47 @@ def _visible(tri, depth, area_eps, rank, piece_eps=None, page=None):
             polys, ui, uj, lay = layered
             return _fragments(polys, planes, idx, ui, uj, area_eps) + ((idx, lay),)
         kept = ~hidden_by_cells(tri, planes, lines, eps, page[0], page[1], drange)
-        idx, tri, depth, rank, area, planes, lines = (x[kept] for x in (idx, tri, depth, rank, area, planes, lines))
+        idx, rank = idx[kept], rank[kept]
+        tri, depth, area, planes, lines = tri[kept], depth[kept], area[kept], planes[kept], lines[kept]
         culled = True
     if len(tri) == 0:
-        return np.empty(0, dtype=object), idx, np.empty(0), (idx, idx), None
+        return _no_fragments(idx)
+    polys, planes, idx, ui, uj = _general(idx, tri, depth, rank, area, planes, lines, eps, drange, area_eps,
+                                          piece_eps, page, culled)
+    return _fragments(polys, planes, idx, ui, uj, area_eps) + (None,)
+
+
+def _kept_triangles(tri: Floats, depth: Floats, rank: Ints,
+                    area_eps: float) -> tuple[Ints, Floats, Floats, Ints, Floats, Floats, Floats]:
+    """The render triangles larger than `area_eps`, snapped to the grid: (their indices, tri,
+    depth, rank, area (> 0), depth planes, edge lines). The depth planes come from the
+    unsnapped corners: snapping moves a corner by up to 3e-8 px, which would put coplanar faces
+    ~1e-10 apart in depth, above the tie tolerance."""
+    exact_tri = tri
+    tri = snap(tri)
+    area = polygon_area(tri, np.full(len(tri), 3))
+    ok = np.abs(area) > area_eps
+    idx = np.nonzero(ok)[0]
+    tri, depth, rank, exact_tri, area = tri[ok], depth[ok], rank[ok], exact_tri[ok], np.abs(area[ok])
+    if len(tri) == 0:
+        return idx, tri, depth, rank, area, np.zeros((0, 3)), np.zeros((0, 3, 3))
+    return idx, tri, depth, rank, area, depth_planes(exact_tri, depth), edge_halfplanes(tri)
+
+
+def _no_fragments(idx: Ints) -> tuple[Geoms, Ints, Floats, Pairs, None]:
+    """_visible's answer where no triangle is left."""
+    return np.empty(0, dtype=object), idx, np.empty(0), (idx, idx), None
+
+
+def _general(idx: Ints, tri: Floats, depth: Floats, rank: Ints, area: Floats, planes: Floats, lines: Floats,
+             eps: float, drange: float, area_eps: float, piece_eps: float, page: tuple[float, float] | None,
+             culled: bool) -> tuple[Geoms, Floats, Ints, Ints, Ints]:
+    """The general path of _visible: flat panels (panels.py) occlude as tiles in place of their
+    triangles, the overlapping pairs are found, the z-pyramid runs where it pays (unless the
+    scene was culled already), and the exact stage resolves what is left. Returns (polygons,
+    planes, index, ui, uj) for the triangles that remain."""
     polys = triangle_polygons(tri)
     dmin, dmax = depth.min(axis=1), depth.max(axis=1)
-    # flat panels (panels.py) occlude as tiles in place of their triangles
     # (the shared edges serve both the panels and the culling that may follow)
     shared = None
     if page is not None and not culled and len(tri) >= CULL_MIN and may_share_planes(planes, page[0], page[1], drange):
@@ -259,10 +305,11 @@ def _visible(tri, depth, area_eps, rank, piece_eps=None, page=None):
                                                                 behind)
     polys = resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occluder, tiles, ti, tk,
                     area_eps, piece_eps, behind)
-    return _fragments(polys, planes, idx, ui, uj, area_eps) + (None,)
+    return polys, planes, idx, ui, uj
 
 
-def _fragments(polys, planes, idx, ui, uj, area_eps):
+def _fragments(polys: Geoms, planes: Floats, idx: Ints, ui: Ints, uj: Ints,
+               area_eps: float) -> tuple[Geoms, Ints, Floats, Pairs]:
     """visible_fragments' answer from each render triangle's visible polygon."""
     parts, src = shapely.get_parts(polys, return_index=True)
     keep = shapely.area(parts) > area_eps
@@ -274,13 +321,21 @@ def _fragments(polys, planes, idx, ui, uj, area_eps):
     return parts, idx[src], dep, (idx[ui], idx[uj])
 
 
-def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occluder=None, tiles=None,
-            ti=None, tk=None, area_eps=0.0, piece_eps=0.0, behind=None):
+def resolve(tri: Floats, planes: Floats, lines: Floats, polys: Geoms, area: Floats, rank: Ints, dmin: Floats,
+            dmax: Floats, eps: float, ui: Ints, uj: Ints, occluder: Bools | None = None,
+            tiles: Tiles | None = None, ti: Ints | None = None, tk: Ints | None = None, area_eps: float = 0.0,
+            piece_eps: float = 0.0, behind: Pairs | None = None) -> Geoms:
     """The exact stage: each triangle's polygon (`polys`, changed in place and returned) less
     what the overlapping pairs (ui, uj) and the tile pairs (ti, tk) hide of it, with the two
     shortcuts of the module docstring and the covers test of cover.py first (`behind`: the
-    (triangle, panel) pairs tile_pairs dropped as wholly behind)."""
-    if ti is None:
+    (triangle, panel) pairs tile_pairs dropped as wholly behind).
+
+    Phases: the ordered pairs and the triangles flat panels cover whole (_drop_covered); the
+    pieces tiles cut; shortcut (2) where occluders are few (_hidden_by_few); shortcut (1) by a
+    coverage union (_coverage_difference); convex pieces for the rest (_convex_pieces); the
+    triangles their areas or the overlap bound show hidden (_hidden_by_pieces); and the one
+    difference per occluded triangle (_subtract_pieces)."""
+    if ti is None or tk is None:
         ti = tk = np.zeros(0, dtype=np.int64)
     if behind is None:
         behind = (np.zeros(0, dtype=np.int64),) * 2
@@ -289,15 +344,9 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
     # shortcut (1) of the module docstring, for most occluded triangles (on a torus at 100k
     # faces, 99 % of the occluding pairs lie wholly in front); only the others get pieces
     clash = clashing_owners(i, j, ui, uj, T)
-    gone = _covered(polys, dmin, eps, tiles, ti, tk, behind)
-    if len(gone):
-        polys[gone] = shapely.Polygon()
-        out = np.zeros(T, dtype=bool)
-        out[gone] = True
-        ti, tk = ti[~out[ti]], tk[~out[ti]]
-        i, j = i[~out[i]], j[~out[i]]
+    i, j, ti, tk = _drop_covered(polys, dmin, eps, tiles, ti, tk, behind, i, j)
     tile_cut = [_tile_pieces(tri, planes, tiles, ti[s:s + CHUNK], tk[s:s + CHUNK], eps, rank, piece_eps)
-                for s in range(0, len(ti), CHUNK)]
+                for s in range(0, len(ti), CHUNK)] if tiles is not None else []
     tiled = np.zeros(T, dtype=bool)  # owners of tile pieces
     for _, o, _ in tile_cut:
         tiled[o] = True
@@ -305,8 +354,46 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
     general = clash.copy()
     general[i[dmax[j] + eps >= dmin[i]]] = True
     simple = ~general[i]
-    # shortcut (2) first where it is cheap (few occluders): most of these triangles are
-    # hidden whole, and the areas of their pieces say so with no overlay
+    simple = _hidden_by_few(tri, lines, polys, area, i, j, simple, clash, area_eps)
+    polys, simple = _coverage_difference(tri, polys, i, j, simple)
+    i, j = i[~simple], j[~simple]
+    piece_list, owner_list, area_list, padded = _convex_pieces(tri, planes, lines, i, j, eps, rank, piece_eps)
+    for p, o, a in tile_cut:
+        piece_list.append(p)
+        owner_list.append(o)
+        area_list.append(a)
+    if not piece_list:
+        return polys
+    pieces, owner, piece_area = np.concatenate(piece_list), np.concatenate(owner_list), np.concatenate(area_list)
+    gone = _hidden_by_pieces(tri, planes, lines, rank, eps, area, owner, piece_area, padded, ui, uj, clash,
+                             tiled, area_eps)
+    polys[gone] = shapely.Polygon()
+    rest = ~np.isin(owner, gone)
+    return _subtract_pieces(polys, pieces[rest], owner[rest])
+
+
+def _drop_covered(polys: Geoms, dmin: Floats, eps: float, tiles: Tiles | None, ti: Ints, tk: Ints, behind: Pairs,
+                  i: Ints, j: Ints) -> tuple[Ints, Ints, Ints, Ints]:
+    """resolve's first phase: the triangles flat panels hide whole (_covered) emptied in
+    `polys`, and their ordered pairs (i, j) and tile pairs (ti, tk) dropped. Returns
+    (i, j, ti, tk)."""
+    gone = _covered(polys, dmin, eps, tiles, ti, tk, behind)
+    if len(gone):
+        polys[gone] = shapely.Polygon()
+        out = np.zeros(len(polys), dtype=bool)
+        out[gone] = True
+        ti, tk = ti[~out[ti]], tk[~out[ti]]
+        i, j = i[~out[i]], j[~out[i]]
+    return i, j, ti, tk
+
+
+def _hidden_by_few(tri: Floats, lines: Floats, polys: Geoms, area: Floats, i: Ints, j: Ints, simple: Bools,
+                   clash: Bools, area_eps: float) -> Bools:
+    """Shortcut (2) first where it is cheap: the `simple` pairs (occluders wholly in front, none
+    overlapping another) of triangles with at most FEW occluders. Most of these triangles are
+    hidden whole, and the areas of their pieces say so with no overlay; they are emptied in
+    `polys`. Returns `simple` without the pairs of the triangles found hidden."""
+    T = len(tri)
     few = np.nonzero(simple & (np.bincount(i, minlength=T)[i] <= FEW))[0]
     if len(few):
         fi, fj = i[few], j[few]
@@ -318,6 +405,14 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
         hidden = np.zeros(T, dtype=bool)
         hidden[gone] = True
         simple &= ~hidden[i]
+    return simple
+
+
+def _coverage_difference(tri: Floats, polys: Geoms, i: Ints, j: Ints, simple: Bools) -> tuple[Geoms, Bools]:
+    """Shortcut (1): for the `simple` pairs, each owner less the coverage union of its
+    occluders. Returns (polys, simple); where GEOS fails on near-degenerate input the polygons
+    start again from the triangles and every pair goes the sure, general way (simple all
+    False)."""
     if simple.any():
         try:
             owned, cover = grouped_union(polys[j[simple]], i[simple], coverage=True, repair="union")
@@ -325,9 +420,16 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
         except shapely.errors.GEOSException:  # near-degenerate input: all by the sure path
             polys = triangle_polygons(tri)
             simple[:] = False
-    i, j = i[~simple], j[~simple]
+    return polys, simple
+
+
+def _convex_pieces(tri: Floats, planes: Floats, lines: Floats, i: Ints, j: Ints, eps: float, rank: Ints,
+                   piece_eps: float) -> tuple[list[Geoms], list[Ints], list[Floats], list[Padded]]:
+    """The convex pieces the ordered pairs (i, j) hide, CHUNK pairs at a time: lists of
+    pieces (shapely Polygons), owners and areas, and of the same pieces as padded polygons
+    with their occluder, (V, n, owner, occluder, area), for the overlap bound."""
     pieces, owner, piece_area = [], [], []
-    padded = []  # the triangle pieces as padded polygons, with their occluder (for the bound)
+    padded = []
     for s in range(0, len(i), CHUNK):
         ii, jj = i[s:s + CHUNK], j[s:s + CHUNK]
         V, n = hidden_pieces(tri, planes, lines, ii, jj, eps, rank)
@@ -343,25 +445,28 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
             owner.append(ii[keep][ok])
             piece_area.append(a[keep][ok])
             padded.append((V[keep][ok], n[keep][ok], ii[keep][ok], jj[keep][ok], a[keep][ok]))
-    for p, o, a in tile_cut:
-        pieces.append(p)
-        owner.append(o)
-        piece_area.append(a)
-    if pieces:
-        pieces, owner, piece_area = (np.concatenate(x) for x in (pieces, owner, piece_area))
-        # shortcut (2): many of these are hidden whole, shown by area with no overlay
-        gone = hidden_by_area(area, owner, piece_area, clash, area_eps)
-        if padded:
-            # where occluders overlap, a lower bound of the pieces' union (cover.py)
-            V, n, o, q, a = (np.concatenate(x) for x in zip(*padded))
-            gone = np.union1d(gone, hidden_by_overlap_bound(tri, planes, lines, rank, eps, area, V, n, o, q, a,
-                                                            ui, uj, clash & ~tiled, area_eps))
-        polys[gone] = shapely.Polygon()
-        rest = ~np.isin(owner, gone)
-        pieces, owner, piece_area = pieces[rest], owner[rest], piece_area[rest]
+    return pieces, owner, piece_area, padded
+
+
+def _hidden_by_pieces(tri: Floats, planes: Floats, lines: Floats, rank: Ints, eps: float, area: Floats,
+                      owner: Ints, piece_area: Floats, padded: list[Padded], ui: Ints, uj: Ints, clash: Bools,
+                      tiled: Bools, area_eps: float) -> Ints:
+    """The triangles their pieces hide whole with no overlay: shortcut (2) by adding up areas,
+    and, where occluders overlap, a lower bound of the pieces' union (cover.py). Returns the
+    triangle indices."""
+    gone = hidden_by_area(area, owner, piece_area, clash, area_eps)
+    if padded:
+        V, n, o, q, a = (np.concatenate(x) for x in zip(*padded))
+        gone = np.union1d(gone, hidden_by_overlap_bound(tri, planes, lines, rank, eps, area, V, n, o, q, a,
+                                                        ui, uj, clash & ~tiled, area_eps))
+    return gone
+
+
+def _subtract_pieces(polys: Geoms, pieces: Geoms, owner: Ints) -> Geoms:
+    """The last phase: each occluded triangle less the union of its pieces. The union of a
+    face's convex pieces needs no fixed grid (OverlayNG's own snapping copes); the difference
+    that makes the fragment is snap-rounded. Returns `polys`."""
     if len(pieces):
-        # the union of a face's convex pieces needs no fixed grid (OverlayNG's own snapping
-        # copes); the difference that makes the fragment is snap-rounded
         try:
             occluded, occluder = grouped_union(pieces, owner, grid_size=None)
             polys[occluded] = shapely.difference(polys[occluded], occluder, grid_size=GRID)
@@ -370,7 +475,8 @@ def resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occl
     return polys
 
 
-def _covered(polys, dmin, eps, tiles, ti, tk, behind):
+def _covered(polys: Geoms, dmin: Floats, eps: float, tiles: Tiles | None, ti: Ints, tk: Ints,
+             behind: Pairs) -> Ints:
     """The triangles with tile pairs that flat panels hide whole (cover.py): they need no
     pieces. Returns their indices."""
     if tiles is None or len(ti) == 0:
@@ -379,7 +485,8 @@ def _covered(polys, dmin, eps, tiles, ti, tk, behind):
     return hidden_under(t, g, alone, together, tiles.outline, polys)
 
 
-def _cull_pays(tri, dmin, dmax, eps, ui, uj, occluder, ti, tk, tiles):
+def _cull_pays(tri: Floats, dmin: Floats, dmax: Floats, eps: float, ui: Ints, uj: Ints, occluder: Bools | None,
+               ti: Ints, tk: Ints, tiles: Tiles | None) -> bool:
     """Whether to run the z-pyramid (cull.py says why what it drops is safe to drop): from
     CULL_MIN triangles, where a quarter of them lie wholly behind an occluder (a triangle or
     a tile) whose box holds theirs. A triangle that reaches out of every such box is seldom
@@ -388,9 +495,12 @@ def _cull_pays(tri, dmin, dmax, eps, ui, uj, occluder, ti, tk, tiles):
         return False
     lo, hi = tri.min(axis=1), tri.max(axis=1)
 
-    def behind(a, b_dmax, b_lo, b_hi):
-        return ((b_dmax + 2 * eps < dmin[a]) & (b_lo[:, 0] <= lo[a, 0]) & (b_lo[:, 1] <= lo[a, 1])
-                & (b_hi[:, 0] >= hi[a, 0]) & (b_hi[:, 1] >= hi[a, 1]))
+    def behind(a: Ints, b_dmax: Floats, b_lo: Floats, b_hi: Floats) -> Bools:
+        """Per pair: triangle `a` lies wholly behind an occluder of greatest depth
+        `b_dmax` (beyond 2 eps) whose box [b_lo, b_hi] holds a's box."""
+        held: Bools = ((b_dmax + 2 * eps < dmin[a]) & (b_lo[:, 0] <= lo[a, 0]) & (b_lo[:, 1] <= lo[a, 1])
+                                 & (b_hi[:, 0] >= hi[a, 0]) & (b_hi[:, 1] >= hi[a, 1]))
+        return held
 
     front = np.zeros(len(tri), dtype=bool)
     front[ui[behind(ui, dmax[uj], lo[uj], hi[uj])]] = True
@@ -399,11 +509,12 @@ def _cull_pays(tri, dmin, dmax, eps, ui, uj, occluder, ti, tk, tiles):
     if tiles is not None:
         b = shapely.bounds(tiles.geometry[tk])
         front[ti[behind(ti, tiles.dmax[tk], b[:, :2], b[:, 2:])]] = True
-    return front.mean() >= CULL_WORTH
+    return bool(front.mean() >= CULL_WORTH)
 
 
-def _drop_culled(kept, idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax, occluder, ui, uj, ti, tk,
-                 tiles, behind):
+def _drop_culled(kept: Bools, idx: Ints, tri: Floats, depth: Floats, rank: Ints, area: Floats, planes: Floats,
+                 lines: Floats, polys: Geoms, dmin: Floats, dmax: Floats, occluder: Bools | None, ui: Ints,
+                 uj: Ints, ti: Ints, tk: Ints, tiles: Tiles | None, behind: Pairs) -> Culled:
     """Everything indexed by render triangle, with the culled ones gone and the pairs renumbered
     (the tiles stay whole: a panel's culled triangles are hidden surface, right as occluders)."""
     new = np.cumsum(kept) - 1
@@ -415,13 +526,15 @@ def _drop_culled(kept, idx, tri, depth, rank, area, planes, lines, polys, dmin, 
     behind = (new[behind[0][own]], behind[1][own])
     if tiles is not None:
         tiles = dataclasses.replace(tiles, member=tiles.member[kept], panel=tiles.panel[kept])
-        occluder = occluder[kept]
-    idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax = (
-        x[kept] for x in (idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax))
+        occluder = None if occluder is None else occluder[kept]  # (given with the tiles)
+    idx, rank = idx[kept], rank[kept]
+    tri, depth, area, planes, lines = tri[kept], depth[kept], area[kept], planes[kept], lines[kept]
+    polys, dmin, dmax = polys[kept], dmin[kept], dmax[kept]
     return idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax, occluder, ui, uj, ti, tk, tiles, behind
 
 
-def _tile_pieces(tri, planes, tiles, i, k, eps, rank, piece_eps):
+def _tile_pieces(tri: Floats, planes: Floats, tiles: Tiles, i: Ints, k: Ints, eps: float, rank: Ints,
+                 piece_eps: float) -> tuple[Geoms, Ints, Floats]:
     """Pieces tri_i ∩ tile_k ∩ {the tile in front}: the triangle clipped by the depth
     half-plane in numpy (the tile's panel is one plane), then cut by the tile in GEOS.
     Returns (pieces, owner, area)."""
@@ -444,7 +557,7 @@ def _tile_pieces(tri, planes, tiles, i, k, eps, rank, piece_eps):
     return parts[big], i[ok][src[big]], a[big]
 
 
-def clashing_owners(i, j, ui, uj, T):
+def clashing_owners(i: Ints, j: Ints, ui: Ints, uj: Ints, T: int) -> Bools:
     """Per render triangle: True where two of the triangles that may hide part of it (the
     ordered pairs (i, j): j may hide i) overlap each other on the page, by the overlapping
     pairs (ui, uj). Where no two occluders of a triangle overlap, the parts of it they hide
@@ -470,7 +583,7 @@ def clashing_owners(i, j, ui, uj, T):
     return clash
 
 
-def hidden_by_area(area, owner, piece_area, clash, area_eps):
+def hidden_by_area(area: Floats, owner: Ints, piece_area: Floats, clash: Bools, area_eps: float) -> Ints:
     """Triangles shown hidden without an overlay: no two of their occluders overlap (so the
     pieces are interior-disjoint and their union's area is the sum of theirs) and the pieces
     leave less than `area_eps` uncovered (a remainder that small is dropped as too small to
@@ -480,7 +593,7 @@ def hidden_by_area(area, owner, piece_area, clash, area_eps):
     return groups[(area[groups] - covered <= area_eps) & ~clash[groups]]
 
 
-def _careful_difference(polys, pieces, owner):
+def _careful_difference(polys: Geoms, pieces: Geoms, owner: Ints) -> tuple[Ints, Geoms]:
     """The slow, sure path when an overlay fails on near-degenerate input: face by face,
     pieces made valid, snap-rounded throughout."""
     occluded = np.unique(owner)
@@ -500,13 +613,14 @@ def _careful_difference(polys, pieces, owner):
     return occluded, out
 
 
-def on_page(tri, width, height):
+def on_page(tri: Floats, width: float, height: float) -> Bools:
     """Render triangles that reach the page at all (the rest can hide nothing on it)."""
     lo, hi = tri.min(axis=1), tri.max(axis=1)
-    return (hi[:, 0] >= 0) & (lo[:, 0] <= width) & (hi[:, 1] >= 0) & (lo[:, 1] <= height)
+    reach: Bools = (hi[:, 0] >= 0) & (lo[:, 0] <= width) & (hi[:, 1] >= 0) & (lo[:, 1] <= height)
+    return reach
 
 
-def compute_fragments(projected, area_eps, piece_eps=None):
+def compute_fragments(projected: Projected, area_eps: float, piece_eps: float | None = None) -> Fragments:
     """Visible fragments, each clipped to exactly what shows. Triangles off the page or
     smaller than `area_eps` never get this far."""
     keep = np.nonzero(on_page(projected.tri, projected.width, projected.height))[0]
@@ -515,9 +629,9 @@ def compute_fragments(projected, area_eps, piece_eps=None):
                                             (projected.width, projected.height))
     layering = None
     if lay is not None:  # the layers, by render triangle of the projection
-        idx, lay = lay
+        idx, resolved = lay
         layer = np.full(len(projected.tri), -1, dtype=np.int64)
-        layer[keep[idx]] = lay.layer
-        layering = dataclasses.replace(lay, layer=layer)
+        layer[keep[idx]] = resolved.layer
+        layering = dataclasses.replace(resolved, layer=layer)
     return Fragments(geometry=polys, face=projected.tri_face[keep[t]], depth=dep, pairs=(keep[pi], keep[pj]),
                      layering=layering)
