@@ -6,6 +6,7 @@ Illustration", SIGGRAPH 1998. `render` is the whole pipeline, one stage per line
 
 from __future__ import annotations
 
+import dataclasses
 import time
 import warnings as _warnings
 from typing import Any, Sequence
@@ -15,7 +16,7 @@ import numpy as np
 from vecillus import compose
 from vecillus.camera import make_camera
 from vecillus.errors import VecillusError, VecillusWarning
-from vecillus.illustration import Fills, Illustration
+from vecillus.illustration import Illustration
 from vecillus.lines import part_looks, visible_lines
 from vecillus.projection import project
 from vecillus.scene import load_scene
@@ -75,8 +76,8 @@ def render(mesh: Any = None, style: Any = "gooch", view: str = "iso", size: Any 
     if draw_lines:
         lines = clock("lines", visible_lines, scene, proj, st.lines.crease_angle, st.lines.intersections,
                       frags.pairs, frags.layering, part_looks(st, materials, scene.n_parts))
-    fills = Fills(geometry=frags.geometry, face=scene.face_index[frags.face],
-                  color=paint.color[frags.face], depth=frags.depth, ordinal=frags.face)
+    fills = dataclasses.replace(frags, face=scene.face_index[frags.ordinal], color=paint.color[frags.ordinal],
+                                pairs=None, layering=None)
     drawing = clock("compose", compose.compose, fills, lines, page, st, paint, proj.face_page,
                     proj.face_whole, face_ids)
     stats = _counts(scene, proj, frags, min_area)
@@ -117,7 +118,7 @@ def _counts(scene, proj, frags, min_area):
     n_page = np.bincount(proj.tri_face[page], minlength=F)
     n_big = np.bincount(proj.tri_face[page & big], minlength=F)
     seen = np.zeros(F, dtype=bool)
-    seen[frags.face] = True
+    seen[frags.ordinal] = True
     drawn = proj.drawn
     return {"faces": int(scene.n_loaded), "degenerate": int(scene.n_loaded - F),
             "back_faces_culled": int((~drawn).sum()),

@@ -29,7 +29,7 @@ from vecillus.geom import GRID, grouped_union, polygonal, triangle_polygons
 from vecillus.lines import KINDS
 
 if TYPE_CHECKING:
-    from vecillus.illustration import Fills as Fragments
+    from vecillus.visibility import Fragments
     from vecillus.models import Ramp
     from vecillus.paint import Paint
     from vecillus.style import Highlight, Style
@@ -48,13 +48,15 @@ def compose(fragments: Fragments, lines: dict[str, Any], page: Page, style: Styl
             face_page: Arr | None, face_whole: Arr | None, face_ids: bool = False) -> Drawing:
     """The Drawing of a render: fills, gradients, highlights and lines, in painting order.
 
-    fragments: the visible fragments (illustration.Fills); lines: {kind: [LineString]};
+    fragments: the visible fragments (visibility.Fragments, with face and colour); lines: {kind: [LineString]};
     face_page (F, 3, 2), face_whole (F,): each face's page corners and whether it is whole
     (not cut by the near plane or guard band), by face ordinal. The face-id variant needs
     only the fragments and the page; the shaded one also the paint and the faces."""
     canvas = Canvas(size=page, precision=precision_of(style.page.precision, page),
                     background=None if face_ids or style.page.background is None else int(rgb24(style.page.background)),
                     seam_width=0.0 if face_ids else float(style.page.seam_width))
+    if fragments.face is None or fragments.color is None:
+        raise ValueError("a drawing needs the fragments' input face indices and colours (as render sets them)")
     if face_ids:
         keys, geoms = grouped_union(fragments.geometry, fragments.face + 1, coverage=True)
         fills = Fills(geometry=geoms, color=np.asarray(keys, dtype=np.int64),
@@ -62,9 +64,10 @@ def compose(fragments: Fragments, lines: dict[str, Any], page: Page, style: Styl
         return Drawing(canvas=canvas, face_ids=True, fills=fills, gradients=no_gradients(),
                        pieces=no_pieces(), highlight_shapes=None, highlight_color=WHITE, lines=(),
                        line_color=0, layers=("fills", "highlights"))
-    if paint is None or face_page is None or face_whole is None or fragments.ordinal is None:
-        raise ValueError("a shaded drawing needs the paint, the faces' page corners and the fragments' face ordinals")
-    fills, gradients, pieces = shaded_fills(fragments, fragments.ordinal, paint, face_page, face_whole, style)
+    if paint is None or face_page is None or face_whole is None:
+        raise ValueError("a shaded drawing needs the paint and the faces' page corners")
+    fills, gradients, pieces = shaded_fills(fragments, fragments.ordinal, fragments.color, paint, face_page,
+                                            face_whole, style)
     shapes = highlight_shapes(paint, fragments.ordinal, fragments.geometry, face_page, face_whole)
     layers: tuple[LineLayer, ...] = ()
     if style.lines.enabled:
@@ -88,14 +91,14 @@ def precision_of(setting: int | str, page: Page) -> int:
 # ------------------------------------------------------------------ fills
 
 
-def shaded_fills(fragments: Fragments, f: Arr, paint: Paint, face_page: Arr, face_whole: Arr,
+def shaded_fills(fragments: Fragments, f: Arr, color: Arr, paint: Paint, face_page: Arr, face_whole: Arr,
                  style: Style) -> tuple[Fills, Gradients, Pieces]:
     """The fill regions (merged by colour, far to near) with their gradients and highlight
     pieces. Phases: which faces get a gradient; which show a soft highlight; merging the
     rest by colour; the highlight pieces; numbering every gradient in painting order.
     f: each fragment's face ordinal."""
     tol = 2 * style.page.gradient_tolerance / 255
-    face = _FaceGradients(paint, f, face_page[f], face_whole[f], fragments.color, tol)
+    face = _FaceGradients(paint, f, face_page[f], face_whole[f], color, tol)
     soft, w, exps, strength = soft_highlights(paint, f, face_whole)
     # faces with a gradient or a highlight are painted alone; the rest merge by colour
     alone = face.grad | soft

@@ -19,20 +19,12 @@ from vecillus.style import Style
 
 if TYPE_CHECKING:
     from vecillus.paint import Paint
-
-
-@dataclass(frozen=True)
-class Fills:
-    geometry: np.ndarray  # shapely Polygons in page units (SVG user units, y down)
-    face: np.ndarray  # face index of each fragment (docs/architecture.md, "The face index")
-    color: np.ndarray  # (n, 3) RGB in [0, 1]
-    depth: np.ndarray  # representative depth, nearer = smaller (painting order)
-    ordinal: np.ndarray | None = None  # index of the fragment's face among the scene's kept faces
+    from vecillus.visibility import Fragments
 
 
 @dataclass(frozen=True)
 class Illustration:
-    fragments: Fills
+    fragments: Fragments  # with face and color filled in
     lines: dict  # kind -> list of shapely LineStrings, page units
     camera: Camera
     page: Page

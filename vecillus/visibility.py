@@ -74,10 +74,17 @@ CULL_MIN = 10_000  # render triangles below which the z-pyramid's fixed cost (a 
 
 @dataclass(frozen=True)
 class Fragments:
-    """The visible fragments of a projection, N of them, in no particular order."""
-    geometry: Geoms  # (N,) shapely Polygons, page units
-    face: Ints  # (N,) scene face ordinal of each fragment
+    """The visible fragments, N of them, in no particular order: the one fragments type.
+
+    The visibility stage fills in geometry, ordinal and depth (and pairs and layering for the
+    lines stage); `vecillus.render` adds each fragment's input face index and flat colour, and
+    that is what `Illustration.fragments` holds."""
+    geometry: Geoms  # (N,) shapely Polygons, page units (SVG user units, y down)
+    ordinal: Ints  # (N,) the fragment's face among the scene's kept faces (indexes paint, projection)
     depth: Floats  # (N,) depth at each fragment's representative point, nearer = smaller
+    # (N,) the input face index of each fragment (docs/architecture.md, "The face index")
+    face: Ints | None = None
+    color: Floats | None = None  # (N, 3) the fragment's flat colour, RGB in [0, 1]
     # unordered overlapping render-triangle pairs (i < j), as two (M,) arrays
     pairs: Pairs | None = None
     layering: Layering | None = None  # the depth layers of a scene resolved in them, else None
@@ -633,5 +640,5 @@ def compute_fragments(projected: Projected, area_eps: float, piece_eps: float | 
         layer = np.full(len(projected.tri), -1, dtype=np.int64)
         layer[keep[idx]] = resolved.layer
         layering = dataclasses.replace(resolved, layer=layer)
-    return Fragments(geometry=polys, face=projected.tri_face[keep[t]], depth=dep, pairs=(keep[pi], keep[pj]),
+    return Fragments(geometry=polys, ordinal=projected.tri_face[keep[t]], depth=dep, pairs=(keep[pi], keep[pj]),
                      layering=layering)
