@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 import time
 import warnings as _warnings
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence, TypeVar
 
 import numpy as np
 
@@ -27,6 +27,8 @@ from vecillus.visibility import compute_fragments
 
 __version__ = "0.1.0"
 __all__ = ["render", "RenderSpec", "Illustration", "VecillusError", "VecillusWarning", "load_style", "load_scene", "__version__"]
+
+_T = TypeVar("_T")
 
 AREA_EPS = 1e-12  # hidden pieces smaller than this fraction of the page are ignored
 
@@ -87,7 +89,7 @@ def render(mesh: Any = None, style: Any = "gooch", view: str = "iso", size: Any 
                         face_page=proj.face_page, face_whole=proj.face_whole, drawing=drawing)
 
 
-def _inside_warnings(scene, cam):
+def _inside_warnings(scene: Any, cam: Any) -> tuple[str, ...]:
     """A warning for each closed part the (perspective) camera is inside: its faces are all
     seen from behind, culled as back faces, so the part is missing from the drawing."""
     from vecillus.scene import parts_around
@@ -101,13 +103,13 @@ def _inside_warnings(scene, cam):
             "behind and culled as back faces, so it is not drawn; move the camera out (a larger distance)",)
 
 
-def _issue(messages):
+def _issue(messages: Sequence[str]) -> None:
     """Issue each mesh warning as a VecillusWarning, pointing at the caller of `render`."""
     for text in messages:
         _warnings.warn(text, VecillusWarning, stacklevel=4)  # past _issue, render and np.errstate
 
 
-def _counts(scene, proj, frags, min_area):
+def _counts(scene: Any, proj: Any, frags: Any, min_area: float) -> dict[str, Any]:
     """How many faces each step dropped (each face counted at the first step that drops it)."""
     from vecillus.clip import polygon_area
     from vecillus.visibility import on_page
@@ -133,11 +135,11 @@ def _counts(scene, proj, frags, min_area):
 class _Clock:
     """Times each stage into `times`; tells `progress` (if any) when a stage starts and ends."""
 
-    def __init__(self, progress=None):
-        self.times = {}
+    def __init__(self, progress: Any = None) -> None:
+        self.times: dict[str, float] = {}
         self.progress = progress
 
-    def __call__(self, name, fn, *args):
+    def __call__(self, name: str, fn: Callable[..., _T], *args: Any) -> _T:
         if self.progress is not None:
             self.progress.start(name)
         t = time.perf_counter()

@@ -83,8 +83,9 @@ def look_matrix(az_deg, el_deg):
     return np.stack([r, u / np.linalg.norm(u), d])
 
 
-def make_camera(vertices, page, view="iso", azimuth=None, elevation=None, perspective=None,
-                distance=None, up="z", margin=0.05):
+def make_camera(vertices: np.ndarray, page: Page, view: str = "iso", azimuth: float | None = None,
+                elevation: float | None = None, perspective: float | None = None, distance: float | None = None,
+                up: str = "z", margin: float = 0.05) -> Camera:
     """A camera looking at `vertices` (the mesh's own coordinates) that fits them on the page.
 
     The settings are those of a checked `vecillus.spec.RenderSpec` (its ranges keep the

@@ -4,6 +4,6 @@ from importlib import resources
 from pathlib import Path
 
 
-def demo_model():
+def demo_model() -> Path:
     """Path of the bundled demo part."""
     return Path(str(resources.files("vecillus") / "data" / "demo.ply"))

@@ -8,6 +8,8 @@ the file (or the override) and what is allowed.
 
 from __future__ import annotations
 
+from typing import Any
+
 import dataclasses
 import math
 import os
@@ -389,7 +391,7 @@ def style_from_mapping(data, source, name="custom"):
     return style
 
 
-def load_style(name_or_path="gooch"):
+def load_style(name_or_path: Any = "gooch") -> Style:
     """A bundled style by name, or a style file by path (`is_style_path` tells which)."""
     if isinstance(name_or_path, Style):
         return name_or_path
@@ -407,7 +409,7 @@ def load_style(name_or_path="gooch"):
     return style_from_mapping(_read_yaml(styles_dir() / f"{s}.yaml"), styles_dir() / f"{s}.yaml", name=s)
 
 
-def apply_overrides(style, overrides, check=True):
+def apply_overrides(style: Style, overrides: Any, check: bool = True) -> Style:
     """Apply `{"section.key": value}` or a list of "section.key=value" strings.
 
     With `check`, the result is then checked whole (`check_style`: every range, and the rules
