@@ -1,4 +1,4 @@
-"""The core's numeric cut-offs live in vecillus.tolerances, each named once with its reason."""
+"""The numeric cut-offs of the pipeline live in vecillus.tolerances, each named once with its reason."""
 
 from __future__ import annotations
 
@@ -11,7 +11,8 @@ import vecillus.tolerances as tolerances
 
 ROOT = Path(__file__).resolve().parents[1]
 CORE = ("projection", "visibility", "lines", "cull", "cover", "panels", "geom", "clip", "layers", "scene",
-        "stlfile", "yamlfile", "names", "progress", "interrupt", "confine", "errors")
+        "stlfile", "yamlfile", "names", "progress", "interrupt", "confine", "errors", "paint", "models", "shading",
+        "compose", "drawing", "svg", "illustration", "export", "camera", "__init__")
 
 
 def _is_tolerance(value: object) -> bool:
@@ -34,8 +35,7 @@ def test_every_tolerance_has_a_reason_and_is_used():
     comments = {tok.start[0] for tok in tokenize.generate_tokens(io.StringIO(source).readline)
                 if tok.type == tokenize.COMMENT}
     used = "\n".join((ROOT / "vecillus" / f"{n}.py").read_text(encoding="utf-8")
-                     for n in ("projection", "visibility", "lines", "cull", "cover", "panels", "geom", "layers",
-                               "scene"))
+                     for n in CORE)
     names = []
     for node in ast.parse(source).body:
         if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
@@ -45,6 +45,5 @@ def test_every_tolerance_has_a_reason_and_is_used():
             # a comment on the line above (a block of two shares one: COORD_LIMIT, MIN_EXTENT)
             assert {node.lineno - 1, node.lineno - 2} & comments, f"{name} has no reason given"
     assert len(names) >= 20
-    # the shading ones are for paint.py and svg.py, which name them in their own time
-    unused = [n for n in names if n not in used and n not in ("SOLVE_DET", "INVISIBLE_INTENSITY", "FLAT_SPAN")]
+    unused = [n for n in names if n not in used]
     assert unused == []

@@ -23,6 +23,7 @@ from vecillus.scene import load_scene
 from vecillus.paint import paint_faces
 from vecillus.style import apply_overrides, load_style
 from vecillus.spec import RenderSpec
+from vecillus.tolerances import AREA_EPS
 from vecillus.visibility import compute_fragments
 
 __version__ = "0.1.0"
@@ -30,7 +31,6 @@ __all__ = ["render", "RenderSpec", "Illustration", "VecillusError", "VecillusWar
 
 _T = TypeVar("_T")
 
-AREA_EPS = 1e-12  # hidden pieces smaller than this fraction of the page are ignored
 
 
 @np.errstate(all="ignore")  # stderr carries vecillus's own lines only: inputs are checked where read

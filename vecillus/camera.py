@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vecillus.errors import VecillusError
+from vecillus.tolerances import DEPTH_SPAN, NEAR_FLOOR, TINY
 
 # Named views as (azimuth, elevation) in degrees.
 #  iso: the true isometric, camera toward (1, -1, 1): elevation atan(1/sqrt 2) = 35.264 deg.
@@ -95,7 +96,7 @@ def make_camera(vertices: np.ndarray, page: Page, view: str = "iso", azimuth: fl
     pts = vertices @ basis[:3, :3].T
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     centre = (lo + hi) / 2
-    radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-300)
+    radius = max(float(np.linalg.norm(hi - lo)) / 2, TINY)
     R = look_matrix(az, el)
     if perspective is not None:
         half = math.radians(perspective) / 2
@@ -109,7 +110,7 @@ def make_camera(vertices: np.ndarray, page: Page, view: str = "iso", azimuth: fl
     V = V @ basis
     far = dist + 1.01 * radius
     if perspective is not None:
-        near = max(dist - 1.01 * radius, 1e-3 * radius)
+        near = max(dist - 1.01 * radius, NEAR_FLOOR * radius)
         f = 1.0 / math.tan(half)
         P = np.array([[f, 0, 0, 0], [0, f, 0, 0],
                       [0, 0, -(far + near) / (far - near), -2 * far * near / (far - near)],
@@ -129,7 +130,7 @@ def _check_depth_range(P, near, far):
     """The projection must resolve depth: near < far, apart by more than rounding, and every
     entry finite. The camera ranges guarantee it for any model the loader accepts; this is the
     net under them (a model whose size over- or underflows the products of near and far)."""
-    if not (np.isfinite(P).all() and 0 <= near < far and far - near > 1e-9 * far):
+    if not (np.isfinite(P).all() and 0 <= near < far and far - near > DEPTH_SPAN * far):
         raise VecillusError("camera", "the model's size and the camera distance leave no depth "
                             "precision (the projection is degenerate): scale the model or move the camera")
 
@@ -147,7 +148,7 @@ def _fit(mv, vertices, page, margin, inside):
     else:
         ndc = clip[front, :2] / w[front, None]
         lo, hi = ndc.min(axis=0), ndc.max(axis=0)
-        ext = np.maximum(hi - lo, 1e-300)
+        ext = np.maximum(hi - lo, TINY)
         k = min(W * (1 - 2 * margin) / ext[0], H * (1 - 2 * margin) / ext[1])
         xc, yc = (lo + hi) / 2
     a, b = 2 * k / W, 2 * k / H

@@ -25,7 +25,9 @@ import shapely
 from vecillus.camera import Page
 from vecillus.drawing import (WHITE, Canvas, Drawing, Fills, Gradients, LineLayer, Pieces,
                               no_gradients, no_pieces, rgb24)
-from vecillus.geom import GRID, grouped_union, polygonal, triangle_polygons
+from vecillus.geom import grouped_union, polygonal, triangle_polygons
+from vecillus.tolerances import (DIFF_STEP, FLAT_SPAN, GRID, INVISIBLE_INTENSITY, MIN_PIECE_PX2, SOLVE_DET,
+                                 STOP_TOLERANCE, TINY, WEAK_GRADIENT)
 from vecillus.lines import KINDS
 
 if TYPE_CHECKING:
@@ -39,7 +41,6 @@ Arr = npt.NDArray[Any]
 Piece = tuple[Any, Arr, Arr, Arr]
 
 HIGHLIGHT_SAMPLES = 12  # evenly spaced stops of a highlight piece's gradient, before thinning
-STOP_TOLERANCE = 0.5 / 255  # a thinned stop list reproduces the dropped stops this closely
 PIECE_DEPTH = 2  # a highlighted face is subdivided at most this many times
 
 
@@ -252,14 +253,14 @@ def affine_on_page(P: Arr, S: Arr) -> tuple[Arr, Arr, Arr, Arr, Arr]:
     A2 = P[:, 1:] - P[:, :1]
     ds = S[:, 1:] - S[:, :1]
     det = A2[:, 0, 0] * A2[:, 1, 1] - A2[:, 0, 1] * A2[:, 1, 0]
-    safe = np.where(np.abs(det) > 1e-12, det, 1.0)
+    safe = np.where(np.abs(det) > SOLVE_DET, det, 1.0)
     # g solves A2 g = ds
     gx = (ds[:, 0] * A2[:, 1, 1] - ds[:, 1] * A2[:, 0, 1]) / safe
     gy = (A2[:, 0, 0] * ds[:, 1] - A2[:, 1, 0] * ds[:, 0]) / safe
     g = np.stack([gx, gy], axis=1)
     smin, smax = S.min(axis=1), S.max(axis=1)
     g2 = np.einsum("ij,ij->i", g, g)
-    ok = (np.abs(det) > 1e-12) & (smax - smin > 1e-6) & (g2 > 0)
+    ok = (np.abs(det) > SOLVE_DET) & (smax - smin > FLAT_SPAN) & (g2 > 0)
     g2 = np.where(ok, g2, 1.0)
     A = P[:, 0] + ((smin - S[:, 0]) / g2)[:, None] * g
     B = P[:, 0] + ((smax - S[:, 0]) / g2)[:, None] * g
@@ -311,7 +312,7 @@ def soft_highlights(paint: Paint, f: Arr, face_whole: Arr) -> tuple[Arr, Arr, Ar
     exps = np.array([h.exponent for h in paint.highlight] or [1.0])[paint.ramp[f]]
     strength = np.array([h.strength for h in paint.highlight] or [0.0])[paint.ramp[f]]
     w = np.maximum(paint.spec[f], 0)
-    use &= strength * w.max(axis=1) ** exps > 0.5 / 255
+    use &= strength * w.max(axis=1) ** exps > INVISIBLE_INTENSITY
     return use, w, exps, strength
 
 
@@ -356,7 +357,7 @@ def _affine_grads(tri: Arr, values: Arr) -> tuple[Arr, Arr]:
     T = np.stack([tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]], axis=1)  # rows: edges
     rhs = values[:, 1:] - values[:, :1]
     det = T[:, 0, 0] * T[:, 1, 1] - T[:, 0, 1] * T[:, 1, 0]
-    det = np.where(np.abs(det) > 1e-300, det, 1.0)
+    det = np.where(np.abs(det) > SOLVE_DET, det, 1.0)
     gx = (rhs[:, 0] * T[:, 1, 1] - rhs[:, 1] * T[:, 0, 1]) / det
     gy = (T[:, 0, 0] * rhs[:, 1] - T[:, 1, 0] * rhs[:, 0]) / det
     return np.stack([gx, gy], axis=1), values.mean(axis=1)
@@ -390,14 +391,14 @@ class _Blended:
         """Unit directions (n, 2) in which the colour's luminance changes fastest at the
         centroid (the tone's, then the highlight's, then x where it does not change)."""
         lum = np.array([0.2126, 0.7152, 0.0722])
-        h = 1e-4
+        h = DIFF_STEP
         T, Wv = self.tc[:, None], self.wc[:, None]
         dLdt = ((self.colour(T + h, Wv) - self.colour(T - h, Wv)) @ lum)[:, 0] / (2 * h)
         dLdw = ((self.colour(T, Wv + h) - self.colour(T, Wv - h)) @ lum)[:, 0] / (2 * h)
         d = dLdt[:, None] * self.gt + dLdw[:, None] * self.gw
-        weak = np.linalg.norm(d, axis=1) < 1e-12
+        weak = np.linalg.norm(d, axis=1) < WEAK_GRADIENT
         d[weak] = self.gw[weak]
-        d[np.linalg.norm(d, axis=1) < 1e-12] = [1.0, 0.0]
+        d[np.linalg.norm(d, axis=1) < WEAK_GRADIENT] = [1.0, 0.0]
         out: Arr = d / np.linalg.norm(d, axis=1, keepdims=True)
         return out
 
@@ -421,7 +422,7 @@ def highlighted_gradients(ramp: Ramp, tri: Arr, S: Arr, Wc: Arr, exponent: Arr, 
     probe = np.concatenate([tri, (tri + np.roll(tri, -1, axis=1)) / 2, centre[:, None]], axis=1)
     exact = bl.at(probe)
     ab = b - a
-    off = np.clip(np.einsum("nkj,nj->nk", probe - a[:, None], ab) / np.maximum(np.einsum("nj,nj->n", ab, ab), 1e-300)[:, None], 0, 1)
+    off = np.clip(np.einsum("nkj,nj->nk", probe - a[:, None], ab) / np.maximum(np.einsum("nj,nj->n", ab, ab), TINY)[:, None], 0, 1)
     # piecewise-linear interpolation of the stops at the probes' offsets
     pos = off * (samples - 1)
     lo = np.minimum(pos.astype(int), samples - 2)
@@ -490,7 +491,7 @@ def highlighted_pieces(ramp: Ramp, tri: Arr, S: Arr, W: Arr, geoms: Arr, exponen
         exponent, strength = np.repeat(exponent[split], 4), np.repeat(strength[split], 4)
         parent = np.repeat(np.array([polygonal(g) for g in geoms[split]], dtype=object), 4)
         geoms = shapely.intersection(parent, triangle_polygons(tri), grid_size=GRID)
-        keep = shapely.area(geoms) > 1e-9
+        keep = shapely.area(geoms) > MIN_PIECE_PX2
         tri, S, W, owner, exponent, strength, geoms = (x[keep] for x in (tri, S, W, owner, exponent, strength, geoms))
     return out
 

@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from vecillus.shading import FloatArray, IntArray, cool_warm, tangent_frame, unit, vertex_star
+from vecillus.tolerances import FIT_RIDGE, FLAT_CURVATURE, PARALLEL, TINY, UMBILIC
 
 
 @dataclass(frozen=True)
@@ -153,7 +154,7 @@ def metal(part: Part) -> tuple[FloatArray, Ramp]:
         # a part that bends: streaks along the local direction of least curvature
         local = vertex_streak_axes(part.mesh, unit(wn), area, world_axis) @ R.T
         bc = unit(np.cross(local, [0.0, 0.0, 1.0]))
-        bc = np.where(np.linalg.norm(np.cross(local, [0.0, 0.0, 1.0]), axis=-1, keepdims=True) < 1e-6, b, bc)
+        bc = np.where(np.linalg.norm(np.cross(local, [0.0, 0.0, 1.0]), axis=-1, keepdims=True) < PARALLEL, b, bc)
         s = 0.5 * (1 + np.einsum("ijk,ijk->ij", cn, bc))
     else:
         s = 0.5 * (1 + cn @ b)
@@ -194,8 +195,8 @@ def metal_ramp(style: Any, s_light: ArrayLike) -> Ramp:
 def _across(axis: FloatArray, light: FloatArray) -> FloatArray:
     """The view-space direction across the streak axis that the stripes are laid along."""
     b = np.cross(axis, [0.0, 0.0, 1.0])
-    if np.linalg.norm(b) < 1e-6:  # looking down the axis: stripes across the light
-        b = np.cross(axis, light) if np.linalg.norm(np.cross(axis, light)) > 1e-6 else np.array([1.0, 0, 0])
+    if np.linalg.norm(b) < PARALLEL:  # looking down the axis: stripes across the light
+        b = np.cross(axis, light) if np.linalg.norm(np.cross(axis, light)) > PARALLEL else np.array([1.0, 0, 0])
     return unit(b)
 
 
@@ -219,7 +220,7 @@ def metal_axis(normals: FloatArray, areas: FloatArray, given: ArrayLike | None =
         u, v = tangent_frame(a)
         theta = np.arctan2(normals[perp] @ v, normals[perp] @ u)
         occupied = len(np.unique(np.floor((theta + np.pi) / (2 * np.pi) * bins)))
-        sc = (occupied, round(float(areas[perp].sum()) / max(float(areas.sum()), 1e-300), 9))
+        sc = (occupied, round(float(areas[perp].sum()) / max(float(areas.sum()), TINY), 9))
         if sc > score:
             best, score = a, sc
     perp = np.abs(normals @ best) < np.sin(np.radians(20))
@@ -237,7 +238,7 @@ def axis_fit(normals: FloatArray, areas: FloatArray, axis: FloatArray) -> float:
     parallel to it (end caps, flanges): how well one streak axis describes the part."""
     c = np.abs(normals @ axis)
     ok = (c < np.sin(np.radians(10))) | (c > np.cos(np.radians(10)))
-    return float(areas[ok].sum() / max(float(areas.sum()), 1e-300))
+    return float(areas[ok].sum() / max(float(areas.sum()), TINY))
 
 
 def vertex_streak_axes(scene: Any, face_normals: FloatArray, areas: FloatArray, fallback: FloatArray) -> FloatArray:
@@ -257,10 +258,10 @@ def vertex_streak_axes(scene: Any, face_normals: FloatArray, areas: FloatArray, 
     b = inv[:, [1, 2, 0]].reshape(-1)
     a, b = np.concatenate([a, b]), np.concatenate([b, a])  # both directions of every edge
     e = pos[b] - pos[a]
-    e2n = np.maximum(np.einsum("ij,ij->i", e, e), 1e-300)
+    e2n = np.maximum(np.einsum("ij,ij->i", e, e), TINY)
     k = np.einsum("ij,ij->i", N[b] - N[a], e) / e2n
     c, s_ = np.einsum("ij,ij->i", e, u[a]), np.einsum("ij,ij->i", e, w[a])
-    r = np.maximum(np.hypot(c, s_), 1e-300)
+    r = np.maximum(np.hypot(c, s_), TINY)
     c, s_ = c / r, s_ / r
     rows = np.stack([c * c, 2 * c * s_, s_ * s_], axis=1)
     AtA = np.zeros((K, 3, 3))
@@ -269,14 +270,14 @@ def vertex_streak_axes(scene: Any, face_normals: FloatArray, areas: FloatArray, 
         Atk[:, i] = np.bincount(a, weights=rows[:, i] * k, minlength=K)
         for j in range(3):
             AtA[:, i, j] = np.bincount(a, weights=rows[:, i] * rows[:, j], minlength=K)
-    LMN = np.linalg.solve(AtA + 1e-12 * np.eye(3), Atk[..., None])[..., 0]
+    LMN = np.linalg.solve(AtA + FIT_RIDGE * np.eye(3), Atk[..., None])[..., 0]
     S = np.stack([np.stack([LMN[:, 0], LMN[:, 1]], 1), np.stack([LMN[:, 1], LMN[:, 2]], 1)], 1)
     vals, vecs = np.linalg.eigh(S)
     pick = np.argmin(np.abs(vals), axis=1)
     d = vecs[np.arange(K), :, pick]  # (K, 2) in the (u, w) frame
     axis = unit(d[:, :1] * u + d[:, 1:] * w)
-    flat = np.abs(vals).max(axis=1) < 1e-9 * max(1.0, float(np.abs(vals).max()))
-    flat |= np.abs(vals[:, 0] - vals[:, 1]) < 1e-3 * np.abs(vals).max(axis=1)  # umbilic: no direction
+    flat = np.abs(vals).max(axis=1) < FLAT_CURVATURE * max(1.0, float(np.abs(vals).max()))
+    flat |= np.abs(vals[:, 0] - vals[:, 1]) < UMBILIC * np.abs(vals).max(axis=1)  # umbilic: no direction
     axis[flat] = unit(fallback - (N[flat] @ fallback)[:, None] * N[flat])  # fallback, in the tangent plane
     axis *= _consistent_signs(inv, axis, fallback)[:, None]
     out: FloatArray = axis[inv]

@@ -19,6 +19,7 @@ import numpy as np
 from vecillus.models import Part, Ramp, builder
 from vecillus.shading import FloatArray, unit, vertex_star
 from vecillus.style import Highlight, style_for
+from vecillus.tolerances import COS_SLACK
 
 
 def corner_normals(scene: Any, face_normals: FloatArray, angle_deg: float) -> FloatArray:
@@ -49,7 +50,7 @@ def corner_normals(scene: Any, face_normals: FloatArray, angle_deg: float) -> Fl
         c = np.repeat(np.arange(len(k)), gsize)
         d = np.repeat(gstart, gsize) + (np.arange(len(c)) - np.repeat(np.cumsum(gsize) - gsize, gsize))
         cc, dd = cidx[order[c]], cidx[order[d]]
-        ok = np.einsum("ij,ij->i", nc[cc], nc[dd]) >= np.cos(np.radians(angle_deg)) - 1e-12
+        ok = np.einsum("ij,ij->i", nc[cc], nc[dd]) >= np.cos(np.radians(angle_deg)) - COS_SLACK
         w = ang[dd] * ok
         sel = np.stack([np.bincount(order[c], weights=w * nc[dd, ax], minlength=len(cidx))
                         for ax in range(3)], axis=1)

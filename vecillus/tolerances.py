@@ -105,16 +105,63 @@ MERGE_QUANTUM: Final = 1e-9
 COORD_LIMIT: Final = 1e50
 MIN_EXTENT: Final = 1e-50
 
-# --- shading and its gradients (used by paint.py and svg.py) ----------------------------
+# --- shading and its gradients (paint.py, models.py, compose.py) -----------------------
 
 # px^2: a 2x2 solve on the page (a triangle's edge vectors) is singular below this
 # determinant (twice the triangle's area): such a triangle is a sliver far below a pixel, and
-# its gradient would be rounding noise. paint.affine_on_page cuts off here; svg._affine_grads
-# cuts off at TINY (only a zero divide guard) today.
+# its gradient would be rounding noise. Both solves in compose (affine_on_page for the tone's
+# gradient, _affine_grads for the highlight's) cut off here.
 SOLVE_DET: Final = 1e-12
 
 # Intensity: a highlight weaker than half a step of 8-bit colour cannot change a pixel.
 INVISIBLE_INTENSITY: Final = 0.5 / 255
 
+# Colour: a highlight gradient's thinned stop list reproduces every dropped stop this closely
+# (half a step of 8-bit colour, below what the output's own rounding shows).
+STOP_TOLERANCE: Final = 0.5 / 255
+
 # A corner value range below this counts as constant: no gradient is drawn across it.
 FLAT_SPAN: Final = 1e-6
+
+# Cosine: two corner normals within the smoothing angle still count as within it when
+# rounding puts their dot product this far below the angle's cosine.
+COS_SLACK: Final = 1e-12
+
+# Unit vectors: a cross product shorter than this means the two are parallel (a streak axis
+# along the view, the light along the axis), and a fallback direction is used instead.
+PARALLEL: Final = 1e-6
+
+# Ridge added to the 3x3 normal equations of the per-vertex shape-operator fit, so a vertex
+# with too few independent edges still gives a (flat) answer instead of a singular solve.
+FIT_RIDGE: Final = 1e-12
+
+# Relative to the largest curvature: a vertex whose curvatures are all below this is flat,
+# and one whose two principal curvatures differ by less than UMBILIC of their size is
+# umbilic; neither has a streak direction of its own.
+FLAT_CURVATURE: Final = 1e-9
+UMBILIC: Final = 1e-3
+
+# Tone scalar: the central-difference step with which the blended highlight's luminance is
+# differentiated (its colour is smooth in the scalar; the step is far above rounding).
+DIFF_STEP: Final = 1e-4
+
+# px per unit scalar: a luminance gradient shorter than this has no direction of its own, and
+# the highlight gradient runs along the highlight's own gradient (or along x).
+WEAK_GRADIENT: Final = 1e-12
+
+# px^2: a highlight piece (a face cut by its subdivision) smaller than this is dropped.
+MIN_PIECE_PX2: Final = 1e-9
+
+# Relative to the page's area: visible pieces smaller than this are dropped (far below a
+# pixel on any page vecillus accepts).
+AREA_EPS: Final = 1e-12
+
+# --- the camera (camera.py) -------------------------------------------------------------
+
+# Relative to the bounding radius: a perspective camera inside the model keeps its near plane
+# at least this far out, so depth keeps its precision (faces nearer are clipped).
+NEAR_FLOOR: Final = 1e-3
+
+# Relative to the far distance: near and far closer than this leave no depth precision, and
+# the camera is refused.
+DEPTH_SPAN: Final = 1e-9
