@@ -267,6 +267,32 @@ def test_render_once_per_figure(tmp_path, monkeypatch):
     assert out.getvalue().splitlines()[-1] == "3 built, 0 skipped, 0 failed"
 
 
+def test_a_figure_in_three_formats_composes_one_drawing_and_writes_it_once(tmp_path, monkeypatch):
+    import vecillus.compose
+    import vecillus.svg
+    mesh = tmp_path / "box.stl"
+    trimesh.creation.box().export(mesh)
+    (tmp_path / "figures.yaml").write_text(yaml.safe_dump({"figures": [
+        {"name": "box", "mesh": "box.stl", "size": "200x150",
+         "outputs": ["out/box.svg", "out/box.pdf", "out/box.png"]}]}))
+    calls = {"compose": 0, "svg": 0}
+    compose, to_svg = vecillus.compose.compose, vecillus.svg.to_svg
+
+    def counted(name, fn):
+        def wrapper(*a, **k):
+            calls[name] += 1
+            return fn(*a, **k)
+        return wrapper
+
+    monkeypatch.setattr(vecillus.compose, "compose", counted("compose", compose))
+    monkeypatch.setattr(vecillus.svg, "to_svg", counted("svg", to_svg))
+    counts = vbuild.build(tmp_path / "figures.yaml", jobs=1, stream=io.StringIO())
+    assert counts == {"built": 1, "skipped": 0, "failed": 0}
+    assert calls == {"compose": 1, "svg": 1}  # SVG, PDF and PNG from one Drawing and one SVG text
+    assert cairosvg.svg2png(bytestring=(tmp_path / "out" / "box.svg").read_bytes()) == \
+        (tmp_path / "out" / "box.png").read_bytes()
+
+
 def test_figure_key(tmp_path):
     d = make_project(tmp_path / "proj")
     specs = {s["name"]: s for s in vbuild.load_manifest(d / "figures.yaml")}
