@@ -31,6 +31,7 @@ the summary line says how many were not built, and the exit code is 128 + the si
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import json
@@ -39,7 +40,7 @@ import sys
 import time
 import uuid
 from pathlib import Path
-from typing import Callable, TextIO
+from typing import Any, Callable, TextIO
 
 from vecillus.errors import PATH_QUOTE_LIMIT, VecillusError, quote
 
@@ -439,12 +440,27 @@ def _connect_timeout():
 
 
 def _run_dask(specs, address, replace_read_only=False):
-    import logging
+    """Build on a dask.distributed scheduler: (spec, result) pairs as the figures finish.
+    Phases: connect (a refused port fails at once), submit every figure, collect; dask's own
+    logging of a lost connection is silenced meanwhile (the report says it once)."""
+    with _quiet_dask_logs():
+        client = _dask_client(address)
+        try:
+            yield from _dask_results(client, specs, replace_read_only)
+        finally:
+            try:
+                client.close(timeout=_connect_timeout())
+            except Exception:
+                pass
+
+
+def _dask_client(address):
+    """A dask Client on `address`, or a VecillusError naming --scheduler."""
     import socket
     host, port = _scheduler_address(address)
     where = f"--scheduler {address}"
     try:
-        from distributed import Client, as_completed
+        from distributed import Client
     except ImportError:
         raise VecillusError(where, "needs dask.distributed: pip install 'vecillus[dask]'") from None
     timeout = _connect_timeout()
@@ -452,7 +468,50 @@ def _run_dask(specs, address, replace_read_only=False):
         socket.create_connection((host, port), timeout=timeout).close()
     except OSError as e:
         raise VecillusError(where, f"cannot connect to the dask scheduler: {e.strerror or e}") from None
-    # dask logs (and prints tracebacks for) a lost connection itself; our report says it once
+    try:
+        return Client(address, set_as_default=False, timeout=timeout)
+    except Exception as e:  # OSError, TimeoutError, ValueError for a malformed address, ...
+        raise VecillusError(where, f"cannot connect to the dask scheduler: {_first_line(e)}") from None
+
+
+def _dask_results(client, specs, replace_read_only):
+    """Submit every figure and yield (spec, result) as each finishes; a figure whose task
+    fails, or that is not back when the scheduler is lost, fails with a one-line message.
+    Figures still running when the caller stops listening are cancelled."""
+    from distributed import as_completed
+    token = uuid.uuid4().hex[:8]
+    done, futures, finished = set(), {}, False
+    try:
+        futures = {client.submit(build_figure, spec, replace_read_only,
+                                 key=f"vecillus-{spec['name']}-{token}", pure=False): spec for spec in specs}
+        try:
+            for fut in as_completed(list(futures), loop=client.loop):
+                spec = futures[fut]
+                try:
+                    res = fut.result()
+                except Exception as e:  # the worker died, the task could not run, the scheduler went away
+                    message = "lost the dask scheduler" if "connection-lost" in str(e) else \
+                        f"dask task failed: {type(e).__name__}: {_first_line(e)}"
+                    res = _failed(spec, message)
+                done.add(spec["name"])
+                yield spec, res
+        except Exception as e:  # lost the scheduler: the figures not back yet fail
+            for spec in specs:
+                if spec["name"] not in done:
+                    yield spec, _failed(spec, f"lost the dask scheduler: {_first_line(e)}")
+        finished = True
+    finally:
+        if not finished and futures:
+            try:
+                client.cancel(list(futures), force=True)
+            except Exception:
+                pass
+
+
+@contextlib.contextmanager
+def _quiet_dask_logs():
+    """Silence dask's, tornado's and asyncio's loggers for the build, restoring their levels."""
+    import logging
     names = [n for n in list(logging.Logger.manager.loggerDict)
              if n.split(".")[0] in ("distributed", "dask", "tornado", "asyncio")]
     quiet = [logging.getLogger(n) for n in {"distributed", "tornado", "asyncio", *names}]
@@ -460,45 +519,7 @@ def _run_dask(specs, address, replace_read_only=False):
     for lg in quiet:
         lg.setLevel(logging.CRITICAL + 1)
     try:
-        try:
-            client = Client(address, set_as_default=False, timeout=timeout)
-        except Exception as e:  # OSError, TimeoutError, ValueError for a malformed address, ...
-            raise VecillusError(where, f"cannot connect to the dask scheduler: {_first_line(e)}") from None
-        token = uuid.uuid4().hex[:8]
-        done = set()
-        futures = {}
-        finished = False
-        try:
-            futures = {client.submit(build_figure, spec, replace_read_only,
-                                     key=f"vecillus-{spec['name']}-{token}", pure=False): spec
-                       for spec in specs}
-            try:
-                for fut in as_completed(list(futures), loop=client.loop):
-                    spec = futures[fut]
-                    try:
-                        res = fut.result()
-                    except Exception as e:  # the worker died, the task could not run, the scheduler went away
-                        if "connection-lost" in str(e):
-                            res = _failed(spec, "lost the dask scheduler")
-                        else:
-                            res = _failed(spec, f"dask task failed: {type(e).__name__}: {_first_line(e)}")
-                    done.add(spec["name"])
-                    yield spec, res
-            except Exception as e:  # lost the scheduler: the figures not back yet fail
-                for spec in specs:
-                    if spec["name"] not in done:
-                        yield spec, _failed(spec, f"lost the dask scheduler: {_first_line(e)}")
-            finished = True
-        finally:
-            if not finished and futures:
-                try:
-                    client.cancel(list(futures), force=True)
-                except Exception:
-                    pass
-            try:
-                client.close(timeout=timeout)
-            except Exception:
-                pass
+        yield
     finally:
         for lg, level in zip(quiet, levels):
             lg.setLevel(level)
@@ -640,7 +661,8 @@ def build(manifest: str | os.PathLike[str], jobs: int | None = None, scheduler: 
     `force` rebuilds every figure; `replace_read_only` lets outputs without write permission
     be replaced (they are refused otherwise). A KeyboardInterrupt (or a signal turned into
     `vecillus.interrupt.Interrupted`) stops the workers, saves the cache, prints the summary
-    line and is raised again."""
+    line and is raised again. Phases: check the arguments and load the manifest and cache;
+    plan (which figures are up to date); run the backend; record each result as it comes."""
     from vecillus.interrupt import signal_name
     if jobs is not None and jobs < 1:
         raise VecillusError(f"-j {jobs}", "the number of jobs must be at least 1")
@@ -649,66 +671,93 @@ def build(manifest: str | os.PathLike[str], jobs: int | None = None, scheduler: 
     manifest = Path(manifest)
     specs = load_manifest(manifest)
     base = manifest.resolve().parent
-    cache_path, cache_name = base / CACHE_NAME, manifest.resolve().name
-    cache = _load_cache(cache_path, cache_name)
+    cache = _Cache(base / CACHE_NAME, manifest.resolve().name, warn)
     report = _Report(len(specs), stream)
-    cache_warned: list[VecillusError] = []
-
-    def save_cache():
-        try:
-            _save_cache(cache_path, cache_name, cache)
-        except VecillusError as e:  # the build goes on; the next one rebuilds what it could not record
-            if not cache_warned:
-                cache_warned.append(e)
-                if warn:
-                    warn(f"{e} (the build cache is not saved)")
-
     interrupted = None
-    results = iter(())
+    results: Any = iter(())
     try:
-        todo, keys = [], {}
-        for spec in specs:
-            try:
-                keys[spec["name"]] = key = figure_key(spec)
-            except VecillusError as e:
-                cache.pop(spec["name"], None)
-                report("failed", spec["name"], str(e))
-                continue
-            if not force and _up_to_date(cache.get(spec["name"]), key, spec["outputs"], base):
-                report("skipped", spec["name"])
-            else:
-                todo.append(spec)
+        todo, keys = _plan(specs, cache.figures, force, base, report)
         report.building(len(todo))
-        jobs = jobs or os.cpu_count() or 1
-        if scheduler:
-            results = _run_dask(todo, scheduler, replace_read_only)
-        elif min(jobs, len(todo)) <= 1:
-            results = _run_inline(todo, replace_read_only)
-        else:
-            results = _run_pool(todo, min(jobs, len(todo)), replace_read_only)
+        results = _backend(todo, jobs or os.cpu_count() or 1, scheduler, replace_read_only)
         for spec, res in results:
-            name = spec["name"]
-            for w in res.get("warnings", ()):
-                if warn:
-                    warn(f"{name}: {w}")
-            if res["ok"]:
-                cache[name] = {"key": keys[name],
-                               "outputs": {_rel(p, base): d for p, d in res["outputs"].items()}}
-                report("built", name)
-            else:
-                cache.pop(name, None)
-                report("failed", name, res["message"])
-            save_cache()  # after every figure, so an interrupted build keeps its work
+            _record(spec, res, keys, base, cache, report, warn)
     except KeyboardInterrupt as e:
         interrupted = e
     finally:
         if hasattr(results, "close"):
             results.close()  # a backend's clean-up (stopping its workers) runs on any way out
-    save_cache()
+    cache.save()
     report.summary(signal_name(getattr(interrupted, "signum", 2)) if interrupted else None)
     if interrupted is not None:
         raise interrupted
     return dict(report.counts)
+
+
+class _Cache:
+    """The build cache of one manifest: {figure name: entry}, saved after every figure so an
+    interrupted build keeps its work; a cache that cannot be saved is warned about once, and
+    the build goes on (the next one rebuilds what it could not record)."""
+
+    def __init__(self, path: Path, manifest_name: str, warn: Callable[[str], None] | None) -> None:
+        self.path, self.manifest_name, self.warn = path, manifest_name, warn
+        self.figures: dict[str, Any] = _load_cache(path, manifest_name)
+        self.warned = False
+
+    def save(self) -> None:
+        try:
+            _save_cache(self.path, self.manifest_name, self.figures)
+        except VecillusError as e:
+            if not self.warned:
+                self.warned = True
+                if self.warn:
+                    self.warn(f"{e} (the build cache is not saved)")
+
+
+def _plan(specs: list[dict[str, Any]], cache: dict[str, Any], force: bool, base: Path,
+          report: _Report) -> tuple[list[dict[str, Any]], dict[str, str]]:
+    """The figures to build (not up to date, or all with `force`) and every figure's key; a
+    figure whose key cannot be made (an unreadable input) fails here, and skipped ones are
+    reported."""
+    todo, keys = [], {}
+    for spec in specs:
+        try:
+            keys[spec["name"]] = key = figure_key(spec)
+        except VecillusError as e:
+            cache.pop(spec["name"], None)
+            report("failed", spec["name"], str(e))
+            continue
+        if not force and _up_to_date(cache.get(spec["name"]), key, spec["outputs"], base):
+            report("skipped", spec["name"])
+        else:
+            todo.append(spec)
+    return todo, keys
+
+
+def _backend(todo: list[dict[str, Any]], jobs: int, scheduler: str | None, replace_read_only: bool) -> Any:
+    """The (spec, result) pairs of building `todo`, as they finish: on a Dask scheduler, in
+    this process (one job or one figure), or in a pool of worker processes."""
+    if scheduler:
+        return _run_dask(todo, scheduler, replace_read_only)
+    if min(jobs, len(todo)) <= 1:
+        return _run_inline(todo, replace_read_only)
+    return _run_pool(todo, min(jobs, len(todo)), replace_read_only)
+
+
+def _record(spec: dict[str, Any], res: dict[str, Any], keys: dict[str, str], base: Path, cache: _Cache,
+            report: _Report, warn: Callable[[str], None] | None) -> None:
+    """One finished figure: its warnings passed on, its cache entry written (or dropped if it
+    failed), the report told, and the cache saved."""
+    name = spec["name"]
+    for w in res.get("warnings", ()):
+        if warn:
+            warn(f"{name}: {w}")
+    if res["ok"]:
+        cache.figures[name] = {"key": keys[name], "outputs": {_rel(p, base): d for p, d in res["outputs"].items()}}
+        report("built", name)
+    else:
+        cache.figures.pop(name, None)
+        report("failed", name, res["message"])
+    cache.save()
 
 
 # ------------------------------------------------------------------ CLI
