@@ -165,42 +165,17 @@ def write_all(items, force=False, hint=None):
     """
     from vecillus.interrupt import deferred
     items = [(Path(p), bytes(d)) for p, d in items]
-    seen = set()
-    for path, _ in items:
-        key = os.path.abspath(path)
-        if key in seen:
-            raise VecillusError(path, "written twice in one run")
-        seen.add(key)
-        check_target(path, force, hint)
+    _check_all(items, force, hint)
     temps, backups, renamed = [], {}, []
     existed = {path: os.path.lexists(path) for path, _ in items}
     try:
         for path, data in items:
-            tmp = _temp_name(path)
-            temps.append(tmp)  # registered before it exists: an interruption still removes it
-            try:
-                fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)  # the umask applies
-                try:
-                    view = memoryview(data)
-                    while view:
-                        view = view[os.write(fd, view):]
-                finally:
-                    os.close(fd)
-                if path.exists():
-                    os.chmod(tmp, stat.S_IMODE(os.stat(path).st_mode))
-            except OSError as e:
-                raise VecillusError(path, f"cannot write: {e.strerror or e}") from None
+            temps.append(_temp_name(path))  # registered before it exists: an interruption still removes it
+            _write_temp(path, temps[-1], data)
         # not cut in two: every rename done is recorded, so a failure or a signal (acted on when
         # the block ends) undoes exactly those
         with deferred():
-            for path, _ in items:  # keep the old files reachable until every rename has happened
-                if path.exists():
-                    bak = _temp_name(path).with_suffix(".bak")
-                    backups[path] = bak
-                    try:
-                        os.link(path, bak)
-                    except OSError:
-                        del backups[path]  # no hard links here: a failed rename cannot be undone
+            _link_backups([path for path, _ in items], backups)  # the old files stay reachable
             for (path, _), tmp in zip(items, temps):
                 try:
                     os.replace(tmp, path)
@@ -208,21 +183,67 @@ def write_all(items, force=False, hint=None):
                     raise VecillusError(path, f"cannot write: {e.strerror or e}") from None
                 renamed.append(path)
     except BaseException:
-        for path in renamed:
-            try:
-                if path in backups:
-                    os.replace(backups.pop(path), path)
-                elif not existed[path]:
-                    os.unlink(path)
-            except OSError:
-                pass
-        for p in temps:
-            _unlink(p)
+        _undo(renamed, backups, existed, temps)
         raise
     finally:
         for bak in backups.values():
             _unlink(bak)
     return {str(path): hashlib.sha256(data).hexdigest() for path, data in items}
+
+
+def _check_all(items, force, hint):
+    """Step 1: no destination twice, and every one writable (`check_target`)."""
+    seen = set()
+    for path, _ in items:
+        key = os.path.abspath(path)
+        if key in seen:
+            raise VecillusError(path, "written twice in one run")
+        seen.add(key)
+        check_target(path, force, hint)
+
+
+def _write_temp(path, tmp, data):
+    """Step 2 for one output: `data` into the new file `tmp`, with `path`'s mode if it exists."""
+    try:
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)  # the umask applies
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(fd, view):]
+        finally:
+            os.close(fd)
+        if path.exists():
+            os.chmod(tmp, stat.S_IMODE(os.stat(path).st_mode))
+    except OSError as e:
+        raise VecillusError(path, f"cannot write: {e.strerror or e}") from None
+
+
+def _link_backups(paths, backups):
+    """Hard-link each existing destination aside ({path: backup} into `backups`), so a failed
+    rename can be undone; where hard links are not possible, there is no backup."""
+    for path in paths:
+        if path.exists():
+            bak = _temp_name(path).with_suffix(".bak")
+            backups[path] = bak
+            try:
+                os.link(path, bak)
+            except OSError:
+                del backups[path]
+
+
+def _undo(renamed, backups, existed, temps):
+    """After a failure: the renamed destinations get their old contents back (or are removed
+    if they were new), and every temporary file is removed."""
+    for path in renamed:
+        try:
+            if path in backups:
+                os.replace(backups.pop(path), path)
+            elif not existed[path]:
+                os.unlink(path)
+        except OSError:
+            pass
+    for p in temps:
+        _unlink(p)
 
 
 def write_atomic(path, data, force=True):
