@@ -17,6 +17,8 @@ from typing import TYPE_CHECKING
 import os
 from pathlib import Path
 
+import warnings
+
 import numpy as np
 
 if TYPE_CHECKING:
@@ -60,9 +62,13 @@ def _ascii(data: bytes | bytearray | memoryview) -> tuple[Floats, Ints] | None:
     if not chunks or len(chunks) % 3:
         return None
     try:
-        # as trimesh: each vertex's numbers are the rest of its line
-        numbers = np.fromstring(" ".join(c[: c.find("\n")] for c in chunks), sep=" ", dtype=np.float64)
-    except ValueError:
+        # as trimesh: each vertex's numbers are the rest of its line. Text that is not a number
+        # raises ValueError in numpy 2 and only warns (DeprecationWarning) in numpy 1.x, after
+        # reading up to it: both mean "not ours to read".
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", DeprecationWarning)
+            numbers = np.fromstring(" ".join(c[: c.find("\n")] for c in chunks), sep=" ", dtype=np.float64)
+    except (ValueError, DeprecationWarning):
         return None
     if len(numbers) != 3 * len(chunks):
         return None
