@@ -241,7 +241,7 @@ def _cpu_seconds(pid):
 
 @pytest.mark.cli
 def test_sigterm_during_a_render_exits_143_cleanly(tmp_path):
-    ball_ply(tmp_path, "big.ply", subdivisions=6)  # 80k faces: several seconds of work
+    ball_ply(tmp_path, "big.ply", subdivisions=7)  # 330k faces: several seconds of work, on any machine
     (tmp_path / "out.svg").write_bytes(OLD)
     env = dict(os.environ)
     env.pop("PYTHONWARNINGS", None)
