@@ -1,20 +1,32 @@
 """The Illustration: what a render produced, ready to be written in any format.
 
 It carries the render's Drawing (vecillus.drawing), composed once; every output (SVG, PDF,
-PNG, the notebook's `_repr_svg_`) is written from that one Drawing, and the SVG text is
-kept per device scale, so SVG and PDF (and PNG at scale 1) share one serialisation.
+PNG, the notebook's picture) is written from that one Drawing, and the SVG text is kept per
+device scale, so SVG and PDF (and PNG at scale 1) share one serialisation.
+
+In a notebook (IPython's display protocol) an Illustration shows as one picture: its SVG
+while the SVG text is at most `Illustration.svg_repr_limit` bytes (2 MB), a PNG of the same
+page above that (a 50k-face model's SVG is several MB, which a notebook would store and
+every browser redraw). `_repr_mimebundle_` makes that choice; `_repr_svg_` and `_repr_png_`
+make the same one (each gives None when the other format is the choice), because IPython
+also calls every `_repr_*_` whose type the bundle left out: that way a front end gets
+exactly one image, whichever of the methods it uses.
 """
 
 from __future__ import annotations
 
+import io
+import os
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from pathlib import Path
+from typing import IO, TYPE_CHECKING, Any, ClassVar, Collection
 
 import numpy as np
 
 from vecillus import export
 from vecillus.camera import Camera, Page
 from vecillus.drawing import Drawing
+from vecillus.errors import VecillusError
 from vecillus.style import Style
 
 if TYPE_CHECKING:
@@ -39,6 +51,17 @@ class Illustration:
     # fields above when first needed (an Illustration made by hand or by dataclasses.replace)
     drawing: Drawing | None = None
     _written: dict = field(default_factory=dict, init=False, repr=False, compare=False)  # drawing, SVG by scale
+
+    # The largest SVG text (UTF-8 bytes) a notebook is given; a larger figure shows as a PNG.
+    # Set it on the class: `vecillus.Illustration.svg_repr_limit = 10_000_000` (0: always PNG).
+    svg_repr_limit: ClassVar[int] = 2_000_000
+
+    def __repr__(self) -> str:
+        """A one-line summary (a notebook shows it as the text form beside the picture: the
+        fields' own repr would be megabytes of polygons for a large model)."""
+        n_lines = sum(len(v) for v in self.lines.values())
+        return (f"<Illustration {self.width:g}x{self.height:g} px: {len(self.fragments.geometry)} fragments, "
+                f"{n_lines} lines, {len(self.warnings)} warnings>")
 
     @property
     def mvp(self):
@@ -76,22 +99,104 @@ class Illustration:
             self._written[key] = to_svg(self.the_drawing(), scale)
         return self._written[key]
 
-    def _repr_svg_(self):
-        return self.to_svg()
+    def _notebook_format(self, include: Collection[str] | None = None,
+                         exclude: Collection[str] | None = None) -> str | None:
+        """The one MIME type a notebook gets: SVG up to `svg_repr_limit` bytes, else PNG; as
+        `include`/`exclude` allow (IPython's arguments); SVG when no PNG can be drawn (a page
+        too large for cairo); None when neither is allowed."""
+        svg, png = "image/svg+xml", "image/png"
+        allowed = [t for t in (svg, png) if (include is None or t in include) and not (exclude and t in exclude)]
+        if png in allowed and svg in allowed:
+            if len(self.to_svg().encode("utf-8")) <= self.svg_repr_limit:
+                return svg
+            try:
+                export.check_png_size("png", self.width, self.height, 1.0)
+            except VecillusError:
+                return svg
+            return png
+        return allowed[0] if allowed else None
 
-    def encoded(self, path, scale=1.0):
-        """The bytes of this figure in `path`'s format (.svg, .pdf or .png); PNG at `scale`."""
-        scale = export.check_scale(scale, path)
-        suffix = export.output_format(path)
+    def _repr_mimebundle_(self, include: Collection[str] | None = None,
+                          exclude: Collection[str] | None = None) -> dict[str, Any]:
+        """IPython's display: {"image/svg+xml": text} or, for an SVG over `svg_repr_limit`
+        bytes, {"image/png": bytes} (one page pixel a px)."""
+        kind = self._notebook_format(include, exclude)
+        if kind == "image/svg+xml":
+            return {kind: self.to_svg()}
+        if kind == "image/png":
+            return {kind: self.encoded(format="png")}
+        return {}
+
+    def _repr_svg_(self) -> str | None:
+        """The SVG text, unless the notebook's choice is PNG (`_repr_mimebundle_`)."""
+        return self.to_svg() if self._notebook_format() == "image/svg+xml" else None
+
+    def _repr_png_(self) -> bytes | None:
+        """The PNG, when the notebook's choice is PNG (`_repr_mimebundle_`), else None."""
+        return self.encoded(format="png") if self._notebook_format() == "image/png" else None
+
+    def encoded(self, path: str | os.PathLike[str] | None = None, scale: float = 1.0, *,
+                format: str | None = None) -> bytes:
+        """The bytes of this figure in `path`'s format (.svg, .pdf or .png) or in `format`
+        ("svg", "pdf" or "png"; with a path, it must agree with the extension); PNG at `scale`."""
+        source: object = path if path is not None else f"format={format!r}"
+        scale = export.check_scale(scale, source)
+        suffix = _suffix(path, format)
         if suffix == ".png":
-            export.check_png_size(path, self.width, self.height, scale)
+            export.check_png_size(source, self.width, self.height, scale)
         return export.encode(self.to_svg(scale if suffix == ".png" else 1.0), suffix, scale)
 
-    def save(self, path, scale=1.0, force=False):
-        """Write SVG, PDF or PNG (by extension) atomically; returns the path.
+    def save(self, path: str | os.PathLike[str] | IO[bytes], scale: float = 1.0, force: bool = False, *,
+             format: str | None = None) -> str | os.PathLike[str] | IO[bytes]:
+        """Write SVG, PDF or PNG; returns `path`.
 
-        An existing file without write permission is refused (VecillusError) unless `force`.
+        A path: the format is its extension (`format`, if given, must agree), the file is
+        written atomically, and an existing file without write permission is refused
+        (VecillusError) unless `force`. A binary file object (open(..., "wb"), io.BytesIO):
+        `format` is required ("svg", "pdf" or "png"); the bytes are written to it at its
+        position, and it is left open.
         """
-        path, _ = export.check_output_path(path, force)
-        export.write_all([(path, self.encoded(path, scale))], force)
+        if isinstance(path, (str, os.PathLike)):
+            _suffix(path, format)
+            checked, _ = export.check_output_path(path, force)
+            export.write_all([(checked, self.encoded(checked, scale))], force)
+            return checked
+        write = getattr(path, "write", None)
+        name = getattr(path, "name", None)
+        source = name if isinstance(name, str) else "file object"
+        if not callable(write):
+            raise VecillusError(source, "save() takes a path or a binary file object, "
+                                f"not {type(path).__name__}")
+        if isinstance(path, io.TextIOBase):
+            raise VecillusError(source, "the file object is open for text; the figure is bytes "
+                                "(open it with 'wb', or use io.BytesIO)")
+        if format is None:
+            raise VecillusError(source, "a file object needs format='svg', 'pdf' or 'png' "
+                                "(a path takes its format from its extension)")
+        data = memoryview(self.encoded(scale=scale, format=format))
+        while data:  # a raw file may take part of it at a time
+            n = write(data)
+            if not isinstance(n, int) or n >= len(data):
+                break
+            data = data[n:]
         return path
+
+
+def _suffix(path: str | os.PathLike[str] | None, format: str | None) -> str:
+    """The format suffix (.svg, .pdf, .png) of an output: `format` (svg, pdf or png, any case,
+    a leading dot allowed), the extension of `path`, or both when they agree."""
+    from vecillus.errors import quote
+    suffix = None
+    if format is not None:
+        text = format.lower().lstrip(".") if isinstance(format, str) else None
+        if text not in ("svg", "pdf", "png"):
+            raise VecillusError(f"format={quote(format)}", "unknown format (use 'svg', 'pdf' or 'png')")
+        suffix = f".{text}"
+    if path is None:
+        if suffix is None:
+            raise VecillusError("encoded()", "give a path or format='svg', 'pdf' or 'png'")
+        return suffix
+    own = export.output_format(path)
+    if suffix is not None and suffix != own:
+        raise VecillusError(path, f"format={quote(format)} does not match the extension {Path(path).suffix!r}")
+    return own
