@@ -133,3 +133,15 @@ def test_encoded_needs_a_path_or_format(ill):
     with pytest.raises(VecillusError, match=r"give a path or format="):
         ill.encoded()
     assert ill.encoded(format="svg") == ill.to_svg().encode("utf-8")
+
+
+def test_readme_example(ill, tmp_path, monkeypatch):
+    from tests.support.helpers import readme_block
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(Illustration, "svg_repr_limit", Illustration.svg_repr_limit)  # restored after
+    space = {"ill": ill, "vecillus": vecillus}
+    exec(readme_block("import io"), space)
+    assert png_size(space["buf"].getvalue()) == (320, 240)
+    assert (tmp_path / "part.pdf").read_bytes() == ill.encoded(format="pdf")
+    assert space["svg_bytes"] == ill.to_svg().encode("utf-8")
+    assert Illustration.svg_repr_limit == 10_000_000

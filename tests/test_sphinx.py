@@ -209,6 +209,25 @@ def test_readme_directive_example(tmp_path):
     assert "The pulley, dimetric view." in html and 'alt="Dimetric drawing of a V-groove pulley"' in html
 
 
+def test_readme_options_example(tmp_path):
+    import vecillus
+    src = tmp_path / "src"
+    (src / "models").mkdir(parents=True)
+    shutil.copy(ASSEMBLY / "pulley.ply", src / "models" / "pulley.ply")
+    (src / "conf.py").write_text('numfig = True\nextensions = ["vecillus.sphinx"]\n')
+    rst = readme_block("The pulley is drawn in :numref:`fig-pulley`.")
+    (src / "index.rst").write_text("Pulley\n======\n\n" + rst)
+    assert build_main(["-q", "-W", "-b", "html", str(src), str(tmp_path / "html")]) == 0
+    html = (tmp_path / "html" / "index.html").read_text()
+    assert '<span class="std std-numref">Fig. 1</span>' in html
+    assert 'class="align-center" id="fig-pulley"' in html
+    [img] = re.findall(r'<img[^>]*class="drawing"[^>]*style="width: 60%;"[^>]*>', html)
+    [svg] = re.findall(r'src="([^"]+)"', img)
+    assert (tmp_path / "html" / svg).read_text() == vecillus.render(
+        src / "models" / "pulley.ply", view="front", up="z",
+        overrides={"lines.silhouette_width": 3, "shading.b": 0.55}).to_svg()
+
+
 # ------------------------------------------------------------------ the directive's options
 
 OPTIONS = """\

@@ -136,8 +136,10 @@ def test_the_build_goes_on_and_nothing_outside_is_echoed(built):
     # the only error lines are the offending figures', one each
     errors = [ln for ln in built["log"].splitlines() if "ERROR" in ln]
     assert len(errors) == 12, built["log"]
-    # only the four good figures were rendered
-    assert len(list((built["dir"] / "doctrees" / "vecillus").iterdir())) == 4
+    # only the four good figures were rendered (each an image and the note of its warnings)
+    cached = sorted(p.name for p in (built["dir"] / "doctrees" / "vecillus").iterdir())
+    keys = sorted(n.split(".")[0] for n in cached if n.endswith(".svg"))
+    assert len(keys) == 4 and cached == sorted([f"{k}.svg" for k in keys] + [f"{k}.warnings.json" for k in keys])
 
 
 def test_style_with_a_leading_slash_is_relative_to_the_source_folder(built):
