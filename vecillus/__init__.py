@@ -14,7 +14,7 @@ from typing import Any, Callable, Sequence, TypeVar
 import numpy as np
 
 from vecillus import compose
-from vecillus.camera import make_camera
+from vecillus.camera import load_camera, make_camera
 from vecillus.errors import VecillusError, VecillusWarning
 from vecillus.illustration import Illustration
 from vecillus.lines import part_looks, visible_lines
@@ -34,39 +34,54 @@ _T = TypeVar("_T")
 
 
 @np.errstate(all="ignore")  # stderr carries vecillus's own lines only: inputs are checked where read
-def render(mesh: Any = None, style: Any = "gooch", view: str = "iso", size: Any = "800x600",
+def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size: Any = None,
            perspective: float | None = None, azimuth: float | None = None, elevation: float | None = None,
-           distance: float | None = None, up: str = "z", overrides: Any = None, face_ids: bool = False,
+           distance: float | None = None, up: str | None = None, overrides: Any = None, face_ids: bool = False,
            materials: Sequence[Any] | None = None, transforms: Sequence[Any] | None = None,
-           visibility: str = "exact", progress: Any = None) -> Illustration:
+           visibility: str = "exact", progress: Any = None, drawing_scale: Any = None,
+           units: str | None = None, camera_in: Any = None, dpi: float | None = None) -> Illustration:
     """Render a mesh (path, trimesh object or (vertices, faces)) to an Illustration.
 
     `mesh` may also be a `vecillus.spec.RenderSpec`, which then gives every setting (the other
     keywords but materials, transforms and progress are ignored); otherwise the keywords are
-    checked as one (vecillus.spec), and a message names them as Python does (`view=`).
+    checked as one (vecillus.spec), and a message names them as Python does (`view=`). A
+    keyword left None takes the default: view "iso", size "800x600", up "z".
     materials: one `vecillus.style.Material` (or None) per part; transforms: one 4x4 (or
     None) per part, applied to its vertices before anything else. visibility: "exact", the
     only mode (every fragment clipped to what shows); accepted so older calls keep working.
     progress: None (default: report nothing) or an object told of the stages, such as
     `vecillus.progress.Progress(sys.stderr)` (its methods: expect(*names), start(name), end(name)).
     Mesh warnings are kept in `Illustration.warnings` and also issued as VecillusWarning.
+    drawing_scale: "1:2", "2:1", "1:1" (or a number): the model at that scale on the page,
+    centred, in `units` (mm unless "cm", "m", "in", "pt" or "px"), instead of fitted; orthographic
+    only. camera_in: a `--camera-out` file (or `Illustration.camera.to_json()`'s file) whose
+    camera is taken exactly, page size included. dpi: what the PNGs `save` writes record.
     """
     spec = mesh if isinstance(mesh, RenderSpec) else RenderSpec.of(
         mesh=mesh, style=style, view=view, size=size, perspective=perspective, azimuth=azimuth,
         elevation=elevation, distance=distance, up=up, overrides=overrides, face_ids=face_ids,
-        visibility=visibility)
+        visibility=visibility, drawing_scale=drawing_scale, units=units, camera_in=camera_in, dpi=dpi)
     mesh, face_ids = spec.mesh, spec.face_ids
     clock = _Clock(progress)
     if mesh is None:
         from vecillus.samples import demo_model
         mesh = demo_model()
     st = apply_overrides(load_style(spec.style), spec.overrides)
-    page = spec.page
+    given_cam = None
+    if spec.camera_in is not None:
+        given_cam = load_camera(spec.camera_in)
+        if "size" in spec.given and (spec.page.width, spec.page.height) != (given_cam.width, given_cam.height):
+            raise VecillusError(spec.camera_in, f"the camera is for a {given_cam.page.attr(given_cam.width)} x "
+                                f"{given_cam.page.attr(given_cam.height)} page, not "
+                                f"{spec.page.attr(spec.page.width)} x {spec.page.attr(spec.page.height)}: "
+                                "leave out the size")
+    page = spec.page if given_cam is None else given_cam.page
     draw_lines = st.lines.enabled and not face_ids
     if progress is not None:
         progress.expect("load", "project", "shade", "visibility", *(["lines"] if draw_lines else []), "compose")
     scene = clock("load", load_scene, mesh, transforms)
-    cam = make_camera(scene.vertices[np.unique(scene.faces)], page, **spec.camera(), margin=st.page.margin)
+    cam = given_cam or make_camera(scene.vertices[np.unique(scene.faces)], page, **spec.camera(),
+                                   margin=st.page.margin)
     proj = clock("project", project, scene, cam)
     warnings = scene.warnings + _inside_warnings(scene, cam)
     _issue(warnings)
@@ -86,7 +101,8 @@ def render(mesh: Any = None, style: Any = "gooch", view: str = "iso", size: Any 
     stats["seconds"] = clock.times
     return Illustration(fragments=fills, lines=lines, camera=cam, page=page, style=st,
                         face_ids=face_ids, warnings=warnings, stats=stats, paint=paint,
-                        face_page=proj.face_page, face_whole=proj.face_whole, drawing=drawing)
+                        face_page=proj.face_page, face_whole=proj.face_whole, drawing=drawing,
+                        dpi=spec.dpi)
 
 
 def _inside_warnings(scene: Any, cam: Any) -> tuple[str, ...]:

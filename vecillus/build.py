@@ -5,18 +5,20 @@
     figures:
       - name: bushing-iso
         mesh: bushing.stl             # or `scene: assembly.yaml`; relative to the manifest
-        view: iso                     # also azimuth, elevation, perspective, distance, up
+        view: iso                     # also azimuth, elevation, perspective, distance, up,
+                                      # drawing_scale (1:2) and units (mm); or camera_in: cam.json
         style: gooch                  # a bundled name or a .yaml path (relative to the manifest)
         set: {shading.b: 0.55}        # style overrides, like --set
         size: 120mmx90mm
         scale: 2                      # PNG pixels per px
+        dpi: 300                      # what the PNG records (and, on a print-unit page, its scale)
         outputs: [bushing-iso.svg, bushing-iso.pdf, bushing-iso.png]
 
 Each figure is rendered once and every output is written from that one Illustration, all of
 them or none (`export.write_all`). Builds are incremental: `.vecillus-cache.json` beside the
 manifest keeps, per manifest file and figure name, a hash of everything its picture depends
 on (`figure_key`: the bytes of every mesh, the scene and style texts, the overrides and
-settings, the vecillus version and source code) and what the build wrote: each output's path
+settings, a camera file's bytes, the vecillus version and source code) and what the build wrote: each output's path
 (relative to the manifest's folder) and the sha256 of its bytes. A figure is skipped only if
 its hash is unchanged, its outputs are exactly the recorded paths, and each of them is still
 a regular file with the recorded digest; anything else rebuilds it. A cache that cannot be
@@ -46,8 +48,9 @@ from vecillus.errors import PATH_QUOTE_LIMIT, VecillusError, quote
 CACHE_NAME = ".vecillus-cache.json"
 CACHE_FORMAT = 2
 SCHEDULER_CONNECT_TIMEOUT = 10.0  # seconds; a lower distributed.comm.timeouts.connect wins
-_CAMERA = ("view", "azimuth", "elevation", "perspective", "distance", "up")
-_SETTINGS = ("style", "set", *_CAMERA, "size", "scale")
+_CAMERA = ("view", "azimuth", "elevation", "perspective", "distance", "up", "drawing_scale", "units",
+           "camera_in")
+_SETTINGS = ("style", "set", *_CAMERA, "size", "scale", "dpi")
 _FIGURE_KEYS = ("name", "mesh", "scene", *_SETTINGS, "outputs")
 _TOP_KEYS = ("output_dir", "defaults", "figures")
 
@@ -153,6 +156,8 @@ def _figure_dict(name, merged, resolved, src, key, base):
     spec = {"name": name, "mesh": None, "scene": None, kind: inp, "outputs": resolved}
     for k in _SETTINGS:
         spec[k] = merged.get(k)
+    if spec["camera_in"] is not None:  # relative to the manifest, like the mesh
+        spec["camera_in"] = str((base / Path(spec["camera_in"]).expanduser()).resolve())
     spec["set"] = merged["set"]
     if spec["style"] is not None:
         spec["style"] = resolve_style(spec["style"], base)
@@ -230,8 +235,12 @@ def figure_key(spec, allowed=None):
         inputs["scene"] = hashlib.sha256(scene.text.encode()).hexdigest()
         inputs["parts"] = [_file_digest(p.mesh, "mesh") for p in scene.parts]
         inputs["scene_style"] = _style_digest(scene.style) if scene.style else None
+        if scene.spec.camera_in is not None:
+            inputs["scene_camera"] = _file_digest(scene.spec.camera_in, "camera")
     else:
         inputs["mesh"] = _file_digest(spec["mesh"], "mesh")
+    if spec.get("camera_in"):
+        inputs["camera"] = _file_digest(spec["camera_in"], "camera")
     inputs["style"] = _style_digest(spec.get("style")) if spec.get("style") or not spec.get("scene") else None
     inputs["settings"] = {k: v for k, v in sorted(spec.items())
                           if k not in ("name", "mesh", "scene", "style", "outputs")}
@@ -256,7 +265,7 @@ def figure_spec(spec):
     """The RenderSpec of a figure dict (`load_manifest`'s, or the Sphinx directive's), checked;
     messages name its settings as the current front end does (vecillus.errors.front_end)."""
     from vecillus.spec import RenderSpec
-    values = {k: spec.get(k) for k in (*_CAMERA, "size", "scale")}
+    values = {k: spec.get(k) for k in (*_CAMERA, "size", "scale", "dpi")}
     return RenderSpec.of(rules=not spec.get("scene"), mesh=spec.get("scene") or spec["mesh"],
                          style=spec.get("style"), overrides=spec.get("set") or None,
                          outputs=spec.get("outputs"), **values)
@@ -294,7 +303,7 @@ def build_figure(spec, replace_read_only=False):
             if Path(out).parent.is_dir():
                 export.check_target(out, replace_read_only, hint)
         ill = render_figure(spec)
-        scale = float(spec.get("scale") or 1.0)
+        scale = spec.get("scale")  # None: 1, or dpi/96 on a print-unit page (Illustration.png_resolution)
         files = [(out, ill.encoded(out, scale)) for out in spec["outputs"]]  # every one, before writing any
         for out in spec["outputs"]:
             Path(out).parent.mkdir(parents=True, exist_ok=True)

@@ -45,7 +45,7 @@ def _parser():
                    help="override a style setting, e.g. --set shading.b=0.55 (repeatable)")
     _spec_options(r)
     r.add_argument("--face-ids", action="store_true", help=cli_help("face_ids"))
-    r.add_argument("--camera-out", metavar="FILE.json", type=_text, help="write the camera (mvp, width, height) as JSON")
+    r.add_argument("--camera-out", metavar="FILE.json", type=_text, help="write the camera as JSON (mvp, width, height; and all --camera-in needs to reuse it)")
     r.add_argument("-f", "--force", "--replace-read-only", dest="force", action="store_true",
                    help="replace output files that are read-only (refused otherwise, as cp does)")
     r.add_argument("-q", "--quiet", action="store_true", help="no warnings")
@@ -72,7 +72,8 @@ def _spec_options(r):
     """The camera, page and visibility options, from the spec's table (vecillus.spec.FIELDS).
 
     None is "not given": a scene file's own settings give way to exactly the options given."""
-    for key in ("view", "azimuth", "elevation", "perspective", "distance", "up", "size"):
+    for key in ("view", "azimuth", "elevation", "perspective", "distance", "up", "size",
+                "drawing_scale", "units", "camera_in"):
         f = FIELD[key]
         kw = {"type": float} if f.kind == "number" else {"type": _text}
         choices = cli_choices(key)
@@ -80,8 +81,9 @@ def _spec_options(r):
             kw = {"choices": choices}
         if f.metavar:
             kw["metavar"] = f.metavar
-        r.add_argument(f"--{key}", help=cli_help(key), **kw)
-    r.add_argument("--scale", type=float, default=1.0, help=cli_help("scale"))
+        r.add_argument("--" + key.replace("_", "-"), help=cli_help(key), **kw)
+    r.add_argument("--scale", type=float, help=cli_help("scale"))
+    r.add_argument("--dpi", type=float, help=cli_help("dpi"))
     # exact is the only mode; the option is still accepted (checked) so old scripts keep working
     r.add_argument("--visibility", help=argparse.SUPPRESS)
 
@@ -92,7 +94,8 @@ def _spec(args):
         rules=False, mesh=args.mesh, style=args.style, view=args.view, size=args.size,
         perspective=args.perspective, azimuth=args.azimuth, elevation=args.elevation,
         distance=args.distance, up=args.up, overrides=args.set or None,
-        face_ids=args.face_ids or None, visibility=args.visibility, scale=args.scale)
+        face_ids=args.face_ids or None, visibility=args.visibility, scale=args.scale,
+        drawing_scale=args.drawing_scale, units=args.units, camera_in=args.camera_in, dpi=args.dpi)
 
 
 def _render(args):
@@ -138,13 +141,14 @@ def _render_with(args, progress):
         for w in ill.warnings:
             print(f"vecillus: warning: {w}", file=sys.stderr)
     png = suffix == ".png"
+    scale, dpi = ill.png_resolution(spec.scale if "scale" in spec.given else None)
     if png:
-        export.check_png_size(out, ill.width, ill.height, spec.scale)
-    svg = _stage(progress, "svg", ill.to_svg, spec.scale if png else 1.0)
+        export.check_png_size(out, ill.width, ill.height, scale)
+    svg = _stage(progress, "svg", ill.to_svg, scale if png else 1.0)
     if suffix == ".svg":
-        data = export.encode(svg, suffix, spec.scale)
+        data = export.encode(svg, suffix, scale)
     else:
-        data = _stage(progress, suffix[1:], export.encode, svg, suffix, spec.scale)
+        data = _stage(progress, suffix[1:], export.encode, svg, suffix, scale, dpi if png else None)
     files = [(out, data)]
     if cam_out:
         files.append((cam_out, (json.dumps(ill.camera.to_json(), indent=1) + "\n").encode()))

@@ -97,8 +97,10 @@ def front_end(name: str) -> Iterator[None]:
 
 
 def option_name(key: str) -> str:
-    """`key` as the current front end spells the option: --view, :view: or view."""
-    return _OPTION_FORMS[_FRONT_END.get()].format(key=key)
+    """`key` as the current front end spells the option: --view, :view: or view (a key
+    with an underscore is --drawing-scale on the command line)."""
+    end = _FRONT_END.get()
+    return _OPTION_FORMS[end].format(key=key.replace("_", "-") if end == "cli" else key)
 
 
 def override_source(dotted: str) -> str:

@@ -69,8 +69,40 @@ def check_png_size(path, width, height, scale):
                             "lower --size or --scale, or write .svg/.pdf)")
 
 
-def encode(svg_text, suffix, scale=1.0):
-    """The bytes of the figure in the format named by `suffix`.
+PHYSICAL_UNITS = ("pt", "mm", "cm", "in")  # page units that say how large the figure prints
+
+
+def png_resolution(unit: str, scale: float | None, dpi: float | None) -> tuple[float, float | None]:
+    """(PNG pixels per px, the dpi the PNG records or None) for a page in `unit`.
+
+    The SVG's px is 1/96 in, so a PNG at scale s prints at the page's size at 96 s dpi. A
+    page in a print unit (pt, mm, cm, in) records that by default; given a dpi and no scale,
+    its raster is made at that dpi (scale dpi / 96). A px page is pixels: its PNG is at the
+    scale given (default 1) and records a dpi only when one is given. None: not given."""
+    physical = unit in PHYSICAL_UNITS
+    if scale is None:
+        scale = dpi / 96.0 if dpi is not None and physical else 1.0
+    if dpi is None and physical:
+        dpi = 96.0 * scale
+    return float(scale), (None if dpi is None else float(dpi))
+
+
+def with_dpi(png: bytes, dpi: float) -> bytes:
+    """`png` with a pHYs chunk recording `dpi` (pixels per metre, rounded, both axes) right
+    after its IHDR, as the PNG specification places it (before IDAT); cairo writes none."""
+    import struct
+    import zlib
+    ppm = round(dpi / 0.0254)
+    body = b"pHYs" + struct.pack(">IIB", ppm, ppm, 1)
+    chunk = struct.pack(">I", 9) + body + struct.pack(">I", zlib.crc32(body) & 0xFFFFFFFF)
+    end = 8 + 8 + 13 + 4  # signature, IHDR length and type, its 13 bytes, its CRC
+    if png[12:16] != b"IHDR":
+        raise AssertionError("not a PNG")
+    return png[:end] + chunk + png[end:]
+
+
+def encode(svg_text, suffix, scale=1.0, dpi=None):
+    """The bytes of the figure in the format named by `suffix`; a PNG records `dpi` if given.
 
     Cairo calls back into Python while it writes; a signal there is held until it returns
     (an exception raised inside the callback would be printed and lost)."""
@@ -83,7 +115,8 @@ def encode(svg_text, suffix, scale=1.0):
     if suffix == ".png":
         import cairosvg
         with deferred():
-            return cairosvg.svg2png(bytestring=svg_text.encode("utf-8"), scale=scale)
+            png = cairosvg.svg2png(bytestring=svg_text.encode("utf-8"), scale=scale)
+        return png if dpi is None else with_dpi(png, dpi)
     raise AssertionError(suffix)
 
 

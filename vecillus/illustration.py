@@ -38,6 +38,7 @@ class Illustration:
     # what goes on the page, composed once by `vecillus.render`; None: composed from the
     # fields above when first needed (an Illustration made by hand or by dataclasses.replace)
     drawing: Drawing | None = None
+    dpi: float | None = None  # the resolution PNGs record (pHYs); None: from the page unit
     _written: dict = field(default_factory=dict, init=False, repr=False, compare=False)  # drawing, SVG by scale
 
     @property
@@ -79,19 +80,31 @@ class Illustration:
     def _repr_svg_(self):
         return self.to_svg()
 
-    def encoded(self, path, scale=1.0):
-        """The bytes of this figure in `path`'s format (.svg, .pdf or .png); PNG at `scale`."""
-        scale = export.check_scale(scale, path)
-        suffix = export.output_format(path)
-        if suffix == ".png":
-            export.check_png_size(path, self.width, self.height, scale)
-        return export.encode(self.to_svg(scale if suffix == ".png" else 1.0), suffix, scale)
+    def png_resolution(self, scale=None, dpi=None):
+        """(PNG scale, recorded dpi or None) of this figure (`vecillus.export.png_resolution`):
+        `dpi` None takes the render's (`dpi=`); `scale` None: 1, or dpi/96 on a page in a print unit."""
+        if scale is not None:
+            scale = export.check_scale(scale, "scale")
+        return export.png_resolution(self.page.unit, scale, self.dpi if dpi is None else dpi)
 
-    def save(self, path, scale=1.0, force=False):
-        """Write SVG, PDF or PNG (by extension) atomically; returns the path.
+    def encoded(self, path, scale=None, dpi=None):
+        """The bytes of this figure in `path`'s format (.svg, .pdf or .png); PNG at `scale`,
+        recording its dpi (`png_resolution`)."""
+        if scale is not None:
+            scale = export.check_scale(scale, path)
+        suffix = export.output_format(path)
+        if suffix != ".png":
+            return export.encode(self.to_svg(1.0), suffix, 1.0)
+        scale, dpi = self.png_resolution(scale, dpi)
+        export.check_png_size(path, self.width, self.height, scale)
+        return export.encode(self.to_svg(scale), suffix, scale, dpi)
+
+    def save(self, path, scale=None, force=False, dpi=None):
+        """Write SVG, PDF or PNG (by extension) atomically; returns the path. A PNG is at
+        `scale` and records its dpi (`png_resolution`).
 
         An existing file without write permission is refused (VecillusError) unless `force`.
         """
         path, _ = export.check_output_path(path, force)
-        export.write_all([(path, self.encoded(path, scale))], force)
+        export.write_all([(path, self.encoded(path, scale, dpi))], force)
         return path

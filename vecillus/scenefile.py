@@ -9,10 +9,12 @@
         rotate: [90, 0, 0]              # degrees about X, then Y, then Z (fixed axes)
         scale: 1                        # or [sx, sy, sz]; or `matrix:` a 4x4 instead of all three
         material: {type: metal, axis: [0, 0, 1]}
-    camera: {view: iso}                 # view, azimuth, elevation, perspective, distance, up
+    camera: {view: iso}                 # view, azimuth, elevation, perspective, distance, up,
+                                        # drawing_scale ("1:2") and units (mm)
+    camera_in: cam.json                 # or: the camera of a --camera-out file (instead of camera)
     light: {direction: [1, 1, 0]}       # view space, like the style's light.direction
     style: {name: gooch, set: {shading.b: 0.55}}   # or just `style: gooch` or a .yaml path
-    page: {size: 800x600, margin: 0.05}
+    page: {size: 800x600, margin: 0.05, dpi: 300}  # margin: a fraction, or a length "5mm"
 
 Parsing (`load_scene_file`) reads no mesh, so a build can hash a scene's inputs cheaply;
 `render_scene` reads every part's mesh as `vecillus.render` reads a path (what
@@ -40,7 +42,8 @@ from vecillus.style import parse_color as style_color
 from vecillus.yamlfile import read_yaml_mapping
 
 SCENE_SUFFIXES = (".yaml", ".yml")
-_TOP_KEYS = ("description", "parts", "camera", "light", "style", "page")
+_TOP_KEYS = ("description", "parts", "camera", "camera_in", "light", "style", "page")
+_PAGE_KEYS = ("size", "margin", "dpi")
 _PART_KEYS = ("name", "mesh", "translate", "rotate", "scale", "matrix", "material")
 _MATERIAL_KEYS = {"matte": ("type", "color"), "metal": ("type", "axis", "color")}
 
@@ -222,11 +225,20 @@ def _material(m, source, key):
     return {"type": kind, "color": color, "axis": axis}
 
 
-def _scene_spec(data, source):
-    """The camera and page size the file sets, checked by the render spec's one rule (messages
-    name the file and the key: `scene.yaml: 'camera.view': unknown view ...`)."""
+def _scene_spec(data, source, base, allowed=None):
+    """The camera, camera file (resolved against `base`), page size and dpi the file sets,
+    checked by the render spec's one rule (messages name the file and the key:
+    `scene.yaml: 'camera.view': unknown view ...`)."""
     label = Label(source, sections=True)
     values = {}
+    if data.get("camera_in") is not None:
+        c = data["camera_in"]
+        if not isinstance(c, str) or not c.strip():
+            raise VecillusError(source, "'camera_in' must be the path of a camera file (.json)")
+        cp = Path(c).expanduser()
+        cp = cp if cp.is_absolute() else base / cp
+        check_path(cp, allowed, source, "camera_in")
+        values["camera_in"] = str(cp)
     if data.get("camera") is not None:
         c = _mapping(data["camera"], source, "camera")
         for k in c:
@@ -236,6 +248,8 @@ def _scene_spec(data, source):
     page = data.get("page")
     if page is not None and _mapping(page, source, "page").get("size") is not None:
         values["size"] = str(page["size"])
+    if page is not None and page.get("dpi") is not None:
+        values["dpi"] = page["dpi"]
     return RenderSpec.of(label, **values), label
 
 
@@ -298,10 +312,11 @@ def _light_and_margin(data, src):
     if data.get("page") is not None:
         page = _mapping(data["page"], src, "page")
         for k in page:
-            if k not in ("size", "margin"):
-                _unknown(src, "page", k, ["page.size", "page.margin"])
+            if k not in _PAGE_KEYS:
+                _unknown(src, "page", k, [f"page.{a}" for a in _PAGE_KEYS])
         if page.get("margin") is not None:
-            style_set["page.margin"] = _number(page["margin"], src, "page.margin", 0, 0.45, "a number in [0, 0.45]")
+            from vecillus.style import check_key
+            style_set["page.margin"] = check_key("page", "margin", page["margin"], src, "page.margin")
     return style_set
 
 
@@ -337,7 +352,7 @@ def load_scene_file(path, allowed=None):
     src, base = path, path.resolve().parent
     _check_top(data, src)
     parts = _parts(data, src, base, allowed)
-    spec, label = _scene_spec(data, src)
+    spec, label = _scene_spec(data, src, base, allowed)
     style_set = _light_and_margin(data, src)
     style, own_set = _style(data, src, base, allowed)
     style_set.update(own_set)

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping
 
 from vecillus import errors
-from vecillus.camera import _UNITS, VIEWS, Page
+from vecillus.camera import _UNITS, MODEL_UNITS, VIEWS, Page
 from vecillus.errors import VecillusError
 from vecillus.style import _is_number
 
@@ -47,6 +47,9 @@ FOV_MAX = 180.0  # degrees, exclusive
 # visibility goes wrong, and at 1e16 near and far are the same float).
 DISTANCE_MAX = 1e6
 PAGE_MAX = 1e6  # px on each side of the page (and at least 1)
+DPI_MAX = 1e6  # dots per inch a PNG may claim (the pHYs chunk holds up to 2^31 per metre)
+# A drawing scale's terms: positive and at most this, so 1:1e6 (a map) and 1e6:1 (a chip) pass.
+RATIO_MAX = 1e6
 
 SIZE_PATTERN = r"\s*([0-9]*\.?[0-9]+)\s*(px|pt|mm|cm|in)?\s*x\s*([0-9]*\.?[0-9]+)\s*(px|pt|mm|cm|in)?\s*"
 _FAST_REMOVED = ("fast mode was removed (exact visibility is about as fast, and the depth sort "
@@ -58,9 +61,9 @@ class Field:
     """One setting of a render spec: what it is, what values it takes, and its default.
 
     kind: "choice" (one of `choices`), "number" (a real number, finite, within low..high;
-    `open_low`/`open_high` exclude the bound), "size" (a page size), "text" (a non-empty
-    string or path), "bool", or "any" (checked by the module that owns it: a mesh, a style, the
-    overrides). `rule` is the problem a message states when a value breaks the field's rule.
+    `open_low`/`open_high` exclude the bound), "size" (a page size), "ratio" (a drawing scale
+    "1:2", taken as the number 0.5), "text" (a non-empty string or path), "bool", or "any"
+    (checked by the module that owns it: a mesh, a style, the overrides). `rule` is the problem a message states when a value breaks the field's rule.
     """
 
     name: str
@@ -95,6 +98,15 @@ FIELDS: tuple[Field, ...] = (
           low=0.0, high=DISTANCE_MAX, open_low=True, section="camera"),
     Field("up", "choice", "z", "world up axis of the model (default z)", "up axis must be z or y",
           choices=("z", "y"), section="camera"),
+    Field("drawing_scale", "ratio", None, "put the model on the page at this scale, centred, instead of "
+          "fitting it: 1:2, 1:1, 2:1 (orthographic only; model units from --units)",
+          f"drawing scale must look like 1:2, 2:1 or 1:1 (two positive numbers up to {RATIO_MAX:g}) or be "
+          "a positive number", metavar="A:B", section="camera"),
+    Field("units", "choice", "mm", "the model's length unit for a drawing scale: mm (default), cm, m, in, pt, px",
+          "unknown model unit (allowed: " + ", ".join(MODEL_UNITS) + ")", choices=tuple(MODEL_UNITS),
+          section="camera"),
+    Field("camera_in", "text", None, "take the exact camera of an earlier --camera-out file (.json)",
+          metavar="FILE.json"),
     Field("size", "size", "800x600", "page size: 800x600 (px), 120mmx90mm, 300ptx200pt",
           "page size must look like 800x600, 120mmx90mm or 300ptx200pt", section="page"),
     Field("style", "any", "gooch", "bundled style name or a .yaml path (default: gooch)"),
@@ -103,11 +115,18 @@ FIELDS: tuple[Field, ...] = (
           "unknown visibility mode (exact is the only mode)", choices=("exact",)),
     Field("face_ids", "bool", False, "fill each visible fragment with #RRGGBB = face index + 1"),
     Field("outputs", "any", (), "output files, .svg/.pdf/.png"),
-    Field("scale", "number", 1.0, "PNG pixels per px (default 1)", "scale must be a finite positive number",
-          low=0.0, open_low=True),
+    Field("scale", "number", 1.0, "PNG pixels per px (default 1; with --dpi on a page in mm, cm, in "
+          "or pt: dpi/96)", "scale must be a finite positive number", low=0.0, open_low=True),
+    Field("dpi", "number", None, "the PNG's resolution, written into it (pHYs); on a page in mm, cm, in "
+          "or pt it also sets the PNG scale (dpi/96) unless a scale is given; default: 96 x scale "
+          "on such a page, none on a px page", f"dpi must be a positive number up to {DPI_MAX:g}",
+          low=0.0, high=DPI_MAX, open_low=True, section="page"),
 )
 FIELD: Mapping[str, Field] = {f.name: f for f in FIELDS}
 CAMERA_KEYS: tuple[str, ...] = tuple(f.name for f in FIELDS if f.section == "camera")
+# the settings a camera file (`camera_in`) gives: none of them may be given with it
+CAMERA_FILE_KEYS: tuple[str, ...] = ("view", "azimuth", "elevation", "perspective", "distance", "up",
+                                     "drawing_scale", "units")
 
 
 class Invalid(ValueError):
@@ -188,10 +207,28 @@ def _number(f: Field, value: object) -> float:
     return v
 
 
+def parse_ratio(value: object, rule: str = "") -> float:
+    """A drawing scale "A:B" (or a positive number) as the number A/B; Invalid if not."""
+    if is_number(value):
+        terms = [float(value), 1.0]  # type: ignore[arg-type]
+    elif isinstance(value, str) and re.fullmatch(r"\s*[0-9.eE+-]+\s*:\s*[0-9.eE+-]+\s*", value):
+        try:
+            terms = [float(t) for t in value.split(":")]
+        except ValueError:
+            raise Invalid(rule or FIELD["drawing_scale"].rule) from None
+    else:
+        raise Invalid(rule or FIELD["drawing_scale"].rule)
+    if not all(math.isfinite(t) and 0 < t <= RATIO_MAX for t in terms):
+        raise Invalid(rule or FIELD["drawing_scale"].rule)
+    return terms[0] / terms[1]
+
+
 def _value(f: Field, value: object) -> Any:
     """`value` of field `f` as a render takes it; Invalid if it breaks the field's rule."""
     if f.kind == "number":
         return _number(f, value)
+    if f.kind == "ratio":
+        return parse_ratio(value, f.rule)
     if f.kind == "choice":
         if isinstance(value, str) and value in f.choices:
             return value
@@ -237,8 +274,12 @@ class RenderSpec:
     overrides: Any = None  # {"section.key": value} or ["section.key=value", ...]
     visibility: str = "exact"
     face_ids: bool = False
+    drawing_scale: float | None = None  # page length / model length (1:2 is 0.5); None: fit
+    units: str = "mm"  # the model's unit, for a drawing scale
+    camera_in: str | Path | None = None  # a --camera-out file: its camera, exactly
     outputs: tuple[str, ...] = ()
     scale: float = 1.0
+    dpi: float | None = None
     given: frozenset[str] = frozenset()
     raw: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)  # given, as given
 
@@ -263,27 +304,62 @@ class RenderSpec:
         return spec
 
     def check_rules(self, label: Label = OPTIONS) -> None:
-        """The rules between settings: a camera distance needs a perspective."""
+        """The rules between settings: a camera distance needs a perspective; a drawing scale
+        an orthographic camera; model units a drawing scale; a camera file no other camera
+        setting (it gives them all)."""
         if self.distance is not None and self.perspective is None:
             raise _needs(label, "distance", self.raw.get("distance", self.distance), "perspective")
+        if self.camera_in is not None:
+            clash = [k for k in CAMERA_FILE_KEYS if k in self.given]
+            if clash:
+                problem = (f"{label.name('camera_in')} gives the whole camera: leave out "
+                           + ", ".join(label.name(k) for k in clash))
+                return _raise(label, "camera_in", self.raw.get("camera_in", self.camera_in), problem)
+        if self.drawing_scale is not None and self.perspective is not None:
+            return _raise(label, "drawing_scale", self.raw.get("drawing_scale", self.drawing_scale),
+                          f"{label.name('drawing_scale')} needs an orthographic camera: leave out "
+                          f"{label.name('perspective')}")
+        if "units" in self.given and self.drawing_scale is None:
+            raise _needs(label, "units", self.raw.get("units", self.units), "drawing_scale")
+
+    def png(self) -> tuple[float, float | None]:
+        """(the PNG scale, the dpi its pHYs chunk records or None): vecillus.export.png_resolution
+        of this spec's page unit, scale (if given) and dpi."""
+        from vecillus.export import png_resolution
+        return png_resolution(self.page.unit, self.scale if "scale" in self.given else None, self.dpi)
 
     def over(self, base: RenderSpec, base_label: Label, label: Label = OPTIONS) -> RenderSpec:
         """This spec's given settings over `base`'s (a scene file's); a given view replaces
         base's view and angles. The rules between settings are checked on the result, naming
         whichever gave the setting the rule is about."""
         kw = {f.name: getattr(base, f.name) for f in dataclasses.fields(base) if f.name not in ("given", "raw")}
+        given = set(base.given)
         if "view" in self.given:
             kw["azimuth"] = kw["elevation"] = None
+        if "camera_in" in self.given:  # a camera file replaces base's whole camera
+            for k in CAMERA_FILE_KEYS:
+                kw[k] = FIELD[k].default
+            given -= set(CAMERA_FILE_KEYS)
+        elif set(CAMERA_FILE_KEYS) & self.given:  # and a camera setting given replaces base's file
+            kw["camera_in"] = None
+            given.discard("camera_in")
         for key in self.given:
             name = "page" if key == "size" else key
             kw[name] = getattr(self, name)
-        merged = RenderSpec(**kw, given=base.given | self.given, raw={**base.raw, **self.raw})
-        merged.check_rules(label if "distance" in self.given else base_label)
+        merged = RenderSpec(**kw, given=frozenset(given) | self.given, raw={**base.raw, **self.raw})
+        mine = {"distance", "drawing_scale", "units", "camera_in", "perspective"} & self.given
+        merged.check_rules(label if mine else base_label)
         return merged
 
     def camera(self) -> dict[str, Any]:
         """The camera settings, as `vecillus.camera.make_camera` takes them."""
         return {k: getattr(self, k) for k in CAMERA_KEYS}
+
+
+def _raise(label: Label, key: str, value: object, problem: str) -> None:
+    if label.file is None:
+        raise _error(option_source(key, value, _shown(value)), problem)
+    raise _error(label.file, problem)
 
 
 def _needs(label: Label, key: str, value: object, other: str) -> VecillusError:
@@ -332,6 +408,11 @@ def field_schema(f: Field) -> dict[str, Any]:
             out["exclusiveMaximum" if f.open_high else "maximum"] = f.high
     elif f.kind == "size":
         out.update(type="string", pattern="^" + SIZE_PATTERN + "$")
+    elif f.kind == "ratio":
+        out["oneOf"] = [{"type": "string", "pattern": r"^\s*[0-9.eE+-]+\s*:\s*[0-9.eE+-]+\s*$"},
+                        {"type": "number", "exclusiveMinimum": 0}]
+    elif f.kind == "text":
+        out["type"] = "string"
     if f.default is not None and f.kind != "any":
         out["default"] = f.default
     return out
@@ -353,6 +434,14 @@ def _style_key_schema(spec: Mapping[str, Any]) -> dict[str, Any]:
         return {"oneOf": [*_COLOR["oneOf"], *none]} if none else dict(_COLOR)
     if kind == "vec3":
         return {"oneOf": [_VECTOR, *none]} if none else dict(_VECTOR)
+    if kind == "length":
+        from vecillus.style import LENGTH_PATTERN
+        lo, hi = spec["range"]
+        lo, hi = spec.get("fraction", (lo, hi))
+        text = {"type": "string", "pattern": "^" + LENGTH_PATTERN + "$",
+                "description": 'a length with a unit: px, pt, mm, cm or in, e.g. "0.35mm"'}
+        what = "a fraction of each page side" if "fraction" in spec else "px"
+        return {"oneOf": [{"type": "number", "minimum": lo, "maximum": hi, "description": what}, text]}
     raise AssertionError(kind)
 
 
@@ -418,12 +507,14 @@ def scene_schema() -> dict[str, Any]:
                 "description": {"type": "string"},
                 "parts": {"type": "array", "minItems": 1, "items": part},
                 "camera": {"type": "object", "properties": camera, "additionalProperties": False},
+                "camera_in": {"type": "string", "description": FIELD["camera_in"].help
+                              + ", relative to the scene file; instead of camera"},
                 "light": {"type": "object", "additionalProperties": False,
                           "properties": {"direction": {**_VECTOR, "description": "view space"}}},
                 "style": {"oneOf": [style_name, {"type": "object", "additionalProperties": False, "properties": {
                     "name": style_name, "set": _overrides_schema(sections)}}]},
                 "page": {"type": "object", "additionalProperties": False, "properties": {
-                    "size": field_schema(FIELD["size"]),
+                    "size": field_schema(FIELD["size"]), "dpi": field_schema(FIELD["dpi"]),
                     "margin": {**_style_key_schema(margin.metadata), "default": margin.default}}},
             },
             "$defs": {"style": {k: v for k, v in sections.items() if k != "description"}}}

@@ -25,6 +25,61 @@ def _num(lo, hi, doc=""):
     return {"kind": "number", "range": (lo, hi), "doc": doc}
 
 
+# The units a length in a style may carry, in px (CSS px, 1/96 in: the SVG's user unit). A bare
+# number is px; the same table as the page sizes' (vecillus.camera).
+LENGTH_UNITS = {"px": 1.0, "pt": 96.0 / 72.0, "mm": 96.0 / 25.4, "cm": 96.0 / 2.54, "in": 96.0}
+LENGTH_PATTERN = r"\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*(px|pt|mm|cm|in)\s*"
+
+
+def _length(lo: float, hi: float) -> dict[str, Any]:
+    """A length on the page: a number of px, or text with a unit ("0.35mm", "0.5pt"), kept
+    in px; `lo`..`hi` is its range in px. Kind "length" (another key may share it: the
+    range and `parse_length` are all it needs)."""
+    return {"kind": "length", "range": (lo, hi)}
+
+
+def _margin() -> dict[str, Any]:
+    """page.margin: a bare number is a fraction of each page side (as it always was); a
+    length with a unit ("5mm", "0.2in", "12px") is that distance from every edge."""
+    return {"kind": "length", "range": (0.0, 1e6), "fraction": (0.0, 0.45)}
+
+
+@dataclass(frozen=True)
+class Length:
+    """A length given with its unit (page.margin "5mm"): `px` on the page, `text` as given."""
+    px: float
+    text: str
+
+    def __str__(self) -> str:
+        return self.text
+
+
+def parse_length(value: object) -> float | None:
+    """The px of a length: a finite number (px) or text "<number><unit>" (px, pt, mm, cm, in),
+    else None. "0.5mm" -> 1.8898 px: the SVG's user unit is the CSS px, so the line prints
+    0.5 mm wide on a page given in mm, whatever the PNG scale."""
+    if _is_number(value):
+        return float(value)  # type: ignore[arg-type]
+    if isinstance(value, Length):
+        return value.px
+    if not isinstance(value, str) or len(value) > 64:
+        return None
+    import re
+    m = re.fullmatch(LENGTH_PATTERN, value)
+    if m is None:
+        return None
+    v = float(m.group(1)) * LENGTH_UNITS[m.group(2)]
+    return v if math.isfinite(v) else None
+
+
+def margin_px(margin: float | Length, width: float, height: float) -> tuple[float, float]:
+    """The margin (px) at the left/right and at the top/bottom of a `width` x `height` page:
+    a fraction of each side, or a Length from every edge."""
+    if isinstance(margin, Length):
+        return margin.px, margin.px
+    return float(margin) * width, float(margin) * height
+
+
 def _choice(*options):
     return {"kind": "choice", "options": options}
 
@@ -93,11 +148,12 @@ class Lines:
     enabled: bool = _f(True, _BOOL)
     crease_angle: float = _f(30.0, _num(0, 180))
     color: tuple = _f((0.0, 0.0, 0.0), _COLOR)
-    silhouette_width: float = _f(2.0, _num(0, 100))
-    boundary_width: float = _f(2.0, _num(0, 100))
-    crease_width: float = _f(1.0, _num(0, 100))
-    material_width: float = _f(1.5, _num(0, 100))  # where two parts meet
-    intersection_width: float = _f(1.5, _num(0, 100))  # where faces pass through each other
+    # widths are lengths: px, or with a unit ("0.35mm", "0.5pt"), kept in px
+    silhouette_width: float = _f(2.0, _length(0, 100))
+    boundary_width: float = _f(2.0, _length(0, 100))
+    crease_width: float = _f(1.0, _length(0, 100))
+    material_width: float = _f(1.5, _length(0, 100))  # where two parts meet
+    intersection_width: float = _f(1.5, _length(0, 100))  # where faces pass through each other
     intersections: bool = _f(True, _BOOL)
 
 
@@ -105,7 +161,8 @@ class Lines:
 class PageStyle:
     """The page-style settings (the YAML section `page:`); the page's size is camera.Page."""
     background: tuple | None = _f(None, _COLOR_OR_NONE)
-    margin: float = _f(0.05, _num(0, 0.45))
+    # a fraction of each page side (0.05), or a Length from every edge ("5mm"); see _margin
+    margin: float | Length = _f(0.05, _margin())
     # decimals of the SVG's coordinates (px); auto: enough that rounding moves a point by at
     # most 1e-5 of the page diagonal (0.005 px on an 800x600 page)
     precision: int | str = _f("auto", {"kind": "int", "range": (0, 6), "auto": True})
@@ -219,6 +276,13 @@ def _allowed(spec):
     if k == "int":
         lo, hi = spec["range"]
         return f"a whole number in [{lo}, {hi}]" + (' or "auto"' if spec.get("auto") else "")
+    if k == "length":
+        lo, hi = spec["range"]
+        if "fraction" in spec:
+            flo, fhi = spec["fraction"]
+            return (f"a fraction of the page in [{flo:g}, {fhi:g}] or a length with a unit "
+                    f'(px, pt, mm, cm, in) such as "5mm", up to {hi:g} px')
+        return f'a length in [{lo:g}, {hi:g}] px: a number (px) or with a unit (px, pt, mm, cm, in) such as "0.35mm"'
     if k == "choice":
         return "one of " + ", ".join(spec["options"])
     if k == "bool":
@@ -295,6 +359,19 @@ def _check(value, spec):
         if not _is_number(value) or (k == "int" and value != int(value)) or not lo <= value <= hi:
             raise ValueError
         return int(value) if k == "int" else float(value)
+    if k == "length":
+        lo, hi = spec["range"]
+        if "fraction" in spec and (_is_number(value) or isinstance(value, float)):
+            flo, fhi = spec["fraction"]
+            if not (_is_number(value) and flo <= value <= fhi):
+                raise ValueError
+            return float(value)
+        px = parse_length(value)
+        if px is None or not lo <= px <= hi:
+            raise ValueError
+        if "fraction" in spec:
+            return value if isinstance(value, Length) else Length(px, str(value).strip())
+        return px
     if k == "choice":
         if value not in spec["options"]:
             raise ValueError
@@ -318,6 +395,17 @@ def _check(value, spec):
             raise ValueError
         return v
     raise AssertionError(k)
+
+
+def check_key(section: str, key: str, value: object, source: object, name: str | None = None) -> Any:
+    """`value` of style key `section.key`, checked as a style file's is; a VecillusError naming
+    `source` and `name` (default the dotted key) if it breaks the key's rule."""
+    spec = {f.name: f.metadata for f in dataclasses.fields(_SECTION_CLASSES[section])}[key]
+    try:
+        return _check(value, spec)
+    except ValueError:
+        raise VecillusError(source, f"{quote(name or f'{section}.{key}')} must be {_allowed(spec)}, "
+                            f"got {quote(value)}") from None
 
 
 def _apply(style, section, key, value, source):
