@@ -435,6 +435,20 @@ def page(out, readme, quick):
 # ---------------------------------------------------------------------------------------------
 
 
+# The committed page ends with sections written by hand (from this heading on): the page is
+# rewritten above them, and they are kept as they are.
+KEPT_FROM = "## Technical drawings"
+
+
+def kept_tail(readme):
+    """The hand-written end of the committed page (from KEPT_FROM), or "" (other pages)."""
+    if readme != README.resolve() or not readme.exists():
+        return ""
+    text = readme.read_text(encoding="utf-8")
+    i = text.find("\n" + KEPT_FROM + "\n")
+    return "" if i < 0 else text[i:]
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=GALLERY, help="gallery folder (default samples/gallery)")
@@ -471,7 +485,7 @@ def main(argv=None):
         if tiles:
             compose_grid({(r, c): (s, p) for r, c, s, p in (t.result() for t in tiles)}, tile, out)
             print(f"{out.name}/{GRID.stem}.svg, .png")
-    text = page(out, readme, a.quick)
+    text = page(out, readme, a.quick) + kept_tail(readme)
     vecillus.export.write_atomic(readme, text.encode("utf-8"))
     print(readme)
 

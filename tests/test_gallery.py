@@ -144,7 +144,7 @@ def test_links_into_samples_resolve_to_committed_files(committed):
     page = _links(PAGE.read_text(encoding="utf-8"), PAGE.parent)
     top = [p for p in _links((ROOT / "README.md").read_text(encoding="utf-8"), ROOT)
            if p.startswith("samples/")]
-    assert len([p for p in page if p.endswith(".png")]) == 15
+    assert len([p for p in page if p.startswith("samples/gallery/") and p.endswith(".png")]) == 15
     assert any(p.endswith(".svg") for p in page), "the page links no SVG at all"
     missing = sorted({p for p in page + top if p not in committed})
     assert not missing, f"links to files the repository does not commit: {missing}"
