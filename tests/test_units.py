@@ -58,6 +58,17 @@ def test_a_length_without_a_known_unit_is_refused(bad):
     assert parse_length(bad) is None
 
 
+def test_a_list_of_lengths_for_dash_patterns():
+    from vecillus.style import _check, _lengths, parse_lengths
+    spec = _lengths(0, 100, most=4)
+    assert _check(["2mm", 1], spec) == pytest.approx((2 * MM, 1.0))
+    assert _check("2mm, 0.5mm 3", spec) == pytest.approx((2 * MM, 0.5 * MM, 3.0))
+    for bad in ([], "2mm 1mm 1mm 1mm 1mm", ["1 furlong"], [200], "x", 5):
+        with pytest.raises(ValueError):
+            _check(bad, spec)
+    assert parse_lengths([1, "1pt"]) == pytest.approx((1.0, 96 / 72))
+
+
 def test_set_takes_a_width_with_a_unit_and_refuses_one_out_of_range():
     st = apply_overrides(load_style("gooch"), ["lines.silhouette_width=0.5mm", "lines.crease_width=0.25pt"])
     assert st.lines.silhouette_width == pytest.approx(0.5 * MM)

@@ -101,7 +101,7 @@ def with_dpi(png: bytes, dpi: float) -> bytes:
     return png[:end] + chunk + png[end:]
 
 
-def encode(svg_text, suffix, scale=1.0, dpi=None):
+def encode(svg_text: str, suffix: str, scale: float = 1.0, dpi: float | None = None) -> bytes:
     """The bytes of the figure in the format named by `suffix`; a PNG records `dpi` if given.
 
     Cairo calls back into Python while it writes; a signal there is held until it returns

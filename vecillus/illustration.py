@@ -8,7 +8,8 @@ kept per device scale, so SVG and PDF (and PNG at scale 1) share one serialisati
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -80,14 +81,14 @@ class Illustration:
     def _repr_svg_(self):
         return self.to_svg()
 
-    def png_resolution(self, scale=None, dpi=None):
+    def png_resolution(self, scale: float | None = None, dpi: float | None = None) -> tuple[float, float | None]:
         """(PNG scale, recorded dpi or None) of this figure (`vecillus.export.png_resolution`):
         `dpi` None takes the render's (`dpi=`); `scale` None: 1, or dpi/96 on a page in a print unit."""
         if scale is not None:
             scale = export.check_scale(scale, "scale")
         return export.png_resolution(self.page.unit, scale, self.dpi if dpi is None else dpi)
 
-    def encoded(self, path, scale=None, dpi=None):
+    def encoded(self, path: Any, scale: float | None = None, dpi: float | None = None) -> bytes:
         """The bytes of this figure in `path`'s format (.svg, .pdf or .png); PNG at `scale`,
         recording its dpi (`png_resolution`)."""
         if scale is not None:
@@ -99,7 +100,7 @@ class Illustration:
         export.check_png_size(path, self.width, self.height, scale)
         return export.encode(self.to_svg(scale), suffix, scale, dpi)
 
-    def save(self, path, scale=None, force=False, dpi=None):
+    def save(self, path: Any, scale: float | None = None, force: bool = False, dpi: float | None = None) -> Path:
         """Write SVG, PDF or PNG (by extension) atomically; returns the path. A PNG is at
         `scale` and records its dpi (`png_resolution`).
 

@@ -442,6 +442,13 @@ def _style_key_schema(spec: Mapping[str, Any]) -> dict[str, Any]:
                 "description": 'a length with a unit: px, pt, mm, cm or in, e.g. "0.35mm"'}
         what = "a fraction of each page side" if "fraction" in spec else "px"
         return {"oneOf": [{"type": "number", "minimum": lo, "maximum": hi, "description": what}, text]}
+    if kind == "lengths":
+        from vecillus.style import LENGTH_PATTERN
+        lo, hi = spec["range"]
+        one = {"oneOf": [{"type": "number", "minimum": lo, "maximum": hi},
+                         {"type": "string", "pattern": "^" + LENGTH_PATTERN + "$"}]}
+        return {"oneOf": [{"type": "array", "items": one, "minItems": 1, "maxItems": spec["most"]},
+                          {"type": "string", "description": 'lengths split by spaces or commas, e.g. "2mm 1mm"'}]}
     raise AssertionError(kind)
 
 

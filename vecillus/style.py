@@ -38,6 +38,33 @@ def _length(lo: float, hi: float) -> dict[str, Any]:
     return {"kind": "length", "range": (lo, hi)}
 
 
+def _lengths(lo: float, hi: float, most: int = 16) -> dict[str, Any]:
+    """A list of lengths (a dash pattern: [2mm, 1mm], or the text "2mm 1mm"), each a length
+    as `_length` takes it within `lo`..`hi` px, at most `most` of them; kept as px floats."""
+    return {"kind": "lengths", "range": (lo, hi), "most": most}
+
+
+def parse_lengths(value: object, lo: float = 0.0, hi: float = math.inf, most: int = 16) -> tuple[float, ...] | None:
+    """The px of each length of a list (or of text split at spaces and commas), else None."""
+    items: Any = value
+    if isinstance(value, str):  # in text a bare number is px too
+        items = [_bare(t) for t in value.replace(",", " ").split()]
+    if not isinstance(items, (list, tuple)) or not 1 <= len(items) <= most:
+        return None
+    out = [parse_length(v) for v in items]
+    if any(v is None or not lo <= v <= hi for v in out):
+        return None
+    return tuple(float(v) for v in out)  # type: ignore[arg-type]
+
+
+def _bare(token: str) -> object:
+    """A token of a list of lengths as text: a number if it is one, else the text."""
+    try:
+        return float(token)
+    except ValueError:
+        return token
+
+
 def _margin() -> dict[str, Any]:
     """page.margin: a bare number is a fraction of each page side (as it always was); a
     length with a unit ("5mm", "0.2in", "12px") is that distance from every edge."""
@@ -283,6 +310,10 @@ def _allowed(spec):
             return (f"a fraction of the page in [{flo:g}, {fhi:g}] or a length with a unit "
                     f'(px, pt, mm, cm, in) such as "5mm", up to {hi:g} px')
         return f'a length in [{lo:g}, {hi:g}] px: a number (px) or with a unit (px, pt, mm, cm, in) such as "0.35mm"'
+    if k == "lengths":
+        lo, hi = spec["range"]
+        return (f"a list of 1 to {spec['most']} lengths in [{lo:g}, {hi:g}] px, each a number (px) or "
+                'with a unit, such as [2mm, 1mm] or "2mm 1mm"')
     if k == "choice":
         return "one of " + ", ".join(spec["options"])
     if k == "bool":
@@ -372,6 +403,12 @@ def _check(value, spec):
         if "fraction" in spec:
             return value if isinstance(value, Length) else Length(px, str(value).strip())
         return px
+    if k == "lengths":
+        lo, hi = spec["range"]
+        got = parse_lengths(value, lo, hi, spec["most"])
+        if got is None:
+            raise ValueError
+        return got
     if k == "choice":
         if value not in spec["options"]:
             raise ValueError
