@@ -50,6 +50,7 @@ class Illustration:
     # what goes on the page, composed once by `vecillus.render`; None: composed from the
     # fields above when first needed (an Illustration made by hand or by dataclasses.replace)
     drawing: Drawing | None = None
+    dpi: float | None = None  # the resolution PNGs record (pHYs); None: from the page unit
     _written: dict = field(default_factory=dict, init=False, repr=False, compare=False)  # drawing, SVG by scale
 
     # The largest SVG text (UTF-8 bytes) a notebook is given; a larger figure shows as a PNG.
@@ -124,7 +125,7 @@ class Illustration:
         if kind == "image/svg+xml":
             return {kind: self.to_svg()}
         if kind == "image/png":
-            return {kind: self.encoded(format="png")}
+            return {kind: self.encoded(format="png", scale=1.0)}
         return {}
 
     def _repr_svg_(self) -> str | None:
@@ -133,22 +134,34 @@ class Illustration:
 
     def _repr_png_(self) -> bytes | None:
         """The PNG, when the notebook's choice is PNG (`_repr_mimebundle_`), else None."""
-        return self.encoded(format="png") if self._notebook_format() == "image/png" else None
+        return self.encoded(format="png", scale=1.0) if self._notebook_format() == "image/png" else None
 
-    def encoded(self, path: str | os.PathLike[str] | None = None, scale: float = 1.0, *,
-                format: str | None = None) -> bytes:
+    def png_resolution(self, scale: float | None = None, dpi: float | None = None) -> tuple[float, float | None]:
+        """(PNG scale, recorded dpi or None) of this figure (`vecillus.export.png_resolution`):
+        `dpi` None takes the render's (`dpi=`); `scale` None: 1, or dpi/96 on a page in a print unit."""
+        if scale is not None:
+            scale = export.check_scale(scale, "scale")
+        return export.png_resolution(self.page.unit, scale, self.dpi if dpi is None else dpi)
+
+    def encoded(self, path: str | os.PathLike[str] | None = None, scale: float | None = None,
+                dpi: float | None = None, *, format: str | None = None) -> bytes:
         """The bytes of this figure in `path`'s format (.svg, .pdf or .png) or in `format`
-        ("svg", "pdf" or "png"; with a path, it must agree with the extension); PNG at `scale`."""
+        ("svg", "pdf" or "png"; with a path, it must agree with the extension); a PNG at
+        `scale`, recording its dpi (`png_resolution`)."""
         source: object = path if path is not None else f"format={format!r}"
-        scale = export.check_scale(scale, source)
+        if scale is not None:
+            scale = export.check_scale(scale, source)
         suffix = _suffix(path, format)
-        if suffix == ".png":
-            export.check_png_size(source, self.width, self.height, scale)
-        return export.encode(self.to_svg(scale if suffix == ".png" else 1.0), suffix, scale)
+        if suffix != ".png":
+            return export.encode(self.to_svg(1.0), suffix, 1.0)
+        scale, dpi = self.png_resolution(scale, dpi)
+        export.check_png_size(source, self.width, self.height, scale)
+        return export.encode(self.to_svg(scale), suffix, scale, dpi)
 
-    def save(self, path: str | os.PathLike[str] | IO[bytes], scale: float = 1.0, force: bool = False, *,
-             format: str | None = None) -> str | os.PathLike[str] | IO[bytes]:
-        """Write SVG, PDF or PNG; returns `path`.
+    def save(self, path: str | os.PathLike[str] | IO[bytes], scale: float | None = None, force: bool = False,
+             dpi: float | None = None, *, format: str | None = None) -> str | os.PathLike[str] | IO[bytes]:
+        """Write SVG, PDF or PNG; returns `path`. A PNG is at `scale` and records its dpi
+        (`png_resolution`).
 
         A path: the format is its extension (`format`, if given, must agree), the file is
         written atomically, and an existing file without write permission is refused
@@ -159,7 +172,7 @@ class Illustration:
         if isinstance(path, (str, os.PathLike)):
             _suffix(path, format)
             checked, _ = export.check_output_path(path, force)
-            export.write_all([(checked, self.encoded(checked, scale))], force)
+            export.write_all([(checked, self.encoded(checked, scale, dpi))], force)
             return checked
         write = getattr(path, "write", None)
         name = getattr(path, "name", None)
@@ -173,7 +186,7 @@ class Illustration:
         if format is None:
             raise VecillusError(source, "a file object needs format='svg', 'pdf' or 'png' "
                                 "(a path takes its format from its extension)")
-        data = memoryview(self.encoded(scale=scale, format=format))
+        data = memoryview(self.encoded(scale=scale, dpi=dpi, format=format))
         while data:  # a raw file may take part of it at a time
             n = write(data)
             if not isinstance(n, int) or n >= len(data):
