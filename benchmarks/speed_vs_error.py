@@ -227,7 +227,7 @@ def job_vecillus(job):
     res["unclocked"] = (t1 - t0) - sum(v for k, v in stages.items() if k != "svg")
     # untimed: the same fragments as a face-id SVG, the lines and the camera
     try:
-        fid = dataclasses.replace(ill, face_ids=True, drawing=None).to_svg()  # composed anew
+        fid = dataclasses.replace(ill, face_ids=True).to_svg()  # composes its own Drawing
         res["face_id_source"] = "same fragments, face_ids=True"
     except Exception:  # the Illustration changed shape: render the face ids
         fid = vecillus.render(job["ply"], face_ids=True, **kw).to_svg()

@@ -83,10 +83,16 @@ def test_the_face_id_drawing_holds_fills_only():
     assert d.canvas.background is None and d.canvas.seam_width == 0 and d.lines == ()
     assert sorted(d.fills.color.tolist()) == np.unique(ill.fragments.face + 1).tolist()
     assert (d.fills.gradient == -1).all() and d.highlight_shapes is None
-    # an Illustration without a Drawing (as dataclasses.replace leaves one) composes its own
+    # dataclasses.replace gives an Illustration that composes its own Drawing, never the
+    # original's: the face-id one here, and the shaded one back again
     shaded = vecillus.render((V, F), size="300x200")
-    again = dataclasses.replace(shaded, face_ids=True, drawing=None)
-    assert again.to_svg() == ill.to_svg()
+    shaded_svg = shaded.to_svg()
+    again = dataclasses.replace(shaded, face_ids=True)
+    assert again.to_svg() == ill.to_svg() != shaded_svg
+    assert dataclasses.replace(again, face_ids=False).to_svg() == shaded_svg
+    lines_off = dataclasses.replace(shaded, style=dataclasses.replace(shaded.style, lines=dataclasses.replace(
+        shaded.style.lines, enabled=False)))
+    assert 'class="line ' in shaded_svg and 'class="line ' not in lines_off.to_svg()
 
 
 def test_svg_pdf_and_png_compose_the_drawing_once(monkeypatch, tmp_path):

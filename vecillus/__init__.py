@@ -99,10 +99,9 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
                     proj.face_whole, face_ids)
     stats = _counts(scene, proj, frags, min_area)
     stats["seconds"] = clock.times
-    return Illustration(fragments=fills, lines=lines, camera=cam, page=page, style=st,
-                        face_ids=face_ids, warnings=warnings, stats=stats, paint=paint,
-                        face_page=proj.face_page, face_whole=proj.face_whole, drawing=drawing,
-                        dpi=spec.dpi)
+    return Illustration.composed(drawing, fragments=fills, lines=lines, camera=cam, page=page, style=st,
+                                 face_ids=face_ids, warnings=warnings, stats=stats, paint=paint,
+                                 face_page=proj.face_page, face_whole=proj.face_whole, dpi=spec.dpi)
 
 
 def _inside_warnings(scene: Any, cam: Any) -> tuple[str, ...]:

@@ -47,11 +47,11 @@ class Illustration:
     paint: Paint | None = None  # by face ordinal
     face_page: np.ndarray | None = None  # (F, 3, 2) page corners of each face (gradients)
     face_whole: np.ndarray | None = None  # (F,) face not cut by the near plane or guard band
-    # what goes on the page, composed once by `vecillus.render`; None: composed from the
-    # fields above when first needed (an Illustration made by hand or by dataclasses.replace)
-    drawing: Drawing | None = None
     dpi: float | None = None  # the resolution PNGs record (pHYs); None: from the page unit
-    _written: dict = field(default_factory=dict, init=False, repr=False, compare=False)  # drawing, SVG by scale
+    # the Drawing and the SVG text by device scale, made once per Illustration: not a field
+    # that dataclasses.replace copies, so a replaced Illustration (other fields, other style)
+    # composes its own Drawing instead of writing a stale one
+    _written: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     # The largest SVG text (UTF-8 bytes) a notebook is given; a larger figure shows as a PNG.
     # Set it on the class: `vecillus.Illustration.svg_repr_limit = 10_000_000` (0: always PNG).
@@ -79,10 +79,22 @@ class Illustration:
     def face_index_of_fragments(self):
         return self.fragments.face
 
+    @classmethod
+    def composed(cls, drawing: Drawing, **fields: Any) -> Illustration:
+        """An Illustration of `fields` whose Drawing (composed from them by `vecillus.render`,
+        as its timed stage) is `drawing`."""
+        ill = cls(**fields)
+        ill._written["drawing"] = drawing
+        return ill
+
+    @property
+    def drawing(self) -> Drawing:
+        """What goes on the page (vecillus.drawing.Drawing), composed once."""
+        return self.the_drawing()
+
     def the_drawing(self) -> Drawing:
-        """The Drawing: the one `render` composed, or (if none) one composed now, once."""
-        if self.drawing is not None:
-            return self.drawing
+        """The Drawing: the one `render` composed, or (for an Illustration made by hand or by
+        dataclasses.replace) one composed now from the fields, once."""
         if "drawing" not in self._written:
             from vecillus import compose
             self._written["drawing"] = compose.compose(
