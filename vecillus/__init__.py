@@ -17,7 +17,7 @@ from vecillus import compose
 from vecillus.camera import make_camera
 from vecillus.errors import VecillusError, VecillusWarning
 from vecillus.illustration import Illustration
-from vecillus.lines import part_looks, visible_lines
+from vecillus.lines import feature_lines, part_looks
 from vecillus.projection import project
 from vecillus.scene import load_scene
 from vecillus.paint import paint_faces
@@ -74,19 +74,22 @@ def render(mesh: Any = None, style: Any = "gooch", view: str = "iso", size: Any 
     piece_eps = AREA_EPS * page.width * page.height
     min_area = max(piece_eps, st.page.min_area)
     frags = clock("visibility", compute_fragments, proj, min_area, piece_eps)
-    lines = {}
+    lines: dict[str, Any] = {}
+    hidden: dict[str, Any] = {}
     if draw_lines:
-        lines = clock("lines", visible_lines, scene, proj, st.lines.crease_angle, st.lines.intersections,
-                      frags.pairs, frags.layering, part_looks(st, materials, scene.n_parts))
+        lines, hidden = clock("lines", feature_lines, scene, proj, st.lines.crease_angle, st.lines.intersections,
+                              frags.pairs, frags.layering, part_looks(st, materials, scene.n_parts),
+                              st.lines.hidden != "none")
     fills = dataclasses.replace(frags, face=scene.face_index[frags.ordinal], color=paint.color[frags.ordinal],
                                 pairs=None, layering=None)
     drawing = clock("compose", compose.compose, fills, lines, page, st, paint, proj.face_page,
-                    proj.face_whole, face_ids)
+                    proj.face_whole, face_ids, hidden)
     stats = _counts(scene, proj, frags, min_area)
     stats["seconds"] = clock.times
     return Illustration(fragments=fills, lines=lines, camera=cam, page=page, style=st,
                         face_ids=face_ids, warnings=warnings, stats=stats, paint=paint,
-                        face_page=proj.face_page, face_whole=proj.face_whole, drawing=drawing)
+                        face_page=proj.face_page, face_whole=proj.face_whole, drawing=drawing,
+                        hidden_lines=hidden)
 
 
 def _inside_warnings(scene: Any, cam: Any) -> tuple[str, ...]:

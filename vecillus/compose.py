@@ -46,10 +46,12 @@ PIECE_DEPTH = 2  # a highlighted face is subdivided at most this many times
 
 @np.errstate(all="ignore")  # as `vecillus.render`: no numpy warning reaches stderr
 def compose(fragments: Fragments, lines: dict[str, Any], page: Page, style: Style, paint: Paint | None,
-            face_page: Arr | None, face_whole: Arr | None, face_ids: bool = False) -> Drawing:
+            face_page: Arr | None, face_whole: Arr | None, face_ids: bool = False,
+            hidden_lines: dict[str, Any] | None = None) -> Drawing:
     """The Drawing of a render: fills, gradients, highlights and lines, in painting order.
 
     fragments: the visible fragments (visibility.Fragments, with face and colour); lines: {kind: [LineString]};
+    hidden_lines: their hidden pieces, likewise (drawn when the style's lines.hidden is not none);
     face_page (F, 3, 2), face_whole (F,): each face's page corners and whether it is whole
     (not cut by the near plane or guard band), by face ordinal. The face-id variant needs
     only the fragments and the page; the shaded one also the paint and the faces."""
@@ -71,14 +73,23 @@ def compose(fragments: Fragments, lines: dict[str, Any], page: Page, style: Styl
                                             face_whole, style)
     shapes = highlight_shapes(paint, fragments.ordinal, fragments.geometry, face_page, face_whole)
     layers: tuple[LineLayer, ...] = ()
-    if style.lines.enabled:
-        layers = tuple(LineLayer(kind=kind, width=getattr(style.lines, f"{kind}_width"),
+    behind: tuple[LineLayer, ...] = ()
+    st = style.lines
+    if st.enabled:
+        layers = tuple(LineLayer(kind=kind, width=getattr(st, f"{kind}_width"),
                                  geometry=tuple(lines.get(kind, ()))) for kind in KINDS)
+        if st.hidden != "none":
+            dash = tuple(st.hidden_dash) if st.hidden == "dashed" else ()
+            behind = tuple(LineLayer(kind=kind, width=st.hidden_width, geometry=tuple((hidden_lines or {}).get(kind, ())),
+                                     hidden=True, dash=dash) for kind in KINDS)
     order = ("background",) * (canvas.background is not None) + ("fills", "highlights")
+    hidden_color = st.color if st.hidden_color is None else st.hidden_color
     return Drawing(canvas=canvas, face_ids=False, fills=fills, gradients=gradients, pieces=pieces,
                    highlight_shapes=shapes, highlight_color=WHITE, lines=layers,
-                   line_color=int(rgb24(style.lines.color)),
-                   layers=order + tuple(f"lines-{layer.kind}" for layer in layers))
+                   line_color=int(rgb24(st.color)),
+                   layers=order + tuple(f"lines-hidden-{layer.kind}" for layer in behind)
+                   + tuple(f"lines-{layer.kind}" for layer in layers),
+                   hidden_lines=behind, hidden_color=int(rgb24(hidden_color)))
 
 
 def precision_of(setting: int | str, page: Page) -> int:

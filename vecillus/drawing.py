@@ -89,10 +89,14 @@ class Pieces:
 
 @dataclass(frozen=True)
 class LineLayer:
-    """The visible lines of one kind, stroked with round caps and joins."""
+    """The visible lines of one kind, stroked with round caps and joins; or (`hidden`) the
+    hidden pieces of one kind, solid with round caps, or dashed (`dash`) with butt caps, so
+    that dashes and gaps have the lengths the pattern gives."""
     kind: str  # silhouette, boundary, crease, material, intersection
     width: float  # stroke width, px, as the style gives it
     geometry: tuple[Any, ...]  # shapely LineStrings, px
+    hidden: bool = False
+    dash: tuple[float, ...] = ()  # dash, gap, ... lengths in px (empty: solid)
 
 
 @dataclass(frozen=True)
@@ -100,7 +104,8 @@ class Drawing:
     """Everything on the page, in painting order (`layers`).
 
     Layer names: "background" (a rectangle of canvas.background over the whole page),
-    "fills", "highlights" (the crisp highlight shapes), and "lines-<kind>" for each
+    "fills", "highlights" (the crisp highlight shapes), "lines-hidden-<kind>" for each
+    entry of `hidden_lines` (painted under every visible line), and "lines-<kind>" for each
     entry of `lines`, in that order. The face-id variant (`face_ids`) holds fills only,
     flat in face index + 1, with no seams, to be rasterised without anti-aliasing."""
     canvas: Canvas
@@ -111,8 +116,10 @@ class Drawing:
     highlight_shapes: Any  # one (Multi)Polygon in px painted `highlight_color`, or None
     highlight_color: int
     lines: tuple[LineLayer, ...]  # in drawing order (lines.KINDS at composition)
-    line_color: int  # 0xRRGGBB of every line
+    line_color: int  # 0xRRGGBB of every visible line
     layers: tuple[str, ...]
+    hidden_lines: tuple[LineLayer, ...] = ()  # the hidden pieces, in drawing order (lines.KINDS)
+    hidden_color: int = 0  # 0xRRGGBB of every hidden line
 
 
 def no_gradients() -> Gradients:

@@ -38,6 +38,7 @@ class Illustration:
     # what goes on the page, composed once by `vecillus.render`; None: composed from the
     # fields above when first needed (an Illustration made by hand or by dataclasses.replace)
     drawing: Drawing | None = None
+    hidden_lines: dict = field(default_factory=dict)  # kind -> hidden pieces (lines.hidden not none)
     _written: dict = field(default_factory=dict, init=False, repr=False, compare=False)  # drawing, SVG by scale
 
     @property
@@ -63,7 +64,7 @@ class Illustration:
             from vecillus import compose
             self._written["drawing"] = compose.compose(
                 self.fragments, self.lines, self.page, self.style, self.paint, self.face_page,
-                self.face_whole, self.face_ids)
+                self.face_whole, self.face_ids, self.hidden_lines)
         return self._written["drawing"]
 
     def to_svg(self, device_scale: float = 1.0) -> str:

@@ -37,6 +37,9 @@ if TYPE_CHECKING:
 KINDS = ("crease", "material", "intersection", "boundary", "silhouette")
 CHUNK = 1_000_000
 BETA = 1 / 64  # cell of line directions in which edges are sought that lie along one another
+# page segments: (p0 (S, 2), p1 (S, 2), depth at p0 (S,), at p1 (S,), kind index (S,), and the
+# (segment, face) pairs of the faces each segment belongs to, which never hide it)
+Segments = tuple["Floats", "Floats", "Floats", "Floats", "Ints", "Ints", "Ints"]
 
 
 def part_looks(style: Style, materials: Sequence[Material | None] | None, n_parts: int) -> Ints:
@@ -219,7 +222,21 @@ def _runs(inv: Ints, part: Ints, order: Ints, first: Ints) -> Bools:
 
 def feature_edges(scene: Scene, projected: Projected, crease_angle: float, looks: Ints | None = None,
                   tol: float = 0.0) -> tuple[Ints, Ints, Ints, Ints]:
-    """Edges to draw: (vertex pairs (E, 2), kind index (E,), incident (edge, face) pairs).
+    """Edges to draw: (vertex pairs (E, 2), kind index (E,), incident (edge, face) pairs);
+    see _feature_edges."""
+    seg, kind, inc_e, inc_f, _ = _feature_edges(scene, projected, crease_angle, looks, tol)
+    return seg, kind, inc_e, inc_f
+
+
+def _feature_edges(scene: Scene, projected: Projected, crease_angle: float, looks: Ints | None = None,
+                   tol: float = 0.0, unseen: bool = False) -> tuple[Ints, Ints, Ints, Ints, Bools]:
+    """Edges to draw: (vertex pairs (E, 2), kind index (E,), incident (edge, face) pairs,
+    unseen (E,)).
+
+    With `unseen`, also the edges that would be drawn if every face were (a crease or
+    material line between back faces of a closed part, which culling leaves out), flagged
+    in `unseen` (E,): no drawn face has them, so the part's front faces cover them whole
+    and they are hidden lines only. Without it, `unseen` is all False.
 
     Half-edges are keyed by their merged vertex pair, across parts. One with no partner in
     its part is first cut where other such half-edges lie along it (`_split_along`), so an
@@ -250,9 +267,17 @@ def feature_edges(scene: Scene, projected: Projected, crease_angle: float, looks
     pmin = np.minimum.reduceat(part[order], first) if E else np.zeros(0, dtype=np.int64)
     pmax = np.maximum.reduceat(part[order], first) if E else np.zeros(0, dtype=np.int64)
     multi = pmin != pmax
-    kind = _part_kinds(projected, crease_angle, ~multi, counts, order, first, h0, face, ha == lo)
+    kind = _part_kinds(projected, crease_angle, ~multi, counts, order, first, h0, face, ha == lo, projected.drawn)
     if multi.any():
         kind[multi] = _shared_kind(scene, tol, looks, multi, inv, h0, face, corner, va, vb, part, projected.drawn)
+    hidden_only = np.zeros(E, dtype=bool)
+    if unseen and not projected.drawn.all():
+        every = np.ones(len(projected.drawn), dtype=bool)
+        more = _part_kinds(projected, crease_angle, ~multi, counts, order, first, h0, face, ha == lo, every)
+        if multi.any():
+            more[multi] = _shared_kind(scene, tol, looks, multi, inv, h0, face, corner, va, vb, part, every)
+        hidden_only = (kind < 0) & (more >= 0)
+        kind = np.where(hidden_only, more, kind)
     draw = np.nonzero(kind >= 0)[0]
     draw = draw[np.lexsort((hi[h0[draw]], lo[h0[draw]], part[h0[draw]]))]  # by part, as drawn before
     seg = np.stack([va[h0[draw]], vb[h0[draw]]], axis=1)
@@ -261,7 +286,7 @@ def feature_edges(scene: Scene, projected: Projected, crease_angle: float, looks
     remap[draw] = np.arange(len(draw))
     inc_e = remap[inv]
     m = inc_e >= 0
-    return seg, kind[draw], inc_e[m], face[m]
+    return seg, kind[draw], inc_e[m], face[m], hidden_only[draw]
 
 
 def _group_half_edges(ha: Ints, hb: Ints, nv: int) -> tuple[Ints, Ints, Ints, Ints, Ints, Ints]:
@@ -279,15 +304,14 @@ def _group_half_edges(ha: Ints, hb: Ints, nv: int) -> tuple[Ints, Ints, Ints, In
 
 
 def _part_kinds(projected: Projected, crease_angle: float, single: Bools, counts: Ints, order: Ints, first: Ints,
-                h0: Ints, face: Ints, forward: Bools) -> Ints:
+                h0: Ints, face: Ints, forward: Bools, drawn: Bools) -> Ints:
     """Kind index per edge (-1: not drawn) for the edges of one part (`single`): a boundary
     where one drawn face has it, a silhouette where a front- and a back-facing face meet, a
     crease where their normals differ by more than `crease_angle` (degrees) and either face is
     drawn, and a crease where more than two faces meet. `forward`: the half-edge runs from the
-    edge's lower merged id to its higher."""
+    edge's lower merged id to its higher; `drawn` (F,): the faces that count as drawn."""
     kind = np.full(len(counts), -1)
     front = projected.front
-    drawn = projected.drawn
     kind[single & (counts == 1) & drawn[face[h0]]] = KINDS.index("boundary")
     two = np.nonzero(single & (counts == 2))[0]
     h1 = order[first[two] + 1]
@@ -415,9 +439,25 @@ def shared_edge_halfplanes(tri: Floats) -> Floats:
 
 
 def _edge_segments(scene: Scene, projected: Projected, crease_angle: float, looks: Ints | None = None,
-                   tol: float = 0.0) -> tuple[Floats, Floats, Floats, Floats, Ints, Ints, Ints] | None:
-    """Feature edges as page segments: (p0, p1, z0, z1, kind, own (segment, face) pairs)."""
-    seg, kind, inc_e, inc_f = feature_edges(scene, projected, crease_angle, looks, tol)
+                   tol: float = 0.0, unseen: bool = False) -> tuple[Segments | None, Segments | None]:
+    """Feature edges as page segments: (p0, p1, z0, z1, kind, own (segment, face) pairs),
+    for the edges a drawn face has, and (with `unseen`) for those none has (_feature_edges),
+    which are hidden whole."""
+    seg, kind, inc_e, inc_f, only = _feature_edges(scene, projected, crease_angle, looks, tol, unseen)
+    if not only.any():
+        return _page_segments(projected, seg, kind, inc_e, inc_f), None
+    keep = np.nonzero(~only)[0]
+    remap = np.full(len(seg), -1)
+    remap[keep] = np.arange(len(keep))
+    m = remap[inc_e] >= 0
+    none = np.zeros(0, dtype=np.int64)
+    return (_page_segments(projected, seg[keep], kind[keep], remap[inc_e][m], inc_f[m]),
+            _page_segments(projected, seg[only], kind[only], none, none))
+
+
+def _page_segments(projected: Projected, seg: Ints, kind: Ints, inc_e: Ints, inc_f: Ints) -> Segments | None:
+    """Edges (vertex pairs) as page segments, clipped in clip space: (p0, p1, z0, z1, kind,
+    own (segment, face) pairs), or None if there are none."""
     if len(seg) == 0:
         return None
     c0, c1 = projected.clip[seg[:, 0]], projected.clip[seg[:, 1]]
@@ -508,26 +548,66 @@ def visible_lines(scene: Scene, projected: Projected, crease_angle: float, inter
     `pairs`: the overlapping render-triangle pairs visibility found, if it ran; `layering`:
     the depth layers it resolved the scene in, if it did (layers.py); `looks`: an id per part,
     equal for parts painted alike (part_looks; None: all alike)."""
+    return feature_lines(scene, projected, crease_angle, intersections, pairs, layering, looks)[0]
+
+
+def feature_lines(scene: Scene, projected: Projected, crease_angle: float, intersections: bool = True,
+                  pairs: tuple[Ints, Ints] | None = None, layering: Layering | None = None,
+                  looks: Ints | None = None,
+                  hidden: bool = False) -> tuple[dict[str, list[Any]], dict[str, list[Any]]]:
+    """(visible, hidden) feature lines per kind, each a dict kind -> list of LineStrings
+    (page units); the arguments as visible_lines'. The hidden lines are found only with
+    `hidden` (else they are empty, at no cost): per segment, the complement of its drawn
+    visible pieces, so the hidden and visible pieces of a segment tile it exactly, meeting
+    at the same points; plus, whole, the edges that only faces culled as back faces have
+    (creases and material lines on the far side of a closed part, _feature_edges). Every
+    kind gets hidden lines, intersection lines too (where parts pass through each other
+    behind a nearer face). Pieces no longer than MIN_LINE_PX are dropped from both."""
     out: dict[str, list[Any]] = {k: [] for k in KINDS}
+    behind: dict[str, list[Any]] = {k: [] for k in KINDS}
     tri, dep = projected.tri, projected.depth
     planes = depth_planes(tri, dep)
     lines = edge_halfplanes(tri)
     drange = max(float(dep.max() - dep.min()), TINY) if len(dep) else 1.0
     eps = DEPTH_EPS * max(drange, float(np.abs(dep).max()) if len(dep) else 1.0)
     tol = scene_tolerance(scene)
-    groups = [_edge_segments(scene, projected, crease_angle, looks, tol)]
+    edges, unseen = _edge_segments(scene, projected, crease_angle, looks, tol, hidden)
+    hid: list[tuple[Ints, Floats, Floats]] = []  # hidden pieces: (kind, start, end)
+    if unseen is not None:
+        hid.append((unseen[4], unseen[0], unseen[1]))
+    groups = [edges]
     if intersections and len(tri):
         groups.append(_intersection_segments(scene, projected, planes, lines, eps, pairs, tol))
     found = [g for g in groups if g is not None]
-    if not found:
-        return out
-    offset, parts = 0, []
-    for p0, p1, z0, z1, kind, own_s, own_f in found:
-        parts.append((p0, p1, z0, z1, kind, own_s + offset, own_f))
-        offset += len(p0)
-    p0, p1, z0, z1, kind, inc_e, inc_f = (np.concatenate(x) for x in zip(*parts))
-    if len(tri) == 0:
-        return _chain(out, kind, np.arange(len(p0)), p0, p1)
+    if found:
+        offset, parts = 0, []
+        for p0, p1, z0, z1, kind, own_s, own_f in found:
+            parts.append((p0, p1, z0, z1, kind, own_s + offset, own_f))
+            offset += len(p0)
+        p0, p1, z0, z1, kind, inc_e, inc_f = (np.concatenate(x) for x in zip(*parts))
+        if len(tri) == 0:  # nothing hides anything
+            _chain(out, kind, np.arange(len(p0)), p0, p1)
+        else:
+            vis_seg, vis_lo, vis_hi = _visible_pieces(scene, projected, planes, eps, p0, p1, z0, z1, inc_e, inc_f,
+                                                      layering)
+            q0, q1 = _piece_ends(p0, p1, vis_seg, vis_lo, vis_hi)
+            long = np.linalg.norm(q1 - q0, axis=1) > MIN_LINE_PX
+            _chain(out, kind[vis_seg[long]], np.arange(long.sum()), q0[long], q1[long])
+            if hidden:
+                h_seg, h_lo, h_hi = _complement(len(p0), vis_seg[long], vis_lo[long], vis_hi[long])
+                hid.append((kind[h_seg], *_piece_ends(p0, p1, h_seg, h_lo, h_hi)))
+    if hid:
+        h_kind, h0, h1 = (np.concatenate(x) for x in zip(*hid))
+        hlong = np.linalg.norm(h1 - h0, axis=1) > MIN_LINE_PX
+        _chain(behind, h_kind[hlong], np.arange(hlong.sum()), h0[hlong], h1[hlong])
+    return out, behind
+
+
+def _visible_pieces(scene: Scene, projected: Projected, planes: Floats, eps: float, p0: Floats, p1: Floats,
+                    z0: Floats, z1: Floats, inc_e: Ints, inc_f: Ints,
+                    layering: Layering | None) -> tuple[Ints, Floats, Floats]:
+    """The visible parameter intervals (segment, t0, t1) of the page segments, sorted, with
+    the depth layers' covers taken away (layers.py) where the scene was resolved in layers."""
     seg_layer = None
     if layering is not None:
         # a segment lies in the layer of the faces it belongs to (faces that share a point
@@ -538,17 +618,22 @@ def visible_lines(scene: Scene, projected: Projected, crease_angle: float, inter
         seg_layer = np.full(len(p0), np.iinfo(np.int64).max)
         np.minimum.at(seg_layer, inc_e, face_layer[inc_f])
         seg_layer[seg_layer == np.iinfo(np.int64).max] = -1
-    vis_seg, vis_lo, vis_hi = _hidden_line_removal(scene, projected, planes, shared_edge_halfplanes(tri), eps,
-                                                   p0, p1, z0, z1, inc_e, inc_f, layering, seg_layer)
+    vis_seg, vis_lo, vis_hi = _hidden_line_removal(scene, projected, planes, shared_edge_halfplanes(projected.tri),
+                                                   eps, p0, p1, z0, z1, inc_e, inc_f, layering, seg_layer)
     if layering is not None and seg_layer is not None:  # (both or neither)
         vis_seg, vis_lo, vis_hi = _behind_layers(layering, seg_layer, p0, p1, vis_seg, vis_lo, vis_hi)
-    q0 = p0[vis_seg] + vis_lo[:, None] * (p1 - p0)[vis_seg]
-    q1 = p0[vis_seg] + vis_hi[:, None] * (p1 - p0)[vis_seg]
-    # exact endpoints where a piece reaches an uncut vertex, so chains join bit-exactly
-    q0 = np.where((vis_lo == 0)[:, None], p0[vis_seg], q0)
-    q1 = np.where((vis_hi == 1)[:, None], p1[vis_seg], q1)
-    long = np.linalg.norm(q1 - q0, axis=1) > MIN_LINE_PX
-    return _chain(out, kind[vis_seg[long]], np.arange(long.sum()), q0[long], q1[long])
+    return vis_seg, vis_lo, vis_hi
+
+
+def _piece_ends(p0: Floats, p1: Floats, seg: Ints, lo: Floats, hi: Floats) -> tuple[Floats, Floats]:
+    """The page ends of the pieces [lo, hi] of segments `seg`: exact endpoints where a piece
+    reaches an uncut vertex, so chains join bit-exactly (and a hidden piece meets the visible
+    one beside it at the same point, both computed from the same t)."""
+    q0 = p0[seg] + lo[:, None] * (p1 - p0)[seg]
+    q1 = p0[seg] + hi[:, None] * (p1 - p0)[seg]
+    q0 = np.where((lo == 0)[:, None], p0[seg], q0)
+    q1 = np.where((hi == 1)[:, None], p1[seg], q1)
+    return q0, q1
 
 
 def _chain(out: dict[str, list[Any]], kind: Ints, idx: Ints, q0: Floats, q1: Floats) -> dict[str, list[Any]]:
@@ -667,6 +752,26 @@ def _hidden_line_removal(scene: Scene, projected: Projected, planes: Floats, lin
         H_hi.append(hi[hit])
         H_seg.append(ii[hit])
     return _visible_intervals(len(p0), np.concatenate(H_seg), np.concatenate(H_lo), np.concatenate(H_hi))
+
+
+def _complement(n_seg: int, seg: Ints, lo: Floats, hi: Floats) -> tuple[Ints, Floats, Floats]:
+    """Complement in [0, 1] of disjoint intervals (seg, lo, hi), per segment of `n_seg`: the
+    gaps before, between and after each segment's intervals, the whole of segments that have
+    none. Every end is a copy of an interval's end (no arithmetic), so a piece of the
+    complement meets its neighbours exactly."""
+    o = np.lexsort((lo, seg))
+    seg, lo, hi = seg[o], lo[o], hi[o]
+    first = np.concatenate([[True], seg[1:] != seg[:-1]]) if len(seg) else np.zeros(0, bool)
+    last = np.concatenate([seg[1:] != seg[:-1], [True]]) if len(seg) else np.zeros(0, bool)
+    head = first & (lo > 0)
+    between = ~first[1:] & (lo[1:] > hi[:-1])
+    tail = last & (hi < 1)
+    untouched = np.setdiff1d(np.arange(n_seg), seg)
+    out_seg = np.concatenate([seg[head], seg[1:][between], seg[tail], untouched])
+    out_lo = np.concatenate([np.zeros(head.sum()), hi[:-1][between], hi[tail], np.zeros(len(untouched))])
+    out_hi = np.concatenate([lo[head], lo[1:][between], np.ones(tail.sum()), np.ones(len(untouched))])
+    o = np.lexsort((out_lo, out_seg))
+    return out_seg[o], out_lo[o], out_hi[o]
 
 
 def _visible_intervals(n_seg: int, seg: Ints, lo: Floats, hi: Floats) -> tuple[Ints, Floats, Floats]:

@@ -27,7 +27,7 @@ from typing import Any, Callable, Mapping
 from vecillus import errors
 from vecillus.camera import _UNITS, VIEWS, Page
 from vecillus.errors import VecillusError
-from vecillus.style import _is_number
+from vecillus.style import DASH_MAX, _is_number
 
 # typed views of vecillus.errors' helpers
 _error: Callable[[object, str], VecillusError] = VecillusError
@@ -353,6 +353,10 @@ def _style_key_schema(spec: Mapping[str, Any]) -> dict[str, Any]:
         return {"oneOf": [*_COLOR["oneOf"], *none]} if none else dict(_COLOR)
     if kind == "vec3":
         return {"oneOf": [_VECTOR, *none]} if none else dict(_VECTOR)
+    if kind == "dashes":
+        lo, hi = spec["range"]
+        return {"type": "array", "minItems": 1, "maxItems": DASH_MAX,
+                "items": {"type": "number", "minimum": lo, "maximum": hi}}
     raise AssertionError(kind)
 
 

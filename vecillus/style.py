@@ -33,6 +33,10 @@ _BOOL = {"kind": "bool"}
 _COLOR = {"kind": "color"}
 _COLOR_OR_NONE = {"kind": "color", "none": True}
 _VEC3 = {"kind": "vec3"}
+# a dash pattern: 1 to DASH_MAX lengths (dash, gap, dash, ...; an odd list repeats, as in
+# SVG's stroke-dasharray), each in [0, 1000] px, not all zero
+DASH_MAX = 8
+_DASHES = {"kind": "dashes", "range": (0, 1000)}
 _INT = lambda lo, hi: {"kind": "int", "range": (lo, hi)}  # noqa: E731
 
 
@@ -99,6 +103,12 @@ class Lines:
     material_width: float = _f(1.5, _num(0, 100))  # where two parts meet
     intersection_width: float = _f(1.5, _num(0, 100))  # where faces pass through each other
     intersections: bool = _f(True, _BOOL)
+    # the hidden pieces of the feature lines, under the visible ones: none (not drawn, not
+    # computed), dashed (hidden_dash, as ISO 128 draws hidden edges) or thin (solid)
+    hidden: str = _f("none", _choice("none", "dashed", "thin"))
+    hidden_width: float = _f(0.75, _num(0, 100))
+    hidden_dash: tuple = _f((4.0, 2.0), _DASHES)  # dash, gap, ... lengths along the line
+    hidden_color: tuple | None = _f(None, _COLOR_OR_NONE)  # none: `color`
 
 
 @dataclass(frozen=True)
@@ -229,7 +239,20 @@ def _allowed(spec):
     if k == "vec3":
         return ("a non-zero vector [x, y, z] of length 1e-100 to 1e100"
                 + (' or "none"' if spec.get("none") else ""))
+    if k == "dashes":
+        lo, hi = spec["range"]
+        return f"a dash pattern [dash, gap, ...] of 1 to {DASH_MAX} numbers in [{lo:g}, {hi:g}], not all 0"
     raise AssertionError(k)
+
+
+def dash_pattern(v: Any, lo: float, hi: float) -> tuple[float, ...] | None:
+    """A dash pattern as a tuple of floats (1 to DASH_MAX numbers in [lo, hi], not all zero),
+    else None."""
+    if not (isinstance(v, (list, tuple)) and 1 <= len(v) <= DASH_MAX and all(_is_number(c) for c in v)):
+        return None
+    if not all(lo <= c <= hi for c in v) or not any(c > 0 for c in v):
+        return None
+    return tuple(float(c) for c in v)
 
 
 def _is_number(v):
@@ -317,6 +340,11 @@ def _check(value, spec):
         if v is None:
             raise ValueError
         return v
+    if k == "dashes":
+        d = dash_pattern(value, *spec["range"])
+        if d is None:
+            raise ValueError
+        return d
     raise AssertionError(k)
 
 

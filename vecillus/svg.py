@@ -162,10 +162,16 @@ def _fill_paths(dr, prec, seam_on):
 
 
 def _line_layer(layer: LineLayer, color: int, prec: int) -> str:
+    """One <g> of the lines of one kind: id lines-<kind>, paths <kind>-<n>; hidden pieces:
+    id lines-hidden-<kind>, class "lines hidden <kind>", paths hidden-<kind>-<n>."""
     kind = layer.kind
-    g = {"id": f"lines-{kind}", "class": f"lines {kind}", "fill": "none", "stroke": f"#{color:06x}",
-         "stroke-width": layer.width, "stroke-linecap": "round", "stroke-linejoin": "round"}
-    paths = [f'<path class="line {kind}" d="{d}" id="{kind}-{n}" />'
+    name = f"hidden-{kind}" if layer.hidden else kind
+    g = {"id": f"lines-{name}", "class": f"lines {'hidden ' * layer.hidden}{kind}", "fill": "none",
+         "stroke": f"#{color:06x}", "stroke-width": layer.width, "stroke-linecap": "butt" if layer.dash else "round",
+         "stroke-linejoin": "round"}
+    if layer.dash:
+        g["stroke-dasharray"] = ",".join(f"{d:g}" for d in layer.dash)
+    paths = [f'<path class="line {"hidden " * layer.hidden}{kind}" d="{d}" id="{name}-{n}" />'
              for n, d in enumerate(line_strings(list(layer.geometry), prec))]
     return f"<g{_attrs(g)}>{''.join(paths)}</g>"
 
@@ -198,7 +204,8 @@ def to_svg(drawing: Drawing, device_scale: float = 1.0) -> str:
     if drawing.face_ids:
         root["shape-rendering"] = "crispEdges"
     seam = round(canvas.seam_width / device_scale, 6)
-    lines = {f"lines-{layer.kind}": layer for layer in drawing.lines}
+    lines = {f"lines-{layer.kind}": (layer, drawing.line_color) for layer in drawing.lines}
+    lines.update({f"lines-hidden-{layer.kind}": (layer, drawing.hidden_color) for layer in drawing.hidden_lines})
     body = []
     for name in drawing.layers:
         if name == "background":
@@ -214,7 +221,7 @@ def to_svg(drawing: Drawing, device_scale: float = 1.0) -> str:
         elif name == "highlights":
             body.append(f'<g{_attrs({"id": "highlights", "class": "highlights"})}>{_shape_paths(drawing, prec)}</g>')
         else:
-            body.append(_line_layer(lines[name], drawing.line_color, prec))
+            body.append(_line_layer(*lines[name], prec))
     return f"<svg{_attrs(root)}><defs>{_gradient_defs(drawing, prec)}</defs>{''.join(body)}</svg>"
 
 
