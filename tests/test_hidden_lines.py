@@ -5,7 +5,7 @@ its z-buffer hides are the hidden-line samples, the complement of its visible on
 lines must lie on hidden samples (precision) and reach every one (recall), >= 99 % each, within
 the 1.5 px of the visible-line acceptance test, on a box, a drilled plate and CAD parts. Then
 the pieces themselves: hidden and visible pieces tile each feature edge (their lengths add up
-to the edges' page lengths, and they overlap nowhere), they meet at the same points, and with
+to the edges' page lengths, and they overlap nowhere), they meet where the cover begins, and with
 `lines.hidden: none` (the default) nothing about hidden lines reaches the Drawing or the SVG.
 """
 
@@ -23,6 +23,7 @@ from tests.support import bench
 from tests.support import reference as R
 from tests.support.compare import line_metrics
 from vecillus.errors import VecillusError
+from vecillus.tolerances import GRID
 
 M = bench.load("models")
 
@@ -148,9 +149,10 @@ def test_a_partly_covered_edge_is_cut_where_the_cover_begins():
     vis = sum(shapely.intersection(g, near).length for g in ill.lines["boundary"])
     assert vis + hid[0].length == pytest.approx(edge.length, abs=1e-4)  # (the buffer takes ~1e-6 of the
     # neighbouring edges at the corners)
-    # and meet the hidden piece at the very same points
-    corners = {c for g in ill.lines["boundary"] for c in g.coords}
-    assert {hid[0].coords[0], hid[0].coords[-1]} <= corners
+    # and meet the hidden piece where it ends, up to the snap-rounding grid of its overlay
+    corners = np.array([c for g in ill.lines["boundary"] for c in g.coords])
+    for end in (hid[0].coords[0], hid[0].coords[-1]):
+        assert np.abs(corners - end).max(axis=1).min() <= GRID
 
 
 def test_none_draws_and_computes_no_hidden_lines():
@@ -221,3 +223,32 @@ def test_the_hidden_lines_style():
     assert set(dr.fills.color.tolist()) == {0xFFFFFF} and dr.highlight_shapes is None and len(dr.pieces) == 0
     assert all(layer.dash == st.lines.hidden_dash for layer in dr.hidden_lines)
     assert _length(ill.hidden_lines) > 0
+
+
+def _overlaps(hidden, visible):
+    """(length the hidden lines overlap one another, length they lie on visible lines), px."""
+    pieces = _all(hidden)
+    together = shapely.union_all(pieces, grid_size=GRID)
+    on_visible = shapely.intersection(together, shapely.union_all(_all(visible), grid_size=GRID).buffer(1e-6))
+    return sum(g.length for g in pieces) - together.length, on_visible.length
+
+
+def test_hidden_lines_on_one_page_line_are_drawn_once(monkeypatch):
+    # in a front view the plate's top and bottom faces are seen edge-on: their far edges and the
+    # bore's rims lie on the near edges, and dashes drawn over one another would look solid
+    V, F = drilled_plate(holes=((0.0, 0.0),))
+    import vecillus.lines as L
+    with monkeypatch.context() as m:
+        m.setattr(L, "_single_lines", lambda hidden, visible: hidden)
+        raw = _render(V, F, view="front")
+    doubled, hidden_under_visible = _overlaps(raw.hidden_lines, raw.lines)
+    assert doubled > 10 and hidden_under_visible > 10  # the case has what it is meant to
+    ill = _render(V, F, view="front")
+    doubled, hidden_under_visible = _overlaps(ill.hidden_lines, ill.lines)
+    assert doubled < 1e-6 and hidden_under_visible < 1e-3
+    # what is left is the bore's two sides, each the plate's height on the page
+    clip = R.to_clip(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.6]]), ill.mvp)
+    height = np.linalg.norm(np.diff(R.ndc_to_page(clip[:, :2] / clip[:, 3:4], SIZE, SIZE), axis=0))
+    sides = _all(ill.hidden_lines)
+    assert len(sides) == 2
+    assert [g.length for g in sides] == pytest.approx([height, height], rel=1e-6)

@@ -22,7 +22,7 @@ import shapely
 from vecillus.clip import polygon_area
 from vecillus.scene import edge_keys
 from vecillus.projection import clip_planes, depth_of, page_xy
-from vecillus.tolerances import COINCIDE, DEPTH_EPS, MIN_HIDDEN_PX, MIN_LINE_PX, SWEEP_END, SWEEP_WIDEN, TINY, UNTOUCHED_T
+from vecillus.tolerances import COINCIDE, DEPTH_EPS, GRID, MIN_HIDDEN_PX, MIN_LINE_PX, SWEEP_END, SWEEP_WIDEN, TINY, UNTOUCHED_T
 from vecillus.visibility import depth_planes, edge_halfplanes
 
 if TYPE_CHECKING:
@@ -558,11 +558,12 @@ def feature_lines(scene: Scene, projected: Projected, crease_angle: float, inter
     """(visible, hidden) feature lines per kind, each a dict kind -> list of LineStrings
     (page units); the arguments as visible_lines'. The hidden lines are found only with
     `hidden` (else they are empty, at no cost): per segment, the complement of its drawn
-    visible pieces, so the hidden and visible pieces of a segment tile it exactly, meeting
-    at the same points; plus, whole, the edges that only faces culled as back faces have
-    (creases and material lines on the far side of a closed part, _feature_edges). Every
-    kind gets hidden lines, intersection lines too (where parts pass through each other
-    behind a nearer face). Pieces no longer than MIN_LINE_PX are dropped from both."""
+    visible pieces (_complement), so the hidden and visible pieces of a segment tile it,
+    meeting where the cover begins; plus, whole, the edges that only faces culled as back
+    faces have (creases and material lines on the far side of a closed part,
+    _feature_edges). Every kind gets hidden lines, intersection lines too (where parts pass
+    through each other behind a nearer face). Each page line is then drawn once
+    (_single_lines, snap-rounded to GRID). Pieces no longer than MIN_LINE_PX are dropped."""
     out: dict[str, list[Any]] = {k: [] for k in KINDS}
     behind: dict[str, list[Any]] = {k: [] for k in KINDS}
     tri, dep = projected.tri, projected.depth
@@ -600,7 +601,34 @@ def feature_lines(scene: Scene, projected: Projected, crease_angle: float, inter
         h_kind, h0, h1 = (np.concatenate(x) for x in zip(*hid))
         hlong = np.linalg.norm(h1 - h0, axis=1) > MIN_LINE_PX
         _chain(behind, h_kind[hlong], np.arange(hlong.sum()), h0[hlong], h1[hlong])
+        behind = _single_lines(behind, out)
     return out, behind
+
+
+def _single_lines(hidden: dict[str, list[Any]], visible: dict[str, list[Any]]) -> dict[str, list[Any]]:
+    """The hidden lines drawn once: where several lie on one page line (the two long edges
+    of a face seen edge-on, in a front or top view of a CAD part) their dashes would fall
+    out of step and look solid, and where one lies under a visible line it cannot show, so
+    on the GRID (snap-rounded overlays, which also dissolve lines a rounding apart) each
+    kind keeps what no visible line and no kind before it (silhouettes first, KINDS
+    reversed) already draws, merged into polylines."""
+    every = [g for kind in KINDS for g in visible[kind]]
+    taken = shapely.union_all(np.asarray(every, dtype=object), grid_size=GRID) if every else None
+    out: dict[str, list[Any]] = {k: [] for k in KINDS}
+    for kind in reversed(KINDS):
+        if not hidden[kind]:
+            continue
+        mine = shapely.union_all(np.asarray(hidden[kind], dtype=object), grid_size=GRID)
+        if taken is not None:
+            mine = shapely.difference(mine, taken, grid_size=GRID)
+        parts = shapely.get_parts(mine)
+        parts = parts[(shapely.get_type_id(parts) == 1) & (shapely.length(parts) > MIN_LINE_PX)]
+        if len(parts) == 0:
+            continue
+        merged = shapely.line_merge(shapely.multilinestrings(parts))
+        out[kind] = list(shapely.get_parts(merged))
+        taken = merged if taken is None else shapely.union(taken, merged, grid_size=GRID)
+    return out
 
 
 def _visible_pieces(scene: Scene, projected: Projected, planes: Floats, eps: float, p0: Floats, p1: Floats,
