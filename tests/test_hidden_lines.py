@@ -225,30 +225,27 @@ def test_the_hidden_lines_style():
     assert _length(ill.hidden_lines) > 0
 
 
-def _overlaps(hidden, visible):
-    """(length the hidden lines overlap one another, length they lie on visible lines), px."""
+def _overlap(hidden):
+    """The length the hidden lines overlap one another, px."""
     pieces = _all(hidden)
-    together = shapely.union_all(pieces, grid_size=GRID)
-    on_visible = shapely.intersection(together, shapely.union_all(_all(visible), grid_size=GRID).buffer(1e-6))
-    return sum(g.length for g in pieces) - together.length, on_visible.length
+    return sum(g.length for g in pieces) - shapely.union_all(pieces, grid_size=GRID).length
 
 
 def test_hidden_lines_on_one_page_line_are_drawn_once(monkeypatch):
     # in a front view the plate's top and bottom faces are seen edge-on: their far edges and the
-    # bore's rims lie on the near edges, and dashes drawn over one another would look solid
+    # bore's rims lie on one line, and dashes drawn over one another would look solid
     V, F = drilled_plate(holes=((0.0, 0.0),))
     import vecillus.lines as L
     with monkeypatch.context() as m:
         m.setattr(L, "_single_lines", lambda hidden, visible: hidden)
         raw = _render(V, F, view="front")
-    doubled, hidden_under_visible = _overlaps(raw.hidden_lines, raw.lines)
-    assert doubled > 10 and hidden_under_visible > 10  # the case has what it is meant to
+    assert _overlap(raw.hidden_lines) > 10  # the case has what it is meant to
     ill = _render(V, F, view="front")
-    doubled, hidden_under_visible = _overlaps(ill.hidden_lines, ill.lines)
-    assert doubled < 1e-6 and hidden_under_visible < 1e-3
-    # what is left is the bore's two sides, each the plate's height on the page
+    assert _overlap(ill.hidden_lines) < 1e-6
+    assert _length(ill.hidden_lines) == pytest.approx(_length(raw.hidden_lines) - _overlap(raw.hidden_lines), rel=1e-9)
+    # off the visible outline, what is left is the bore's two sides, each the plate's height
     clip = R.to_clip(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.6]]), ill.mvp)
     height = np.linalg.norm(np.diff(R.ndc_to_page(clip[:, :2] / clip[:, 3:4], SIZE, SIZE), axis=0))
-    sides = _all(ill.hidden_lines)
-    assert len(sides) == 2
-    assert [g.length for g in sides] == pytest.approx([height, height], rel=1e-6)
+    outline = shapely.union_all(_all(ill.lines)).buffer(1e-6)
+    off = shapely.difference(shapely.union_all(_all(ill.hidden_lines)), outline)
+    assert off.length == pytest.approx(2 * height, rel=1e-6)

@@ -606,15 +606,15 @@ def feature_lines(scene: Scene, projected: Projected, crease_angle: float, inter
 
 
 def _single_lines(hidden: dict[str, list[Any]], visible: dict[str, list[Any]]) -> dict[str, list[Any]]:
-    """The hidden lines drawn once: where several lie on one page line (the two long edges
-    of a face seen edge-on, in a front or top view of a CAD part) their dashes would fall
-    out of step and look solid, and where one lies under a visible line it cannot show, so
-    on the GRID (snap-rounded overlays, which also dissolve lines a rounding apart) each
-    kind keeps what no visible line and no kind before it (silhouettes first, KINDS
-    reversed) already draws, merged into polylines."""
-    every = [g for kind in KINDS for g in visible[kind]]
-    taken = shapely.union_all(np.asarray(every, dtype=object), grid_size=GRID) if every else None
+    """The hidden lines, each page line drawn once: where several lie on one line (the two
+    long edges of a face seen edge-on, in a front or top view of a CAD part) their dashes
+    would fall out of step and look solid. On the GRID (snap-rounded overlays, which also
+    dissolve lines a rounding apart) each kind keeps what no kind before it (silhouettes
+    first, KINDS reversed) already draws, merged into polylines. (A hidden line under a
+    visible one is left to the visible stroke painted over it: subtracting every visible
+    line cost seconds on large parts.)"""
     out: dict[str, list[Any]] = {k: [] for k in KINDS}
+    taken = None
     for kind in reversed(KINDS):
         if not hidden[kind]:
             continue
