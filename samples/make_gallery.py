@@ -427,6 +427,17 @@ def page(out, readme, quick):
                      f"Parameters: {describe(st)}.", vector,
                      f"Regenerate: {regen}, or alone: `{_cli(fig, used, ov, f'{models_rel}/{fig.model}.ply')}`"]
         L += ["<table><tr><td>" + img + "</td><td>", "", "<br>\n".join(cells), "", "</td></tr></table>", ""]
+    technical = os.path.relpath(HERE / "technical" / "README.md", readme.parent) if inside else None
+    L += ["## Technical drawings", "",
+          "Hidden-line drawings of a CAD part, with the style `hidden-lines` (white faces, solid",
+          "visible edges, dashed hidden edges under them, as ISO 128 drawings are made). This script",
+          "does not make them: " + (f"[technical/]({technical})" if technical else "`samples/technical/`")
+          + " shows them, with their commands and what was checked.",
+          "The part is `featuretype.STL` from the `models/` folder of the trimesh repository (MIT",
+          "licence). The isometric view:",
+          "",
+          "    vecillus render featuretype.STL -o featuretype_hidden.svg --style hidden-lines --set 'page.background=[1,1,1]'",
+          ""]
     if notes:
         L += ["## Notes", "", *[f"- {n.replace('make_gallery: warning: ', '')}" for n in dict.fromkeys(notes)], ""]
     return "\n".join(L).rstrip() + "\n"
