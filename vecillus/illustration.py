@@ -48,6 +48,7 @@ class Illustration:
     face_page: np.ndarray | None = None  # (F, 3, 2) page corners of each face (gradients)
     face_whole: np.ndarray | None = None  # (F,) face not cut by the near plane or guard band
     dpi: float | None = None  # the resolution PNGs record (pHYs); None: from the page unit
+    hidden_lines: dict = field(default_factory=dict)  # kind -> hidden pieces (lines.hidden not none)
     # the Drawing and the SVG text by device scale, made once per Illustration: not a field
     # that dataclasses.replace copies, so a replaced Illustration (other fields, other style)
     # composes its own Drawing instead of writing a stale one
@@ -99,7 +100,7 @@ class Illustration:
             from vecillus import compose
             self._written["drawing"] = compose.compose(
                 self.fragments, self.lines, self.page, self.style, self.paint, self.face_page,
-                self.face_whole, self.face_ids)
+                self.face_whole, self.face_ids, self.hidden_lines)
         return self._written["drawing"]
 
     def to_svg(self, device_scale: float = 1.0) -> str:

@@ -115,6 +115,10 @@ _BOOL = {"kind": "bool"}
 _COLOR = {"kind": "color"}
 _COLOR_OR_NONE = {"kind": "color", "none": True}
 _VEC3 = {"kind": "vec3"}
+# a dash pattern: 1 to DASH_MAX lengths (dash, gap, dash, ...; an odd list repeats, as in
+# SVG's stroke-dasharray), each in [0, 1000] px, not all zero
+DASH_MAX = 8
+_DASHES = {"kind": "lengths", "range": (0, 1000), "most": DASH_MAX, "nonzero": True}
 _INT = lambda lo, hi: {"kind": "int", "range": (lo, hi)}  # noqa: E731
 
 
@@ -182,6 +186,12 @@ class Lines:
     material_width: float = _f(1.5, _length(0, 100))  # where two parts meet
     intersection_width: float = _f(1.5, _length(0, 100))  # where faces pass through each other
     intersections: bool = _f(True, _BOOL)
+    # the hidden pieces of the feature lines, under the visible ones: none (not drawn, not
+    # computed), dashed (hidden_dash, as ISO 128 draws hidden edges) or thin (solid)
+    hidden: str = _f("none", _choice("none", "dashed", "thin"))
+    hidden_width: float = _f(0.75, _length(0, 100))
+    hidden_dash: tuple = _f((4.0, 2.0), _DASHES)  # dash, gap, ... lengths along the line (with units too)
+    hidden_color: tuple | None = _f(None, _COLOR_OR_NONE)  # none: `color`
 
 
 @dataclass(frozen=True)
@@ -313,7 +323,7 @@ def _allowed(spec):
     if k == "lengths":
         lo, hi = spec["range"]
         return (f"a list of 1 to {spec['most']} lengths in [{lo:g}, {hi:g}] px, each a number (px) or "
-                'with a unit, such as [2mm, 1mm] or "2mm 1mm"')
+                'with a unit, such as [2mm, 1mm] or "2mm 1mm"' + (", not all 0" if spec.get("nonzero") else ""))
     if k == "choice":
         return "one of " + ", ".join(spec["options"])
     if k == "bool":
@@ -406,7 +416,7 @@ def _check(value, spec):
     if k == "lengths":
         lo, hi = spec["range"]
         got = parse_lengths(value, lo, hi, spec["most"])
-        if got is None:
+        if got is None or (spec.get("nonzero") and not any(v > 0 for v in got)):  # a dash pattern of gaps only
             raise ValueError
         return got
     if k == "choice":
