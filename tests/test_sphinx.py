@@ -179,19 +179,20 @@ def test_mesh_warnings_are_logged_at_the_directive(tmp_path, capsys):
     (src / "t.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n"
                                "f 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\nf 1 2 2\n")
     (src / "index.rst").write_text("T\n=\n\nText.\n\n.. vecillus:: t.obj\n   :size: 80x60\n")
-    assert build_main(["-q", "-b", "html", str(src), str(tmp_path / "out")]) == 0
+    # -N: no colour codes in the log, whatever the environment says about the terminal
+    assert build_main(["-q", "-N", "-b", "html", str(src), str(tmp_path / "out")]) == 0
     err = capsys.readouterr().err
     [line] = [ln for ln in err.splitlines() if "degenerate" in ln]
     assert "index.rst:6:" in line and "WARNING: vecillus: " in line and "t.obj" in line, err
     assert line.endswith("[vecillus.mesh]"), line
     # read again (-E), the figure now from the cache: the same warning, so -W fails again
-    assert build_main(["-q", "-E", "-b", "html", str(src), str(tmp_path / "out")]) == 0
+    assert build_main(["-q", "-N", "-E", "-b", "html", str(src), str(tmp_path / "out")]) == 0
     assert [ln for ln in capsys.readouterr().err.splitlines() if "degenerate" in ln] == [line]
-    assert build_main(["-q", "-W", "-E", "-b", "html", str(src), str(tmp_path / "out")]) != 0
+    assert build_main(["-q", "-N", "-W", "-E", "-b", "html", str(src), str(tmp_path / "out")]) != 0
     capsys.readouterr()
     # and its type silences it
     (src / "conf.py").write_text('extensions = ["vecillus.sphinx"]\nsuppress_warnings = ["vecillus.mesh"]\n')
-    assert build_main(["-q", "-W", "-E", "-b", "html", str(src), str(tmp_path / "out")]) == 0
+    assert build_main(["-q", "-N", "-W", "-E", "-b", "html", str(src), str(tmp_path / "out")]) == 0
     assert "degenerate" not in capsys.readouterr().err
 
 

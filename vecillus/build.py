@@ -452,6 +452,11 @@ def _run_dask(specs, address, replace_read_only=False):
     """Build on a dask.distributed scheduler: (spec, result) pairs as the figures finish.
     Phases: connect (a refused port fails at once), submit every figure, collect; dask's own
     logging of a lost connection is silenced meanwhile (the report says it once)."""
+    _scheduler_address(address)
+    try:  # imported first: its loggers (distributed.client, ...) exist when they are silenced
+        import distributed  # noqa: F401
+    except ImportError:
+        raise VecillusError(f"--scheduler {address}", "needs dask.distributed: pip install 'vecillus[dask]'") from None
     with _quiet_dask_logs():
         client = _dask_client(address)
         try:
@@ -468,10 +473,7 @@ def _dask_client(address):
     import socket
     host, port = _scheduler_address(address)
     where = f"--scheduler {address}"
-    try:
-        from distributed import Client
-    except ImportError:
-        raise VecillusError(where, "needs dask.distributed: pip install 'vecillus[dask]'") from None
+    from distributed import Client
     timeout = _connect_timeout()
     try:  # fail at once on a refused port rather than after dask's retries
         socket.create_connection((host, port), timeout=timeout).close()
