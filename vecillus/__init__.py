@@ -91,20 +91,27 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
     frags = clock("visibility", compute_fragments, proj, min_area, piece_eps)
     lines: dict[str, Any] = {}
     hidden: dict[str, Any] = {}
+    # page.layers parts: lines chained per part, each line's part recorded here
+    line_parts: dict[str, list[int]] | None = {} if st.page.layers == "parts" else None
     if draw_lines:
         lines, hidden = clock("lines", feature_lines, scene, proj, st.lines.crease_angle, st.lines.intersections,
                               frags.pairs, frags.layering, part_looks(st, materials, scene.n_parts),
-                              st.lines.hidden != "none")
+                              st.lines.hidden != "none", line_parts)
     fills = dataclasses.replace(frags, face=scene.face_index[frags.ordinal], color=paint.color[frags.ordinal],
                                 pairs=None, layering=None)
+    # the part names: the scene's, else "part-1", ... (one part: "model")
+    names = scene.part_names or (("model",) if scene.n_parts == 1 else
+                                 tuple(f"part-{k + 1}" for k in range(scene.n_parts)))
+    face_part = scene.part  # by face ordinal, as paint and face_page
     drawing = clock("compose", compose.compose, fills, lines, page, st, paint, proj.face_page,
-                    proj.face_whole, face_ids, hidden)
+                    proj.face_whole, face_ids, hidden, face_part, names, line_parts)
     stats = _counts(scene, proj, frags, min_area)
     stats["seconds"] = clock.times
     return Illustration.composed(drawing, fragments=fills, lines=lines, camera=cam, page=page, style=st,
                                  face_ids=face_ids, warnings=warnings, stats=stats, paint=paint,
                                  face_page=proj.face_page, face_whole=proj.face_whole, dpi=spec.dpi,
-                                 hidden_lines=hidden)
+                                 hidden_lines=hidden, face_part=face_part, part_names=names,
+                                 line_parts=line_parts or {})
 
 
 def _inside_warnings(scene: Any, cam: Any) -> tuple[str, ...]:

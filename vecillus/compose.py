@@ -12,6 +12,9 @@ This stage owns every decision about what the page shows, so a writer only forma
 - A smooth face whose blended highlight shows is cut into pieces (midpoint subdivision,
   at most twice) until one linear gradient per piece is within that tolerance.
 - Crisp highlight shapes (highlight.mode: shape) are one region, clipped to what shows.
+- With page.layers parts, regions merge within a part only, and are painted part by part
+  (parts in order of their farthest region, each part's regions far to near), so that a
+  writer's per-part groups paint in the Drawing's order.
 """
 
 from __future__ import annotations
@@ -47,14 +50,18 @@ PIECE_DEPTH = 2  # a highlighted face is subdivided at most this many times
 @np.errstate(all="ignore")  # as `vecillus.render`: no numpy warning reaches stderr
 def compose(fragments: Fragments, lines: dict[str, Any], page: Page, style: Style, paint: Paint | None,
             face_page: Arr | None, face_whole: Arr | None, face_ids: bool = False,
-            hidden_lines: dict[str, Any] | None = None) -> Drawing:
+            hidden_lines: dict[str, Any] | None = None, face_part: Arr | None = None,
+            part_names: tuple[str, ...] = (), line_parts: dict[str, list[int]] | None = None) -> Drawing:
     """The Drawing of a render: fills, gradients, highlights and lines, in painting order.
 
     fragments: the visible fragments (visibility.Fragments, with face and colour); lines: {kind: [LineString]};
     hidden_lines: their hidden pieces, likewise (drawn when the style's lines.hidden is not none);
     face_page (F, 3, 2), face_whole (F,): each face's page corners and whether it is whole
     (not cut by the near plane or guard band), by face ordinal. The face-id variant needs
-    only the fragments and the page; the shaded one also the paint and the faces."""
+    only the fragments and the page; the shaded one also the paint and the faces.
+    face_part (F,), part_names: each face's part (by face ordinal) and the parts' names, for
+    page.layers parts (fills then merge by colour within a part only); line_parts: kind ->
+    the part of each visible line (lines.feature_lines), for the same."""
     canvas = Canvas(size=page, precision=precision_of(style.page.precision, page),
                     background=None if face_ids or style.page.background is None else int(rgb24(style.page.background)),
                     seam_width=0.0 if face_ids else float(style.page.seam_width))
@@ -69,15 +76,18 @@ def compose(fragments: Fragments, lines: dict[str, Any], page: Page, style: Styl
                        line_color=0, layers=("fills", "highlights"))
     if paint is None or face_page is None or face_whole is None:
         raise ValueError("a shaded drawing needs the paint and the faces' page corners")
-    fills, gradients, pieces = shaded_fills(fragments, fragments.ordinal, fragments.color, paint, face_page,
-                                            face_whole, style)
+    per_part = style.page.layers == "parts" and face_part is not None and len(part_names) > 0
+    frag_part = np.asarray(face_part)[fragments.ordinal] if per_part else None
+    fills, gradients, pieces, fill_part = shaded_fills(fragments, fragments.ordinal, fragments.color, paint,
+                                                       face_page, face_whole, style, frag_part)
     shapes = highlight_shapes(paint, fragments.ordinal, fragments.geometry, face_page, face_whole)
     layers: tuple[LineLayer, ...] = ()
     behind: tuple[LineLayer, ...] = ()
     st = style.lines
     if st.enabled:
-        layers = tuple(LineLayer(kind=kind, width=getattr(st, f"{kind}_width"),
-                                 geometry=tuple(lines.get(kind, ()))) for kind in KINDS)
+        owners = line_parts if per_part and line_parts is not None else {}
+        layers = tuple(LineLayer(kind=kind, width=getattr(st, f"{kind}_width"), geometry=tuple(lines.get(kind, ())),
+                                 part=tuple(owners.get(kind, ()))) for kind in KINDS)
         if st.hidden != "none":
             dash = tuple(st.hidden_dash) if st.hidden == "dashed" else ()
             behind = tuple(LineLayer(kind=kind, width=st.hidden_width, geometry=tuple((hidden_lines or {}).get(kind, ())),
@@ -89,7 +99,8 @@ def compose(fragments: Fragments, lines: dict[str, Any], page: Page, style: Styl
                    line_color=int(rgb24(st.color)),
                    layers=order + tuple(f"lines-hidden-{layer.kind}" for layer in behind)
                    + tuple(f"lines-{layer.kind}" for layer in layers),
-                   hidden_lines=behind, hidden_color=int(rgb24(hidden_color)))
+                   hidden_lines=behind, hidden_color=int(rgb24(hidden_color)),
+                   part_names=tuple(part_names) if per_part else (), fill_part=fill_part)
 
 
 def precision_of(setting: int | str, page: Page) -> int:
@@ -104,10 +115,11 @@ def precision_of(setting: int | str, page: Page) -> int:
 
 
 def shaded_fills(fragments: Fragments, f: Arr, color: Arr, paint: Paint, face_page: Arr, face_whole: Arr,
-                 style: Style) -> tuple[Fills, Gradients, Pieces]:
+                 style: Style, part: Arr | None = None) -> tuple[Fills, Gradients, Pieces, Arr | None]:
     """The fill regions (merged by colour, far to near) with their gradients and highlight
-    pieces. Phases: which faces get a gradient; which show a soft highlight; merging the
-    rest by colour; the highlight pieces; numbering every gradient in painting order.
+    pieces, and (given each fragment's part) each region's part. Phases: which faces get a
+    gradient; which show a soft highlight; merging the rest by colour (within a part, given
+    parts); the highlight pieces; numbering every gradient in painting order.
     f: each fragment's face ordinal."""
     tol = 2 * style.page.gradient_tolerance / 255
     face = _FaceGradients(paint, f, face_page[f], face_whole[f], color, tol)
@@ -115,9 +127,22 @@ def shaded_fills(fragments: Fragments, f: Arr, color: Arr, paint: Paint, face_pa
     # faces with a gradient or a highlight are painted alone; the rest merge by colour
     alone = face.grad | soft
     keys = np.where(alone, (1 << 24) + f, rgb24(face.flat_color))
+    if part is not None:  # a flat key above every face key: colour + (part + 1) * 2^40
+        keys = np.where(alone, keys, keys + (np.asarray(part, dtype=np.int64) + 1) * (1 << 40))
     face_of_key = dict(zip(keys[alone].tolist(), np.nonzero(alone)[0].tolist()))
     ukeys, geoms = merged_fills(fragments, keys)
     member = _alone_member(ukeys, face_of_key)  # the fragment painted alone as fill n, or -1
+    fill_part = None
+    if part is not None:  # a flat region's part from its key, a lone face's from its fragment
+        fill_part = (ukeys >> 40) - 1
+        fill_part[member >= 0] = np.asarray(part, dtype=np.int64)[member[member >= 0]]
+        # painted part by part (parts in order of their farthest fill), each far to near, so
+        # that the SVG's part layers paint in the Drawing's order
+        first: dict[int, int] = {}
+        for n, p in enumerate(fill_part.tolist()):
+            first.setdefault(p, n)
+        order = np.argsort(np.array([first[p] for p in fill_part.tolist()], dtype=np.int64), kind="stable")
+        ukeys, geoms, member, fill_part = ukeys[order], geoms[order], member[order], fill_part[order]
     hi_n = [n for n, i in enumerate(member.tolist()) if i >= 0 and soft[i]]
     pieces = _pieces_by_fill(paint, face_page, f, hi_n, member, geoms, w, exps, strength, tol)
     N = len(ukeys)
@@ -125,7 +150,7 @@ def shaded_fills(fragments: Fragments, f: Arr, color: Arr, paint: Paint, face_pa
     grad_n = np.zeros(N, dtype=bool)
     grad_n[alone_n] = face.grad[member[alone_n]]
     grad_n[list(pieces)] = False
-    color = ukeys.copy()
+    color = ukeys & 0xFFFFFF if part is not None else ukeys.copy()
     color[alone_n] = rgb24(face.flat_color[member[alone_n]])
     gn = np.nonzero(grad_n)[0]
     two_stop, many_stop = face.fill_gradients(gn, member[gn])
@@ -137,7 +162,7 @@ def shaded_fills(fragments: Fragments, f: Arr, color: Arr, paint: Paint, face_pa
     piece_set = Pieces(fill=np.array([n for n, _, _ in flat_pieces], dtype=np.int64),
                        geometry=_objects([p[0] for _, _, p in flat_pieces]),
                        gradient=np.asarray(rank[len(gn):], dtype=np.int64))
-    return Fills(geometry=geoms, color=color, gradient=gradient), gradients, piece_set
+    return Fills(geometry=geoms, color=color, gradient=gradient), gradients, piece_set, fill_part
 
 
 def merged_fills(fragments: Fragments, keys: Arr) -> tuple[Arr, Arr]:

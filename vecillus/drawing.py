@@ -97,6 +97,7 @@ class LineLayer:
     geometry: tuple[Any, ...]  # shapely LineStrings, px
     hidden: bool = False
     dash: tuple[float, ...] = ()  # dash, gap, ... lengths in px (empty: solid)
+    part: tuple[int, ...] = ()  # page.layers parts: the part of each line (empty: not known)
 
 
 @dataclass(frozen=True)
@@ -106,7 +107,9 @@ class Drawing:
     Layer names: "background" (a rectangle of canvas.background over the whole page),
     "fills", "highlights" (the crisp highlight shapes), "lines-hidden-<kind>" for each
     entry of `hidden_lines` (painted under every visible line), and "lines-<kind>" for each
-    entry of `lines`, in that order. The face-id variant (`face_ids`) holds fills only,
+    entry of `lines`, in that order. With `part_names`, the fills are in runs of one part each
+    (fill_part), which a writer groups per part, then the lines (each line's part in
+    LineLayer.part). The face-id variant (`face_ids`) holds fills only,
     flat in face index + 1, with no seams, to be rasterised without anti-aliasing."""
     canvas: Canvas
     face_ids: bool
@@ -120,6 +123,10 @@ class Drawing:
     layers: tuple[str, ...]
     hidden_lines: tuple[LineLayer, ...] = ()  # the hidden pieces, in drawing order (lines.KINDS)
     hidden_color: int = 0  # 0xRRGGBB of every hidden line
+    # page.layers parts: each part's name (Inkscape layer labels), and per fill region the
+    # part it belongs to (regions never span parts); () and None: no part layers
+    part_names: tuple[str, ...] = ()
+    fill_part: Ints | None = None
 
 
 def no_gradients() -> Gradients:

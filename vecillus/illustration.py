@@ -49,6 +49,9 @@ class Illustration:
     face_whole: np.ndarray | None = None  # (F,) face not cut by the near plane or guard band
     dpi: float | None = None  # the resolution PNGs record (pHYs); None: from the page unit
     hidden_lines: dict = field(default_factory=dict)  # kind -> hidden pieces (lines.hidden not none)
+    face_part: np.ndarray | None = None  # (F,) each face's part, by face ordinal (page.layers parts)
+    part_names: tuple = ()  # each part's name (Scene.part_names)
+    line_parts: dict = field(default_factory=dict)  # kind -> the part of each line (page.layers parts)
     # the Drawing and the SVG text by device scale, made once per Illustration: not a field
     # that dataclasses.replace copies, so a replaced Illustration (other fields, other style)
     # composes its own Drawing instead of writing a stale one
@@ -100,7 +103,8 @@ class Illustration:
             from vecillus import compose
             self._written["drawing"] = compose.compose(
                 self.fragments, self.lines, self.page, self.style, self.paint, self.face_page,
-                self.face_whole, self.face_ids, self.hidden_lines)
+                self.face_whole, self.face_ids, self.hidden_lines, self.face_part, self.part_names,
+                self.line_parts)
         return self._written["drawing"]
 
     def to_svg(self, device_scale: float = 1.0) -> str:

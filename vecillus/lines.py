@@ -554,7 +554,8 @@ def visible_lines(scene: Scene, projected: Projected, crease_angle: float, inter
 def feature_lines(scene: Scene, projected: Projected, crease_angle: float, intersections: bool = True,
                   pairs: tuple[Ints, Ints] | None = None, layering: Layering | None = None,
                   looks: Ints | None = None,
-                  hidden: bool = False) -> tuple[dict[str, list[Any]], dict[str, list[Any]]]:
+                  hidden: bool = False,
+                  line_parts: dict[str, list[int]] | None = None) -> tuple[dict[str, list[Any]], dict[str, list[Any]]]:
     """(visible, hidden) feature lines per kind, each a dict kind -> list of LineStrings
     (page units); the arguments as visible_lines'. The hidden lines are found only with
     `hidden` (else they are empty, at no cost): per segment, the complement of its drawn
@@ -563,7 +564,10 @@ def feature_lines(scene: Scene, projected: Projected, crease_angle: float, inter
     faces have (creases and material lines on the far side of a closed part,
     _feature_edges). Every kind gets hidden lines, intersection lines too (where parts pass
     through each other behind a nearer face). Each page line is then drawn once
-    (_single_lines, snap-rounded to GRID). Pieces no longer than MIN_LINE_PX are dropped."""
+    (_single_lines, snap-rounded to GRID). Pieces no longer than MIN_LINE_PX are dropped.
+    Given `line_parts` (a dict, filled in: kind -> the part of each visible line), the
+    visible lines are chained per part (a segment's part: the first part among the faces it
+    belongs to), so that each line belongs to one part."""
     out: dict[str, list[Any]] = {k: [] for k in KINDS}
     behind: dict[str, list[Any]] = {k: [] for k in KINDS}
     tri, dep = projected.tri, projected.depth
@@ -586,14 +590,20 @@ def feature_lines(scene: Scene, projected: Projected, crease_angle: float, inter
             parts.append((p0, p1, z0, z1, kind, own_s + offset, own_f))
             offset += len(p0)
         p0, p1, z0, z1, kind, inc_e, inc_f = (np.concatenate(x) for x in zip(*parts))
+        seg_part = None
+        if line_parts is not None:
+            seg_part = np.full(len(p0), np.iinfo(np.int64).max)
+            np.minimum.at(seg_part, inc_e, scene.part[inc_f])
+            seg_part[seg_part == np.iinfo(np.int64).max] = 0
         if len(tri) == 0:  # nothing hides anything
-            _chain(out, kind, np.arange(len(p0)), p0, p1)
+            _chain(out, kind, np.arange(len(p0)), p0, p1, seg_part, line_parts)
         else:
             vis_seg, vis_lo, vis_hi = _visible_pieces(scene, projected, planes, eps, p0, p1, z0, z1, inc_e, inc_f,
                                                       layering)
             q0, q1 = _piece_ends(p0, p1, vis_seg, vis_lo, vis_hi)
             long = np.linalg.norm(q1 - q0, axis=1) > MIN_LINE_PX
-            _chain(out, kind[vis_seg[long]], np.arange(long.sum()), q0[long], q1[long])
+            _chain(out, kind[vis_seg[long]], np.arange(long.sum()), q0[long], q1[long],
+                   None if seg_part is None else seg_part[vis_seg[long]], line_parts)
             if hidden:
                 h_seg, h_lo, h_hi = _complement(len(p0), vis_seg[long], vis_lo[long], vis_hi[long])
                 hid.append((kind[h_seg], *_piece_ends(p0, p1, h_seg, h_lo, h_hi)))
@@ -664,16 +674,28 @@ def _piece_ends(p0: Floats, p1: Floats, seg: Ints, lo: Floats, hi: Floats) -> tu
     return q0, q1
 
 
-def _chain(out: dict[str, list[Any]], kind: Ints, idx: Ints, q0: Floats, q1: Floats) -> dict[str, list[Any]]:
+def _chain(out: dict[str, list[Any]], kind: Ints, idx: Ints, q0: Floats, q1: Floats, part: Ints | None = None,
+           owners: dict[str, list[int]] | None = None) -> dict[str, list[Any]]:
     """`out` (kind -> lines) with the segments q0[k] -> q1[k] (page units) of each kind,
-    kind[idx], chained into LineStrings by shapely.line_merge (in KINDS order). Returns `out`."""
+    kind[idx], chained into LineStrings by shapely.line_merge (in KINDS order). Given each
+    segment's part (and `owners`), chained per part, parts in order, and each line's part
+    recorded in owners[kind]. Returns `out`."""
     for ki, name in enumerate(KINDS):
         m = kind[idx] == ki
         if not m.any():
             continue
-        coords = np.stack([q0[m], q1[m]], axis=1)
-        merged = shapely.line_merge(shapely.multilinestrings(shapely.linestrings(coords)))
-        out[name] = list(shapely.get_parts(merged))
+        if part is None or owners is None:
+            coords = np.stack([q0[m], q1[m]], axis=1)
+            merged = shapely.line_merge(shapely.multilinestrings(shapely.linestrings(coords)))
+            out[name] = list(shapely.get_parts(merged))
+            continue
+        out[name], owners[name] = [], []
+        for p in np.unique(part[m]).tolist():
+            mp = m & (part == p)
+            coords = np.stack([q0[mp], q1[mp]], axis=1)
+            got = list(shapely.get_parts(shapely.line_merge(shapely.multilinestrings(shapely.linestrings(coords)))))
+            out[name] += got
+            owners[name] += [int(p)] * len(got)
     return out
 
 

@@ -44,6 +44,9 @@ class Scene:
     source: str  # the file (or "<arrays>", ...), printable: for messages
     warnings: tuple[str, ...] = ()
     n_loaded: int = 0  # faces in the file, degenerate ones included
+    # (P,) each part's name: a scene file's part names, a multi-geometry file's geometry
+    # names, a one-part file's stem; () where the input names none (arrays)
+    part_names: tuple[str, ...] = ()
 
     @property
     def n_parts(self) -> int:
@@ -95,6 +98,7 @@ class MeshParts:
     meshes: tuple[tuple[ArrayLike, ArrayLike], ...]  # ((vertices, faces), ...), one per part
     source: str  # what every message names first, e.g. the scene file
     labels: tuple[str, ...]  # per part, e.g. "'parts[1]' (shaft)"
+    names: tuple[str, ...] = ()  # per part, its name (e.g. "shaft"), or () for none
 
 
 # ------------------------------------------------------------------ reading files
@@ -260,19 +264,24 @@ def _obj_problem(data: bytes) -> str | None:
 
 
 def _load_one(data: bytes, kind: str, path: str | os.PathLike[str], resolver: Any,
-              where: str = "") -> list[tuple[Floats, Ints]]:
-    """Parts of one mesh file's bytes (not an archive) in trimesh's order."""
+              where: str = "", names: list[str | None] | None = None) -> list[tuple[Floats, Ints]]:
+    """Parts of one mesh file's bytes (not an archive) in trimesh's order; their geometry
+    names (None where trimesh gives none) are appended to `names` if given."""
     if kind == "stl":  # read here (vecillus.stlfile), so a render need not import trimesh
         arrays = read_stl(data)
         if arrays is not None:
+            if names is not None:
+                names.append(None)
             return [arrays]
     trimesh = import_trimesh()
     try:
         with quiet_trimesh():
             loaded = trimesh.load_scene(io.BytesIO(data), file_type=kind, resolver=resolver, process=False)
             # (placing a scene's geometry can fail too: a broken OBJ gives a malformed transform)
-            parts = [(np.asarray(g.vertices, dtype=np.float64), np.asarray(g.faces))
-                     for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
+            geoms = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
+            parts = [(np.asarray(g.vertices, dtype=np.float64), np.asarray(g.faces)) for g in geoms]
+            if names is not None:
+                names += [g.metadata.get("name") if isinstance(g.metadata.get("name"), str) else None for g in geoms]
     except MemoryError:
         raise
     except Exception as e:  # trimesh raises many kinds for corrupt files
@@ -286,10 +295,33 @@ def _load_one(data: bytes, kind: str, path: str | os.PathLike[str], resolver: An
 
 
 def read_mesh(path: str | os.PathLike[str]) -> list[tuple[Floats, Ints]]:
+    """Parts (vertices, faces) of a mesh file (read_named_mesh without the names)."""
+    return read_named_mesh(path)[0]
+
+
+def part_names_of(path: str | os.PathLike[str], names: list[str | None]) -> tuple[str, ...]:
+    """Each part's name: the file's stem for a one-part file; else the geometry's name, or
+    the stem and the part's number where it has none (names made unique the same way)."""
+    stem = printable(Path(path).name.split(".")[0] or Path(path).name)
+    if len(names) == 1:
+        return (stem,)
+    out: list[str] = []
+    for k, n in enumerate(names):
+        base = printable(n) if n else f"{stem}-{k + 1}"
+        name, j = base, 2
+        while name in out:
+            name, j = f"{base}-{j}", j + 1
+        out.append(name)
+    return tuple(out)
+
+
+def read_named_mesh(path: str | os.PathLike[str]) -> tuple[list[tuple[Floats, Ints]], tuple[str, ...]]:
     """Parts (vertices, faces) of a mesh file, by the same rules as
     `trimesh.load(path, force="mesh", process=False)`: any file name (bytes that are not UTF-8
-    included), archives expanded within `decompressed_limit`, every failure one VecillusError."""
+    included), archives expanded within `decompressed_limit`, every failure one VecillusError;
+    and their names (part_names_of)."""
     path = Path(path)
+    names: list[str | None] = []
     st = _stat_file(path)
     kind = mesh_format(path.name)
     if kind != "stl":  # STL is read here (vecillus.stlfile), so a render need not import trimesh
@@ -309,7 +341,8 @@ def read_mesh(path: str | os.PathLike[str]) -> list[tuple[Floats, Ints]]:
         if kind != "stl":  # files a mesh refers to (OBJ materials, glTF buffers) beside it
             resolver = import_trimesh().resolvers.FilePathResolver(str(path))
             resolver.file_name = printable(resolver.file_name)  # trimesh names parts after it, in UTF-8
-        return _load_one(data, kind, path, resolver)
+        parts = _load_one(data, kind, path, resolver, names=names)
+        return parts, part_names_of(path, names)
     members = _unpack(data, kind, path)
     trimesh = import_trimesh()
     from trimesh.exchange.load import mesh_formats
@@ -320,27 +353,35 @@ def read_mesh(path: str | os.PathLike[str]) -> list[tuple[Floats, Ints]]:
         member_kind = mesh_format(name)
         if member_kind in readable:
             meshes += 1
-            parts += _load_one(blob, member_kind, path, resolver, where=f"{name}: ")
+            got: list[str | None] = []
+            parts += _load_one(blob, member_kind, path, resolver, where=f"{name}: ", names=got)
+            stem = Path(name).name.split(".")[0]
+            names += [n or (stem if len(got) == 1 else None) for n in got]
     if not meshes:
         raise VecillusError(path, "the archive holds no mesh file")
-    return parts
+    return parts, part_names_of(path, names)
 
 
-def _parts_of(obj: Any) -> tuple[list[tuple[Floats, Ints]], str, tuple[str, ...] | None]:
-    """(parts, source, labels): labels name each part in messages, or None."""
+def _parts_of(obj: Any) -> tuple[list[tuple[Floats, Ints]], str, tuple[str, ...] | None, tuple[str, ...]]:
+    """(parts, source, labels, names): labels name each part in messages, or None; names
+    are the parts' names (Scene.part_names)."""
     if isinstance(obj, MeshParts):
-        return [(np.asarray(v, np.float64), np.asarray(f)) for v, f in obj.meshes], obj.source, tuple(obj.labels)
+        return ([(np.asarray(v, np.float64), np.asarray(f)) for v, f in obj.meshes], obj.source, tuple(obj.labels),
+                tuple(obj.names))
     if isinstance(obj, (str, Path)):
-        return read_mesh(obj), str(obj), None
+        parts, names = read_named_mesh(obj)
+        return parts, str(obj), None, names
     trimesh = sys.modules.get("trimesh")  # a trimesh object means trimesh is imported already
     if trimesh is not None and isinstance(obj, trimesh.Trimesh):
-        return [(np.asarray(obj.vertices, np.float64), np.asarray(obj.faces))], "<trimesh>", None
+        return [(np.asarray(obj.vertices, np.float64), np.asarray(obj.faces))], "<trimesh>", None, ()
     if trimesh is not None and isinstance(obj, trimesh.Scene):
         with quiet_trimesh():
-            parts = [g for g in obj.dump() if isinstance(g, trimesh.Trimesh)]
-        return [(np.asarray(g.vertices, np.float64), np.asarray(g.faces)) for g in parts], "<scene>", None
+            geoms = [g for g in obj.dump() if isinstance(g, trimesh.Trimesh)]
+        named = [g.metadata.get("name") if isinstance(g.metadata.get("name"), str) else None for g in geoms]
+        return ([(np.asarray(g.vertices, np.float64), np.asarray(g.faces)) for g in geoms], "<scene>", None,
+                part_names_of("part", named) if len(geoms) > 1 else ())
     if isinstance(obj, (tuple, list)) and len(obj) == 2:
-        return [(real_array(obj[0], "<arrays>", "vertices"), np.asarray(obj[1]))], "<arrays>", None
+        return [(real_array(obj[0], "<arrays>", "vertices"), np.asarray(obj[1]))], "<arrays>", None, ()
     raise VecillusError(repr(type(obj).__name__), "expected a path, a trimesh object or (vertices, faces)")
 
 
@@ -428,7 +469,7 @@ def load_scene(obj: Any, transforms: Sequence[Any] | None = None) -> Scene:
     checked; degenerate faces dropped, with a warning (_good_faces); vertices merged, closed
     parts found and inward-wound ones flipped (_flipped).
     """
-    parts, source, labels = _parts_of(obj)
+    parts, source, labels, names = _parts_of(obj)
 
     def where(k: int) -> str:  # a part's label in messages, if it has one
         """Part k's label and a colon, to begin a message with, if the parts have labels."""
@@ -460,7 +501,8 @@ def load_scene(obj: Any, transforms: Sequence[Any] | None = None) -> Scene:
     closed = _closed_parts(vid[F], P, len(parts))
     return Scene(vertices=V, faces=F, face_index=face_index, part=P, closed=closed,
                  flip=_flipped(V, F, P, closed, lo, len(parts)), vertex_id=vid, source=printable(source),
-                 warnings=tuple(warnings), n_loaded=int(len(good)))
+                 warnings=tuple(warnings), n_loaded=int(len(good)),
+                 part_names=names if len(names) == len(parts) else ())
 
 
 def _checked_parts(parts: list[tuple[Floats, Ints]], source: str, where: Callable[[int], str],

@@ -449,7 +449,8 @@ def render_scene(path, spec=None, *, style=None, view=None, size=None, perspecti
     # every later error about a part (its coordinates, its faces) names the scene file and the part
     meshes = MeshParts(meshes=tuple(_load_part(part, src, f"parts[{i}]") for i, part in enumerate(scene.parts)),
                        source=printable(src), labels=tuple(f"'parts[{i}]' ({part.name})"
-                                                           for i, part in enumerate(scene.parts)))
+                                                           for i, part in enumerate(scene.parts)),
+                       names=tuple(part.name for part in scene.parts))
     if progress is not None:
         progress.end("read parts")
     merged = dataclasses.replace(merged, mesh=meshes, style=st, overrides=spec.overrides)

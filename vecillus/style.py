@@ -210,6 +210,9 @@ class PageStyle:
     # middle colour, and flat fills merge: with 8-bit output's own 0.5/255 rounding, every
     # pixel stays within 2/255 of the exact tone, the accuracy the gradients are held to.
     gradient_tolerance: float = _f(1.5, _num(0, 255))
+    # parts: the SVG's fills and lines grouped per part as Inkscape layers, labelled with
+    # the part names, for editing (fills merge by colour within a part only)
+    layers: str = _f("none", _choice("none", "parts"))
 
 
 @dataclass(frozen=True)

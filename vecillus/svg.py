@@ -10,6 +10,12 @@ pixel and no background shows between them; because paths are painted far to nea
 stroke that spills across an occlusion boundary is covered by the nearer fill, so no
 hidden colour shows through. Coordinates are rounded to `canvas.precision` decimals of a px.
 
+A Drawing with part names (page.layers parts) is written with Inkscape layers (<g
+inkscape:groupmode="layer" inkscape:label="<part name>" id="layer-<part>">): one per part
+holding that part's fills, then one of the highlights, one of the hidden lines, and one
+per part of its visible lines ("<name> lines"). A layer sets no paint of its own beyond the
+groups' attributes, so the paths paint as in the ungrouped SVG of the same Drawing.
+
 The whole document is written here as text, in the markup svgwrite wrote (attributes sorted
 by name, `<x ... />` for empty elements): building one svgwrite element per path cost ~15 us
 and dominated the run time at 100k faces, and importing svgwrite alone cost ~0.04 s of every
@@ -161,23 +167,32 @@ def _fill_paths(dr, prec, seam_on):
     return out
 
 
-def _line_layer(layer: LineLayer, color: int, prec: int) -> str:
+def _line_layer(layer: LineLayer, color: int, prec: int, only: int | None = None) -> str:
     """One <g> of the lines of one kind: id lines-<kind>, paths <kind>-<n>; hidden pieces:
-    id lines-hidden-<kind>, class "lines hidden <kind>", paths hidden-<kind>-<n>."""
+    id lines-hidden-<kind>, class "lines hidden <kind>", paths hidden-<kind>-<n>. `only`: just
+    the lines of that part (layer.part), in a <g> with id lines-<kind>-<part> ("" if none)."""
     kind = layer.kind
     name = f"hidden-{kind}" if layer.hidden else kind
-    g = {"id": f"lines-{name}", "class": f"lines {'hidden ' * layer.hidden}{kind}", "fill": "none",
+    strings = line_strings(list(layer.geometry), prec)
+    numbered = list(enumerate(strings))
+    if only is not None:
+        numbered = [(n, d) for n, d in numbered if layer.part[n] == only]
+        if not numbered:
+            return ""
+    g = {"id": f"lines-{name}" + ("" if only is None else f"-{only}"),
+         "class": f"lines {'hidden ' * layer.hidden}{kind}", "fill": "none",
          "stroke": f"#{color:06x}", "stroke-width": layer.width, "stroke-linecap": "butt" if layer.dash else "round",
          "stroke-linejoin": "round"}
     if layer.dash:
         g["stroke-dasharray"] = ",".join(f"{d:g}" for d in layer.dash)
     paths = [f'<path class="line {"hidden " * layer.hidden}{kind}" d="{d}" id="{name}-{n}" />'
-             for n, d in enumerate(line_strings(list(layer.geometry), prec))]
+             for n, d in numbered]
     return f"<g{_attrs(g)}>{''.join(paths)}</g>"
 
 
 _NAMESPACES = {"xmlns": "http://www.w3.org/2000/svg", "xmlns:ev": "http://www.w3.org/2001/xml-events",
                "xmlns:xlink": "http://www.w3.org/1999/xlink"}
+_INKSCAPE = "http://www.inkscape.org/namespaces/inkscape"
 _ESCAPES = str.maketrans({"&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "\r": "&#13;",
                           "\n": "&#10;", "\t": "&#09;"})
 
@@ -204,6 +219,9 @@ def to_svg(drawing: Drawing, device_scale: float = 1.0) -> str:
     if drawing.face_ids:
         root["shape-rendering"] = "crispEdges"
     seam = round(canvas.seam_width / device_scale, 6)
+    parts = bool(drawing.part_names) and drawing.fill_part is not None
+    if parts:
+        root["xmlns:inkscape"] = _INKSCAPE
     lines = {f"lines-{layer.kind}": (layer, drawing.line_color) for layer in drawing.lines}
     lines.update({f"lines-hidden-{layer.kind}": (layer, drawing.hidden_color) for layer in drawing.hidden_lines})
     body = []
@@ -217,12 +235,61 @@ def to_svg(drawing: Drawing, device_scale: float = 1.0) -> str:
             attrs = {"id": "fills", "class": "fills", "fill-rule": "evenodd"}
             if seam > 0:
                 attrs.update({"stroke-width": f"{seam:g}", "stroke-linejoin": "round"})
-            body.append(f"<g{_attrs(attrs)}>{''.join(_fill_paths(drawing, prec, seam > 0))}</g>")
+            paths = _fill_paths(drawing, prec, seam > 0)
+            if parts:
+                body.append(_part_layers(drawing, paths, attrs))
+            else:
+                body.append(f"<g{_attrs(attrs)}>{''.join(paths)}</g>")
         elif name == "highlights":
-            body.append(f'<g{_attrs({"id": "highlights", "class": "highlights"})}>{_shape_paths(drawing, prec)}</g>')
+            hl = {"id": "highlights", "class": "highlights"}
+            if parts:
+                hl.update({"inkscape:groupmode": "layer", "inkscape:label": "highlights", "id": "layer-highlights"})
+            body.append(f'<g{_attrs(hl)}>{_shape_paths(drawing, prec)}</g>')
         else:
             body.append(_line_layer(*lines[name], prec))
+    if parts:
+        at = next((i for i, n in enumerate(drawing.layers) if n.startswith("lines-")), len(drawing.layers))
+        body[at:] = _line_layers(drawing, body[at:], prec)
     return f"<svg{_attrs(root)}><defs>{_gradient_defs(drawing, prec)}</defs>{''.join(body)}</svg>"
+
+
+def _part_layers(dr, paths, attrs):
+    """The fills as one Inkscape layer per run of one part's fills (compose paints each part's
+    fills in one run: one layer per part), id layer-<part>, labelled with the part's name, in
+    painting order; the fills' group attributes on every layer."""
+    owner = np.asarray(dr.fill_part).tolist()
+    runs = []  # (part, [its paths]), in painting order
+    for n, p in enumerate(owner):
+        if not runs or runs[-1][0] != p:
+            runs.append((p, []))
+        runs[-1][1].append(paths[n])
+    out = []
+    for p, markup in runs:
+        a = {**attrs, "id": f"layer-{p}", "inkscape:groupmode": "layer", "inkscape:label": dr.part_names[p]}
+        out.append(f"<g{_attrs(a)}>{''.join(markup)}</g>")
+    return "".join(out)
+
+
+def _line_layers(dr, written, prec):
+    """The lines as Inkscape layers: the hidden lines in one (id layer-hidden-lines), then
+    the visible lines of each part in one (id layer-lines-<part>, labelled "<name> lines"),
+    parts in order, each holding its lines of every kind in drawing order. All visible lines
+    have one colour, so painting them part by part covers the same pixels. Lines whose parts
+    are not known (`written`: their groups as written) go in one layer (id layer-lines)."""
+    def layer(ident, label, inner):
+        return f"<g{_attrs({'id': ident, 'inkscape:groupmode': 'layer', 'inkscape:label': label})}>{inner}</g>"
+
+    out = []
+    if dr.hidden_lines:
+        out.append(layer("layer-hidden-lines", "hidden lines", "".join(written[:len(dr.hidden_lines)])))
+    visible = [ly for ly in dr.lines if ly.geometry]
+    if any(len(ly.part) != len(ly.geometry) for ly in visible):
+        out.append(layer("layer-lines", "lines", "".join(written[len(dr.hidden_lines):])))
+        return out
+    for p in sorted({q for ly in visible for q in ly.part}):
+        inner = "".join(_line_layer(ly, dr.line_color, prec, only=p) for ly in visible)
+        out.append(layer(f"layer-lines-{p}", f"{dr.part_names[p]} lines", inner))
+    return out
 
 
 def _shape_paths(dr, prec):

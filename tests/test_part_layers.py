@@ -1,0 +1,157 @@
+"""page.layers parts: the SVG's fills and lines as Inkscape layers named after the parts, with
+the image of the ungrouped SVG; and where part names come from."""
+
+from __future__ import annotations
+
+import io
+import re
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import dataclasses
+
+import cairosvg
+import numpy as np
+import pytest
+import trimesh
+from PIL import Image
+
+import vecillus
+from vecillus.scenefile import render_scene
+from vecillus.svg import to_svg
+
+ROOT = Path(__file__).resolve().parents[1]
+ASSEMBLY = ROOT / "samples" / "assembly" / "scene.yaml"
+INK = "{http://www.inkscape.org/namespaces/inkscape}"
+SVG = "{http://www.w3.org/2000/svg}"
+# The part layers are plain groups: the same Drawing written without them rasterises to the
+# same fills exactly; the lines, all of one colour, are painted part by part instead of kind
+# by kind, which covers the same pixels but rounds the coverage of overlapping strokes in
+# another order: at most LINE_ROUNDING levels apart, in a few pixels (the assembly: 24 of
+# 480000, 1 level, in cairo). Against the default SVG (page.layers none) the image may change only along the edges where two
+# parts meet: there a colour region that spanned both parts is split in two, and the parts'
+# fills paint part by part, so which seam stroke (half a device pixel wide) lies on top can
+# change. Exact equality is impossible there; these bound it (the assembly: 0.36% of the
+# pixels, mean difference 0.02/255).
+SHARE_CHANGED = 0.005
+LINE_ROUNDING = 1
+SHARE_ROUNDED = 0.001
+MEAN_TOL = 0.1 / 255
+
+
+@pytest.fixture(scope="module")
+def assembly():
+    return render_scene(ASSEMBLY), render_scene(ASSEMBLY, overrides=["page.layers=parts"])
+
+
+def raster(svg: str) -> np.ndarray:
+    png = cairosvg.svg2png(bytestring=svg.encode("utf-8"))
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGBA"), dtype=np.int16)
+
+
+def layers_of(svg: str) -> list[ET.Element]:
+    return [g for g in ET.fromstring(svg) if g.get(f"{INK}groupmode") == "layer"]
+
+
+def test_one_layer_per_part_labelled_with_its_name(assembly):
+    plain, parts = assembly
+    svg = parts.to_svg()
+    assert 'xmlns:inkscape="http://www.inkscape.org/namespaces/inkscape"' in svg
+    assert "inkscape" not in plain.to_svg()  # the default is ungrouped
+    layers = layers_of(svg)
+    labels = [g.get(f"{INK}label") for g in layers]
+    names = ["plate", "bushing", "shaft", "pulley", "bolt-1", "bolt-2", "bolt-3", "bolt-4"]
+    fill_layers, lines_layers = layers[:8], layers[9:]
+    assert sorted(labels[:8]) == sorted(names)  # fills: parts in order of their farthest fill
+    assert labels[8] == "highlights"
+    assert labels[9:] == [f"{n} lines" for n in names]  # lines: parts in order
+    ids = [g.get("id") for g in layers]
+    assert len(set(ids)) == len(ids)
+    # every fill in exactly one layer, the fill ids those of the Drawing
+    fills = [p.get("id") for g in fill_layers for p in g]  # fill-<n>, or fill-<n>-<k> for piece k
+    assert len(set(fills)) == len(fills)
+    assert {int(f.split("-")[1]) for f in fills} == set(range(len(parts.drawing.fills.geometry)))
+    # painting order: the fills' numbers increase through the layers
+    nums = [int(f.split("-")[1]) for f in fills]  # pieces of one fill share its number
+    assert nums == sorted(nums)
+    # the lines: all of them, each once, in its part's layer
+    got = [p.get("id") for g in lines_layers for p in g.iter(f"{SVG}path")]
+    assert len(set(got)) == len(got) == sum(len(v) for v in parts.lines.values())
+    for g, k in zip(lines_layers, range(8)):
+        for kind_group in g:
+            kind = kind_group.get("class").split()[-1]
+            owner = dict(zip(range(len(parts.lines[kind])), parts.line_parts[kind]))
+            assert all(owner[int(p.get("id").rsplit("-", 1)[1])] == k for p in kind_group)
+    assert parts.to_svg() == render_scene(ASSEMBLY, overrides=["page.layers=parts"]).to_svg()  # same bytes
+
+
+def test_regions_never_span_parts(assembly):
+    _, parts = assembly
+    dr = parts.drawing
+    assert dr.fill_part is not None and len(dr.fill_part) == len(dr.fills.geometry)
+    assert set(dr.fill_part.tolist()) == set(range(8))
+
+
+def ungrouped(ill) -> str:
+    """The SVG of the same Drawing without the part layers."""
+    svg = to_svg(dataclasses.replace(ill.drawing, part_names=(), fill_part=None))
+    assert "inkscape" not in svg
+    return svg
+
+
+def same_drawing(a: np.ndarray, b: np.ndarray) -> None:
+    """Rasters of one Drawing with and without its part layers: equal but for the lines'
+    rounding."""
+    d = np.abs(a - b).max(axis=2)
+    assert d.max() <= LINE_ROUNDING
+    assert (d > 0).mean() <= SHARE_ROUNDED
+
+
+def test_fills_unchanged_by_the_layers(assembly):
+    _, parts = assembly
+    no_lines = dataclasses.replace(parts.drawing, lines=(), layers=tuple(n for n in parts.drawing.layers
+                                                                          if not n.startswith("lines-")))
+    assert np.array_equal(raster(to_svg(no_lines)),
+                          raster(to_svg(dataclasses.replace(no_lines, part_names=(), fill_part=None))))
+
+
+def test_same_image_in_cairo(assembly):
+    plain, parts = assembly
+    a, b = raster(plain.to_svg()), raster(parts.to_svg())
+    same_drawing(raster(ungrouped(parts)), b)
+    d = np.abs(a - b)
+    assert d.mean() / 255 <= MEAN_TOL
+    assert (d.max(axis=2) > 0).mean() <= SHARE_CHANGED
+
+
+@pytest.mark.slow
+def test_same_image_in_chromium(assembly, tmp_path):
+    from tests.test_browser import _need_chromium, screenshot
+    _need_chromium()
+    plain, parts = assembly
+    w, h = int(plain.width), int(plain.height)
+    a = screenshot(plain.to_svg(), w, h, tmp_path / "plain")
+    b = screenshot(parts.to_svg(), w, h, tmp_path / "parts")
+    same_drawing(screenshot(ungrouped(parts), w, h, tmp_path / "ungrouped"), b)
+    d = np.abs(a - b)
+    assert d.mean() / 255 <= MEAN_TOL
+    assert (d.max(axis=2) > 0).mean() <= SHARE_CHANGED
+
+
+def test_names_are_escaped_and_from_geometry_names():
+    s = trimesh.Scene()
+    s.add_geometry(trimesh.creation.box(), geom_name='a<b & "c"')
+    s.add_geometry(trimesh.creation.icosphere().apply_translation([3, 0, 0]), geom_name="ball")
+    ill = vecillus.render(s, size="200x100", overrides={"page.layers": "parts"})
+    svg = ill.to_svg()
+    assert 'inkscape:label="a&lt;b &amp; &quot;c&quot;"' in svg
+    labels = [g.get(f"{INK}label") for g in layers_of(svg)]
+    assert set(labels[:2]) == {'a<b & "c"', "ball"}
+
+
+def test_one_part_file_is_named_by_its_stem(tmp_path):
+    p = tmp_path / "bracket.stl"
+    trimesh.creation.box().export(p)
+    svg = vecillus.render(p, size="200x100", overrides={"page.layers": "parts"}).to_svg()
+    assert re.findall(r'inkscape:label="([^"]*)"', svg)[0] == "bracket"
+    assert vecillus.load_scene(p).part_names == ("bracket",)
