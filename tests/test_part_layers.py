@@ -155,3 +155,14 @@ def test_one_part_file_is_named_by_its_stem(tmp_path):
     svg = vecillus.render(p, size="200x100", overrides={"page.layers": "parts"}).to_svg()
     assert re.findall(r'inkscape:label="([^"]*)"', svg)[0] == "bracket"
     assert vecillus.load_scene(p).part_names == ("bracket",)
+
+
+def test_flat_style_has_few_plain_paths():
+    """The flat style: no gradients, no highlights, no seam strokes, and a part of one colour
+    (a matte torus) is one path."""
+    t = trimesh.creation.torus(major_radius=1.0, minor_radius=0.35, major_sections=48, minor_sections=24)
+    svg = vecillus.render(t, style="flat", size="300x200").to_svg()
+    assert "<linearGradient" not in svg and "stroke-width" not in svg.split('id="lines-')[0]
+    assert svg.count('class="fill"') == 1 and "highlight shape" not in svg
+    gooch = vecillus.render(t, size="300x200").to_svg()
+    assert gooch.count('class="fill"') > 100  # (the default: a gradient per curved face)
