@@ -67,14 +67,7 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
         from vecillus.samples import demo_model
         mesh = demo_model()
     st = apply_overrides(load_style(spec.style), spec.overrides)
-    given_cam = None
-    if spec.camera_in is not None:
-        given_cam = load_camera(spec.camera_in)
-        if "size" in spec.given and (spec.page.width, spec.page.height) != (given_cam.width, given_cam.height):
-            raise VecillusError(spec.camera_in, f"the camera is for a {given_cam.page.attr(given_cam.width)} x "
-                                f"{given_cam.page.attr(given_cam.height)} page, not "
-                                f"{spec.page.attr(spec.page.width)} x {spec.page.attr(spec.page.height)}: "
-                                "leave out the size")
+    given_cam = _given_camera(spec)
     page = spec.page if given_cam is None else given_cam.page
     draw_lines = st.lines.enabled and not face_ids
     if progress is not None:
@@ -89,19 +82,12 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
     piece_eps = AREA_EPS * page.width * page.height
     min_area = max(piece_eps, st.page.min_area)
     frags = clock("visibility", compute_fragments, proj, min_area, piece_eps)
-    lines: dict[str, Any] = {}
-    hidden: dict[str, Any] = {}
     # page.layers parts: lines chained per part, each line's part recorded here
     line_parts: dict[str, list[int]] | None = {} if st.page.layers == "parts" else None
-    if draw_lines:
-        lines, hidden = clock("lines", feature_lines, scene, proj, st.lines.crease_angle, st.lines.intersections,
-                              frags.pairs, frags.layering, part_looks(st, materials, scene.n_parts),
-                              st.lines.hidden != "none", line_parts)
+    lines, hidden = _lines(clock, draw_lines, scene, proj, st, materials, frags, line_parts)
     fills = dataclasses.replace(frags, face=scene.face_index[frags.ordinal], color=paint.color[frags.ordinal],
                                 pairs=None, layering=None)
-    # the part names: the scene's, else "part-1", ... (one part: "model")
-    names = scene.part_names or (("model",) if scene.n_parts == 1 else
-                                 tuple(f"part-{k + 1}" for k in range(scene.n_parts)))
+    names = _part_names(scene)
     face_part = scene.part  # by face ordinal, as paint and face_page
     drawing = clock("compose", compose.compose, fills, lines, page, st, paint, proj.face_page,
                     proj.face_whole, face_ids, hidden, face_part, names, line_parts)
@@ -112,6 +98,38 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
                                  face_page=proj.face_page, face_whole=proj.face_whole, dpi=spec.dpi,
                                  hidden_lines=hidden, face_part=face_part, part_names=names,
                                  line_parts=line_parts or {})
+
+
+def _given_camera(spec: RenderSpec) -> Any:
+    """The camera of `spec.camera_in` (None without one); a size given beside it must be the
+    camera's own."""
+    if spec.camera_in is None:
+        return None
+    cam = load_camera(spec.camera_in)
+    if "size" in spec.given and (spec.page.width, spec.page.height) != (cam.width, cam.height):
+        raise VecillusError(spec.camera_in, f"the camera is for a {cam.page.attr(cam.width)} x "
+                            f"{cam.page.attr(cam.height)} page, not "
+                            f"{spec.page.attr(spec.page.width)} x {spec.page.attr(spec.page.height)}: "
+                            "leave out the size")
+    return cam
+
+
+def _lines(clock: _Clock, draw: bool, scene: Any, proj: Any, st: Any, materials: Any, frags: Any,
+           line_parts: dict[str, list[int]] | None) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The lines stage (when lines are drawn): visible lines by kind, and hidden ones if asked."""
+    if not draw:
+        return {}, {}
+    out: tuple[dict[str, Any], dict[str, Any]] = clock(
+        "lines", feature_lines, scene, proj, st.lines.crease_angle, st.lines.intersections, frags.pairs,
+        frags.layering, part_looks(st, materials, scene.n_parts), st.lines.hidden != "none", line_parts)
+    return out
+
+
+def _part_names(scene: Any) -> tuple[str, ...]:
+    """The part names: the scene's, else "part-1", ... (one part: "model")."""
+    if scene.part_names:
+        return tuple(scene.part_names)
+    return ("model",) if scene.n_parts == 1 else tuple(f"part-{k + 1}" for k in range(scene.n_parts))
 
 
 def _inside_warnings(scene: Any, cam: Any) -> tuple[str, ...]:
