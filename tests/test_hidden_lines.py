@@ -237,7 +237,7 @@ def test_hidden_lines_on_one_page_line_are_drawn_once(monkeypatch):
     V, F = drilled_plate(holes=((0.0, 0.0),))
     import vecillus.lines as L
     with monkeypatch.context() as m:
-        m.setattr(L, "_single_lines", lambda hidden, visible: hidden)
+        m.setattr(L, "_single_lines", lambda hidden: hidden)
         raw = _render(V, F, view="front")
     assert _overlap(raw.hidden_lines) > 10  # the case has what it is meant to
     ill = _render(V, F, view="front")

@@ -452,13 +452,13 @@ def _run_dask(specs, address, replace_read_only=False):
     """Build on a dask.distributed scheduler: (spec, result) pairs as the figures finish.
     Phases: connect (a refused port fails at once), submit every figure, collect; dask's own
     logging of a lost connection is silenced meanwhile (the report says it once)."""
-    _scheduler_address(address)
+    host, port = _scheduler_address(address)
     try:  # imported first: its loggers (distributed.client, ...) exist when they are silenced
         import distributed  # noqa: F401
     except ImportError:
         raise VecillusError(f"--scheduler {address}", "needs dask.distributed: pip install 'vecillus[dask]'") from None
     with _quiet_dask_logs():
-        client = _dask_client(address)
+        client = _dask_client(address, host, port)
         try:
             yield from _dask_results(client, specs, replace_read_only)
         finally:
@@ -468,10 +468,9 @@ def _run_dask(specs, address, replace_read_only=False):
                 pass
 
 
-def _dask_client(address):
-    """A dask Client on `address`, or a VecillusError naming --scheduler."""
+def _dask_client(address, host, port):
+    """A dask Client on `address` (at host:port), or a VecillusError naming --scheduler."""
     import socket
-    host, port = _scheduler_address(address)
     where = f"--scheduler {address}"
     from distributed import Client
     timeout = _connect_timeout()

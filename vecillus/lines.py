@@ -23,6 +23,7 @@ from vecillus.clip import polygon_area
 from vecillus.scene import edge_keys
 from vecillus.projection import clip_planes, depth_of, page_xy
 from vecillus.tolerances import COINCIDE, DEPTH_EPS, GRID, MIN_HIDDEN_PX, MIN_LINE_PX, SWEEP_END, SWEEP_WIDEN, TINY, UNTOUCHED_T
+from vecillus.shading import unit
 from vecillus.visibility import depth_planes, edge_halfplanes
 
 if TYPE_CHECKING:
@@ -59,12 +60,6 @@ def scene_tolerance(scene: Scene) -> float:
     """COINCIDE times the diagonal of the scene's bounding box (world units)."""
     used = scene.vertices[scene.faces.reshape(-1)]
     return COINCIDE * float(np.linalg.norm(used.max(axis=0) - used.min(axis=0))) if len(used) else 0.0
-
-
-def _unit(v: Floats) -> Floats:
-    """Rows of `v` (..., 3) scaled to unit length (zero rows stay zero)."""
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
-    return v / np.where(n > 0, n, 1.0)
 
 
 def _collinear_pairs(P: Floats, Q: Floats, tol: float, diag: float) -> tuple[Ints, Ints]:
@@ -107,7 +102,7 @@ def _line_cells(P: Floats, Q: Floats, tol: float, diag: float) -> tuple[Ints, Fl
     length = np.maximum(np.linalg.norm(d, axis=1), TINY)
     u = d / length[:, None]
     w = np.array([0.6, 0.48, 0.64])  # a generic axis: a line's direction points along it
-    e1 = _unit(np.cross(w, [0.0, 0.0, 1.0]))
+    e1 = unit(np.cross(w, [0.0, 0.0, 1.0]))
     e2 = np.cross(w, e1)
     uw = u @ w
     u = u * np.where(uw < 0, -1.0, 1.0)[:, None]
@@ -342,7 +337,7 @@ def _shared_kind(scene: Scene, tol: float, looks: Ints, multi: Bools, inv: Ints,
     e = inv[H]
     ref = h0[e]
     t = V[F[face[ref]]]
-    n_ref = _unit(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]))
+    n_ref = unit(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]))
     p, q = V[va[ref]], V[vb[ref]]
     far = V[F[face[H], (corner[H] + 2) % 3]] - p
     height = np.einsum("ij,ij->i", far, n_ref)
@@ -533,8 +528,8 @@ def _intersection_segments(scene: Scene, projected: Projected, planes: Floats, l
 def _coplanar(scene: Scene, fi: Ints, fj: Ints, tol: float) -> Bools:
     """Per face pair: do the corners of one lie within `tol` of the other's plane?"""
     ti, tj = scene.vertices[scene.faces[fi]], scene.vertices[scene.faces[fj]]
-    ni = _unit(np.cross(ti[:, 1] - ti[:, 0], ti[:, 2] - ti[:, 0]))
-    nj = _unit(np.cross(tj[:, 1] - tj[:, 0], tj[:, 2] - tj[:, 0]))
+    ni = unit(np.cross(ti[:, 1] - ti[:, 0], ti[:, 2] - ti[:, 0]))
+    nj = unit(np.cross(tj[:, 1] - tj[:, 0], tj[:, 2] - tj[:, 0]))
     dj = np.abs(np.einsum("ikj,ij->ik", tj - ti[:, :1], ni)).max(axis=1)
     di = np.abs(np.einsum("ikj,ij->ik", ti - tj[:, :1], nj)).max(axis=1)
     flat: Bools = np.minimum(di, dj) <= tol
@@ -611,11 +606,11 @@ def feature_lines(scene: Scene, projected: Projected, crease_angle: float, inter
         h_kind, h0, h1 = (np.concatenate(x) for x in zip(*hid))
         hlong = np.linalg.norm(h1 - h0, axis=1) > MIN_LINE_PX
         _chain(behind, h_kind[hlong], np.arange(hlong.sum()), h0[hlong], h1[hlong])
-        behind = _single_lines(behind, out)
+        behind = _single_lines(behind)
     return out, behind
 
 
-def _single_lines(hidden: dict[str, list[Any]], visible: dict[str, list[Any]]) -> dict[str, list[Any]]:
+def _single_lines(hidden: dict[str, list[Any]]) -> dict[str, list[Any]]:
     """The hidden lines, each page line drawn once: where several lie on one line (the two
     long edges of a face seen edge-on, in a front or top view of a CAD part) their dashes
     would fall out of step and look solid. On the GRID (snap-rounded overlays, which also

@@ -240,16 +240,16 @@ class Material:
     def __post_init__(self):
         models = dataclasses.fields(Shading)[0].metadata["options"]
         if self.model is not None and (not isinstance(self.model, str) or self.model not in models):
-            raise VecillusError("Material", f"'model' must be None or one of {', '.join(models)}, got {_short(self.model)}")
+            raise VecillusError("Material", f"'model' must be None or one of {', '.join(models)}, got {quote(self.model, 60)}")
         if self.color is not None:
             c = parse_color(self.color)
             if c is None:
-                raise VecillusError("Material", f"'color' must be None or {_allowed(_COLOR)}, got {_short(self.color)}")
+                raise VecillusError("Material", f"'color' must be None or {_allowed(_COLOR)}, got {quote(self.color, 60)}")
             object.__setattr__(self, "color", c)
         if self.axis is not None:
             a = vector3(self.axis)
             if a is None:
-                raise VecillusError("Material", f"'axis' must be None or {_allowed(_VEC3)}, got {_short(self.axis)}")
+                raise VecillusError("Material", f"'axis' must be None or {_allowed(_VEC3)}, got {quote(self.axis, 60)}")
             object.__setattr__(self, "axis", a)
 
 
@@ -356,12 +356,6 @@ def vector3(v):
     if not VEC_MIN <= math.hypot(*v) <= VEC_MAX:
         return None
     return tuple(float(c) for c in v)
-
-
-def _short(value, limit=60):
-    """repr(value), cut to `limit` characters (a message must stay one short line)."""
-    text = repr(value)
-    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def parse_color(v):
@@ -492,18 +486,18 @@ def check_style(style, source, touched=()):
     the latest overrides set; a rule they break is reported as theirs (`--set metal.low`).
     """
     if not isinstance(style, Style):
-        raise VecillusError(source, f"a style must be a name, a path or a vecillus.style.Style, got {_short(style)}")
+        raise VecillusError(source, f"a style must be a name, a path or a vecillus.style.Style, got {quote(style, 60)}")
     for section, cls in _SECTION_CLASSES.items():
         body = getattr(style, section)
         if not isinstance(body, cls):
-            raise VecillusError(source, f"style section '{section}' must be a {cls.__name__}, got {_short(body)}")
+            raise VecillusError(source, f"style section '{section}' must be a {cls.__name__}, got {quote(body, 60)}")
         for f in dataclasses.fields(cls):
             value = getattr(body, f.name)
             try:
                 _check(value, f.metadata)
             except ValueError:
                 raise VecillusError(source, f"'{section}.{f.name}' must be {_allowed(f.metadata)}, "
-                                    f"got {_short(value)}") from None
+                                    f"got {quote(value, 60)}") from None
     for keys, holds, problem in CROSS_RULES:
         if not holds(style):
             mine = [k for k in touched if k in keys]
@@ -542,7 +536,7 @@ def load_style(name_or_path: Any = "gooch") -> Style:
     s = str(name_or_path)
     if s not in bundled_names():
         names = ", ".join(n for n, _ in available_styles())
-        shown = s if isinstance(name_or_path, str) and len(s) <= 60 else _short(name_or_path)
+        shown = s if isinstance(name_or_path, str) and len(s) <= 60 else quote(name_or_path, 60)
         raise VecillusError(shown, f"unknown style (bundled styles: {names}; or give a .yaml path)")
     return style_from_mapping(_read_yaml(styles_dir() / f"{s}.yaml"), styles_dir() / f"{s}.yaml", name=s)
 
@@ -581,7 +575,7 @@ def apply_overrides(style: Style, overrides: Any, check: bool = True) -> Style:
 
 def _split(text):
     if not isinstance(text, str) or "=" not in text:
-        shown = text if isinstance(text, str) else _short(text)
+        shown = text if isinstance(text, str) else quote(text, 60)
         raise VecillusError(override_source(shown), "an override is SECTION.KEY=VALUE, e.g. shading.b=0.55")
     k, v = text.split("=", 1)
     return k.strip(), v
