@@ -24,19 +24,9 @@ ROOT = Path(__file__).resolve().parents[1]
 ASSEMBLY = ROOT / "samples" / "assembly" / "scene.yaml"
 INK = "{http://www.inkscape.org/namespaces/inkscape}"
 SVG = "{http://www.w3.org/2000/svg}"
-# The part layers are plain groups: the same Drawing written without them rasterises to the
-# same fills exactly; the lines, all of one colour, are painted part by part instead of kind
-# by kind, which covers the same pixels but rounds the coverage of overlapping strokes in
-# another order: at most LINE_ROUNDING levels apart, in a few pixels (the assembly: 24 of
-# 480000, 1 level, in cairo). Against the default SVG (page.layers none) the image may change only along the edges where two
-# parts meet: there a colour region that spanned both parts is split in two, and the parts'
-# fills paint part by part, so which seam stroke (half a device pixel wide) lies on top can
-# change. Exact equality is impossible there; these bound it (the assembly: 0.36% of the
-# pixels, mean difference 0.02/255).
-SHARE_CHANGED = 0.005
-LINE_ROUNDING = 1
-SHARE_ROUNDED = 0.001
-MEAN_TOL = 0.1 / 255
+# The part layers are plain groups around the paths of the SVG without them, in the same
+# order (in a scene of several parts, fills and lines are painted part by part whether or not
+# the layers are asked for), so both rasterisers give the same image, pixel for pixel.
 
 
 @pytest.fixture(scope="module")
@@ -94,34 +84,30 @@ def test_regions_never_span_parts(assembly):
 
 def ungrouped(ill) -> str:
     """The SVG of the same Drawing without the part layers."""
-    svg = to_svg(dataclasses.replace(ill.drawing, part_names=(), fill_part=None))
+    svg = to_svg(dataclasses.replace(ill.drawing, part_names=()))
     assert "inkscape" not in svg
     return svg
 
 
-def same_drawing(a: np.ndarray, b: np.ndarray) -> None:
-    """Rasters of one Drawing with and without its part layers: equal but for the lines'
-    rounding."""
-    d = np.abs(a - b).max(axis=2)
-    assert d.max() <= LINE_ROUNDING
-    assert (d > 0).mean() <= SHARE_ROUNDED
-
-
 def test_fills_unchanged_by_the_layers(assembly):
     _, parts = assembly
-    no_lines = dataclasses.replace(parts.drawing, lines=(), layers=tuple(n for n in parts.drawing.layers
-                                                                          if not n.startswith("lines-")))
-    assert np.array_equal(raster(to_svg(no_lines)),
-                          raster(to_svg(dataclasses.replace(no_lines, part_names=(), fill_part=None))))
+    no_lines = dataclasses.replace(parts.drawing, lines=(), line_sequence=None,
+                                   layers=tuple(n for n in parts.drawing.layers if not n.startswith("lines-")))
+    assert np.array_equal(raster(to_svg(no_lines)), raster(to_svg(dataclasses.replace(no_lines, part_names=()))))
 
 
-def test_same_image_in_cairo(assembly):
+def test_the_layers_only_group_the_default_svg(assembly):
+    """Without the layer groups, the SVG with part layers is the default SVG, byte for byte."""
     plain, parts = assembly
-    a, b = raster(plain.to_svg()), raster(parts.to_svg())
-    same_drawing(raster(ungrouped(parts)), b)
-    d = np.abs(a - b)
-    assert d.mean() / 255 <= MEAN_TOL
-    assert (d.max(axis=2) > 0).mean() <= SHARE_CHANGED
+    assert ungrouped(parts) == plain.to_svg()
+
+
+@pytest.mark.parametrize("scale", [1.0, 0.5, 2.0])
+def test_same_image_in_cairo(assembly, scale):
+    plain, parts = assembly
+    a = np.asarray(Image.open(io.BytesIO(plain.encoded(format="png", scale=scale))).convert("RGBA"))
+    b = np.asarray(Image.open(io.BytesIO(parts.encoded(format="png", scale=scale))).convert("RGBA"))
+    assert a.shape == b.shape and np.array_equal(a, b)
 
 
 @pytest.mark.slow
@@ -132,10 +118,7 @@ def test_same_image_in_chromium(assembly, tmp_path):
     w, h = int(plain.width), int(plain.height)
     a = screenshot(plain.to_svg(), w, h, tmp_path / "plain")
     b = screenshot(parts.to_svg(), w, h, tmp_path / "parts")
-    same_drawing(screenshot(ungrouped(parts), w, h, tmp_path / "ungrouped"), b)
-    d = np.abs(a - b)
-    assert d.mean() / 255 <= MEAN_TOL
-    assert (d.max(axis=2) > 0).mean() <= SHARE_CHANGED
+    assert np.array_equal(a, b)
 
 
 def test_names_are_escaped_and_from_geometry_names():

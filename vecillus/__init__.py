@@ -82,8 +82,8 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
     piece_eps = AREA_EPS * page.width * page.height
     min_area = max(piece_eps, st.page.min_area)
     frags = clock("visibility", compute_fragments, proj, min_area, piece_eps)
-    # page.layers parts: lines chained per part, each line's part recorded here
-    line_parts: dict[str, list[int]] | None = {} if st.page.layers == "parts" else None
+    # several parts (or page.layers parts): lines chained per part, each line's part recorded here
+    line_parts: dict[str, list[int]] | None = {} if st.page.layers == "parts" or scene.n_parts > 1 else None
     lines, hidden = _lines(clock, draw_lines, scene, proj, st, materials, frags, line_parts)
     fills = dataclasses.replace(frags, face=scene.face_index[frags.ordinal], color=paint.color[frags.ordinal],
                                 pairs=None, layering=None)

@@ -12,9 +12,11 @@ This stage owns every decision about what the page shows, so a writer only forma
 - A smooth face whose blended highlight shows is cut into pieces (midpoint subdivision,
   at most twice) until one linear gradient per piece is within that tolerance.
 - Crisp highlight shapes (highlight.mode: shape) are one region, clipped to what shows.
-- With page.layers parts, regions merge within a part only, and are painted part by part
-  (parts in order of their farthest region, each part's regions far to near), so that a
-  writer's per-part groups paint in the Drawing's order.
+- In a scene of several parts, regions merge within a part only (a region never spans two
+  parts), and fills and lines are painted part by part: the fills with parts in order of
+  their farthest region, each part's far to near; then the lines, parts in order, each
+  part's kind by kind. Part layers (page.layers parts) are then plain groups around the
+  same painting order, and the image is the same with them as without, pixel for pixel.
 """
 
 from __future__ import annotations
@@ -77,17 +79,22 @@ def compose(fragments: Fragments, lines: dict[str, Any], page: Page, style: Styl
     if paint is None or face_page is None or face_whole is None:
         raise ValueError("a shaded drawing needs the paint and the faces' page corners")
     per_part = style.page.layers == "parts" and face_part is not None and len(part_names) > 0
-    frag_part = np.asarray(face_part)[fragments.ordinal] if per_part else None
+    # regions never span parts (where the parts are known), with or without part layers
+    known = face_part is not None and (per_part or len(part_names) > 1)
+    frag_part = np.asarray(face_part)[fragments.ordinal] if known else None
     fills, gradients, pieces, fill_part = shaded_fills(fragments, fragments.ordinal, fragments.color, paint,
                                                        face_page, face_whole, style, frag_part)
     shapes = highlight_shapes(paint, fragments.ordinal, fragments.geometry, face_page, face_whole)
     layers: tuple[LineLayer, ...] = ()
     behind: tuple[LineLayer, ...] = ()
+    sequence = None
     st = style.lines
     if st.enabled:
-        owners = line_parts if per_part and line_parts is not None else {}
+        owners = line_parts if known and line_parts is not None else {}
         layers = tuple(LineLayer(kind=kind, width=getattr(st, f"{kind}_width"), geometry=tuple(lines.get(kind, ())),
                                  part=tuple(owners.get(kind, ()))) for kind in KINDS)
+        if known:
+            sequence = line_order(layers)
         if st.hidden != "none":
             dash = tuple(st.hidden_dash) if st.hidden == "dashed" else ()
             behind = tuple(LineLayer(kind=kind, width=st.hidden_width, geometry=tuple((hidden_lines or {}).get(kind, ())),
@@ -100,7 +107,8 @@ def compose(fragments: Fragments, lines: dict[str, Any], page: Page, style: Styl
                    layers=order + tuple(f"lines-hidden-{layer.kind}" for layer in behind)
                    + tuple(f"lines-{layer.kind}" for layer in layers),
                    hidden_lines=behind, hidden_color=int(rgb24(hidden_color)),
-                   part_names=tuple(part_names) if per_part else (), fill_part=fill_part)
+                   part_names=tuple(part_names) if per_part else (), fill_part=fill_part,
+                   line_sequence=sequence)
 
 
 def precision_of(setting: int | str, page: Page) -> int:
@@ -117,7 +125,8 @@ def precision_of(setting: int | str, page: Page) -> int:
 def shaded_fills(fragments: Fragments, f: Arr, color: Arr, paint: Paint, face_page: Arr, face_whole: Arr,
                  style: Style, part: Arr | None = None) -> tuple[Fills, Gradients, Pieces, Arr | None]:
     """The fill regions (merged by colour, far to near) with their gradients and highlight
-    pieces, and (given each fragment's part) each region's part. Phases: which faces get a
+    pieces, and (given each fragment's part) each region's part, the regions then painted
+    part by part. Phases: which faces get a
     gradient; which show a soft highlight; merging the rest by colour (within a part, given
     parts); the highlight pieces; numbering every gradient in painting order.
     f: each fragment's face ordinal."""
@@ -137,11 +146,9 @@ def shaded_fills(fragments: Fragments, f: Arr, color: Arr, paint: Paint, face_pa
         fill_part = (ukeys >> 40) - 1
         fill_part[member >= 0] = np.asarray(part, dtype=np.int64)[member[member >= 0]]
         # painted part by part (parts in order of their farthest fill), each far to near, so
-        # that the SVG's part layers paint in the Drawing's order
-        first: dict[int, int] = {}
-        for n, p in enumerate(fill_part.tolist()):
-            first.setdefault(p, n)
-        order = np.argsort(np.array([first[p] for p in fill_part.tolist()], dtype=np.int64), kind="stable")
+        # that part layers are plain groups around the same painting order
+        parts, first = np.unique(fill_part, return_index=True)
+        order = np.argsort(first[np.searchsorted(parts, fill_part)], kind="stable")
         ukeys, geoms, member, fill_part = ukeys[order], geoms[order], member[order], fill_part[order]
     hi_n = [n for n, i in enumerate(member.tolist()) if i >= 0 and soft[i]]
     pieces = _pieces_by_fill(paint, face_page, f, hi_n, member, geoms, w, exps, strength, tol)
@@ -163,6 +170,19 @@ def shaded_fills(fragments: Fragments, f: Arr, color: Arr, paint: Paint, face_pa
                        geometry=_objects([p[0] for _, _, p in flat_pieces]),
                        gradient=np.asarray(rank[len(gn):], dtype=np.int64))
     return Fills(geometry=geoms, color=color, gradient=gradient), gradients, piece_set, fill_part
+
+
+def line_order(layers: tuple[LineLayer, ...]) -> Arr | None:
+    """In a scene of several parts: the visible lines' painting order, part by part (parts in
+    order), each part's kind by kind, as (L, 2) rows (layer, line) into `layers`; None where
+    the lines' parts are not known."""
+    if not layers or any(len(ly.part) != len(ly.geometry) for ly in layers):
+        return None
+    rows = np.concatenate([np.stack([np.full(len(ly.geometry), k), np.arange(len(ly.geometry))], axis=1)
+                           for k, ly in enumerate(layers)]).astype(np.int64)
+    part = np.concatenate([np.asarray(ly.part, dtype=np.int64) for ly in layers])
+    out: Arr = rows[np.argsort(part, kind="stable")]
+    return out
 
 
 def merged_fills(fragments: Fragments, keys: Arr) -> tuple[Arr, Arr]:

@@ -108,8 +108,8 @@ class Drawing:
     "fills", "highlights" (the crisp highlight shapes), "lines-hidden-<kind>" for each
     entry of `hidden_lines` (painted under every visible line), and "lines-<kind>" for each
     entry of `lines`, in that order. With `part_names`, the fills are in runs of one part each
-    (fill_part), which a writer groups per part, then the lines (each line's part in
-    LineLayer.part). The face-id variant (`face_ids`) holds fills only,
+    (fill_part), and so are the visible lines (line_sequence; each line's part in
+    LineLayer.part), which a writer groups as one layer per run. The face-id variant (`face_ids`) holds fills only,
     flat in face index + 1, with no seams, to be rasterised without anti-aliasing."""
     canvas: Canvas
     face_ids: bool
@@ -127,6 +127,9 @@ class Drawing:
     # part it belongs to (regions never span parts); () and None: no part layers
     part_names: tuple[str, ...] = ()
     fill_part: Ints | None = None
+    # page.layers parts: the visible lines' painting order, in runs of one part, as (L, 2)
+    # rows (index into `lines`, line index in it); None: kind by kind, each in its order
+    line_sequence: Ints | None = None
 
 
 def no_gradients() -> Gradients:

@@ -6,15 +6,18 @@ Each fill region is one path (a highlighted one: one path per piece), each gradi
 userSpaceOnUse linearGradient. The anti-aliasing seams between paths are closed by a
 stroke in each path's own paint, 1 device pixel wide (canvas.seam_width): it reaches half
 a pixel into the neighbour, so along a shared edge the two fills together cover every
-pixel and no background shows between them; because paths are painted far to near, a
-stroke that spills across an occlusion boundary is covered by the nearer fill, so no
-hidden colour shows through. Coordinates are rounded to `canvas.precision` decimals of a px.
+pixel and no background shows between them; because a part's paths are painted far to
+near, a stroke that spills across an occlusion boundary is covered by the nearer fill, so no
+hidden colour shows through (between parts, painted part by part, at most half a device
+pixel can). Coordinates are rounded to `canvas.precision` decimals of a px.
 
-A Drawing with part names (page.layers parts) is written with Inkscape layers (<g
-inkscape:groupmode="layer" inkscape:label="<part name>" id="layer-<part>">): one per part
-holding that part's fills, then one of the highlights, one of the hidden lines, and one
-per part of its visible lines ("<name> lines"). A layer sets no paint of its own beyond the
-groups' attributes, so the paths paint as in the ungrouped SVG of the same Drawing.
+In a scene of several parts the visible lines are written part by part (the Drawing's
+line_sequence), one <g> per part and kind, id lines-<kind>-<part>. A Drawing with part names
+(page.layers parts) is written with Inkscape layers (<g inkscape:groupmode="layer"
+inkscape:label="<part name>" id="layer-<part>">): one per part holding that part's fills,
+then one of the highlights, one of the hidden lines, and one per part of its visible lines
+("<name> lines"). The layers are plain groups around the paths of the SVG without them, in
+the same order, and set no paint of their own, so the image is the same pixel for pixel.
 
 The whole document is written here as text, in the markup svgwrite wrote (attributes sorted
 by name, `<x ... />` for empty elements): building one svgwrite element per path cost ~15 us
@@ -167,19 +170,15 @@ def _fill_paths(dr, prec, seam_on):
     return out
 
 
-def _line_layer(layer: LineLayer, color: int, prec: int, only: int | None = None) -> str:
+def _line_layer(layer: LineLayer, color: int, prec: int, only: list[int] | None = None, suffix: str = "") -> str:
     """One <g> of the lines of one kind: id lines-<kind>, paths <kind>-<n>; hidden pieces:
     id lines-hidden-<kind>, class "lines hidden <kind>", paths hidden-<kind>-<n>. `only`: just
-    the lines of that part (layer.part), in a <g> with id lines-<kind>-<part> ("" if none)."""
+    those lines, in that order, in a <g> with id lines-<kind><suffix>."""
     kind = layer.kind
     name = f"hidden-{kind}" if layer.hidden else kind
     strings = line_strings(list(layer.geometry), prec)
-    numbered = list(enumerate(strings))
-    if only is not None:
-        numbered = [(n, d) for n, d in numbered if layer.part[n] == only]
-        if not numbered:
-            return ""
-    g = {"id": f"lines-{name}" + ("" if only is None else f"-{only}"),
+    numbered = list(enumerate(strings)) if only is None else [(n, strings[n]) for n in only]
+    g = {"id": f"lines-{name}{suffix}",
          "class": f"lines {'hidden ' * layer.hidden}{kind}", "fill": "none",
          "stroke": f"#{color:06x}", "stroke-width": layer.width, "stroke-linecap": "butt" if layer.dash else "round",
          "stroke-linejoin": "round"}
@@ -225,6 +224,7 @@ def to_svg(drawing: Drawing, device_scale: float = 1.0) -> str:
     lines = {f"lines-{layer.kind}": (layer, drawing.line_color) for layer in drawing.lines}
     lines.update({f"lines-hidden-{layer.kind}": (layer, drawing.hidden_color) for layer in drawing.hidden_lines})
     body = []
+    visible_written = False
     for name in drawing.layers:
         if name == "background":
             rect = {"x": 0, "y": 0, "width": page.width, "height": page.height,
@@ -245,50 +245,68 @@ def to_svg(drawing: Drawing, device_scale: float = 1.0) -> str:
             if parts:
                 hl.update({"inkscape:groupmode": "layer", "inkscape:label": "highlights", "id": "layer-highlights"})
             body.append(f'<g{_attrs(hl)}>{_shape_paths(drawing, prec)}</g>')
-        else:
+        elif name.startswith("lines-hidden-") or drawing.line_sequence is None:
             body.append(_line_layer(*lines[name], prec))
+        elif not visible_written:  # the visible lines in the Drawing's order, part by part
+            body.extend(markup for _, markup in _line_runs(drawing, prec))
+            visible_written = True
     if parts:
         at = next((i for i, n in enumerate(drawing.layers) if n.startswith("lines-")), len(drawing.layers))
         body[at:] = _line_layers(drawing, body[at:], prec)
     return f"<svg{_attrs(root)}><defs>{_gradient_defs(drawing, prec)}</defs>{''.join(body)}</svg>"
 
 
-def _part_layers(dr, paths, attrs):
-    """The fills as one Inkscape layer per run of one part's fills (compose paints each part's
-    fills in one run: one layer per part), id layer-<part>, labelled with the part's name, in
-    painting order; the fills' group attributes on every layer."""
-    owner = np.asarray(dr.fill_part).tolist()
-    runs = []  # (part, [its paths]), in painting order
-    for n, p in enumerate(owner):
-        if not runs or runs[-1][0] != p:
-            runs.append((p, []))
-        runs[-1][1].append(paths[n])
+def _runs(owner):
+    """Runs of equal values in `owner`: (value, start, end), in order."""
     out = []
-    for p, markup in runs:
+    for n, p in enumerate(owner):
+        if out and out[-1][0] == p:
+            out[-1][2] = n + 1
+        else:
+            out.append([p, n, n + 1])
+    return [tuple(r) for r in out]
+
+
+def _part_layers(dr, paths, attrs):
+    """The fills as one Inkscape layer per part (compose paints each part's fills in one run),
+    id layer-<part>, labelled with the part's name, in painting order; the fills' group
+    attributes on every layer."""
+    out = []
+    for p, s, e in _runs(np.asarray(dr.fill_part).tolist()):
         a = {**attrs, "id": f"layer-{p}", "inkscape:groupmode": "layer", "inkscape:label": dr.part_names[p]}
-        out.append(f"<g{_attrs(a)}>{''.join(markup)}</g>")
+        out.append(f"<g{_attrs(a)}>{''.join(paths[s:e])}</g>")
     return "".join(out)
 
 
+def _line_runs(dr, prec):
+    """The visible lines in the order of dr.line_sequence (compose paints them part by part),
+    as (part, markup) per part: its lines kind by kind, one <g> per kind, id lines-<kind>-<part>."""
+    rows = np.asarray(dr.line_sequence).tolist()
+    out = []
+    for p, s, e in _runs([dr.lines[k].part[n] for k, n in rows]):
+        sub = rows[s:e]  # kind by kind: runs of one layer index
+        out.append((p, "".join(_line_layer(dr.lines[k], dr.line_color, prec, [n for _, n in sub[a:b]], f"-{p}")
+                               for k, a, b in _runs([k for k, _ in sub]))))
+    return out
+
+
 def _line_layers(dr, written, prec):
-    """The lines as Inkscape layers: the hidden lines in one (id layer-hidden-lines), then
-    the visible lines of each part in one (id layer-lines-<part>, labelled "<name> lines"),
-    parts in order, each holding its lines of every kind in drawing order. All visible lines
-    have one colour, so painting them part by part covers the same pixels. Lines whose parts
-    are not known (`written`: their groups as written) go in one layer (id layer-lines)."""
+    """The lines as Inkscape layers: the hidden lines in one (id layer-hidden-lines), then the
+    visible lines of each part in one (id layer-lines-<part>, labelled "<name> lines"), in
+    the Drawing's order. Lines whose parts are not known (`written`: their groups as
+    written) go in one layer (id layer-lines)."""
     def layer(ident, label, inner):
         return f"<g{_attrs({'id': ident, 'inkscape:groupmode': 'layer', 'inkscape:label': label})}>{inner}</g>"
 
     out = []
-    if dr.hidden_lines:
-        out.append(layer("layer-hidden-lines", "hidden lines", "".join(written[:len(dr.hidden_lines)])))
-    visible = [ly for ly in dr.lines if ly.geometry]
-    if any(len(ly.part) != len(ly.geometry) for ly in visible):
-        out.append(layer("layer-lines", "lines", "".join(written[len(dr.hidden_lines):])))
+    n_hidden = len(dr.hidden_lines)
+    if n_hidden:
+        out.append(layer("layer-hidden-lines", "hidden lines", "".join(written[:n_hidden])))
+    if dr.line_sequence is None:
+        out.append(layer("layer-lines", "lines", "".join(written[n_hidden:])))
         return out
-    for p in sorted({q for ly in visible for q in ly.part}):
-        inner = "".join(_line_layer(ly, dr.line_color, prec, only=p) for ly in visible)
-        out.append(layer(f"layer-lines-{p}", f"{dr.part_names[p]} lines", inner))
+    for p, markup in _line_runs(dr, prec):
+        out.append(layer(f"layer-lines-{p}", f"{dr.part_names[p]} lines", markup))
     return out
 
 
