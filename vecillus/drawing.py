@@ -101,13 +101,45 @@ class LineLayer:
 
 
 @dataclass(frozen=True)
+class Text:
+    """One line of text: `x`, `y` (px) the point its baseline is anchored at, `anchor` which
+    point of the line that is (SVG's text-anchor: start, middle or end)."""
+    x: float
+    y: float
+    text: str
+    anchor: str = "middle"
+
+
+@dataclass(frozen=True)
+class Callouts:
+    """The labels layer (vecillus.callouts): leaders, anchor dots, balloons, text and the
+    parts list's rules, all in one colour, painted over everything else.
+
+    `boxes` are the estimated extents of the placed labels (a text box or a balloon's disc,
+    px), which placement kept clear of each other and of the drawing; a writer draws none of
+    them, they are the geometry placement was checked on."""
+    color: int  # 0xRRGGBB of every leader, dot, balloon outline and text
+    font_family: str  # a CSS font stack
+    font_size: float  # px
+    leader_width: float  # px, also the balloons' and the parts list's stroke
+    dot_radius: float  # px
+    leaders: tuple[Any, ...]  # LineStrings, px, each from its anchor to its label
+    dots: tuple[tuple[float, float], ...]  # the anchors, px
+    balloons: tuple[tuple[float, float, float], ...]  # centre x, y and radius, px (white discs)
+    texts: tuple[Text, ...]
+    boxes: tuple[Any, ...]  # shapely Polygons, px, one per placed label
+    rules: tuple[Any, ...] = ()  # LineStrings of the parts list's table, px
+    table: Any = None  # the parts list's outline (a Polygon, px), or None
+
+
+@dataclass(frozen=True)
 class Drawing:
     """Everything on the page, in painting order (`layers`).
 
     Layer names: "background" (a rectangle of canvas.background over the whole page),
     "fills", "highlights" (the crisp highlight shapes), "lines-hidden-<kind>" for each
     entry of `hidden_lines` (painted under every visible line), and "lines-<kind>" for each
-    entry of `lines`, in that order. With `part_names`, the fills are in runs of one part each
+    entry of `lines`, in that order, then "labels" (`callouts`) when a scene has labels. With `part_names`, the fills are in runs of one part each
     (fill_part), which a writer groups per part, then the lines (each line's part in
     LineLayer.part). The face-id variant (`face_ids`) holds fills only,
     flat in face index + 1, with no seams, to be rasterised without anti-aliasing."""
@@ -127,6 +159,7 @@ class Drawing:
     # part it belongs to (regions never span parts); () and None: no part layers
     part_names: tuple[str, ...] = ()
     fill_part: Ints | None = None
+    callouts: Callouts | None = None  # the "labels" layer (vecillus.callouts), or None
 
 
 def no_gradients() -> Gradients:

@@ -42,7 +42,7 @@ from vecillus.style import parse_color as style_color
 from vecillus.yamlfile import read_yaml_mapping
 
 SCENE_SUFFIXES = (".yaml", ".yml")
-_TOP_KEYS = ("description", "parts", "camera", "camera_in", "light", "style", "page")
+_TOP_KEYS = ("description", "parts", "camera", "camera_in", "light", "style", "page", "labels")
 _PAGE_KEYS = ("size", "margin", "dpi")
 _PART_KEYS = ("name", "mesh", "translate", "rotate", "scale", "matrix", "material")
 _MATERIAL_KEYS = {"matte": ("type", "color"), "metal": ("type", "axis", "color")}
@@ -67,6 +67,8 @@ class SceneFile:
     size: str | None
     spec: RenderSpec = RenderSpec()  # the camera and page size the file sets (`given`), checked
     label: Label = Label()  # how messages name the file's settings: the file, 'camera.view'
+    labels: tuple = ()  # vecillus.callouts.Label, in file order (`labels: auto`: one per part)
+    labels_auto: bool = False  # `labels: auto`: balloons 1..n and a parts list
 
 
 def is_scene(path):
@@ -358,8 +360,12 @@ def load_scene_file(path, allowed=None):
     style_set.update(own_set)
     camera = {k: getattr(spec, k) for k in CAMERA_KEYS if k in spec.given}
     size = str(data["page"]["size"]) if "size" in spec.given else None
+    labels, auto = (), False
+    if data.get("labels") is not None:
+        from vecillus.callouts import parse_labels
+        labels, auto = parse_labels(data["labels"], src, [p.name for p in parts])
     return SceneFile(path=path, text=text, parts=tuple(parts), camera=camera, style=style,
-                     style_set=style_set, size=size, spec=spec, label=label)
+                     style_set=style_set, size=size, spec=spec, label=label, labels=labels, labels_auto=auto)
 
 
 def input_files(scene):
@@ -454,8 +460,13 @@ def render_scene(path, spec=None, *, style=None, view=None, size=None, perspecti
     if progress is not None:
         progress.end("read parts")
     merged = dataclasses.replace(merged, mesh=meshes, style=st, overrides=spec.overrides)
-    return vecillus.render(merged, materials=_materials(scene, st), transforms=[p.matrix for p in scene.parts],
-                           progress=progress)
+    ill = vecillus.render(merged, materials=_materials(scene, st), transforms=[p.matrix for p in scene.parts],
+                          progress=progress)
+    if scene.labels or scene.labels_auto:
+        from vecillus.callouts import labelled
+        ill = labelled(ill, scene, meshes, merged, lambda m: vecillus.render(
+            m, materials=_materials(scene, st), transforms=[p.matrix for p in scene.parts]))
+    return ill
 
 
 __all__ = ["is_scene", "load_scene_file", "render_scene", "input_files", "resolve_style",

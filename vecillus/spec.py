@@ -491,7 +491,7 @@ def _overrides_schema(sections: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def scene_schema() -> dict[str, Any]:
-    """The JSON Schema of a scene file: parts, camera, light, style and page."""
+    """The JSON Schema of a scene file: parts, camera, light, style, page and labels."""
     from vecillus.style import PageStyle as StylePage
     margin = next(f for f in dataclasses.fields(StylePage) if f.name == "margin")
     camera = {f.name: field_schema(f) for f in FIELDS if f.section == "camera"}
@@ -509,6 +509,7 @@ def scene_schema() -> dict[str, Any]:
         "material": material}}
     style_name = {"type": "string", "description": FIELD["style"].help}
     sections = _style_sections()
+    from vecillus.callouts import labels_schema
     return {"$schema": SCHEMA_DRAFT, "title": "vecillus scene", "type": "object", "required": ["parts"], "additionalProperties": False,
             "properties": {
                 "description": {"type": "string"},
@@ -523,6 +524,7 @@ def scene_schema() -> dict[str, Any]:
                 "page": {"type": "object", "additionalProperties": False, "properties": {
                     "size": field_schema(FIELD["size"]), "dpi": field_schema(FIELD["dpi"]),
                     "margin": {**_style_key_schema(margin.metadata), "default": margin.default}}},
+                "labels": labels_schema(),
             },
             "$defs": {"style": {k: v for k, v in sections.items() if k != "description"}}}
 

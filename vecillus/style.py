@@ -216,6 +216,18 @@ class PageStyle:
 
 
 @dataclass(frozen=True)
+class LabelStyle:
+    """The callouts' settings (the YAML section `labels:`; a scene's `labels:` places them,
+    vecillus.callouts): lengths with units, kept in px, so that labels print at a fixed size."""
+    font_size: float = _f(3.5 * LENGTH_UNITS["mm"], _length(1, 500))
+    balloon_radius: float = _f(3.5 * LENGTH_UNITS["mm"], _length(1, 500))  # the least: a long number grows it
+    leader_width: float = _f(0.25 * LENGTH_UNITS["mm"], _length(0, 50))
+    dot_radius: float = _f(0.6 * LENGTH_UNITS["mm"], _length(0, 50))
+    gap: float = _f(2.0 * LENGTH_UNITS["mm"], _length(0, 500))  # clearance around the drawing and between labels
+    color: tuple = _f((0.0, 0.0, 0.0), _COLOR)
+
+
+@dataclass(frozen=True)
 class Style:
     name: str = "gooch"
     description: str = ""
@@ -225,6 +237,7 @@ class Style:
     light: Light = Light()
     lines: Lines = Lines()
     page: PageStyle = PageStyle()
+    labels: LabelStyle = LabelStyle()
 
 
 @dataclass(frozen=True)
@@ -267,7 +280,7 @@ def style_for(style, material):
 
 _SECTIONS = {f.name: f.type for f in dataclasses.fields(Style) if f.name not in ("name", "description")}
 _SECTION_CLASSES = {"shading": Shading, "highlight": Highlight, "metal": Metal, "light": Light,
-                    "lines": Lines, "page": PageStyle}
+                    "lines": Lines, "page": PageStyle, "labels": LabelStyle}
 
 
 def styles_dir():

@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
-from vecillus.drawing import Drawing, LineLayer
+from vecillus.drawing import Callouts, Drawing, LineLayer
 
 
 def _rounded(xy, precision):
@@ -226,6 +226,8 @@ def to_svg(drawing: Drawing, device_scale: float = 1.0) -> str:
     lines.update({f"lines-hidden-{layer.kind}": (layer, drawing.hidden_color) for layer in drawing.hidden_lines})
     body = []
     for name in drawing.layers:
+        if name == "labels":
+            continue  # painted last, after the part layers too
         if name == "background":
             rect = {"x": 0, "y": 0, "width": page.width, "height": page.height,
                     "fill": f"#{canvas.background:06x}", "id": "background", "class": "background"}
@@ -250,6 +252,8 @@ def to_svg(drawing: Drawing, device_scale: float = 1.0) -> str:
     if parts:
         at = next((i for i, n in enumerate(drawing.layers) if n.startswith("lines-")), len(drawing.layers))
         body[at:] = _line_layers(drawing, body[at:], prec)
+    if "labels" in drawing.layers and drawing.callouts is not None:
+        body.append(_labels(drawing.callouts, prec))
     return f"<svg{_attrs(root)}><defs>{_gradient_defs(drawing, prec)}</defs>{''.join(body)}</svg>"
 
 
@@ -298,3 +302,30 @@ def _shape_paths(dr, prec):
         return ""
     d = path_strings([dr.highlight_shapes], prec)[0]
     return f'<path class="highlight shape" d="{d}" fill="#{dr.highlight_color:06x}" id="highlight-shapes" />'
+
+
+_TEXT_ESCAPES = str.maketrans({"&": "&amp;", "<": "&lt;", ">": "&gt;"})
+
+
+def _labels(c: Callouts, prec: int) -> str:
+    """The labels layer (id labels): leaders, anchor dots, balloons (white discs), the parts
+    list's rules, then the text (real <text>, in the callouts' font stack)."""
+    f = f"%.{prec}f"
+    color = f"#{c.color:06x}"
+    width = f"{c.leader_width:g}"
+    out = []
+    leaders = line_strings(list(c.leaders), prec)
+    out.append(f"<g{_attrs({'id': 'leaders', 'class': 'leaders', 'fill': 'none', 'stroke': color, 'stroke-width': width, 'stroke-linecap': 'round'})}>"
+               + "".join(f'<path class="leader" d="{d}" id="leader-{n}" />' for n, d in enumerate(leaders)) + "</g>")
+    circle = '<circle cx="' + f + '" cy="' + f + '" r="%s" />'
+    out.append(f"<g{_attrs({'id': 'label-dots', 'class': 'label-dots', 'fill': color})}>"
+               + "".join(circle % (x, y, f"{c.dot_radius:g}") for x, y in c.dots) + "</g>")
+    out.append(f"<g{_attrs({'id': 'balloons', 'class': 'balloons', 'fill': '#ffffff', 'stroke': color, 'stroke-width': width})}>"
+               + "".join(circle % (x, y, f % r) for x, y, r in c.balloons) + "</g>")
+    if c.rules:
+        out.append(f"<g{_attrs({'id': 'parts-list', 'class': 'parts-list', 'fill': 'none', 'stroke': color, 'stroke-width': width, 'stroke-linecap': 'square'})}>"
+                   + "".join(f'<path d="{d}" />' for d in line_strings(list(c.rules), prec)) + "</g>")
+    text = '<text text-anchor="%s" x="' + f + '" y="' + f + '">%s</text>'
+    out.append(f"<g{_attrs({'id': 'label-text', 'class': 'label-text', 'fill': color, 'font-family': c.font_family, 'font-size': f'{c.font_size:g}'})}>"
+               + "".join(text % (t.anchor, t.x, t.y, t.text.translate(_TEXT_ESCAPES)) for t in c.texts) + "</g>")
+    return f'<g class="labels" id="labels">{"".join(out)}</g>'

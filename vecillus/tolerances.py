@@ -165,3 +165,14 @@ NEAR_FLOOR: Final = 1e-3
 # Relative to the far distance: near and far closer than this leave no depth precision, and
 # the camera is refused.
 DEPTH_SPAN: Final = 1e-9
+
+# --- callouts (callouts.py) --------------------------------------------------------------
+
+# Relative to the scene's depth range (NDC z): a label's 3D anchor this close behind the
+# visible surface over it counts as on that surface (visible). A point typed from a CAD model
+# is a little off the tessellated surface; a point behind another part is far more than this.
+ANCHOR_DEPTH: Final = 1e-3
+
+# Relative to the page diagonal: the repair pass swaps two labels only when the leaders get
+# shorter by more than this, so rounding never swaps back and forth.
+SWAP_GAIN: Final = 1e-9
