@@ -330,7 +330,8 @@ class _Layout:
         if it.balloon:
             r = it.w / 2
             c = q + u * r
-            boxes = shapely.buffer(shapely.points(c), r, quad_segs=8)
+            # the disc's box: a 32-gon around the circle (its edges' middles on it)
+            boxes = shapely.buffer(shapely.points(c), r / math.cos(math.pi / 32), quad_segs=8)
             to_a = a - c
             attach = c + to_a / np.maximum(np.linalg.norm(to_a, axis=1, keepdims=True), TINY) * r
             bounds = np.concatenate([c - r, c + r], axis=1)
