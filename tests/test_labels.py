@@ -255,3 +255,69 @@ def test_scenes_without_labels_have_no_labels_layer():
     ill = vecillus.render(trimesh.creation.box(), size="200x150")
     assert "labels" not in ill.drawing.layers and ill.drawing.callouts is None
     assert "<text" not in ill.to_svg()
+
+
+# ------------------------------------------------------------------ text sizes and rasterisers
+
+
+@pytest.mark.parametrize("font", ["dejavu/DejaVuSans.ttf", "liberation/LiberationSans-Regular.ttf"])
+def test_text_width_estimate_is_conservative(font):
+    from PIL import ImageFont
+
+    from vecillus.callouts import text_width
+    path = Path("/usr/share/fonts/truetype") / font
+    if not path.exists():
+        pytest.skip(f"{path} is not installed")
+    f = ImageFont.truetype(str(path), 100)
+    rng = np.random.default_rng(13)
+    samples = ["Item", "bolt-4", "WWWWMMMM", "iiiilll", "Ünïcödé €", "パーツ"]
+    samples += ["".join(chr(c) for c in rng.integers(32, 127, 24)) for _ in range(50)]
+    for s in samples:
+        assert text_width(s, 100) >= f.getlength(s) - 0.5, s
+
+
+@pytest.mark.slow
+def test_labelled_figure_in_chromium_matches_cairosvg(tmp_path):
+    """Outside the labels' text, the figure within test_browser's tolerance; the text itself
+    is hinted and anti-aliased differently by the two (glyph edges differ by up to a pixel,
+    about 0.5 % of this small page's pixels), so each label's ink (text or balloon number) is
+    compared by its extent instead: the same in both to within a pixel, and inside its box."""
+    from PIL import Image
+
+    from tests import test_browser as tb
+    tb._need_chromium()
+    path = _scene(tmp_path, {"left": ([2, 2, 2], [-2, 0, 0]), "right": ([2, 3, 1], [2, 0, 0])},
+                  [{"part": "left", "text": "Left block"}, {"part": "right", "item": 12},
+                   {"at": [2, 0, 0.5], "text": "top face"}])
+    ill = render_scene(path)
+    w, h = int(round(ill.width)), int(round(ill.height))
+    browser = tb.screenshot(ill.to_svg(), w, h, tmp_path / "shot")
+    cairo = tb.cairo_png(ill, tmp_path / "cairo.png")
+    c = ill.drawing.callouts
+    text = np.zeros((h, w), dtype=bool)  # every label's box, grown by a pixel
+    for b in c.boxes:
+        x0, y0, x1, y1 = b.buffer(1).bounds
+        text[int(y0):int(np.ceil(y1)), int(x0):int(np.ceil(x1))] = True
+    assert text.mean() < 0.05
+    mean, within = tb.difference(browser[~text][None], cairo[~text][None])
+    assert mean < tb.MEAN_TOL and within >= tb.SHARE_WITHIN, (mean * 255, within)
+    yy, xx = np.mgrid[0:h, 0:w] + 0.5
+    balloons = {(round(x, 3), round(y, 3)): r for x, y, r in c.balloons}
+    for b in c.boxes:
+        x0, y0, x1, y1 = b.bounds
+        r = balloons.get((round((x0 + x1) / 2, 3), round((y0 + y1) / 2, 3)))
+        if r is None:  # a text box: its inside, 1.5 px in from its edges
+            inside = (xx > x0 + 1.5) & (xx < x1 - 1.5) & (yy > y0 + 1.5) & (yy < y1 - 1.5)
+            edge = ~((xx > x0 + 2.5) & (xx < x1 - 2.5) & (yy > y0 + 2.5) & (yy < y1 - 2.5))
+        else:  # a balloon: inside its outline
+            d = np.hypot(xx - (x0 + x1) / 2, yy - (y0 + y1) / 2)
+            inside, edge = d < r - 2, d >= r - 3
+        inks = []
+        for img in (browser, cairo):
+            ink = inside & (img.min(axis=2) < 128)
+            rows, cols = np.nonzero(ink)
+            assert len(rows) > 5, "the label's text shows"
+            assert not (ink & edge).any(), "the text stays well inside its box"
+            inks.append(np.array([cols.min(), rows.min(), cols.max(), rows.max()]))
+        assert np.abs(inks[0] - inks[1]).max() <= 1, inks
+    assert Image.open(tmp_path / "cairo.png").size == (w, h)
