@@ -6,7 +6,8 @@ A label has an anchor, a 3D point (`at: [x, y, z]`, scene coordinates) or a part
 balloon). `labels: auto` numbers every part in scene order and adds a parts list.
 
 Anchors. A part's anchor is the pole of inaccessibility (shapely's polylabel) of the largest
-piece of the part's visible region, the point farthest inside what shows of it. A 3D point
+piece of the part's visible region less a band around the drawing's lines: the point
+farthest inside what shows of it, on a face rather than on an edge. A 3D point
 is visible where the visible surface over its page point (the fragment there, its face's
 plane) is not in front of it by more than ANCHOR_DEPTH of the scene's depth range. A hidden
 point's leader goes to the nearest visible point of the same part (the part given beside
@@ -42,7 +43,7 @@ place and size on the page).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 import numpy as np
@@ -176,6 +177,7 @@ class View:
     width: float
     height: float
     part_names: tuple[str, ...]
+    lines: Arr = field(default_factory=lambda: np.zeros(0, dtype=object))  # the drawing's visible lines (LineStrings, px)
 
     @property
     def fragment_part(self) -> Arr:
@@ -220,7 +222,8 @@ def is_hidden(view: View, p: Sequence[float]) -> bool:
 
 def nearest_part(view: View, p: Sequence[float]) -> int:
     """The part whose surface is nearest scene point p (the lowest face index on a tie)."""
-    from trimesh.triangles import closest_point
+    from trimesh import triangles
+    closest_point: Any = triangles.closest_point  # untyped
     tri = view.vertices[view.faces]
     pts = np.broadcast_to(np.asarray(p, dtype=np.float64), (len(tri), 3))
     d = np.linalg.norm(closest_point(tri, pts) - pts, axis=1)
@@ -264,8 +267,21 @@ def anchor_point(view: View, label: Label, dot_radius: float) -> tuple[Arr | Non
     if region is None:
         return None, f"{label.key}: part {quote(label.part)} shows nothing in this view: the label is dropped", False
     from shapely.ops import polylabel
-    c = polylabel(_largest(region), tolerance=0.5)
+    c = polylabel(_largest(_between_lines(view, region, dot_radius)), tolerance=0.5)
     return np.array([c.x, c.y]), None, False
+
+
+def _between_lines(view: View, region: Any, dot_radius: float) -> Any:
+    """The region less a band around the drawing's lines (three dot radii wide each side),
+    so that a part's dot sits inside a face rather than on an edge; the region itself where
+    nothing is left."""
+    if len(view.lines) == 0:
+        return region
+    near = view.lines[shapely.intersects(view.lines, shapely.box(*region.bounds))]
+    if len(near) == 0:
+        return region
+    rest = region.difference(shapely.union_all(shapely.buffer(near, 3 * dot_radius, quad_segs=2)), grid_size=GRID)
+    return rest if not rest.is_empty and rest.area > 0 else region
 
 
 # ------------------------------------------------------------------ placement
@@ -543,7 +559,8 @@ def view_of(ill: Any, meshes: Any, matrices: Sequence[Arr]) -> View:
     return View(fragments=np.asarray(frags.geometry, dtype=object), fragment_face=np.asarray(frags.face, dtype=np.int64),
                 vertices=np.concatenate(verts), faces=np.concatenate(faces), face_part=np.concatenate(owner),
                 mvp=np.asarray(ill.mvp, dtype=np.float64), width=float(ill.width), height=float(ill.height),
-                part_names=tuple(meshes.names))
+                part_names=tuple(meshes.names), lines=np.array(
+                    [g for kind in sorted(ill.lines) for g in ill.lines[kind]] or [], dtype=object))
 
 
 def silhouette_of(ill: Any) -> Any:
