@@ -15,6 +15,7 @@
     light: {direction: [1, 1, 0]}       # view space, like the style's light.direction
     style: {name: gooch, set: {shading.b: 0.55}}   # or just `style: gooch` or a .yaml path
     page: {size: 800x600, margin: 0.05, dpi: 300}  # margin: a fraction, or a length "5mm"
+    labels: [{part: shaft, item: 2}, {at: [0, 0, 60], text: "key"}]  # or auto (vecillus.callouts)
 
 Parsing (`load_scene_file`) reads no mesh, so a build can hash a scene's inputs cheaply;
 `render_scene` reads every part's mesh as `vecillus.render` reads a path (what
