@@ -321,3 +321,17 @@ def test_labelled_figure_in_chromium_matches_cairosvg(tmp_path):
             inks.append(np.array([cols.min(), rows.min(), cols.max(), rows.max()]))
         assert np.abs(inks[0] - inks[1]).max() <= 1, inks
     assert Image.open(tmp_path / "cairo.png").size == (w, h)
+
+
+def test_face_ids_of_a_labelled_scene_have_no_labels(tmp_path):
+    path = _scene(tmp_path, {"left": ([1, 1, 1], [0, 0, 0])}, [{"part": "left", "item": 1}])
+    ill = render_scene(path, face_ids=True)
+    assert ill.drawing.callouts is None and "<text" not in ill.to_svg()
+
+
+def test_labels_with_part_layers(tmp_path):
+    # the labels layer comes last, after the Inkscape part layers
+    path = _scene(tmp_path, {"left": ([1, 1, 1], [-1, 0, 0]), "right": ([1, 1, 1], [1, 0, 0])},
+                  [{"part": "left", "item": 1}, {"part": "right", "text": "right"}])
+    svg = render_scene(path, overrides={"page.layers": "parts"}).to_svg()
+    assert svg.index('id="layer-lines-1"') < svg.index('id="labels"') and svg.endswith("</g></svg>")

@@ -589,7 +589,7 @@ def labelled(ill: Any, scene: Any, meshes: Any, spec: Any, rerender: Any) -> Any
         st = ill.style.labels
         view = view_of(ill, meshes, matrices)
         sil = silhouette_of(ill)
-        last = attempt == MAX_REFITS or not fitted
+        last = attempt == MAX_REFITS or not fitted or sil is None  # a wider margin helps only a fitted drawing
         res = callouts(view, scene.labels, scene.labels_auto, st, sil, drop_unplaced=last,
                        top=sil.bounds[1] if sil is not None else 0.0)
         if res.unplaced == 0:

@@ -139,9 +139,9 @@ class Drawing:
     Layer names: "background" (a rectangle of canvas.background over the whole page),
     "fills", "highlights" (the crisp highlight shapes), "lines-hidden-<kind>" for each
     entry of `hidden_lines` (painted under every visible line), and "lines-<kind>" for each
-    entry of `lines`, in that order, then "labels" (`callouts`) when a scene has labels. With `part_names`, the fills are in runs of one part each
-    (fill_part), which a writer groups per part, then the lines (each line's part in
-    LineLayer.part). The face-id variant (`face_ids`) holds fills only,
+    entry of `lines`, in that order, then "labels" (`callouts`) when a scene has labels.
+    With `part_names`, the fills are in runs of one part each (fill_part), which a writer
+    groups per part, then the lines (each line's part in LineLayer.part). The face-id variant (`face_ids`) holds fills only,
     flat in face index + 1, with no seams, to be rasterised without anti-aliasing."""
     canvas: Canvas
     face_ids: bool

@@ -463,7 +463,7 @@ def render_scene(path, spec=None, *, style=None, view=None, size=None, perspecti
     merged = dataclasses.replace(merged, mesh=meshes, style=st, overrides=spec.overrides)
     ill = vecillus.render(merged, materials=_materials(scene, st), transforms=[p.matrix for p in scene.parts],
                           progress=progress)
-    if scene.labels or scene.labels_auto:
+    if (scene.labels or scene.labels_auto) and not merged.face_ids:  # the face-id variant is fills only
         from vecillus.callouts import labelled
         ill = labelled(ill, scene, meshes, merged, lambda m: vecillus.render(
             m, materials=_materials(scene, st), transforms=[p.matrix for p in scene.parts]))
