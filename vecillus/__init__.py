@@ -19,7 +19,7 @@ from vecillus.errors import VecillusError, VecillusWarning
 from vecillus.illustration import Illustration
 from vecillus.lines import feature_lines, part_looks
 from vecillus.projection import project
-from vecillus.scene import load_scene
+from vecillus.scene import load_scene, tessellation_of
 from vecillus.paint import paint_faces
 from vecillus.style import apply_overrides, load_style
 from vecillus.spec import RenderSpec
@@ -72,7 +72,7 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
     draw_lines = st.lines.enabled and not face_ids
     if progress is not None:
         progress.expect("load", "project", "shade", "visibility", *(["lines"] if draw_lines else []), "compose")
-    scene = clock("load", load_scene, mesh, transforms)
+    scene = clock("load", load_scene, mesh, transforms, tessellation_of(st))
     cam = given_cam or make_camera(scene.vertices[np.unique(scene.faces)], page, **spec.camera(),
                                    margin=st.page.margin)
     proj = clock("project", project, scene, cam)

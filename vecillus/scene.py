@@ -263,10 +263,53 @@ def _obj_problem(data: bytes) -> str | None:
     return None
 
 
+# Formats trimesh reads only with an optional reader: (what the format is called, the
+# reader's package(s)); `pip install 'vecillus[cad]'` installs them all.
+OPTIONAL_READERS = {"step": ("STEP", "cascadio"), "stp": ("STEP", "cascadio"),
+                    "3mf": ("3MF", "lxml and networkx"), "dae": ("COLLADA", "pycollada"),
+                    "zae": ("COLLADA", "pycollada")}
+CAD_EXTRA = "pip install 'vecillus[cad]'"
+STEP_KINDS = ("step", "stp")
+
+
+@dataclass(frozen=True)
+class Tessellation:
+    """How finely a STEP file's B-rep surfaces are cut into triangles (OpenCASCADE through
+    cascadio): `linear`, the largest distance of a triangle from its surface as a fraction of
+    the size of the edge or face it comes from (OpenCASCADE's relative deflection, so the
+    setting means the same in a file in inches or metres); `angular`, the largest angle in
+    degrees between the normals of neighbouring triangles (style keys mesh.linear_tolerance
+    and mesh.angular_tolerance)."""
+    linear: float = 0.001
+    angular: float = 30.0
+
+    def loader_args(self) -> dict[str, Any]:
+        """The keywords trimesh's STEP loader hands to cascadio.step_to_glb."""
+        import math
+        return {"tol_linear": float(self.linear), "tol_angular": math.radians(self.angular), "tol_relative": True}
+
+
+def tessellation_of(style: Any) -> Tessellation:
+    """The Tessellation a style's mesh section sets (mesh.linear_tolerance, mesh.angular_tolerance)."""
+    return Tessellation(linear=float(style.mesh.linear_tolerance), angular=float(style.mesh.angular_tolerance))
+
+
+def _missing_reader(kind: str) -> str | None:
+    """The one-line problem for a format whose optional reader is not installed, or None."""
+    if kind not in OPTIONAL_READERS:
+        return None
+    what, reader = OPTIONAL_READERS[kind]
+    return f"reading {what} needs the optional reader{'s' if ' and ' in reader else ''} {reader}: {CAD_EXTRA}"
+
+
 def _load_one(data: bytes, kind: str, path: str | os.PathLike[str], resolver: Any,
-              where: str = "", names: list[str | None] | None = None) -> list[tuple[Floats, Ints]]:
+              where: str = "", names: list[str | None] | None = None,
+              tessellation: Tessellation | None = None) -> list[tuple[Floats, Ints]]:
     """Parts of one mesh file's bytes (not an archive) in trimesh's order; their geometry
-    names (None where trimesh gives none) are appended to `names` if given."""
+    names (None where trimesh gives none) are appended to `names` if given. A STEP file is
+    tessellated by `tessellation` (default: Tessellation()); an assembly's parts come as
+    trimesh's scene graph places them (each instance of a product at its world placement),
+    named after their nodes."""
     if kind == "stl":  # read here (vecillus.stlfile), so a render need not import trimesh
         arrays = read_stl(data)
         if arrays is not None:
@@ -276,7 +319,8 @@ def _load_one(data: bytes, kind: str, path: str | os.PathLike[str], resolver: An
     trimesh = import_trimesh()
     try:
         with quiet_trimesh():
-            loaded = trimesh.load_scene(io.BytesIO(data), file_type=kind, resolver=resolver, process=False)
+            extra = (tessellation or Tessellation()).loader_args() if kind in STEP_KINDS else {}
+            loaded = trimesh.load_scene(io.BytesIO(data), file_type=kind, resolver=resolver, process=False, **extra)
             # (placing a scene's geometry can fail too: a broken OBJ gives a malformed transform)
             geoms = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
             parts = [(np.asarray(g.vertices, dtype=np.float64), np.asarray(g.faces)) for g in geoms]
@@ -294,9 +338,9 @@ def _load_one(data: bytes, kind: str, path: str | os.PathLike[str], resolver: An
     return parts
 
 
-def read_mesh(path: str | os.PathLike[str]) -> list[tuple[Floats, Ints]]:
+def read_mesh(path: str | os.PathLike[str], tessellation: Tessellation | None = None) -> list[tuple[Floats, Ints]]:
     """Parts (vertices, faces) of a mesh file (read_named_mesh without the names)."""
-    return read_named_mesh(path)[0]
+    return read_named_mesh(path, tessellation)[0]
 
 
 def part_names_of(path: str | os.PathLike[str], names: list[str | None]) -> tuple[str, ...]:
@@ -315,11 +359,14 @@ def part_names_of(path: str | os.PathLike[str], names: list[str | None]) -> tupl
     return tuple(out)
 
 
-def read_named_mesh(path: str | os.PathLike[str]) -> tuple[list[tuple[Floats, Ints]], tuple[str, ...]]:
+def read_named_mesh(path: str | os.PathLike[str],
+                    tessellation: Tessellation | None = None) -> tuple[list[tuple[Floats, Ints]], tuple[str, ...]]:
     """Parts (vertices, faces) of a mesh file, by the same rules as
     `trimesh.load(path, force="mesh", process=False)`: any file name (bytes that are not UTF-8
     included), archives expanded within `decompressed_limit`, every failure one VecillusError;
-    and their names (part_names_of)."""
+    and their names (part_names_of). A format whose optional reader is missing (STEP, 3MF,
+    COLLADA: OPTIONAL_READERS) is one VecillusError naming the reader and the `cad` extra.
+    STEP files are tessellated by `tessellation` (default: Tessellation())."""
     path = Path(path)
     names: list[str | None] = []
     st = _stat_file(path)
@@ -327,6 +374,9 @@ def read_named_mesh(path: str | os.PathLike[str]) -> tuple[list[tuple[Floats, In
     if kind != "stl":  # STL is read here (vecillus.stlfile), so a render need not import trimesh
         formats = set(import_trimesh().available_formats())
         if kind not in formats:
+            missing = _missing_reader(kind)
+            if missing:
+                raise VecillusError(path, missing)
             known = ", ".join(sorted(f for f in formats if "." not in f and f != "stl_ascii"))
             raise VecillusError(path, f"unknown mesh format '.{kind}' (readable: {known})")
     if st.st_size == 0:
@@ -341,7 +391,7 @@ def read_named_mesh(path: str | os.PathLike[str]) -> tuple[list[tuple[Floats, In
         if kind != "stl":  # files a mesh refers to (OBJ materials, glTF buffers) beside it
             resolver = import_trimesh().resolvers.FilePathResolver(str(path))
             resolver.file_name = printable(resolver.file_name)  # trimesh names parts after it, in UTF-8
-        parts = _load_one(data, kind, path, resolver, names=names)
+        parts = _load_one(data, kind, path, resolver, names=names, tessellation=tessellation)
         return parts, part_names_of(path, names)
     members = _unpack(data, kind, path)
     trimesh = import_trimesh()
@@ -354,7 +404,8 @@ def read_named_mesh(path: str | os.PathLike[str]) -> tuple[list[tuple[Floats, In
         if member_kind in readable:
             meshes += 1
             got: list[str | None] = []
-            parts += _load_one(blob, member_kind, path, resolver, where=f"{name}: ", names=got)
+            parts += _load_one(blob, member_kind, path, resolver, where=f"{name}: ", names=got,
+                               tessellation=tessellation)
             stem = Path(name).name.split(".")[0]
             names += [n or (stem if len(got) == 1 else None) for n in got]
     if not meshes:
@@ -362,14 +413,15 @@ def read_named_mesh(path: str | os.PathLike[str]) -> tuple[list[tuple[Floats, In
     return parts, part_names_of(path, names)
 
 
-def _parts_of(obj: Any) -> tuple[list[tuple[Floats, Ints]], str, tuple[str, ...] | None, tuple[str, ...]]:
+def _parts_of(obj: Any, tessellation: Tessellation | None = None
+              ) -> tuple[list[tuple[Floats, Ints]], str, tuple[str, ...] | None, tuple[str, ...]]:
     """(parts, source, labels, names): labels name each part in messages, or None; names
-    are the parts' names (Scene.part_names)."""
+    are the parts' names (Scene.part_names). A STEP path is tessellated by `tessellation`."""
     if isinstance(obj, MeshParts):
         return ([(np.asarray(v, np.float64), np.asarray(f)) for v, f in obj.meshes], obj.source, tuple(obj.labels),
                 tuple(obj.names))
     if isinstance(obj, (str, Path)):
-        parts, names = read_named_mesh(obj)
+        parts, names = read_named_mesh(obj, tessellation)
         return parts, str(obj), None, names
     trimesh = sys.modules.get("trimesh")  # a trimesh object means trimesh is imported already
     if trimesh is not None and isinstance(obj, trimesh.Trimesh):
@@ -461,15 +513,16 @@ def _closed_parts(faces_m: Ints, part: Ints, n_parts: int) -> Bools:
 
 
 @np.errstate(all="ignore")  # overflow and NaN are checked below, with one message each
-def load_scene(obj: Any, transforms: Sequence[Any] | None = None) -> Scene:
+def load_scene(obj: Any, transforms: Sequence[Any] | None = None, tessellation: Tessellation | None = None) -> Scene:
     """Read a mesh file, trimesh object or (vertices, faces) (or `MeshParts`) into a validated Scene.
 
     `transforms`: optional 4x4 matrices (or None) per part, applied to its vertices first.
+    `tessellation`: how a STEP file is cut into triangles (default: Tessellation()).
     Phases: the parts read and moved; each part checked (_checked_parts); the model's extent
     checked; degenerate faces dropped, with a warning (_good_faces); vertices merged, closed
     parts found and inward-wound ones flipped (_flipped).
     """
-    parts, source, labels, names = _parts_of(obj)
+    parts, source, labels, names = _parts_of(obj, tessellation)
 
     def where(k: int) -> str:  # a part's label in messages, if it has one
         """Part k's label and a colon, to begin a message with, if the parts have labels."""

@@ -373,13 +373,14 @@ def input_files(scene):
 # ------------------------------------------------------------------ rendering
 
 
-def _load_part(part, source, key):
+def _load_part(part, source, key, tessellation=None):
     """(vertices, faces) of a part's mesh file, read as `vecillus.render` reads a path (its
-    parts concatenated, as `trimesh.load(path, force="mesh")` gives them); a read error names
-    the scene file, the part's key and the mesh file."""
+    parts concatenated, as `trimesh.load(path, force="mesh")` gives them; a STEP file
+    tessellated by `tessellation`); a read error names the scene file, the part's key and
+    the mesh file."""
     from vecillus.scene import read_mesh
     try:
-        meshes = read_mesh(part.mesh)
+        meshes = read_mesh(part.mesh, tessellation)
     except VecillusError as e:
         raise VecillusError(source, f"'{key}.mesh': {e.source}: {e.problem}") from None
     faces, offset = [], 0
@@ -428,8 +429,8 @@ def render_scene(path, spec=None, *, style=None, view=None, size=None, perspecti
     import dataclasses
 
     import vecillus
-    from vecillus.scene import MeshParts
-    from vecillus.style import load_style
+    from vecillus.scene import MeshParts, tessellation_of
+    from vecillus.style import apply_overrides, load_style
 
     if spec is None:
         spec = RenderSpec.of(rules=False, mesh=path, style=style, view=view, size=size, perspective=perspective,
@@ -447,7 +448,8 @@ def render_scene(path, spec=None, *, style=None, view=None, size=None, perspecti
     if progress is not None:
         progress.start("read parts")
     # every later error about a part (its coordinates, its faces) names the scene file and the part
-    meshes = MeshParts(meshes=tuple(_load_part(part, src, f"parts[{i}]") for i, part in enumerate(scene.parts)),
+    tess = tessellation_of(apply_overrides(st, spec.overrides))  # the style the render will use
+    meshes = MeshParts(meshes=tuple(_load_part(part, src, f"parts[{i}]", tess) for i, part in enumerate(scene.parts)),
                        source=printable(src), labels=tuple(f"'parts[{i}]' ({part.name})"
                                                            for i, part in enumerate(scene.parts)),
                        names=tuple(part.name for part in scene.parts))

@@ -216,6 +216,28 @@ class PageStyle:
 
 
 @dataclass(frozen=True)
+class Mesh:
+    """How a STEP file's curved surfaces are cut into triangles (vecillus.scene.Tessellation).
+    The defaults suit an 800 px figure: a deviation of 0.001 of an edge's or face's size is
+    under 1 px for an edge spanning the whole page and smaller for smaller ones, and the
+    30 degree bound only matters for small round features, which it keeps round."""
+    # the largest distance of a triangle from its surface, as a fraction of the size of the
+    # B-rep edge or face it comes from (so the same in a file in inches or in metres)
+    linear_tolerance: float = _f(0.001, _num(0.00001, 0.5))
+    # the largest angle (degrees) between the normals of neighbouring triangles
+    angular_tolerance: float = _f(30.0, _num(1, 90))
+
+
+@dataclass(frozen=True)
+class Section:
+    """A section's caps (a scene's `section:`): hatching and outline. Neighbouring caps get
+    the next of the hatch variants (the other 45 degree direction, then half the spacing)."""
+    hatch_spacing: float = _f(8.0, _length(0.5, 1000))  # between hatch lines, on the page (about 2 mm)
+    hatch_width: float = _f(0.75, _length(0, 100))
+    outline_width: float = _f(3.0, _length(0, 100))  # the cap outline, heavier than a silhouette
+
+
+@dataclass(frozen=True)
 class Style:
     name: str = "gooch"
     description: str = ""
@@ -225,6 +247,8 @@ class Style:
     light: Light = Light()
     lines: Lines = Lines()
     page: PageStyle = PageStyle()
+    mesh: Mesh = Mesh()
+    section: Section = Section()
 
 
 @dataclass(frozen=True)
@@ -267,7 +291,7 @@ def style_for(style, material):
 
 _SECTIONS = {f.name: f.type for f in dataclasses.fields(Style) if f.name not in ("name", "description")}
 _SECTION_CLASSES = {"shading": Shading, "highlight": Highlight, "metal": Metal, "light": Light,
-                    "lines": Lines, "page": PageStyle}
+                    "lines": Lines, "page": PageStyle, "mesh": Mesh, "section": Section}
 
 
 def styles_dir():
