@@ -39,7 +39,8 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
            distance: float | None = None, up: str | None = None, overrides: Any = None, face_ids: bool = False,
            materials: Sequence[Any] | None = None, transforms: Sequence[Any] | None = None,
            visibility: str = "exact", progress: Any = None, drawing_scale: Any = None,
-           units: str | None = None, camera_in: Any = None, dpi: float | None = None) -> Illustration:
+           units: str | None = None, camera_in: Any = None, dpi: float | None = None,
+           section: Any = None) -> Illustration:
     """Render a mesh (path, trimesh object or (vertices, faces)) to an Illustration.
 
     `mesh` may also be a `vecillus.spec.RenderSpec`, which then gives every setting (the other
@@ -56,6 +57,10 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
     centred, in `units` (mm unless "cm", "m", "in", "pt" or "px"), instead of fitted; orthographic
     only. camera_in: a `--camera-out` file (or `Illustration.camera.to_json()`'s file) whose
     camera is taken exactly, page size included. dpi: what the PNGs `save` writes record.
+    section: [a, b, c, d] (or a `vecillus.section.Plane`): the model cut by the plane
+    a x + b y + c z + d = 0 (world coordinates, after `transforms`), the side where it is
+    <= 0 kept, closed parts capped, hatched and outlined (vecillus.section); like materials
+    and transforms, it is given beside a RenderSpec too.
     """
     spec = mesh if isinstance(mesh, RenderSpec) else RenderSpec.of(
         mesh=mesh, style=style, view=view, size=size, perspective=perspective, azimuth=azimuth,
@@ -70,9 +75,15 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
     given_cam = _given_camera(spec)
     page = spec.page if given_cam is None else given_cam.page
     draw_lines = st.lines.enabled and not face_ids
+    plane = _section_plane(section)
     if progress is not None:
-        progress.expect("load", "project", "shade", "visibility", *(["lines"] if draw_lines else []), "compose")
+        progress.expect("load", *(["section"] if plane is not None else []), "project", "shade", "visibility",
+                        *(["lines"] if draw_lines else []), "compose")
     scene = clock("load", load_scene, mesh, transforms, tessellation_of(st))
+    the_cut = None
+    if plane is not None:
+        from vecillus.section import cut
+        scene, the_cut = clock("section", cut, scene, plane)
     cam = given_cam or make_camera(scene.vertices[np.unique(scene.faces)], page, **spec.camera(),
                                    margin=st.page.margin)
     proj = clock("project", project, scene, cam)
@@ -85,6 +96,9 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
     # page.layers parts: lines chained per part, each line's part recorded here
     line_parts: dict[str, list[int]] | None = {} if st.page.layers == "parts" else None
     lines, hidden = _lines(clock, draw_lines, scene, proj, st, materials, frags, line_parts)
+    if the_cut is not None and draw_lines:
+        from vecillus.section import section_lines
+        lines.update(section_lines(scene, proj, frags, the_cut, st, line_parts))
     fills = dataclasses.replace(frags, face=scene.face_index[frags.ordinal], color=paint.color[frags.ordinal],
                                 pairs=None, layering=None)
     names = _part_names(scene)
@@ -123,6 +137,14 @@ def _lines(clock: _Clock, draw: bool, scene: Any, proj: Any, st: Any, materials:
         "lines", feature_lines, scene, proj, st.lines.crease_angle, st.lines.intersections, frags.pairs,
         frags.layering, part_looks(st, materials, scene.n_parts), st.lines.hidden != "none", line_parts)
     return out
+
+
+def _section_plane(section: Any) -> Any:
+    """The section's Plane (None without a section), checked (vecillus.section.parse_plane)."""
+    if section is None:
+        return None
+    from vecillus.section import Plane, parse_plane
+    return section if isinstance(section, Plane) else parse_plane(section, "section=")
 
 
 def _part_names(scene: Any) -> tuple[str, ...]:

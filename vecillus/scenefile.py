@@ -15,6 +15,7 @@
     light: {direction: [1, 1, 0]}       # view space, like the style's light.direction
     style: {name: gooch, set: {shading.b: 0.55}}   # or just `style: gooch` or a .yaml path
     page: {size: 800x600, margin: 0.05, dpi: 300}  # margin: a fraction, or a length "5mm"
+    section: {plane: [1, 0, 0, 0]}      # cut by x = 0, keeping x <= 0 (vecillus.section)
 
 Parsing (`load_scene_file`) reads no mesh, so a build can hash a scene's inputs cheaply;
 `render_scene` reads every part's mesh as `vecillus.render` reads a path (what
@@ -42,7 +43,8 @@ from vecillus.style import parse_color as style_color
 from vecillus.yamlfile import read_yaml_mapping
 
 SCENE_SUFFIXES = (".yaml", ".yml")
-_TOP_KEYS = ("description", "parts", "camera", "camera_in", "light", "style", "page")
+_TOP_KEYS = ("description", "parts", "camera", "camera_in", "light", "style", "page", "section")
+_SECTION_KEYS = ("plane",)
 _PAGE_KEYS = ("size", "margin", "dpi")
 _PART_KEYS = ("name", "mesh", "translate", "rotate", "scale", "matrix", "material")
 _MATERIAL_KEYS = {"matte": ("type", "color"), "metal": ("type", "axis", "color")}
@@ -67,6 +69,7 @@ class SceneFile:
     size: str | None
     spec: RenderSpec = RenderSpec()  # the camera and page size the file sets (`given`), checked
     label: Label = Label()  # how messages name the file's settings: the file, 'camera.view'
+    section: object = None  # `section: {plane: [a, b, c, d]}`: a vecillus.section.Plane, or None
 
 
 def is_scene(path):
@@ -359,7 +362,21 @@ def load_scene_file(path, allowed=None):
     camera = {k: getattr(spec, k) for k in CAMERA_KEYS if k in spec.given}
     size = str(data["page"]["size"]) if "size" in spec.given else None
     return SceneFile(path=path, text=text, parts=tuple(parts), camera=camera, style=style,
-                     style_set=style_set, size=size, spec=spec, label=label)
+                     style_set=style_set, size=size, spec=spec, label=label, section=_section(data, src))
+
+
+def _section(data, src):
+    """The scene's `section: {plane: [a, b, c, d]}` as a vecillus.section.Plane, or None."""
+    if "section" not in data:
+        return None
+    from vecillus.section import parse_plane
+    body = _mapping(data["section"], src, "section")
+    for k in body:
+        if k not in _SECTION_KEYS:
+            _unknown(src, "section", k, [f"section.{a}" for a in _SECTION_KEYS])
+    if "plane" not in body:
+        raise VecillusError(src, "'section' needs a 'plane': [a, b, c, d], for a x + b y + c z + d = 0")
+    return parse_plane(body["plane"], src)
 
 
 def input_files(scene):
@@ -457,7 +474,7 @@ def render_scene(path, spec=None, *, style=None, view=None, size=None, perspecti
         progress.end("read parts")
     merged = dataclasses.replace(merged, mesh=meshes, style=st, overrides=spec.overrides)
     return vecillus.render(merged, materials=_materials(scene, st), transforms=[p.matrix for p in scene.parts],
-                           progress=progress)
+                           progress=progress, section=scene.section)
 
 
 __all__ = ["is_scene", "load_scene_file", "render_scene", "input_files", "resolve_style",

@@ -523,6 +523,10 @@ def scene_schema() -> dict[str, Any]:
                 "page": {"type": "object", "additionalProperties": False, "properties": {
                     "size": field_schema(FIELD["size"]), "dpi": field_schema(FIELD["dpi"]),
                     "margin": {**_style_key_schema(margin.metadata), "default": margin.default}}},
+                "section": {"type": "object", "required": ["plane"], "additionalProperties": False, "properties": {
+                    "plane": {"type": "array", "items": _NUMBER, "minItems": 4, "maxItems": 4,
+                              "description": "[a, b, c, d]: cut by a x + b y + c z + d = 0 (world coordinates), "
+                                             "keeping the side where it is <= 0"}}},
             },
             "$defs": {"style": {k: v for k, v in sections.items() if k != "description"}}}
 

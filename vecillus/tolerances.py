@@ -165,3 +165,8 @@ NEAR_FLOOR: Final = 1e-3
 # Relative to the far distance: near and far closer than this leave no depth precision, and
 # the camera is refused.
 DEPTH_SPAN: Final = 1e-9
+
+# A section (vecillus.section): vertices closer to the cutting plane than this fraction of
+# the scene's diagonal count as on it, so that no split leaves a sliver face thinner than
+# the snap rounding the rest of the pipeline works at.
+SECTION_SNAP: Final = 1e-9

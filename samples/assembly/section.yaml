@@ -1,0 +1,29 @@
+# The pulley assembly of scene.yaml in section: cut by the plane y = 0 through the shaft and pulley
+# axis, keeping y >= 0 (-y <= 0), so the iso camera, on the -Y side, looks at the cut faces.
+# `vecillus render samples/assembly/section.yaml -o section.svg`
+description: Pulley assembly cut through the shaft axis by the plane y = 0, the front half taken away (a section)
+parts:
+  - name: plate
+    mesh: plate.stl
+    material: {type: matte, color: "#9fb4c8"}
+  - name: bushing
+    mesh: bushing.ply
+    translate: [0, 0, 8]
+    material: {type: matte, color: "#d9b26f"}
+  - name: shaft
+    mesh: shaft.ply
+    translate: [0, 0, 8]
+    material: {type: metal, axis: [0, 0, 1]}
+  - name: pulley
+    mesh: pulley.ply
+    translate: [0, 0, 56]
+    material: {type: matte, color: "#e0e0e0"}
+  - {name: bolt-1, mesh: bolt.stl, translate: [40, 20, 8], rotate: [0, 0, 15], material: {type: metal}}
+  - {name: bolt-2, mesh: bolt.stl, translate: [-40, 20, 8], rotate: [0, 0, 40], material: {type: metal}}
+  - {name: bolt-3, mesh: bolt.stl, translate: [-40, -20, 8], rotate: [0, 0, 5], material: {type: metal}}
+  - {name: bolt-4, mesh: bolt.stl, translate: [40, -20, 8], rotate: [0, 0, 25], material: {type: metal}}
+camera: {view: iso}
+light: {direction: [1, 1, 0]}
+style: gooch
+page: {size: 800x600, margin: 0.05}
+section: {plane: [1, 0, 0, 0]}
