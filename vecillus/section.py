@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import shapely
@@ -30,8 +30,8 @@ from vecillus.errors import VecillusError, quote
 from vecillus.scene import Scene, _closed_parts, edge_keys, merge_vertices
 from vecillus.tolerances import DEGENERATE, SECTION_SNAP
 
-Floats = Any  # numpy float arrays (the aliases of vecillus.geom)
-Ints = Any
+if TYPE_CHECKING:
+    from vecillus.geom import Floats, Ints
 
 # the line kinds a section adds, in painting order (over the feature lines)
 LINE_KINDS = ("hatch", "section")
@@ -296,7 +296,7 @@ def _shells(vid: Ints, faces: Ints, part: Ints) -> Ints:
 def _cross2(pts: Floats) -> float:
     """Twice the signed area of the triangle pts (3, 2): positive when counter-clockwise."""
     (x0, y0), (x1, y1), (x2, y2) = pts.tolist()
-    return (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+    return float((x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0))
 
 
 def _region(xy_a: Floats, xy_b: Floats) -> Any:
