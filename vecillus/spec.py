@@ -81,8 +81,8 @@ class Field:
 
 
 FIELDS: tuple[Field, ...] = (
-    Field("mesh", "any", None, "mesh file (STL, OBJ, PLY, OFF, GLB, glTF) or a scene file (.yaml); "
-          "default: the bundled demo"),
+    Field("mesh", "any", None, "mesh file (STL, OBJ, PLY, OFF, GLB, glTF; STEP, 3MF, DAE with the cad extra) "
+          "or a scene file (.yaml); default: the bundled demo"),
     Field("view", "choice", "iso", "iso, dimetric, trimetric, front, back, left, right, top, bottom",
           "unknown view (allowed: " + ", ".join(VIEWS) + ")", choices=tuple(VIEWS), section="camera"),
     Field("azimuth", "number", None, "degrees; 0 = front, positive turns toward +X",
