@@ -63,7 +63,7 @@ def _trimesh_cut_area(V, F, plane: Plane) -> float:
 
 
 PLANES = {"x=0": [1, 0, 0, 0], "y=0 back": [0, -1, 0, 0], "oblique": [0.3, -0.5, 0.2, -4.0],
-          "through the bolts": [0, 1, 0, -20.0]}
+          "through the bolts": [0, 1, 0, -20.0], "across the axis (rings)": [0, 0, -1, 12.0]}
 
 
 @pytest.fixture(scope="module")
@@ -269,3 +269,14 @@ def test_chromium_draws_the_section_as_cairosvg(tmp_path, section_ill):
     shifted = np.full_like(cairo, 255)
     shifted[:, 2:] = cairo[:, :-2]
     assert not same(browser, shifted)[0]
+
+
+def test_a_ring_cap_has_its_hole(assembly):
+    # z = 12 cuts the bushing across its bore: its cap is a ring around the shaft's disc
+    cs, c = cut(assembly, parse_plane([0, 0, -1, 12.0], "t"))
+    tri = cs.vertices[cs.faces[c.cap_faces[c.cap_part == 1]]]
+    centroids = tri.mean(axis=1)
+    r = np.hypot(centroids[:, 0], centroids[:, 1])
+    shaft = cs.vertices[np.unique(cs.faces[cs.part == 2])]
+    bore = float(np.hypot(shaft[:, 0], shaft[:, 1]).max())
+    assert len(tri) and r.min() > 0.9 * bore  # no cap triangle inside the bore

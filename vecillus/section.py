@@ -104,7 +104,7 @@ def cut(scene: Scene, plane: Plane) -> tuple[Scene, Cut]:
     split = ~keep_whole & (sf < 0).any(axis=1)
     vid = scene.vertex_id
     # the cut points, one per merged edge of a part (both faces of the edge get the same point)
-    i_s, c_s = np.nonzero(split[:, None] & np.ones((1, 3), dtype=bool))
+    i_s, c_s = np.nonzero(np.repeat(split[:, None], 3, axis=1))
     fa = F[i_s, c_s]
     fb = F[i_s, (c_s + 1) % 3]
     crosses = ((s[fa] < 0) & (s[fb] > 0)) | ((s[fa] > 0) & (s[fb] < 0))
@@ -137,6 +137,7 @@ def cut(scene: Scene, plane: Plane) -> tuple[Scene, Cut]:
     caps, cap_part, cap_shell, cap_flip, V2, areas = _caps(V2, vid2, s2, faces, part, shell, scene.closed,
                                                            scene.flip, P, plane)
     n_caps = len(caps)
+    s2 = np.concatenate([s2, np.zeros(len(V2) - len(s2))])  # points a triangulation added lie on the plane
     if n_caps:
         vid2 = merge_vertices(V2, diag)
     all_faces = np.concatenate([faces, caps]) if n_caps else faces
