@@ -16,6 +16,7 @@
     style: {name: gooch, set: {shading.b: 0.55}}   # or just `style: gooch` or a .yaml path
     page: {size: 800x600, margin: 0.05, dpi: 300}  # margin: a fraction, or a length "5mm"
     labels: [{part: shaft, item: 2}, {at: [0, 0, 60], text: "key"}]  # or auto (vecillus.callouts)
+    section: {plane: [1, 0, 0, 0]}      # cut by x = 0, keeping x <= 0 (vecillus.section)
 
 Parsing (`load_scene_file`) reads no mesh, so a build can hash a scene's inputs cheaply;
 `render_scene` reads every part's mesh as `vecillus.render` reads a path (what
@@ -43,7 +44,8 @@ from vecillus.style import parse_color as style_color
 from vecillus.yamlfile import read_yaml_mapping
 
 SCENE_SUFFIXES = (".yaml", ".yml")
-_TOP_KEYS = ("description", "parts", "camera", "camera_in", "light", "style", "page", "labels")
+_TOP_KEYS = ("description", "parts", "camera", "camera_in", "light", "style", "page", "labels", "section")
+_SECTION_KEYS = ("plane",)
 _PAGE_KEYS = ("size", "margin", "dpi")
 _PART_KEYS = ("name", "mesh", "translate", "rotate", "scale", "matrix", "material")
 _MATERIAL_KEYS = {"matte": ("type", "color"), "metal": ("type", "axis", "color")}
@@ -70,6 +72,7 @@ class SceneFile:
     label: Label = Label()  # how messages name the file's settings: the file, 'camera.view'
     labels: tuple = ()  # vecillus.callouts.Label, in file order (`labels: auto`: one per part)
     labels_auto: bool = False  # `labels: auto`: balloons 1..n and a parts list
+    section: object = None  # `section: {plane: [a, b, c, d]}`: a vecillus.section.Plane, or None
 
 
 def is_scene(path):
@@ -366,7 +369,22 @@ def load_scene_file(path, allowed=None):
         from vecillus.callouts import parse_labels
         labels, auto = parse_labels(data["labels"], src, [p.name for p in parts])
     return SceneFile(path=path, text=text, parts=tuple(parts), camera=camera, style=style,
-                     style_set=style_set, size=size, spec=spec, label=label, labels=labels, labels_auto=auto)
+                     style_set=style_set, size=size, spec=spec, label=label, labels=labels, labels_auto=auto,
+                     section=_section(data, src))
+
+
+def _section(data, src):
+    """The scene's `section: {plane: [a, b, c, d]}` as a vecillus.section.Plane, or None."""
+    if "section" not in data:
+        return None
+    from vecillus.section import parse_plane
+    body = _mapping(data["section"], src, "section")
+    for k in body:
+        if k not in _SECTION_KEYS:
+            _unknown(src, "section", k, [f"section.{a}" for a in _SECTION_KEYS])
+    if "plane" not in body:
+        raise VecillusError(src, "'section' needs a 'plane': [a, b, c, d], for a x + b y + c z + d = 0")
+    return parse_plane(body["plane"], src)
 
 
 def input_files(scene):
@@ -380,13 +398,14 @@ def input_files(scene):
 # ------------------------------------------------------------------ rendering
 
 
-def _load_part(part, source, key):
+def _load_part(part, source, key, tessellation=None):
     """(vertices, faces) of a part's mesh file, read as `vecillus.render` reads a path (its
-    parts concatenated, as `trimesh.load(path, force="mesh")` gives them); a read error names
-    the scene file, the part's key and the mesh file."""
+    parts concatenated, as `trimesh.load(path, force="mesh")` gives them; a STEP file
+    tessellated by `tessellation`); a read error names the scene file, the part's key and
+    the mesh file."""
     from vecillus.scene import read_mesh
     try:
-        meshes = read_mesh(part.mesh)
+        meshes = read_mesh(part.mesh, tessellation)
     except VecillusError as e:
         raise VecillusError(source, f"'{key}.mesh': {e.source}: {e.problem}") from None
     faces, offset = [], 0
@@ -435,8 +454,8 @@ def render_scene(path, spec=None, *, style=None, view=None, size=None, perspecti
     import dataclasses
 
     import vecillus
-    from vecillus.scene import MeshParts
-    from vecillus.style import load_style
+    from vecillus.scene import MeshParts, tessellation_of
+    from vecillus.style import apply_overrides, load_style
 
     if spec is None:
         spec = RenderSpec.of(rules=False, mesh=path, style=style, view=view, size=size, perspective=perspective,
@@ -454,7 +473,8 @@ def render_scene(path, spec=None, *, style=None, view=None, size=None, perspecti
     if progress is not None:
         progress.start("read parts")
     # every later error about a part (its coordinates, its faces) names the scene file and the part
-    meshes = MeshParts(meshes=tuple(_load_part(part, src, f"parts[{i}]") for i, part in enumerate(scene.parts)),
+    tess = tessellation_of(apply_overrides(st, spec.overrides))  # the style the render will use
+    meshes = MeshParts(meshes=tuple(_load_part(part, src, f"parts[{i}]", tess) for i, part in enumerate(scene.parts)),
                        source=printable(src), labels=tuple(f"'parts[{i}]' ({part.name})"
                                                            for i, part in enumerate(scene.parts)),
                        names=tuple(part.name for part in scene.parts))
@@ -462,11 +482,11 @@ def render_scene(path, spec=None, *, style=None, view=None, size=None, perspecti
         progress.end("read parts")
     merged = dataclasses.replace(merged, mesh=meshes, style=st, overrides=spec.overrides)
     ill = vecillus.render(merged, materials=_materials(scene, st), transforms=[p.matrix for p in scene.parts],
-                          progress=progress)
+                          progress=progress, section=scene.section)
     if (scene.labels or scene.labels_auto) and not merged.face_ids:  # the face-id variant is fills only
         from vecillus.callouts import labelled
         ill = labelled(ill, scene, meshes, merged, lambda m: vecillus.render(
-            m, materials=_materials(scene, st), transforms=[p.matrix for p in scene.parts]))
+            m, materials=_materials(scene, st), transforms=[p.matrix for p in scene.parts], section=scene.section))
     return ill
 
 

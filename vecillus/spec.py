@@ -81,8 +81,8 @@ class Field:
 
 
 FIELDS: tuple[Field, ...] = (
-    Field("mesh", "any", None, "mesh file (STL, OBJ, PLY, OFF, GLB, glTF) or a scene file (.yaml); "
-          "default: the bundled demo"),
+    Field("mesh", "any", None, "mesh file (STL, OBJ, PLY, OFF, GLB, glTF; STEP, 3MF, DAE with the cad extra) "
+          "or a scene file (.yaml); default: the bundled demo"),
     Field("view", "choice", "iso", "iso, dimetric, trimetric, front, back, left, right, top, bottom",
           "unknown view (allowed: " + ", ".join(VIEWS) + ")", choices=tuple(VIEWS), section="camera"),
     Field("azimuth", "number", None, "degrees; 0 = front, positive turns toward +X",
@@ -525,6 +525,10 @@ def scene_schema() -> dict[str, Any]:
                     "size": field_schema(FIELD["size"]), "dpi": field_schema(FIELD["dpi"]),
                     "margin": {**_style_key_schema(margin.metadata), "default": margin.default}}},
                 "labels": labels_schema(),
+                "section": {"type": "object", "required": ["plane"], "additionalProperties": False, "properties": {
+                    "plane": {"type": "array", "items": _NUMBER, "minItems": 4, "maxItems": 4,
+                              "description": "[a, b, c, d]: cut by a x + b y + c z + d = 0 (world coordinates), "
+                                             "keeping the side where it is <= 0"}}},
             },
             "$defs": {"style": {k: v for k, v in sections.items() if k != "description"}}}
 

@@ -176,3 +176,8 @@ ANCHOR_DEPTH: Final = 1e-3
 # Relative to the page diagonal: the repair pass swaps two labels only when the leaders get
 # shorter by more than this, so rounding never swaps back and forth.
 SWAP_GAIN: Final = 1e-9
+
+# A section (vecillus.section): vertices closer to the cutting plane than this fraction of
+# the scene's diagonal count as on it, so that no split leaves a sliver face thinner than
+# the snap rounding the rest of the pipeline works at.
+SECTION_SNAP: Final = 1e-9
