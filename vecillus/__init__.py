@@ -39,7 +39,8 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
            distance: float | None = None, up: str | None = None, overrides: Any = None, face_ids: bool = False,
            materials: Sequence[Any] | None = None, transforms: Sequence[Any] | None = None,
            visibility: str = "exact", progress: Any = None, drawing_scale: Any = None,
-           units: str | None = None, camera_in: Any = None, dpi: float | None = None) -> Illustration:
+           units: str | None = None, camera_in: Any = None, dpi: float | None = None,
+           trails: tuple[Any, Any] | None = None) -> Illustration:
     """Render a mesh (path, trimesh object or (vertices, faces)) to an Illustration.
 
     `mesh` may also be a `vecillus.spec.RenderSpec`, which then gives every setting (the other
@@ -56,6 +57,9 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
     centred, in `units` (mm unless "cm", "m", "in", "pt" or "px"), instead of fitted; orthographic
     only. camera_in: a `--camera-out` file (or `Illustration.camera.to_json()`'s file) whose
     camera is taken exactly, page size included. dpi: what the PNGs `save` writes record.
+    trails: the trail lines of an exploded view (vecillus.explode), as 3D segments (starts
+    (S, 3), ends (S, 3)) in the mesh's coordinates after `transforms`; drawn dashed where no
+    face hides them (with lines drawn), as the Drawing's layer "lines-trail".
     """
     spec = mesh if isinstance(mesh, RenderSpec) else RenderSpec.of(
         mesh=mesh, style=style, view=view, size=size, perspective=perspective, azimuth=azimuth,
@@ -71,7 +75,8 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
     page = spec.page if given_cam is None else given_cam.page
     draw_lines = st.lines.enabled and not face_ids
     if progress is not None:
-        progress.expect("load", "project", "shade", "visibility", *(["lines"] if draw_lines else []), "compose")
+        progress.expect("load", "project", "shade", "visibility", *(["lines"] if draw_lines else []),
+                        *(["trails"] if draw_lines and trails is not None else []), "compose")
     scene = clock("load", load_scene, mesh, transforms)
     cam = given_cam or make_camera(scene.vertices[np.unique(scene.faces)], page, **spec.camera(),
                                    margin=st.page.margin)
@@ -85,19 +90,35 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
     # page.layers parts: lines chained per part, each line's part recorded here
     line_parts: dict[str, list[int]] | None = {} if st.page.layers == "parts" else None
     lines, hidden = _lines(clock, draw_lines, scene, proj, st, materials, frags, line_parts)
+    trail_lines = clock("trails", _trails, scene, proj, cam, trails) if draw_lines and trails is not None else None
     fills = dataclasses.replace(frags, face=scene.face_index[frags.ordinal], color=paint.color[frags.ordinal],
                                 pairs=None, layering=None)
     names = _part_names(scene)
     face_part = scene.part  # by face ordinal, as paint and face_page
     drawing = clock("compose", compose.compose, fills, lines, page, st, paint, proj.face_page,
-                    proj.face_whole, face_ids, hidden, face_part, names, line_parts)
+                    proj.face_whole, face_ids, hidden, face_part, names, line_parts, trail_lines)
     stats = _counts(scene, proj, frags, min_area)
     stats["seconds"] = clock.times
     return Illustration.composed(drawing, fragments=fills, lines=lines, camera=cam, page=page, style=st,
                                  face_ids=face_ids, warnings=warnings, stats=stats, paint=paint,
                                  face_page=proj.face_page, face_whole=proj.face_whole, dpi=spec.dpi,
                                  hidden_lines=hidden, face_part=face_part, part_names=names,
-                                 line_parts=line_parts or {})
+                                 line_parts=line_parts or {}, trail_lines=trail_lines)
+
+
+def _trails(scene: Any, proj: Any, cam: Any, trails: tuple[Any, Any]) -> tuple[Any, ...]:
+    """The visible pieces of the trail lines (3D segments), as page LineStrings in order."""
+    import shapely
+
+    from vecillus.lines import visible_segments
+    from vecillus.tolerances import GRID
+    _, q0, q1 = visible_segments(scene, proj, cam.mvp, np.asarray(trails[0]), np.asarray(trails[1]))
+    if not len(q0):
+        return ()
+    # each page line once (trails along one axis overlap): overlapping dashes out of step look solid
+    merged = shapely.line_merge(shapely.union_all(shapely.linestrings(np.stack([q0, q1], axis=1)), grid_size=GRID))
+    parts = shapely.get_parts(merged)
+    return tuple(parts[shapely.get_type_id(parts) == 1])
 
 
 def _given_camera(spec: RenderSpec) -> Any:

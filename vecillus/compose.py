@@ -51,7 +51,8 @@ PIECE_DEPTH = 2  # a highlighted face is subdivided at most this many times
 def compose(fragments: Fragments, lines: dict[str, Any], page: Page, style: Style, paint: Paint | None,
             face_page: Arr | None, face_whole: Arr | None, face_ids: bool = False,
             hidden_lines: dict[str, Any] | None = None, face_part: Arr | None = None,
-            part_names: tuple[str, ...] = (), line_parts: dict[str, list[int]] | None = None) -> Drawing:
+            part_names: tuple[str, ...] = (), line_parts: dict[str, list[int]] | None = None,
+            trail_lines: tuple[Any, ...] | None = None) -> Drawing:
     """The Drawing of a render: fills, gradients, highlights and lines, in painting order.
 
     fragments: the visible fragments (visibility.Fragments, with face and colour); lines: {kind: [LineString]};
@@ -61,7 +62,8 @@ def compose(fragments: Fragments, lines: dict[str, Any], page: Page, style: Styl
     only the fragments and the page; the shaded one also the paint and the faces.
     face_part (F,), part_names: each face's part (by face ordinal) and the parts' names, for
     page.layers parts (fills then merge by colour within a part only); line_parts: kind ->
-    the part of each visible line (lines.feature_lines), for the same."""
+    the part of each visible line (lines.feature_lines), for the same. trail_lines: the
+    visible pieces of an exploded view's trail lines (LineStrings, px), or None without any."""
     canvas = Canvas(size=page, precision=precision_of(style.page.precision, page),
                     background=None if face_ids or style.page.background is None else int(rgb24(style.page.background)),
                     seam_width=0.0 if face_ids else float(style.page.seam_width))
@@ -92,15 +94,25 @@ def compose(fragments: Fragments, lines: dict[str, Any], page: Page, style: Styl
             dash = tuple(st.hidden_dash) if st.hidden == "dashed" else ()
             behind = tuple(LineLayer(kind=kind, width=st.hidden_width, geometry=tuple((hidden_lines or {}).get(kind, ())),
                                      hidden=True, dash=dash) for kind in KINDS)
+    trails = trail_layers(style, trail_lines)
     order = ("background",) * (canvas.background is not None) + ("fills", "highlights")
     hidden_color = st.color if st.hidden_color is None else st.hidden_color
     return Drawing(canvas=canvas, face_ids=False, fills=fills, gradients=gradients, pieces=pieces,
                    highlight_shapes=shapes, highlight_color=WHITE, lines=layers,
                    line_color=int(rgb24(st.color)),
                    layers=order + tuple(f"lines-hidden-{layer.kind}" for layer in behind)
-                   + tuple(f"lines-{layer.kind}" for layer in layers),
+                   + ("lines-trail",) * len(trails) + tuple(f"lines-{layer.kind}" for layer in layers),
                    hidden_lines=behind, hidden_color=int(rgb24(hidden_color)),
-                   part_names=tuple(part_names) if per_part else (), fill_part=fill_part)
+                   part_names=tuple(part_names) if per_part else (), fill_part=fill_part, trails=trails)
+
+
+def trail_layers(style: Style, trail_lines: tuple[Any, ...] | None) -> tuple[LineLayer, ...]:
+    """The trail lines' layer (lines.trail_width, dashed lines.trail_dash), when the render
+    has trail lines and draws lines; () otherwise."""
+    if trail_lines is None or not style.lines.enabled:
+        return ()
+    st = style.lines
+    return (LineLayer(kind="trail", width=st.trail_width, geometry=tuple(trail_lines), dash=tuple(st.trail_dash)),)
 
 
 def precision_of(setting: int | str, page: Page) -> int:

@@ -92,7 +92,7 @@ class LineLayer:
     """The visible lines of one kind, stroked with round caps and joins; or (`hidden`) the
     hidden pieces of one kind, solid with round caps, or dashed (`dash`) with butt caps, so
     that dashes and gaps have the lengths the pattern gives."""
-    kind: str  # silhouette, boundary, crease, material, intersection
+    kind: str  # silhouette, boundary, crease, material, intersection; trail (exploded views)
     width: float  # stroke width, px, as the style gives it
     geometry: tuple[Any, ...]  # shapely LineStrings, px
     hidden: bool = False
@@ -106,8 +106,9 @@ class Drawing:
 
     Layer names: "background" (a rectangle of canvas.background over the whole page),
     "fills", "highlights" (the crisp highlight shapes), "lines-hidden-<kind>" for each
-    entry of `hidden_lines` (painted under every visible line), and "lines-<kind>" for each
-    entry of `lines`, in that order. With `part_names`, the fills are in runs of one part each
+    entry of `hidden_lines` (painted under every visible line), "lines-trail" for the trail
+    lines of an exploded view (`trails`), and "lines-<kind>" for each entry of `lines`, in
+    that order. With `part_names`, the fills are in runs of one part each
     (fill_part), which a writer groups per part, then the lines (each line's part in
     LineLayer.part). The face-id variant (`face_ids`) holds fills only,
     flat in face index + 1, with no seams, to be rasterised without anti-aliasing."""
@@ -127,6 +128,10 @@ class Drawing:
     # part it belongs to (regions never span parts); () and None: no part layers
     part_names: tuple[str, ...] = ()
     fill_part: Ints | None = None
+    # exploded views: the trail lines (one LineLayer of kind "trail", layer "lines-trail",
+    # dashed, in line_color, painted after the hidden lines and under the visible ones); ()
+    # when the render has none
+    trails: tuple[LineLayer, ...] = ()
 
 
 def no_gradients() -> Gradients:

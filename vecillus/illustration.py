@@ -52,6 +52,7 @@ class Illustration:
     face_part: np.ndarray | None = None  # (F,) each face's part, by face ordinal (page.layers parts)
     part_names: tuple = ()  # each part's name (Scene.part_names)
     line_parts: dict = field(default_factory=dict)  # kind -> the part of each line (page.layers parts)
+    trail_lines: tuple | None = None  # exploded views: the visible pieces of the trail lines, px
     # the Drawing and the SVG text by device scale, made once per Illustration: not a field
     # that dataclasses.replace copies, so a replaced Illustration (other fields, other style)
     # composes its own Drawing instead of writing a stale one
@@ -104,7 +105,7 @@ class Illustration:
             self._written["drawing"] = compose.compose(
                 self.fragments, self.lines, self.page, self.style, self.paint, self.face_page,
                 self.face_whole, self.face_ids, self.hidden_lines, self.face_part, self.part_names,
-                self.line_parts)
+                self.line_parts, self.trail_lines)
         return self._written["drawing"]
 
     def to_svg(self, device_scale: float = 1.0) -> str:

@@ -568,8 +568,7 @@ def feature_lines(scene: Scene, projected: Projected, crease_angle: float, inter
     tri, dep = projected.tri, projected.depth
     planes = depth_planes(tri, dep)
     lines = edge_halfplanes(tri)
-    drange = max(float(dep.max() - dep.min()), TINY) if len(dep) else 1.0
-    eps = DEPTH_EPS * max(drange, float(np.abs(dep).max()) if len(dep) else 1.0)
+    eps = _depth_eps(dep)
     tol = scene_tolerance(scene)
     edges, unseen = _edge_segments(scene, projected, crease_angle, looks, tol, hidden)
     hid: list[tuple[Ints, Floats, Floats]] = []  # hidden pieces: (kind, start, end)
@@ -608,6 +607,55 @@ def feature_lines(scene: Scene, projected: Projected, crease_angle: float, inter
         _chain(behind, h_kind[hlong], np.arange(hlong.sum()), h0[hlong], h1[hlong])
         behind = _single_lines(behind)
     return out, behind
+
+
+def _depth_eps(dep: Floats) -> float:
+    """The depth tolerance of hidden-line removal: DEPTH_EPS of the depth range (or of the
+    largest depth, if that is larger)."""
+    drange = max(float(dep.max() - dep.min()), TINY) if len(dep) else 1.0
+    return DEPTH_EPS * max(drange, float(np.abs(dep).max()) if len(dep) else 1.0)
+
+
+def visible_segments(scene: Scene, projected: Projected, mvp: Floats, a: Floats,
+                     b: Floats) -> tuple[Ints, Floats, Floats]:
+    """The visible pieces of 3D segments a[k] -> b[k] ((S, 3), the scene's coordinates, as
+    the camera `mvp` sees them): (segment k of each piece, its page start, its page end),
+    pieces no longer than MIN_LINE_PX dropped, in segment order and along each segment.
+
+    The segments go through the feature lines' machinery: clipped in clip space (near plane,
+    guard band), projected with depth affine along each page segment, and hidden wherever a
+    drawn face lies in front (_hidden_line_removal). A segment belongs to no face, so every
+    face may hide it, the faces of a part it runs through included: a segment that starts
+    inside a closed part is hidden until it leaves the part's outline."""
+    a = np.asarray(a, dtype=np.float64).reshape(-1, 3)
+    b = np.asarray(b, dtype=np.float64).reshape(-1, 3)
+    empty = np.zeros((0, 2))
+    if len(a) == 0:
+        return np.zeros(0, dtype=np.int64), empty, empty
+    ones = np.ones((len(a), 1))
+    c0 = np.concatenate([a, ones], axis=1) @ np.asarray(mvp, dtype=np.float64).T
+    c1 = np.concatenate([b, ones], axis=1) @ np.asarray(mvp, dtype=np.float64).T
+    t0, t1 = _clip_segments(c0, c1)
+    src = np.nonzero(t1 > t0)[0]
+    c0, c1, t0, t1 = c0[src], c1[src], t0[src], t1[src]
+    ca = c0 + t0[:, None] * (c1 - c0)
+    cb = c0 + t1[:, None] * (c1 - c0)
+    W, H = projected.width, projected.height
+    p0, p1 = page_xy(ca[:, [0, 1, 3]], W, H), page_xy(cb[:, [0, 1, 3]], W, H)
+    z0 = depth_of(ca, projected.perspective, projected.near)
+    z1 = depth_of(cb, projected.perspective, projected.near)
+    none = np.zeros(0, dtype=np.int64)
+    if len(src) == 0:
+        return none, empty, empty
+    if len(projected.tri) == 0:
+        seg, lo, hi = np.arange(len(src)), np.zeros(len(src)), np.ones(len(src))
+    else:
+        planes = depth_planes(projected.tri, projected.depth)
+        seg, lo, hi = _hidden_line_removal(scene, projected, planes, shared_edge_halfplanes(projected.tri),
+                                           _depth_eps(projected.depth), p0, p1, z0, z1, none, none)
+    q0, q1 = _piece_ends(p0, p1, seg, lo, hi)
+    long = np.linalg.norm(q1 - q0, axis=1) > MIN_LINE_PX
+    return src[seg[long]], q0[long], q1[long]
 
 
 def _single_lines(hidden: dict[str, list[Any]]) -> dict[str, list[Any]]:

@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -42,7 +43,7 @@ from vecillus.style import parse_color as style_color
 from vecillus.yamlfile import read_yaml_mapping
 
 SCENE_SUFFIXES = (".yaml", ".yml")
-_TOP_KEYS = ("description", "parts", "camera", "camera_in", "light", "style", "page")
+_TOP_KEYS = ("description", "parts", "camera", "camera_in", "light", "style", "page", "explode")
 _PAGE_KEYS = ("size", "margin", "dpi")
 _PART_KEYS = ("name", "mesh", "translate", "rotate", "scale", "matrix", "material")
 _MATERIAL_KEYS = {"matte": ("type", "color"), "metal": ("type", "axis", "color")}
@@ -67,6 +68,7 @@ class SceneFile:
     size: str | None
     spec: RenderSpec = RenderSpec()  # the camera and page size the file sets (`given`), checked
     label: Label = Label()  # how messages name the file's settings: the file, 'camera.view'
+    explode: Any = None  # vecillus.explode.Explode, or None: not exploded
 
 
 def is_scene(path):
@@ -358,8 +360,10 @@ def load_scene_file(path, allowed=None):
     style_set.update(own_set)
     camera = {k: getattr(spec, k) for k in CAMERA_KEYS if k in spec.given}
     size = str(data["page"]["size"]) if "size" in spec.given else None
+    from vecillus.explode import parse_explode
+    explode = parse_explode(data.get("explode"), [p.name for p in parts], src)
     return SceneFile(path=path, text=text, parts=tuple(parts), camera=camera, style=style,
-                     style_set=style_set, size=size, spec=spec, label=label)
+                     style_set=style_set, size=size, spec=spec, label=label, explode=explode)
 
 
 def input_files(scene):
@@ -454,8 +458,33 @@ def render_scene(path, spec=None, *, style=None, view=None, size=None, perspecti
     if progress is not None:
         progress.end("read parts")
     merged = dataclasses.replace(merged, mesh=meshes, style=st, overrides=spec.overrides)
-    return vecillus.render(merged, materials=_materials(scene, st), transforms=[p.matrix for p in scene.parts],
-                           progress=progress)
+    transforms, trails = _exploded(scene, meshes, merged)
+    return vecillus.render(merged, materials=_materials(scene, st), transforms=transforms,
+                           progress=progress, trails=trails)
+
+
+def _exploded(scene, meshes, spec):
+    """Each part's matrix, with its explode offset (`explode:`) applied after it, and the
+    trail lines (vecillus.explode); the parts' own matrices and None when not exploded.
+    The automatic offsets are computed for the camera the render will fit (or is given)."""
+    matrices = [p.matrix for p in scene.parts]
+    if scene.explode is None:
+        return matrices, None
+    from vecillus import explode as ex
+    from vecillus.camera import load_camera, make_camera
+    from vecillus.style import apply_overrides
+    placed = [v @ M[:3, :3].T + M[:3, 3] for (v, _), M in zip(meshes.meshes, matrices)]
+    keys = [str(p.mesh) for p in scene.parts]
+    if scene.explode.auto:
+        margin = apply_overrides(spec.style, spec.overrides).page.margin
+        given = load_camera(spec.camera_in) if spec.camera_in is not None else None
+
+        def fit(vertices):
+            return given if given is not None else make_camera(vertices, spec.page, **spec.camera(), margin=margin)
+        offsets = ex.auto_offsets(scene.explode, placed, keys, fit, scene.path, [p.name for p in scene.parts])
+    else:
+        offsets = ex.given_offsets(scene.explode, [p.name for p in scene.parts], placed, keys)
+    return [T @ M for T, M in zip(ex.translations(offsets), matrices)], ex.trails(placed, offsets)
 
 
 __all__ = ["is_scene", "load_scene_file", "render_scene", "input_files", "resolve_style",

@@ -192,6 +192,10 @@ class Lines:
     hidden_width: float = _f(0.75, _length(0, 100))
     hidden_dash: tuple = _f((4.0, 2.0), _DASHES)  # dash, gap, ... lengths along the line (with units too)
     hidden_color: tuple | None = _f(None, _COLOR_OR_NONE)  # none: `color`
+    # trail lines of exploded views (a scene's `explode:`): thin dashed lines from each moved
+    # part back to where it sits, in `color`, under the visible feature lines
+    trail_width: float = _f(0.75, _length(0, 100))
+    trail_dash: tuple = _f((6.0, 3.0), _DASHES)  # dash, gap, ... lengths along the line (with units too)
 
 
 @dataclass(frozen=True)

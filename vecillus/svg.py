@@ -224,6 +224,7 @@ def to_svg(drawing: Drawing, device_scale: float = 1.0) -> str:
         root["xmlns:inkscape"] = _INKSCAPE
     lines = {f"lines-{layer.kind}": (layer, drawing.line_color) for layer in drawing.lines}
     lines.update({f"lines-hidden-{layer.kind}": (layer, drawing.hidden_color) for layer in drawing.hidden_lines})
+    lines.update({"lines-trail": (layer, drawing.line_color) for layer in drawing.trails})
     body = []
     for name in drawing.layers:
         if name == "background":
@@ -282,9 +283,12 @@ def _line_layers(dr, written, prec):
     out = []
     if dr.hidden_lines:
         out.append(layer("layer-hidden-lines", "hidden lines", "".join(written[:len(dr.hidden_lines)])))
+    n = len(dr.hidden_lines) + len(dr.trails)
+    if dr.trails:  # the trail lines of an exploded view: one layer of their own
+        out.append(layer("layer-trail-lines", "trail lines", "".join(written[len(dr.hidden_lines):n])))
     visible = [ly for ly in dr.lines if ly.geometry]
     if any(len(ly.part) != len(ly.geometry) for ly in visible):
-        out.append(layer("layer-lines", "lines", "".join(written[len(dr.hidden_lines):])))
+        out.append(layer("layer-lines", "lines", "".join(written[n:])))
         return out
     for p in sorted({q for ly in visible for q in ly.part}):
         inner = "".join(_line_layer(ly, dr.line_color, prec, only=p) for ly in visible)
