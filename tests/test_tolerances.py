@@ -12,7 +12,7 @@ import vecillus.tolerances as tolerances
 ROOT = Path(__file__).resolve().parents[1]
 CORE = ("projection", "visibility", "lines", "cull", "cover", "panels", "geom", "clip", "layers", "scene",
         "stlfile", "yamlfile", "names", "progress", "interrupt", "confine", "errors", "paint", "models", "shading",
-        "compose", "drawing", "svg", "illustration", "export", "camera", "__init__")
+        "compose", "drawing", "svg", "illustration", "export", "camera", "explode", "__init__")
 
 
 def _is_tolerance(value: object) -> bool:

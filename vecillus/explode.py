@@ -51,6 +51,7 @@ import numpy.typing as npt
 import shapely
 
 from vecillus.errors import VecillusError, quote
+from vecillus.tolerances import EXPLODE_LEVEL, TINY
 
 Floats = npt.NDArray[np.float64]
 
@@ -60,7 +61,6 @@ OFFSET_KEYS = ("axis", "distance")
 DEFAULT_GAP = "5mm"
 SETTLE = 1e-4  # relative change of the page scale at which the automatic offsets are final
 ROUNDS = 12  # at most this many refits (the scale settles in a few)
-SAME_LEVEL = 1e-6  # parts of one mesh this close along the axis (x the assembly's size) are one group
 EDGE_ON = 1e-3  # an axis whose page direction is shorter than this (x its length) points at the camera
 
 
@@ -81,7 +81,7 @@ def _axis_value(v: object, source: object, key: str) -> Any:
         return v
     if isinstance(v, (list, tuple)) and len(v) == 3 and all(_is_number(c) for c in v):
         a = np.asarray(v, dtype=np.float64)
-        n = float(np.linalg.norm(a / max(float(np.abs(a).max()), 1e-300)))
+        n = float(np.linalg.norm(a / max(float(np.abs(a).max()), TINY)))
         if np.abs(a).max() > 0 and math.isfinite(n):
             a = a / np.abs(a).max()
             return tuple(float(c) for c in a / np.linalg.norm(a))
@@ -123,7 +123,7 @@ def parse_explode(value: object, part_names: Sequence[str], source: object) -> E
                                 f"(parts: {', '.join(part_names)})")
         return Explode(auto=True, axis=axis, gap=float(gap), fixed=None if fixed is None else str(fixed))
     names = set(part_names)
-    out = []
+    out: list[tuple[str, Any]] = []
     for name, v in value.items():
         key = f"explode.{name}"
         if str(name) not in names:
@@ -192,7 +192,7 @@ def given_offsets(ex: Explode, names: Sequence[str], vertices: Sequence[Floats],
 
 def _groups(s: Floats, meshes: Sequence[object], size: float) -> list[list[int]]:
     """Parts of one mesh at one position along the axis, as groups, in order along it."""
-    tol = SAME_LEVEL * max(size, 1e-300)
+    tol = EXPLODE_LEVEL * max(size, TINY)
     groups: list[list[int]] = []
     for k in np.lexsort((np.arange(len(s)), s)).tolist():
         for g in groups:
@@ -307,7 +307,7 @@ def _perspective_scale(cam: Any, points: Floats) -> float:
     centre = points.mean(axis=0)
     view = np.asarray(cam.view, dtype=np.float64)
     depth = -float((view[:3, :3] @ centre + view[:3, 3])[2])
-    return float(cam.proj[0, 0]) * cam.width / 2 / max(depth, 1e-300)
+    return float(cam.proj[0, 0]) * float(cam.width) / 2 / max(depth, TINY)
 
 
 def _apart_on_page(cam: Any, vertices: Sequence[Floats], offsets: Floats, groups: list[list[int]]) -> bool:
@@ -350,4 +350,23 @@ def translations(offsets: Floats) -> list[Floats]:
     return out
 
 
-__all__ = ["Explode", "parse_explode", "main_axis", "given_offsets", "auto_offsets", "trails", "translations"]
+def explode_schema() -> dict[str, Any]:
+    """The JSON Schema of a scene's `explode:` value."""
+    number = {"type": "number"}
+    vector = {"type": "array", "items": number, "minItems": 3, "maxItems": 3}
+    axis = {"oneOf": [{"enum": ["main", *AXES]}, vector],
+            "description": "main (the principal axis of the parts' centres), x, y, z or a vector"}
+    length = {"oneOf": [number, {"type": "string"}], "description": "a page length: px, or with a unit (5mm)"}
+    auto = {"type": "object", "required": ["auto"], "additionalProperties": False, "properties": {
+        "auto": {"type": "boolean"}, "axis": axis, "gap": {**length, "default": DEFAULT_GAP},
+        "fixed": {"type": "string", "description": "the part that stays (default: the largest)"}}}
+    offset = {"oneOf": [{**vector, "description": "an offset [x, y, z], model units"},
+                        {"type": "object", "required": ["distance"], "additionalProperties": False,
+                         "properties": {"axis": axis, "distance": {**number, "description": "model units"}}}]}
+    return {"description": "exploded view: auto (along the main axis until the parts' outlines are apart), "
+            "or an offset per part name; trail lines back to where each part sits",
+            "oneOf": [{"const": "auto"}, auto,
+                      {"type": "object", "not": {"required": ["auto"]}, "additionalProperties": offset}]}
+
+
+__all__ = ["explode_schema", "Explode", "parse_explode", "main_axis", "given_offsets", "auto_offsets", "trails", "translations"]

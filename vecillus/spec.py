@@ -491,7 +491,8 @@ def _overrides_schema(sections: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def scene_schema() -> dict[str, Any]:
-    """The JSON Schema of a scene file: parts, camera, light, style and page."""
+    """The JSON Schema of a scene file: parts, camera, light, style, page and explode."""
+    from vecillus.explode import explode_schema
     from vecillus.style import PageStyle as StylePage
     margin = next(f for f in dataclasses.fields(StylePage) if f.name == "margin")
     camera = {f.name: field_schema(f) for f in FIELDS if f.section == "camera"}
@@ -523,6 +524,7 @@ def scene_schema() -> dict[str, Any]:
                 "page": {"type": "object", "additionalProperties": False, "properties": {
                     "size": field_schema(FIELD["size"]), "dpi": field_schema(FIELD["dpi"]),
                     "margin": {**_style_key_schema(margin.metadata), "default": margin.default}}},
+                "explode": explode_schema(),
             },
             "$defs": {"style": {k: v for k, v in sections.items() if k != "description"}}}
 

@@ -165,3 +165,8 @@ NEAR_FLOOR: Final = 1e-3
 # Relative to the far distance: near and far closer than this leave no depth precision, and
 # the camera is refused.
 DEPTH_SPAN: Final = 1e-9
+
+# x the assembly's diagonal: parts of one mesh file whose centres lie this close along an
+# exploded view's axis are one group (a pattern of bolts) and move together; a model's own
+# rounding (1e-16 of it) is far below, a part placed apart on purpose far above.
+EXPLODE_LEVEL: Final = 1e-6
