@@ -206,7 +206,8 @@ def _groups(s: Floats, meshes: Sequence[object], size: float) -> list[list[int]]
 
 
 def _hull(xy: Floats) -> Any:
-    return shapely.convex_hull(shapely.multipoints(xy))
+    """The convex hull of points (N, 2), N >= 2 (a line through them builds fastest)."""
+    return shapely.convex_hull(shapely.linestrings(np.asarray(xy, dtype=np.float64)))
 
 
 def _blocked(moving: Floats, fixed: Floats, d: Floats, gap: float) -> tuple[float, float] | None:

@@ -429,16 +429,35 @@ def render_scene(path, spec=None, *, style=None, view=None, size=None, perspecti
     `overrides` (like `--set`) on top. `progress` as for `vecillus.render`. `allowed`
     confines the scene's files as for `load_scene_file`.
     """
-    import dataclasses
-
     import vecillus
-    from vecillus.scene import MeshParts
-    from vecillus.style import load_style
 
     if spec is None:
         spec = RenderSpec.of(rules=False, mesh=path, style=style, view=view, size=size, perspective=perspective,
                              azimuth=azimuth, elevation=elevation, distance=distance, up=up,
                              overrides=overrides, face_ids=face_ids or None)
+    scene, meshes, merged, st = _prepared(path, spec, allowed, progress)
+    offsets, trails = _exploded(scene, meshes, merged)
+    return vecillus.render(merged, materials=_materials(scene, st), transforms=_moved(scene, offsets),
+                           progress=progress, trails=trails)
+
+
+def explode_offsets(path, spec=None, allowed=None, **keywords):
+    """The explode offsets (P, 3) of a scene's parts (zeros without `explode:`), as
+    `render_scene(path, spec, **keywords)` applies them after each part's own matrix."""
+    if spec is None:
+        spec = RenderSpec.of(rules=False, mesh=path, **keywords)
+    scene, meshes, merged, _ = _prepared(path, spec, allowed, None)
+    offsets, _ = _exploded(scene, meshes, merged)
+    return np.zeros((len(scene.parts), 3)) if offsets is None else offsets
+
+
+def _prepared(path, spec, allowed, progress):
+    """(the scene file, its parts' meshes, the render spec over the scene's, the style)."""
+    import dataclasses
+
+    from vecillus.scene import MeshParts
+    from vecillus.style import load_style
+
     scene = load_scene_file(path, allowed)
     src = scene.path
     style = spec.style if "style" in spec.given else None
@@ -458,18 +477,25 @@ def render_scene(path, spec=None, *, style=None, view=None, size=None, perspecti
     if progress is not None:
         progress.end("read parts")
     merged = dataclasses.replace(merged, mesh=meshes, style=st, overrides=spec.overrides)
-    transforms, trails = _exploded(scene, meshes, merged)
-    return vecillus.render(merged, materials=_materials(scene, st), transforms=transforms,
-                           progress=progress, trails=trails)
+    return scene, meshes, merged, st
+
+
+def _moved(scene, offsets):
+    """Each part's matrix, with its explode offset (if any) applied after it."""
+    matrices = [p.matrix for p in scene.parts]
+    if offsets is None:
+        return matrices
+    from vecillus.explode import translations
+    return [T @ M for T, M in zip(translations(offsets), matrices)]
 
 
 def _exploded(scene, meshes, spec):
-    """Each part's matrix, with its explode offset (`explode:`) applied after it, and the
-    trail lines (vecillus.explode); the parts' own matrices and None when not exploded.
-    The automatic offsets are computed for the camera the render will fit (or is given)."""
+    """The parts' explode offsets (`explode:`, vecillus.explode) and the trail lines; None
+    and None when not exploded. The automatic offsets are computed for the camera the render
+    will fit (or is given)."""
     matrices = [p.matrix for p in scene.parts]
     if scene.explode is None:
-        return matrices, None
+        return None, None
     from vecillus import explode as ex
     from vecillus.camera import load_camera, make_camera
     from vecillus.style import apply_overrides
@@ -484,8 +510,8 @@ def _exploded(scene, meshes, spec):
         offsets = ex.auto_offsets(scene.explode, placed, keys, fit, scene.path, [p.name for p in scene.parts])
     else:
         offsets = ex.given_offsets(scene.explode, [p.name for p in scene.parts], placed, keys)
-    return [T @ M for T, M in zip(ex.translations(offsets), matrices)], ex.trails(placed, offsets)
+    return offsets, ex.trails(placed, offsets)
 
 
-__all__ = ["is_scene", "load_scene_file", "render_scene", "input_files", "resolve_style",
+__all__ = ["is_scene", "load_scene_file", "render_scene", "explode_offsets", "input_files", "resolve_style",
            "SceneFile", "Part"]
