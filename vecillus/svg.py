@@ -12,8 +12,9 @@ hidden colour shows through. Coordinates are rounded to `canvas.precision` decim
 
 A Drawing with part names (page.layers parts) is written with Inkscape layers (<g
 inkscape:groupmode="layer" inkscape:label="<part name>" id="layer-<part>">): one per part
-holding that part's fills, then one of the highlights, one of the hidden lines, and one
-per part of its visible lines ("<name> lines"). A layer sets no paint of its own beyond the
+holding that part's fills, then one of the highlights, one of the hidden lines, one of an
+exploded view's trail lines ("trail lines"), and one per part of its visible lines
+("<name> lines"). A layer sets no paint of its own beyond the
 groups' attributes, so the paths paint as in the ungrouped SVG of the same Drawing.
 
 The whole document is written here as text, in the markup svgwrite wrote (attributes sorted
