@@ -312,14 +312,17 @@ def _perspective_scale(cam: Any, points: Floats) -> float:
 
 
 def _apart_on_page(cam: Any, vertices: Sequence[Floats], offsets: Floats, groups: list[list[int]]) -> bool:
-    """Are the page hulls of every two groups apart (the real projection)?"""
+    """Are the page hulls (the real projection) of every two parts of different groups apart?"""
     from vecillus.projection import page_xy
-    hulls = []
-    for g in groups:
-        pts = np.concatenate([vertices[k] + offsets[k] for k in g])
-        clip = np.concatenate([pts, np.ones((len(pts), 1))], axis=1) @ np.asarray(cam.mvp).T
-        hulls.append(_hull(page_xy(clip[:, [0, 1, 3]], cam.width, cam.height)))
-    return not any(shapely.intersects(hulls[i], hulls[j]) for i in range(len(hulls)) for j in range(i + 1, len(hulls)))
+    hulls, group = [], []
+    for n, g in enumerate(groups):
+        for k in g:
+            pts = vertices[k] + offsets[k]
+            clip = np.concatenate([pts, np.ones((len(pts), 1))], axis=1) @ np.asarray(cam.mvp).T
+            hulls.append(_hull(page_xy(clip[:, [0, 1, 3]], cam.width, cam.height)))
+            group.append(n)
+    return not any(shapely.intersects(hulls[i], hulls[j]) for i in range(len(hulls)) for j in range(i + 1, len(hulls))
+                   if group[i] != group[j])
 
 
 def trails(vertices: Sequence[Floats], offsets: Floats) -> tuple[Floats, Floats]:
