@@ -418,7 +418,7 @@ def _materials(scene, style):
 
 def render_scene(path, spec=None, *, style=None, view=None, size=None, perspective=None, azimuth=None,
                  elevation=None, distance=None, up=None, overrides=None, face_ids=False, progress=None,
-                 allowed=None):
+                 allowed=None) -> Any:
     """Render a scene file to an Illustration.
 
     `spec`: a `vecillus.spec.RenderSpec` of the settings given over the scene's (the command
@@ -441,7 +441,8 @@ def render_scene(path, spec=None, *, style=None, view=None, size=None, perspecti
                            progress=progress, trails=trails)
 
 
-def explode_offsets(path, spec=None, allowed=None, **keywords):
+def explode_offsets(path: str | Path, spec: RenderSpec | None = None, allowed: Any = None,
+                    **keywords: Any) -> np.ndarray:
     """The explode offsets (P, 3) of a scene's parts (zeros without `explode:`), as
     `render_scene(path, spec, **keywords)` applies them after each part's own matrix."""
     if spec is None:
