@@ -556,7 +556,10 @@ def view_of(ill: Any, meshes: Any, matrices: Sequence[Arr]) -> View:
         owner.append(np.full(len(f), k, dtype=np.int64))
         offset += len(v)
     frags = ill.fragments
-    return View(fragments=np.asarray(frags.geometry, dtype=object), fragment_face=np.asarray(frags.face, dtype=np.int64),
+    # (a section's caps are faces after the file's: they are not anchors)
+    mine = np.asarray(frags.face, dtype=np.int64) < sum(len(f) for f in faces)
+    return View(fragments=np.asarray(frags.geometry, dtype=object)[mine],
+                fragment_face=np.asarray(frags.face, dtype=np.int64)[mine],
                 vertices=np.concatenate(verts), faces=np.concatenate(faces), face_part=np.concatenate(owner),
                 mvp=np.asarray(ill.mvp, dtype=np.float64), width=float(ill.width), height=float(ill.height),
                 part_names=tuple(meshes.names), lines=np.array(
@@ -569,7 +572,8 @@ def silhouette_of(ill: Any) -> Any:
     return shapely.union_all(g, grid_size=GRID) if g else None
 
 
-def labelled(ill: Any, scene: Any, meshes: Any, spec: Any, rerender: Any) -> Any:
+def labelled(ill: Any, scene: Any, meshes: Any, spec: Any, rerender: Any,
+             matrices: Sequence[Arr] | None = None) -> Any:
     """`ill` (a scene's render) with its labels layer. Where some label finds no place and
     the camera is fitted to the page, the scene is rendered again (`rerender(spec)`) with a
     margin wider by the largest label and twice the gap, at most MAX_REFITS times; labels
@@ -583,7 +587,8 @@ def labelled(ill: Any, scene: Any, meshes: Any, spec: Any, rerender: Any) -> Any
     from vecillus.illustration import Illustration
     from vecillus.style import Length, margin_px
 
-    matrices = [p.matrix for p in scene.parts]
+    if matrices is None:  # each part's matrix (an exploded view's: with its offset)
+        matrices = [p.matrix for p in scene.parts]
     fitted = spec.camera_in is None and spec.drawing_scale is None
     for attempt in range(MAX_REFITS + 1):
         st = ill.style.labels

@@ -92,7 +92,7 @@ class LineLayer:
     """The visible lines of one kind, stroked with round caps and joins; or (`hidden`) the
     hidden pieces of one kind, solid with round caps, or dashed (`dash`) with butt caps, so
     that dashes and gaps have the lengths the pattern gives."""
-    kind: str  # silhouette, boundary, crease, material, intersection
+    kind: str  # silhouette, boundary, crease, material, intersection; trail (exploded views)
     width: float  # stroke width, px, as the style gives it
     geometry: tuple[Any, ...]  # shapely LineStrings, px
     hidden: bool = False
@@ -138,11 +138,12 @@ class Drawing:
 
     Layer names: "background" (a rectangle of canvas.background over the whole page),
     "fills", "highlights" (the crisp highlight shapes), "lines-hidden-<kind>" for each
-    entry of `hidden_lines` (painted under every visible line), and "lines-<kind>" for each
-    entry of `lines`, in that order, then "labels" (`callouts`) when a scene has labels.
-    In a scene of several parts, the fills are in runs of one part each (fill_part), and so
-    are the visible lines (line_sequence; each line's part in LineLayer.part); with
-    `part_names`, a writer groups each run as a layer. The face-id variant (`face_ids`) holds fills only,
+    entry of `hidden_lines` (painted under every visible line), "lines-trail" for the trail
+    lines of an exploded view (`trails`), and "lines-<kind>" for each entry of `lines`, in
+    that order, then "labels" (`callouts`) when a scene has labels. In a scene of several
+    parts, the fills are in runs of one part each (fill_part), and so are the visible lines
+    (line_sequence; each line's part in LineLayer.part); with `part_names`, a writer groups
+    each run as a layer. The face-id variant (`face_ids`) holds fills only,
     flat in face index + 1, with no seams, to be rasterised without anti-aliasing."""
     canvas: Canvas
     face_ids: bool
@@ -164,6 +165,10 @@ class Drawing:
     # into `lines`, line index in it); None: kind by kind, each in its order
     line_sequence: Ints | None = None
     callouts: Callouts | None = None  # the "labels" layer (vecillus.callouts), or None
+    # exploded views: the trail lines (one LineLayer of kind "trail", layer "lines-trail",
+    # dashed, in line_color, painted after the hidden lines and under the visible ones); ()
+    # when the render has none
+    trails: tuple[LineLayer, ...] = ()
 
 
 def no_gradients() -> Gradients:

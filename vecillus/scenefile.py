@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -44,7 +45,8 @@ from vecillus.style import parse_color as style_color
 from vecillus.yamlfile import read_yaml_mapping
 
 SCENE_SUFFIXES = (".yaml", ".yml")
-_TOP_KEYS = ("description", "parts", "camera", "camera_in", "light", "style", "page", "labels", "section")
+_TOP_KEYS = ("description", "parts", "camera", "camera_in", "light", "style", "page", "labels", "section",
+             "explode")
 _SECTION_KEYS = ("plane",)
 _PAGE_KEYS = ("size", "margin", "dpi")
 _PART_KEYS = ("name", "mesh", "translate", "rotate", "scale", "matrix", "material")
@@ -73,6 +75,7 @@ class SceneFile:
     labels: tuple = ()  # vecillus.callouts.Label, in file order (`labels: auto`: one per part)
     labels_auto: bool = False  # `labels: auto`: balloons 1..n and a parts list
     section: object = None  # `section: {plane: [a, b, c, d]}`: a vecillus.section.Plane, or None
+    explode: Any = None  # vecillus.explode.Explode, or None: not exploded
 
 
 def is_scene(path):
@@ -368,9 +371,11 @@ def load_scene_file(path, allowed=None):
     if data.get("labels") is not None:
         from vecillus.callouts import parse_labels
         labels, auto = parse_labels(data["labels"], src, [p.name for p in parts])
+    from vecillus.explode import parse_explode
+    explode = parse_explode(data.get("explode"), [p.name for p in parts], src)
     return SceneFile(path=path, text=text, parts=tuple(parts), camera=camera, style=style,
                      style_set=style_set, size=size, spec=spec, label=label, labels=labels, labels_auto=auto,
-                     section=_section(data, src))
+                     section=_section(data, src), explode=explode)
 
 
 def _section(data, src):
@@ -440,7 +445,7 @@ def _materials(scene, style):
 
 def render_scene(path, spec=None, *, style=None, view=None, size=None, perspective=None, azimuth=None,
                  elevation=None, distance=None, up=None, overrides=None, face_ids=False, progress=None,
-                 allowed=None):
+                 allowed=None) -> Any:
     """Render a scene file to an Illustration.
 
     `spec`: a `vecillus.spec.RenderSpec` of the settings given over the scene's (the command
@@ -451,16 +456,43 @@ def render_scene(path, spec=None, *, style=None, view=None, size=None, perspecti
     `overrides` (like `--set`) on top. `progress` as for `vecillus.render`. `allowed`
     confines the scene's files as for `load_scene_file`.
     """
-    import dataclasses
-
     import vecillus
-    from vecillus.scene import MeshParts, tessellation_of
-    from vecillus.style import apply_overrides, load_style
 
     if spec is None:
         spec = RenderSpec.of(rules=False, mesh=path, style=style, view=view, size=size, perspective=perspective,
                              azimuth=azimuth, elevation=elevation, distance=distance, up=up,
                              overrides=overrides, face_ids=face_ids or None)
+    scene, meshes, merged, st = _prepared(path, spec, allowed, progress)
+    offsets, trails = _exploded(scene, meshes, merged)
+    transforms = _moved(scene, offsets)
+    ill = vecillus.render(merged, materials=_materials(scene, st), transforms=transforms, progress=progress,
+                          section=scene.section, trails=trails)
+    if (scene.labels or scene.labels_auto) and not merged.face_ids:  # the face-id variant is fills only
+        from vecillus.callouts import labelled
+        ill = labelled(ill, scene, meshes, merged, lambda m: vecillus.render(
+            m, materials=_materials(scene, st), transforms=transforms, section=scene.section, trails=trails),
+            transforms)
+    return ill
+
+
+def explode_offsets(path: str | Path, spec: RenderSpec | None = None, allowed: Any = None,
+                    **keywords: Any) -> np.ndarray:
+    """The explode offsets (P, 3) of a scene's parts (zeros without `explode:`), as
+    `render_scene(path, spec, **keywords)` applies them after each part's own matrix."""
+    if spec is None:
+        spec = RenderSpec.of(rules=False, mesh=path, **keywords)
+    scene, meshes, merged, _ = _prepared(path, spec, allowed, None)
+    offsets, _ = _exploded(scene, meshes, merged)
+    return np.zeros((len(scene.parts), 3)) if offsets is None else offsets
+
+
+def _prepared(path, spec, allowed, progress):
+    """(the scene file, its parts' meshes, the render spec over the scene's, the style)."""
+    import dataclasses
+
+    from vecillus.scene import MeshParts, tessellation_of
+    from vecillus.style import apply_overrides, load_style
+
     scene = load_scene_file(path, allowed)
     src = scene.path
     style = spec.style if "style" in spec.given else None
@@ -481,14 +513,41 @@ def render_scene(path, spec=None, *, style=None, view=None, size=None, perspecti
     if progress is not None:
         progress.end("read parts")
     merged = dataclasses.replace(merged, mesh=meshes, style=st, overrides=spec.overrides)
-    ill = vecillus.render(merged, materials=_materials(scene, st), transforms=[p.matrix for p in scene.parts],
-                          progress=progress, section=scene.section)
-    if (scene.labels or scene.labels_auto) and not merged.face_ids:  # the face-id variant is fills only
-        from vecillus.callouts import labelled
-        ill = labelled(ill, scene, meshes, merged, lambda m: vecillus.render(
-            m, materials=_materials(scene, st), transforms=[p.matrix for p in scene.parts], section=scene.section))
-    return ill
+    return scene, meshes, merged, st
 
 
-__all__ = ["is_scene", "load_scene_file", "render_scene", "input_files", "resolve_style",
+def _moved(scene, offsets):
+    """Each part's matrix, with its explode offset (if any) applied after it."""
+    matrices = [p.matrix for p in scene.parts]
+    if offsets is None:
+        return matrices
+    from vecillus.explode import translations
+    return [T @ M for T, M in zip(translations(offsets), matrices)]
+
+
+def _exploded(scene, meshes, spec):
+    """The parts' explode offsets (`explode:`, vecillus.explode) and the trail lines; None
+    and None when not exploded. The automatic offsets are computed for the camera the render
+    will fit (or is given)."""
+    matrices = [p.matrix for p in scene.parts]
+    if scene.explode is None:
+        return None, None
+    from vecillus import explode as ex
+    from vecillus.camera import load_camera, make_camera
+    from vecillus.style import apply_overrides
+    placed = [v @ M[:3, :3].T + M[:3, 3] for (v, _), M in zip(meshes.meshes, matrices)]
+    keys = [str(p.mesh) for p in scene.parts]
+    if scene.explode.auto:
+        margin = apply_overrides(spec.style, spec.overrides).page.margin
+        given = load_camera(spec.camera_in) if spec.camera_in is not None else None
+
+        def fit(vertices):
+            return given if given is not None else make_camera(vertices, spec.page, **spec.camera(), margin=margin)
+        offsets = ex.auto_offsets(scene.explode, placed, keys, fit, scene.path, [p.name for p in scene.parts])
+    else:
+        offsets = ex.given_offsets(scene.explode, [p.name for p in scene.parts], placed, keys)
+    return offsets, ex.trails(placed, offsets)
+
+
+__all__ = ["is_scene", "load_scene_file", "render_scene", "explode_offsets", "input_files", "resolve_style",
            "SceneFile", "Part"]

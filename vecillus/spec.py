@@ -491,7 +491,8 @@ def _overrides_schema(sections: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def scene_schema() -> dict[str, Any]:
-    """The JSON Schema of a scene file: parts, camera, light, style, page and labels."""
+    """The JSON Schema of a scene file: parts, camera, light, style, page, labels, section and explode."""
+    from vecillus.explode import explode_schema
     from vecillus.style import PageStyle as StylePage
     margin = next(f for f in dataclasses.fields(StylePage) if f.name == "margin")
     camera = {f.name: field_schema(f) for f in FIELDS if f.section == "camera"}
@@ -529,6 +530,7 @@ def scene_schema() -> dict[str, Any]:
                     "plane": {"type": "array", "items": _NUMBER, "minItems": 4, "maxItems": 4,
                               "description": "[a, b, c, d]: cut by a x + b y + c z + d = 0 (world coordinates), "
                                              "keeping the side where it is <= 0"}}},
+                "explode": explode_schema(),
             },
             "$defs": {"style": {k: v for k, v in sections.items() if k != "description"}}}
 

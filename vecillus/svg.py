@@ -15,9 +15,10 @@ In a scene of several parts the visible lines are written part by part (the Draw
 line_sequence), one <g> per part and kind, id lines-<kind>-<part>. A Drawing with part names
 (page.layers parts) is written with Inkscape layers (<g inkscape:groupmode="layer"
 inkscape:label="<part name>" id="layer-<part>">): one per part holding that part's fills,
-then one of the highlights, one of the hidden lines, and one per part of its visible lines
-("<name> lines"). The layers are plain groups around the paths of the SVG without them, in
-the same order, and set no paint of their own, so the image is the same pixel for pixel.
+then one of the highlights, one of the hidden lines, one of an exploded view's trail lines
+("trail lines"), and one per part of its visible lines ("<name> lines"). The layers are
+plain groups around the paths of the SVG without them, in the same order, and set no paint
+of their own, so the image is the same pixel for pixel.
 
 The whole document is written here as text, in the markup svgwrite wrote (attributes sorted
 by name, `<x ... />` for empty elements): building one svgwrite element per path cost ~15 us
@@ -223,7 +224,9 @@ def to_svg(drawing: Drawing, device_scale: float = 1.0) -> str:
         root["xmlns:inkscape"] = _INKSCAPE
     lines = {f"lines-{layer.kind}": (layer, drawing.line_color) for layer in drawing.lines}
     lines.update({f"lines-hidden-{layer.kind}": (layer, drawing.hidden_color) for layer in drawing.hidden_lines})
+    lines.update({"lines-trail": (layer, drawing.line_color) for layer in drawing.trails})
     body = []
+    visible = {f"lines-{layer.kind}" for layer in drawing.lines}  # (written part by part, with a line_sequence)
     visible_written = False
     for name in drawing.layers:
         if name == "labels":
@@ -247,7 +250,7 @@ def to_svg(drawing: Drawing, device_scale: float = 1.0) -> str:
             if parts:
                 hl.update({"inkscape:groupmode": "layer", "inkscape:label": "highlights", "id": "layer-highlights"})
             body.append(f'<g{_attrs(hl)}>{_shape_paths(drawing, prec)}</g>')
-        elif name.startswith("lines-hidden-") or drawing.line_sequence is None:
+        elif drawing.line_sequence is None or name not in visible:
             body.append(_line_layer(*lines[name], prec))
         elif not visible_written:  # the visible lines in the Drawing's order, part by part
             body.extend(markup for _, markup in _line_runs(drawing, prec))
@@ -306,8 +309,11 @@ def _line_layers(dr, written, prec):
     n_hidden = len(dr.hidden_lines)
     if n_hidden:
         out.append(layer("layer-hidden-lines", "hidden lines", "".join(written[:n_hidden])))
+    n = n_hidden + len(dr.trails)
+    if dr.trails:  # the trail lines of an exploded view: one layer of their own
+        out.append(layer("layer-trail-lines", "trail lines", "".join(written[n_hidden:n])))
     if dr.line_sequence is None:
-        out.append(layer("layer-lines", "lines", "".join(written[n_hidden:])))
+        out.append(layer("layer-lines", "lines", "".join(written[n:])))
         return out
     for p, markup in _line_runs(dr, prec):
         out.append(layer(f"layer-lines-{p}", f"{dr.part_names[p]} lines", markup))

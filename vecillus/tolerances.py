@@ -181,3 +181,8 @@ SWAP_GAIN: Final = 1e-9
 # the scene's diagonal count as on it, so that no split leaves a sliver face thinner than
 # the snap rounding the rest of the pipeline works at.
 SECTION_SNAP: Final = 1e-9
+
+# x the assembly's diagonal: parts of one mesh file whose centres lie this close along an
+# exploded view's axis are one group (a pattern of bolts) and move together; a model's own
+# rounding (1e-16 of it) is far below, a part placed apart on purpose far above.
+EXPLODE_LEVEL: Final = 1e-6
