@@ -1,7 +1,8 @@
-# The pulley assembly of samples/assembly/ with item balloons and a parts list (labels: auto),
+# The pulley assembly of samples/assembly/ exploded (explode: auto), with trail lines, item
+# balloons and a parts list (labels: auto),
 # in the flat style on a white page:
-#   vecillus render samples/technical/balloons.yaml -o balloons.svg
-description: Pulley assembly with balloons and a parts list
+#   vecillus render samples/technical/assembly-exploded.yaml -o assembly-exploded.svg
+description: Pulley assembly, exploded, with trail lines, balloons and a parts list
 parts:
   - name: plate
     mesh: ../assembly/plate.stl
@@ -25,5 +26,6 @@ parts:
 camera: {view: iso}
 light: {direction: [1, 1, 0]}
 style: {name: flat, set: {page.background: white, page.precision: 1}}
-page: {size: 800x600, margin: 0.05}
+page: {size: 600x800, margin: 0.05}
 labels: auto
+explode: auto
