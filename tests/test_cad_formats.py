@@ -51,6 +51,25 @@ def test_featuretype_step_face_ids_match_reference():
     assert frac < 0.005, f"{n_wrong} of {n_cov} px disagree"
 
 
+def test_step_drawing_scale_is_in_the_files_unit():
+    """A STEP file comes in metres (cascadio's glTF): a drawing scale takes that unit unless
+    --units says otherwise, so the inch part drawn 1:1 from its STEP file is as large on the
+    page as the same part from its STL (in inches) with units="in"."""
+    import shapely
+    stl = FEATURETYPE.with_suffix(".STL")
+    kw = dict(view="top", drawing_scale="1:1", size="400mmx300mm")
+    step_ill = vecillus.render(FEATURETYPE, **kw)
+    stl_ill = vecillus.render(stl, units="in", **kw)
+    assert vecillus.load_scene(FEATURETYPE).unit == "m" and vecillus.load_scene(stl).unit is None
+    a, b = (np.array(shapely.union_all(list(i.drawing.fills.geometry)).bounds) for i in (step_ill, stl_ill))
+    # (both are the part's outline, 1:1; the tessellations differ by far less than 0.01 mm)
+    assert np.allclose(a, b, atol=0.01 * 96 / 25.4)
+    # a unit given still wins: metres read as millimetres draw the part 1000 times smaller
+    small = vecillus.render(FEATURETYPE, units="mm", **kw)
+    w = np.ptp(np.array(shapely.union_all(list(small.drawing.fills.geometry)).bounds).reshape(2, 2), axis=0)
+    assert np.allclose(w * 1000, np.ptp(a.reshape(2, 2), axis=0), rtol=1e-6)
+
+
 def test_step_tolerances_reach_the_tessellation():
     coarse = read_named_mesh(FEATURETYPE, Tessellation(linear=0.01, angular=60))[0]
     fine = read_named_mesh(FEATURETYPE, Tessellation(linear=0.0005, angular=10))[0]

@@ -88,8 +88,10 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
     if plane is not None:
         from vecillus.section import cut
         scene, the_cut = clock("section", cut, scene, plane)
-    cam = given_cam or make_camera(scene.vertices[np.unique(scene.faces)], page, **spec.camera(),
-                                   margin=st.page.margin)
+    camera = spec.camera()
+    if scene.unit is not None and "units" not in spec.given:  # a drawing scale in the file's own unit
+        camera["units"] = scene.unit
+    cam = given_cam or make_camera(scene.vertices[np.unique(scene.faces)], page, **camera, margin=st.page.margin)
     proj = clock("project", project, scene, cam)
     warnings = scene.warnings + _inside_warnings(scene, cam)
     _issue(warnings)

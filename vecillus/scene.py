@@ -47,6 +47,9 @@ class Scene:
     # (P,) each part's name: a scene file's part names, a multi-geometry file's geometry
     # names, a one-part file's stem; () where the input names none (arrays)
     part_names: tuple[str, ...] = ()
+    # the unit of the coordinates where the file says it: a STEP file comes in metres (its
+    # B-rep is converted to glTF, whose unit is the metre); None: not known (mm is assumed)
+    unit: str | None = None
 
     @property
     def n_parts(self) -> int:
@@ -555,7 +558,8 @@ def load_scene(obj: Any, transforms: Sequence[Any] | None = None, tessellation: 
     return Scene(vertices=V, faces=F, face_index=face_index, part=P, closed=closed,
                  flip=_flipped(V, F, P, closed, lo, len(parts)), vertex_id=vid, source=printable(source),
                  warnings=tuple(warnings), n_loaded=int(len(good)),
-                 part_names=names if len(names) == len(parts) else ())
+                 part_names=names if len(names) == len(parts) else (),
+                 unit="m" if isinstance(obj, (str, os.PathLike)) and mesh_format(obj) in STEP_KINDS else None)
 
 
 def _checked_parts(parts: list[tuple[Floats, Ints]], source: str, where: Callable[[int], str],
