@@ -110,14 +110,47 @@ def test_same_image_in_cairo(assembly, scale):
     assert a.shape == b.shape and np.array_equal(a, b)
 
 
+@pytest.fixture(scope="module")
+def drawing_with_hidden():
+    """The assembly as a technical drawing (hidden lines dashed), without and with layers."""
+    return (render_scene(ASSEMBLY, style="hidden-lines"),
+            render_scene(ASSEMBLY, style="hidden-lines", overrides=["page.layers=parts"]))
+
+
 @pytest.mark.slow
-def test_same_image_in_chromium(assembly, tmp_path):
+@pytest.mark.parametrize("which", ["gooch", "hidden-lines"])
+def test_same_image_in_chromium(assembly, drawing_with_hidden, tmp_path, which):
     from tests.test_browser import _need_chromium, screenshot
     _need_chromium()
-    plain, parts = assembly
+    plain, parts = assembly if which == "gooch" else drawing_with_hidden
     w, h = int(plain.width), int(plain.height)
     a = screenshot(plain.to_svg(), w, h, tmp_path / "plain")
     b = screenshot(parts.to_svg(), w, h, tmp_path / "parts")
+    assert np.array_equal(a, b)
+
+
+def test_hidden_lines_are_layers_per_part_too(drawing_with_hidden):
+    """Hidden lines go in one layer per part ("<name> hidden lines"), each line in its own
+    part's layer; a page line is still drawn once across parts (dashes in step); the image is
+    the default one, pixel for pixel."""
+    plain, parts = drawing_with_hidden
+    svg = parts.to_svg()
+    layers = {g.get(f"{INK}label"): g for g in layers_of(svg)}
+    names = ["plate", "bushing", "shaft", "pulley", "bolt-1", "bolt-2", "bolt-3", "bolt-4"]
+    hidden = [n for n in layers if n.endswith(" hidden lines")]
+    assert hidden == [f"{n} hidden lines" for n in names]
+    for k, n in enumerate(names):
+        for p in layers[f"{n} hidden lines"].iter(f"{SVG}path"):
+            kind, idx = p.get("id").split("-")[1], int(p.get("id").rsplit("-", 1)[1])
+            assert parts.line_parts[f"hidden-{kind}"][idx] == k
+    every = [g for kind in parts.hidden_lines for g in parts.hidden_lines[kind]]
+    assert sum(len(parts.hidden_lines[kind]) for kind in parts.hidden_lines) == sum(
+        len(v) for k, v in parts.line_parts.items() if k.startswith("hidden-"))
+    import shapely
+    total = sum(g.length for g in every)
+    assert shapely.union_all(every).length == pytest.approx(total, rel=1e-9)  # no piece drawn twice
+    a = np.asarray(Image.open(io.BytesIO(plain.encoded(format="png"))).convert("RGBA"))
+    b = np.asarray(Image.open(io.BytesIO(parts.encoded(format="png"))).convert("RGBA"))
     assert np.array_equal(a, b)
 
 

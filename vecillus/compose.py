@@ -14,8 +14,8 @@ This stage owns every decision about what the page shows, so a writer only forma
 - Crisp highlight shapes (highlight.mode: shape) are one region, clipped to what shows.
 - In a scene of several parts, regions merge within a part only (a region never spans two
   parts), and fills and lines are painted part by part: the fills with parts in order of
-  their farthest region, each part's far to near; then the lines, parts in order, each
-  part's kind by kind. Part layers (page.layers parts) are then plain groups around the
+  their farthest region, each part's far to near; then the hidden lines and the visible
+  lines, each parts in order, each part's kind by kind. Part layers (page.layers parts) are then plain groups around the
   same painting order, and the image is the same with them as without, pixel for pixel.
 """
 
@@ -90,7 +90,7 @@ def compose(fragments: Fragments, lines: dict[str, Any], page: Page, style: Styl
     shapes = highlight_shapes(paint, fragments.ordinal, fragments.geometry, face_page, face_whole)
     layers: tuple[LineLayer, ...] = ()
     behind: tuple[LineLayer, ...] = ()
-    sequence = None
+    sequence = hidden_sequence = None
     st = style.lines
     if st.enabled:
         owners = line_parts if known and line_parts is not None else {}
@@ -104,7 +104,10 @@ def compose(fragments: Fragments, lines: dict[str, Any], page: Page, style: Styl
         if st.hidden != "none":
             dash = tuple(st.hidden_dash) if st.hidden == "dashed" else ()
             behind = tuple(LineLayer(kind=kind, width=st.hidden_width, geometry=tuple((hidden_lines or {}).get(kind, ())),
-                                     hidden=True, dash=dash) for kind in KINDS)
+                                     hidden=True, dash=dash, part=tuple(owners.get(f"hidden-{kind}", ())))
+                           for kind in KINDS)
+            if known:
+                hidden_sequence = line_order(behind)
     trails = trail_layers(style, trail_lines)
     order = ("background",) * (canvas.background is not None) + ("fills", "highlights")
     hidden_color = st.color if st.hidden_color is None else st.hidden_color
@@ -115,7 +118,7 @@ def compose(fragments: Fragments, lines: dict[str, Any], page: Page, style: Styl
                    + ("lines-trail",) * len(trails) + tuple(f"lines-{layer.kind}" for layer in layers),
                    hidden_lines=behind, hidden_color=int(rgb24(hidden_color)),
                    part_names=tuple(part_names) if per_part else (), fill_part=fill_part,
-                   line_sequence=sequence, trails=trails)
+                   line_sequence=sequence, hidden_sequence=hidden_sequence, trails=trails)
 
 
 def trail_layers(style: Style, trail_lines: tuple[Any, ...] | None) -> tuple[LineLayer, ...]:
@@ -189,8 +192,8 @@ def shaded_fills(fragments: Fragments, f: Arr, color: Arr, paint: Paint, face_pa
 
 
 def line_order(layers: tuple[LineLayer, ...]) -> Arr | None:
-    """In a scene of several parts: the visible lines' painting order, part by part (parts in
-    order), each part's kind by kind, as (L, 2) rows (layer, line) into `layers`; None where
+    """In a scene of several parts: the painting order of the lines of `layers` (the visible
+    ones, or the hidden ones), part by part (parts in order), each part's kind by kind, as (L, 2) rows (layer, line) into `layers`; None where
     the lines' parts are not known."""
     if not layers or any(len(ly.part) != len(ly.geometry) for ly in layers):
         return None

@@ -141,8 +141,9 @@ class Drawing:
     entry of `hidden_lines` (painted under every visible line), "lines-trail" for the trail
     lines of an exploded view (`trails`), and "lines-<kind>" for each entry of `lines`, in
     that order, then "labels" (`callouts`) when a scene has labels. In a scene of several
-    parts, the fills are in runs of one part each (fill_part), and so are the visible lines
-    (line_sequence; each line's part in LineLayer.part); with `part_names`, a writer groups
+    parts, the fills are in runs of one part each (fill_part), and so are the visible and
+    the hidden lines (line_sequence, hidden_sequence; each line's part in LineLayer.part);
+    with `part_names`, a writer groups
     each run as a layer. The face-id variant (`face_ids`) holds fills only,
     flat in face index + 1, with no seams, to be rasterised without anti-aliasing."""
     canvas: Canvas
@@ -164,6 +165,7 @@ class Drawing:
     # several parts: the visible lines' painting order, part by part, as (L, 2) rows (index
     # into `lines`, line index in it); None: kind by kind, each in its order
     line_sequence: Ints | None = None
+    hidden_sequence: Ints | None = None  # likewise for `hidden_lines`
     callouts: Callouts | None = None  # the "labels" layer (vecillus.callouts), or None
     # exploded views: the trail lines (one LineLayer of kind "trail", layer "lines-trail",
     # dashed, in line_color, painted after the hidden lines and under the visible ones); ()

@@ -219,14 +219,14 @@ def feature_edges(scene: Scene, projected: Projected, crease_angle: float, looks
                   tol: float = 0.0) -> tuple[Ints, Ints, Ints, Ints]:
     """Edges to draw: (vertex pairs (E, 2), kind index (E,), incident (edge, face) pairs);
     see _feature_edges."""
-    seg, kind, inc_e, inc_f, _ = _feature_edges(scene, projected, crease_angle, looks, tol)
+    seg, kind, inc_e, inc_f, _, _ = _feature_edges(scene, projected, crease_angle, looks, tol)
     return seg, kind, inc_e, inc_f
 
 
 def _feature_edges(scene: Scene, projected: Projected, crease_angle: float, looks: Ints | None = None,
-                   tol: float = 0.0, unseen: bool = False) -> tuple[Ints, Ints, Ints, Ints, Bools]:
+                   tol: float = 0.0, unseen: bool = False) -> tuple[Ints, Ints, Ints, Ints, Bools, Ints]:
     """Edges to draw: (vertex pairs (E, 2), kind index (E,), incident (edge, face) pairs,
-    unseen (E,)).
+    unseen (E,), each edge's part (E,): the part of its first half-edge's face).
 
     With `unseen`, also the edges that would be drawn if every face were (a crease or
     material line between back faces of a closed part, which culling leaves out), flagged
@@ -281,7 +281,7 @@ def _feature_edges(scene: Scene, projected: Projected, crease_angle: float, look
     remap[draw] = np.arange(len(draw))
     inc_e = remap[inv]
     m = inc_e >= 0
-    return seg, kind[draw], inc_e[m], face[m], hidden_only[draw]
+    return seg, kind[draw], inc_e[m], face[m], hidden_only[draw], part[h0[draw]]
 
 
 def _group_half_edges(ha: Ints, hb: Ints, nv: int) -> tuple[Ints, Ints, Ints, Ints, Ints, Ints]:
@@ -438,7 +438,7 @@ def _edge_segments(scene: Scene, projected: Projected, crease_angle: float, look
     """Feature edges as page segments: (p0, p1, z0, z1, kind, own (segment, face) pairs),
     for the edges a drawn face has, and (with `unseen`) for those none has (_feature_edges),
     which are hidden whole."""
-    seg, kind, inc_e, inc_f, only = _feature_edges(scene, projected, crease_angle, looks, tol, unseen)
+    seg, kind, inc_e, inc_f, only, part = _feature_edges(scene, projected, crease_angle, looks, tol, unseen)
     if not only.any():
         return _page_segments(projected, seg, kind, inc_e, inc_f), None
     keep = np.nonzero(~only)[0]
@@ -446,8 +446,9 @@ def _edge_segments(scene: Scene, projected: Projected, crease_angle: float, look
     remap[keep] = np.arange(len(keep))
     m = remap[inc_e] >= 0
     none = np.zeros(0, dtype=np.int64)
-    return (_page_segments(projected, seg[keep], kind[keep], remap[inc_e][m], inc_f[m]),
-            _page_segments(projected, seg[only], kind[only], none, none))
+    # the unseen edges' kinds carry their parts through the clipping: code = kind + K * part
+    hidden = _page_segments(projected, seg[only], kind[only] + len(KINDS) * part[only], none, none)
+    return _page_segments(projected, seg[keep], kind[keep], remap[inc_e][m], inc_f[m]), hidden
 
 
 def _page_segments(projected: Projected, seg: Ints, kind: Ints, inc_e: Ints, inc_f: Ints) -> Segments | None:
@@ -562,7 +563,8 @@ def feature_lines(scene: Scene, projected: Projected, crease_angle: float, inter
     (_single_lines, snap-rounded to GRID). Pieces no longer than MIN_LINE_PX are dropped.
     Given `line_parts` (a dict, filled in: kind -> the part of each visible line), the
     visible lines are chained per part (a segment's part: the first part among the faces it
-    belongs to), so that each line belongs to one part."""
+    belongs to), so that each line belongs to one part, and the hidden lines are drawn once
+    part by part (_single_lines_by_part; their parts under "hidden-<kind>")."""
     out: dict[str, list[Any]] = {k: [] for k in KINDS}
     behind: dict[str, list[Any]] = {k: [] for k in KINDS}
     tri, dep = projected.tri, projected.depth
@@ -571,9 +573,9 @@ def feature_lines(scene: Scene, projected: Projected, crease_angle: float, inter
     eps = _depth_eps(dep)
     tol = scene_tolerance(scene)
     edges, unseen = _edge_segments(scene, projected, crease_angle, looks, tol, hidden)
-    hid: list[tuple[Ints, Floats, Floats]] = []  # hidden pieces: (kind, start, end)
+    hid: list[tuple[Ints, Floats, Floats, Ints]] = []  # hidden pieces: (kind, start, end, part)
     if unseen is not None:
-        hid.append((unseen[4], unseen[0], unseen[1]))
+        hid.append((unseen[4] % len(KINDS), unseen[0], unseen[1], unseen[4] // len(KINDS)))
     groups = [edges]
     if intersections and len(tri):
         groups.append(_intersection_segments(scene, projected, planes, lines, eps, pairs, tol))
@@ -600,13 +602,36 @@ def feature_lines(scene: Scene, projected: Projected, crease_angle: float, inter
                    None if seg_part is None else seg_part[vis_seg[long]], line_parts)
             if hidden:
                 h_seg, h_lo, h_hi = _complement(len(p0), vis_seg[long], vis_lo[long], vis_hi[long])
-                hid.append((kind[h_seg], *_piece_ends(p0, p1, h_seg, h_lo, h_hi)))
+                h_part = np.zeros(len(h_seg), dtype=np.int64) if seg_part is None else seg_part[h_seg]
+                hid.append((kind[h_seg], *_piece_ends(p0, p1, h_seg, h_lo, h_hi), h_part))
     if hid:
-        h_kind, h0, h1 = (np.concatenate(x) for x in zip(*hid))
+        h_kind, h0, h1, h_part = (np.concatenate(x) for x in zip(*hid))
         hlong = np.linalg.norm(h1 - h0, axis=1) > MIN_LINE_PX
-        _chain(behind, h_kind[hlong], np.arange(hlong.sum()), h0[hlong], h1[hlong])
-        behind = _single_lines(behind)
+        if line_parts is None:
+            _chain(behind, h_kind[hlong], np.arange(hlong.sum()), h0[hlong], h1[hlong])
+            behind = _single_lines(behind)
+        else:  # part by part, each line's part recorded under "hidden-<kind>"
+            behind = _single_lines_by_part(h_kind[hlong], h0[hlong], h1[hlong], h_part[hlong], line_parts)
     return out, behind
+
+
+def _single_lines_by_part(kind: Ints, q0: Floats, q1: Floats, part: Ints,
+                          owners: dict[str, list[int]]) -> dict[str, list[Any]]:
+    """_single_lines for a scene of several parts: the hidden segments q0 -> q1 of each part
+    (parts in order), chained and drawn once as there, a page line that an earlier part (or
+    kind) draws already left out; each line's part recorded in owners["hidden-<kind>"]. A
+    Python loop over the parts."""
+    out: dict[str, list[Any]] = {k: [] for k in KINDS}
+    taken = None
+    for p in np.unique(part).tolist():
+        mine: dict[str, list[Any]] = {k: [] for k in KINDS}
+        m = np.nonzero(part == p)[0]
+        _chain(mine, kind[m], np.arange(len(m)), q0[m], q1[m])
+        lines, taken = _drawn_once(mine, taken)
+        for k in KINDS:
+            out[k] += lines[k]
+            owners.setdefault(f"hidden-{k}", []).extend([int(p)] * len(lines[k]))
+    return out
 
 
 def _depth_eps(dep: Floats) -> float:
@@ -666,8 +691,14 @@ def _single_lines(hidden: dict[str, list[Any]]) -> dict[str, list[Any]]:
     first, KINDS reversed) already draws, merged into polylines. (A hidden line under a
     visible one is left to the visible stroke painted over it: subtracting every visible
     line cost seconds on large parts.)"""
+    return _drawn_once(hidden, None)[0]
+
+
+def _drawn_once(hidden: dict[str, list[Any]], taken: Any) -> tuple[dict[str, list[Any]], Any]:
+    """_single_lines' work: each kind (silhouettes first) less what `taken` (a geometry or
+    None) and the kinds before it draw, merged into polylines; returns (the lines by kind,
+    taken with them)."""
     out: dict[str, list[Any]] = {k: [] for k in KINDS}
-    taken = None
     for kind in reversed(KINDS):
         if not hidden[kind]:
             continue
@@ -681,7 +712,7 @@ def _single_lines(hidden: dict[str, list[Any]]) -> dict[str, list[Any]]:
         merged = shapely.line_merge(shapely.multilinestrings(parts))
         out[kind] = list(shapely.get_parts(merged))
         taken = merged if taken is None else shapely.union(taken, merged, grid_size=GRID)
-    return out
+    return out, taken
 
 
 def _visible_pieces(scene: Scene, projected: Projected, planes: Floats, eps: float, p0: Floats, p1: Floats,

@@ -226,8 +226,7 @@ def to_svg(drawing: Drawing, device_scale: float = 1.0) -> str:
     lines.update({f"lines-hidden-{layer.kind}": (layer, drawing.hidden_color) for layer in drawing.hidden_lines})
     lines.update({"lines-trail": (layer, drawing.line_color) for layer in drawing.trails})
     body = []
-    visible = {f"lines-{layer.kind}" for layer in drawing.lines}  # (written part by part, with a line_sequence)
-    visible_written = False
+    runs = _sequenced(drawing)
     for name in drawing.layers:
         if name == "labels":
             continue  # painted last, after the part layers too
@@ -250,14 +249,15 @@ def to_svg(drawing: Drawing, device_scale: float = 1.0) -> str:
             if parts:
                 hl.update({"inkscape:groupmode": "layer", "inkscape:label": "highlights", "id": "layer-highlights"})
             body.append(f'<g{_attrs(hl)}>{_shape_paths(drawing, prec)}</g>')
-        elif drawing.line_sequence is None or name not in visible:
+        elif name in runs:  # lines with a sequence: all of their kinds at the first, part by part
+            if name == runs[name][0]:
+                layers, sequence, color = runs[name][1]
+                body.extend(markup for _, markup in _line_runs(layers, sequence, color, prec))
+        else:
             body.append(_line_layer(*lines[name], prec))
-        elif not visible_written:  # the visible lines in the Drawing's order, part by part
-            body.extend(markup for _, markup in _line_runs(drawing, prec))
-            visible_written = True
     if parts:
         at = next((i for i, n in enumerate(drawing.layers) if n.startswith("lines-")), len(drawing.layers))
-        body[at:] = _line_layers(drawing, body[at:], prec)
+        body[at:] = _line_layers(drawing, lines, prec)
     if "labels" in drawing.layers and drawing.callouts is not None:
         body.append(_labels(drawing.callouts, prec))
     return f"<svg{_attrs(root)}><defs>{_gradient_defs(drawing, prec)}</defs>{''.join(body)}</svg>"
@@ -285,38 +285,55 @@ def _part_layers(dr, paths, attrs):
     return "".join(out)
 
 
-def _line_runs(dr, prec):
-    """The visible lines in the order of dr.line_sequence (compose paints them part by part),
-    as (part, markup) per part: its lines kind by kind, one <g> per kind, id lines-<kind>-<part>."""
-    rows = np.asarray(dr.line_sequence).tolist()
+def _sequenced(dr):
+    """The line layers written part by part (those with a sequence: in a scene of several
+    parts): layer name -> (the first such name, (layers, sequence, colour))."""
+    out = {}
+    for layers, seq, color, prefix in ((dr.hidden_lines, dr.hidden_sequence, dr.hidden_color, "lines-hidden-"),
+                                       (dr.lines, dr.line_sequence, dr.line_color, "lines-")):
+        if seq is None:
+            continue
+        names = [f"{prefix}{ly.kind}" for ly in layers]
+        out.update({n: (names[0], (layers, seq, color)) for n in names})
+    return out
+
+
+def _line_runs(layers, sequence, color, prec):
+    """The lines of `layers` in the order of `sequence` (compose paints them part by part),
+    as (part, markup) per part: its lines kind by kind, one <g> per kind, id
+    lines-<kind>-<part> (lines-hidden-<kind>-<part> for hidden ones)."""
+    rows = np.asarray(sequence).tolist()
     out = []
-    for p, s, e in _runs([dr.lines[k].part[n] for k, n in rows]):
+    for p, s, e in _runs([layers[k].part[n] for k, n in rows]):
         sub = rows[s:e]  # kind by kind: runs of one layer index
-        out.append((p, "".join(_line_layer(dr.lines[k], dr.line_color, prec, [n for _, n in sub[a:b]], f"-{p}")
+        out.append((p, "".join(_line_layer(layers[k], color, prec, [n for _, n in sub[a:b]], f"-{p}")
                                for k, a, b in _runs([k for k, _ in sub]))))
     return out
 
 
-def _line_layers(dr, written, prec):
-    """The lines as Inkscape layers: the hidden lines in one (id layer-hidden-lines), then the
-    visible lines of each part in one (id layer-lines-<part>, labelled "<name> lines"), in
-    the Drawing's order. Lines whose parts are not known (`written`: their groups as
-    written) go in one layer (id layer-lines)."""
+def _line_layers(dr, lines, prec):
+    """The lines as Inkscape layers, in the Drawing's order: the hidden lines of each part in
+    one (id layer-hidden-lines-<part>, labelled "<name> hidden lines"), the trail lines of an
+    exploded view in one (layer-trail-lines, "trail lines"), then the visible lines of each
+    part in one (id layer-lines-<part>, labelled "<name> lines"). Lines whose parts are not
+    known go in one layer each: hidden ones (layer-hidden-lines) and visible ones
+    (layer-lines). `lines`: layer name -> (LineLayer, colour)."""
     def layer(ident, label, inner):
         return f"<g{_attrs({'id': ident, 'inkscape:groupmode': 'layer', 'inkscape:label': label})}>{inner}</g>"
 
+    def grouped(layers, sequence, color, ident, label, prefix):
+        if sequence is None:
+            return [layer(ident, label, "".join(_line_layer(*lines[f"{prefix}{ly.kind}"], prec) for ly in layers))]
+        return [layer(f"{ident}-{p}", f"{dr.part_names[p]} {label}", markup)
+                for p, markup in _line_runs(layers, sequence, color, prec)]
+
     out = []
-    n_hidden = len(dr.hidden_lines)
-    if n_hidden:
-        out.append(layer("layer-hidden-lines", "hidden lines", "".join(written[:n_hidden])))
-    n = n_hidden + len(dr.trails)
+    if dr.hidden_lines:
+        out += grouped(dr.hidden_lines, dr.hidden_sequence, dr.hidden_color, "layer-hidden-lines", "hidden lines",
+                       "lines-hidden-")
     if dr.trails:  # the trail lines of an exploded view: one layer of their own
-        out.append(layer("layer-trail-lines", "trail lines", "".join(written[n_hidden:n])))
-    if dr.line_sequence is None:
-        out.append(layer("layer-lines", "lines", "".join(written[n:])))
-        return out
-    for p, markup in _line_runs(dr, prec):
-        out.append(layer(f"layer-lines-{p}", f"{dr.part_names[p]} lines", markup))
+        out.append(layer("layer-trail-lines", "trail lines", "".join(_line_layer(*lines["lines-trail"], prec))))
+    out += grouped(dr.lines, dr.line_sequence, dr.line_color, "layer-lines", "lines", "lines-")
     return out
 
 
