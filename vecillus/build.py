@@ -44,7 +44,7 @@ import uuid
 from pathlib import Path
 from typing import Any, Callable, TextIO
 
-from vecillus.errors import PATH_QUOTE_LIMIT, VecillusError, quote
+from vecillus.errors import PATH_QUOTE_LIMIT, VecillusError, check_keys, quote
 
 CACHE_NAME = ".vecillus-cache.json"
 CACHE_FORMAT = 2
@@ -82,9 +82,7 @@ def _check_settings(fig, src, key):
 
 def _manifest_top(data, src, base):
     """(the output folder, the checked defaults) of a manifest's top level."""
-    for k in data:
-        if k not in _TOP_KEYS:
-            raise VecillusError(src, f"unknown key {quote(k)} (allowed: {', '.join(_TOP_KEYS)})")
+    check_keys(src, data, _TOP_KEYS)
     out_dir = base
     if data.get("output_dir") is not None:
         if not isinstance(data["output_dir"], str) or not data["output_dir"].strip():
@@ -93,10 +91,7 @@ def _manifest_top(data, src, base):
     defaults = data.get("defaults") or {}
     if not isinstance(defaults, dict):
         raise VecillusError(src, "'defaults' must be a mapping of figure settings")
-    for k in defaults:
-        if k not in ("mesh", "scene", *_SETTINGS):
-            raise VecillusError(src, f"unknown key {quote(f'defaults.{k}')} (allowed: "
-                                + ", ".join(f"defaults.{a}" for a in ("mesh", "scene", *_SETTINGS)) + ")")
+    check_keys(src, defaults, ("mesh", "scene", *_SETTINGS), "defaults")
     return out_dir, _check_settings(defaults, src, "defaults")
 
 
@@ -104,10 +99,7 @@ def _merged_figure(fig, defaults, src, key, names):
     """A figure's own settings over the defaults; its name is new, it has one mesh or scene."""
     if not isinstance(fig, dict):
         raise VecillusError(src, f"'{key}' must be a mapping with name, mesh or scene, and outputs")
-    for k in fig:
-        if k not in _FIGURE_KEYS:
-            raise VecillusError(src, f"unknown key {quote(f'{key}.{k}')} (allowed: "
-                                + ", ".join(f"{key}.{a}" for a in _FIGURE_KEYS) + ")")
+    check_keys(src, fig, _FIGURE_KEYS, key)
     own = _check_settings(fig, src, key)
     name = own.get("name")
     if name is None:

@@ -52,7 +52,7 @@ import shapely
 from shapely.geometry import LineString, Point, Polygon, box
 
 from vecillus.drawing import Callouts, Text
-from vecillus.errors import VecillusError, quote
+from vecillus.errors import VecillusError, check_keys, quote
 from vecillus.tolerances import ANCHOR_DEPTH, GRID, SWAP_GAIN, TINY
 
 Arr = npt.NDArray[Any]
@@ -104,10 +104,7 @@ def parse_labels(value: object, source: object, part_names: Sequence[str]) -> tu
 def _label(v: object, key: str, source: object, part_names: Sequence[str]) -> Label:
     if not isinstance(v, dict):
         raise VecillusError(source, f"'{key}' must be a mapping with 'at' or 'part', and 'text' or 'item'")
-    for k in v:
-        if k not in _KEYS:
-            raise VecillusError(source, f"unknown key {quote(f'{key}.{k}')} (allowed: "
-                                + ", ".join(f"{key}.{a}" for a in _KEYS) + ")")
+    check_keys(source, v, _KEYS, key)
     at = None
     if "at" in v:
         a = v["at"]

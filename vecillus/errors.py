@@ -11,7 +11,7 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import reprlib
-from typing import Iterator
+from typing import Iterable, Iterator, Sequence
 
 from vecillus.names import printable
 
@@ -77,6 +77,18 @@ def quote(value: object, limit: int = QUOTE_LIMIT) -> str:
     (a few items per level, a few levels), and a long string keeps its two ends."""
     text = _ShortRepr(limit).repr(value)
     return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def check_keys(source: object, mapping: Iterable[object], allowed: Sequence[str], key: str = "",
+               beside: str = "") -> None:
+    """Refuse a key of `mapping` that is not in `allowed`, in one message naming it and the
+    allowed ones as they are written under `key` (`camera.view`; top level: `view`), e.g.
+    `unknown key 'camera.veiw' (allowed: camera.view, camera.azimuth, ...)`; `beside` is said
+    after the key (" beside 'explode.auto'")."""
+    for k in mapping:
+        if k not in allowed:
+            shown = ", ".join(f"{key}.{a}" if key else a for a in allowed)
+            raise VecillusError(source, f"unknown key {quote(f'{key}.{k}' if key else k)}{beside} (allowed: {shown})")
 
 
 # How a message names an option depends on who gave it: `--view` on the command line, `view=`

@@ -50,7 +50,7 @@ import numpy as np
 import numpy.typing as npt
 import shapely
 
-from vecillus.errors import VecillusError, quote
+from vecillus.errors import VecillusError, check_keys, quote
 from vecillus.tolerances import EXPLODE_LEVEL, TINY
 
 Floats = npt.NDArray[np.float64]
@@ -103,10 +103,7 @@ def parse_explode(value: object, part_names: Sequence[str], source: object) -> E
         raise VecillusError(source, f"'explode' must be auto, a mapping {{auto: true, axis: z, gap: 5mm}} or "
                             f"offsets per part {{part: [x, y, z]}}, got {quote(value)}")
     if "auto" in value:
-        for k in value:
-            if k not in AUTO_KEYS:
-                raise VecillusError(source, f"unknown key {quote(f'explode.{k}')} beside 'explode.auto' "
-                                    f"(allowed: {', '.join('explode.' + a for a in AUTO_KEYS)})")
+        check_keys(source, value, AUTO_KEYS, "explode", beside=" beside 'explode.auto'")
         if not isinstance(value["auto"], bool):
             raise VecillusError(source, f"'explode.auto' must be true or false, got {quote(value['auto'])}")
         if not value["auto"]:
@@ -130,10 +127,7 @@ def parse_explode(value: object, part_names: Sequence[str], source: object) -> E
             raise VecillusError(source, f"'{key}': no part is called {quote(str(name))} "
                                 f"(parts: {', '.join(part_names)}; or explode: auto)")
         if isinstance(v, dict):
-            for k in v:
-                if k not in OFFSET_KEYS:
-                    raise VecillusError(source, f"unknown key {quote(f'{key}.{k}')} "
-                                        f"(allowed: {', '.join(f'{key}.{a}' for a in OFFSET_KEYS)})")
+            check_keys(source, v, OFFSET_KEYS, key)
             if "distance" not in v or not _is_number(v["distance"]):
                 raise VecillusError(source, f"'{key}.distance' must be a number (model units), got "
                                     f"{quote(v.get('distance'))}")

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from vecillus.confine import check_path
-from vecillus.errors import PATH_QUOTE_LIMIT, VecillusError, quote
+from vecillus.errors import VecillusError, check_keys, quote
 from vecillus.names import printable
 from vecillus.spec import CAMERA_KEYS, Label, RenderSpec, is_number
 from vecillus.style import parse_color as style_color
@@ -159,11 +159,6 @@ def parse_color(v, source, key):
     return c
 
 
-def _unknown(source, key, got, allowed):
-    raise VecillusError(source, f"unknown key {quote(f'{key}.{got}')} (allowed: {', '.join(allowed)})" if key
-                        else f"unknown key {quote(got)} (allowed: {', '.join(allowed)})")
-
-
 def _mapping(v, source, key):
     if not isinstance(v, dict):
         raise VecillusError(source, f"'{key}' must be a mapping")
@@ -224,9 +219,7 @@ def _material(m, source, key):
     kind = m.get("type")
     if not isinstance(kind, str) or kind not in _MATERIAL_KEYS:
         raise VecillusError(source, f"'{key}.type' must be one of matte, metal, got {quote(kind)}")
-    for k in m:
-        if k not in _MATERIAL_KEYS[kind]:
-            _unknown(source, key, k, [f"{key}.{a}" for a in _MATERIAL_KEYS[kind]])
+    check_keys(source, m, _MATERIAL_KEYS[kind], key)
     color = parse_color(m["color"], source, f"{key}.color") if "color" in m else None
     axis = None
     if "axis" in m and m["axis"] is not None:
@@ -250,9 +243,7 @@ def _scene_spec(data, source, base, allowed=None):
         values["camera_in"] = str(cp)
     if data.get("camera") is not None:
         c = _mapping(data["camera"], source, "camera")
-        for k in c:
-            if k not in CAMERA_KEYS:
-                _unknown(source, "camera", k, [f"camera.{a}" for a in CAMERA_KEYS])
+        check_keys(source, c, CAMERA_KEYS, "camera")
         values.update(c)
     page = data.get("page")
     if page is not None and _mapping(page, source, "page").get("size") is not None:
@@ -263,9 +254,7 @@ def _scene_spec(data, source, base, allowed=None):
 
 
 def _check_top(data, source):
-    for k in data:
-        if k not in _TOP_KEYS:
-            _unknown(source, "", k, _TOP_KEYS)
+    check_keys(source, data, _TOP_KEYS)
 
 
 def _parts(data, src, base, allowed):
@@ -285,9 +274,7 @@ def _parts(data, src, base, allowed):
 def _part(p, key, src, base, allowed, names, explicit):
     """One part: its mesh (resolved, confined), its name, its matrix and its material."""
     p = _mapping(p, src, key)
-    for k in p:
-        if k not in _PART_KEYS:
-            _unknown(src, key, k, [f"{key}.{a}" for a in _PART_KEYS])
+    check_keys(src, p, _PART_KEYS, key)
     mesh = p.get("mesh")
     if not isinstance(mesh, str) or not mesh.strip():
         raise VecillusError(src, f"'{key}.mesh' must be the path of a mesh file")
@@ -311,18 +298,14 @@ def _light_and_margin(data, src):
     style_set = {}
     if data.get("light") is not None:
         light = _mapping(data["light"], src, "light")
-        for k in light:
-            if k != "direction":
-                _unknown(src, "light", k, ["light.direction"])
+        check_keys(src, light, ("direction",), "light")
         if "direction" in light:
             style_set["light.direction"] = list(_vec3(light["direction"], src, "light.direction",
                                                       "a non-zero vector [x, y, z] in view space, of length 1e-100 to 1e100",
                                                       nonzero=True))
     if data.get("page") is not None:
         page = _mapping(data["page"], src, "page")
-        for k in page:
-            if k not in _PAGE_KEYS:
-                _unknown(src, "page", k, [f"page.{a}" for a in _PAGE_KEYS])
+        check_keys(src, page, _PAGE_KEYS, "page")
         if page.get("margin") is not None:
             from vecillus.style import check_key
             style_set["page.margin"] = check_key("page", "margin", page["margin"], src, "page.margin")
@@ -334,9 +317,7 @@ def _style(data, src, base, allowed):
     style, style_set = None, {}
     st = data.get("style")
     if isinstance(st, dict):
-        for k in st:
-            if k not in ("name", "set"):
-                _unknown(src, "style", k, ["style.name", "style.set"])
+        check_keys(src, st, ("name", "set"), "style")
         if st.get("name") is not None:
             style = st["name"]
         style_set = flatten_set(st.get("set"), src, "style.set")
@@ -384,9 +365,7 @@ def _section(data, src):
         return None
     from vecillus.section import parse_plane
     body = _mapping(data["section"], src, "section")
-    for k in body:
-        if k not in _SECTION_KEYS:
-            _unknown(src, "section", k, [f"section.{a}" for a in _SECTION_KEYS])
+    check_keys(src, body, _SECTION_KEYS, "section")
     if "plane" not in body:
         raise VecillusError(src, "'section' needs a 'plane': [a, b, c, d], for a x + b y + c z + d = 0")
     return parse_plane(body["plane"], src)
