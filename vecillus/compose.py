@@ -30,7 +30,7 @@ import shapely
 from vecillus.camera import Page
 from vecillus.drawing import (WHITE, Canvas, Drawing, Fills, Gradients, LineLayer, Pieces,
                               no_gradients, no_pieces, rgb24)
-from vecillus.geom import grouped_union, polygonal, triangle_polygons
+from vecillus.geom import grouped_union, polygonal, rows_max, rows_min, triangle_polygons
 from vecillus.tolerances import (DIFF_STEP, FLAT_SPAN, GRID, INVISIBLE_INTENSITY, MIN_PIECE_PX2, SOLVE_DET,
                                  STOP_TOLERANCE, TINY, WEAK_GRADIENT)
 from vecillus.lines import KINDS
@@ -333,7 +333,7 @@ def affine_on_page(P: Arr, S: Arr) -> tuple[Arr, Arr, Arr, Arr, Arr]:
     gx = (ds[:, 0] * A2[:, 1, 1] - ds[:, 1] * A2[:, 0, 1]) / safe
     gy = (A2[:, 0, 0] * ds[:, 1] - A2[:, 1, 0] * ds[:, 0]) / safe
     g = np.stack([gx, gy], axis=1)
-    smin, smax = S.min(axis=1), S.max(axis=1)
+    smin, smax = rows_min(S), rows_max(S)
     g2 = np.einsum("ij,ij->i", g, g)
     ok = (np.abs(det) > SOLVE_DET) & (smax - smin > FLAT_SPAN) & (g2 > 0)
     g2 = np.where(ok, g2, 1.0)
@@ -387,7 +387,7 @@ def soft_highlights(paint: Paint, f: Arr, face_whole: Arr) -> tuple[Arr, Arr, Ar
     exps = np.array([h.exponent for h in paint.highlight] or [1.0])[paint.ramp[f]]
     strength = np.array([h.strength for h in paint.highlight] or [0.0])[paint.ramp[f]]
     w = np.maximum(paint.spec[f], 0)
-    use &= strength * w.max(axis=1) ** exps > INVISIBLE_INTENSITY
+    use &= strength * rows_max(w) ** exps > INVISIBLE_INTENSITY
     return use, w, exps, strength
 
 
@@ -490,8 +490,8 @@ def highlighted_gradients(ramp: Ramp, tri: Arr, S: Arr, Wc: Arr, exponent: Arr, 
     bl = _Blended(ramp, tri, S, Wc, exponent, strength)
     d, centre = bl.steepest(), bl.centre
     u = np.einsum("nkj,nj->nk", tri - centre[:, None], d)
-    a = centre + u.min(axis=1)[:, None] * d
-    b = centre + u.max(axis=1)[:, None] * d
+    a = centre + rows_min(u)[:, None] * d
+    b = centre + rows_max(u)[:, None] * d
     k = np.linspace(0.0, 1.0, samples)
     stops = bl.at(a[:, None] + k[None, :, None] * (b - a)[:, None])
     probe = np.concatenate([tri, (tri + np.roll(tri, -1, axis=1)) / 2, centre[:, None]], axis=1)
@@ -595,7 +595,7 @@ def highlight_shapes(paint: Paint, f: Arr, geometry: Arr, face_page: Arr, face_w
         per_ramp.append(np.nan if c is None else c)
     cut = np.asarray(per_ramp, dtype=float)[paint.ramp[f]]
     w = paint.spec[f]
-    hit = np.isfinite(cut) & (w.max(axis=1) >= cut)
+    hit = np.isfinite(cut) & (rows_max(w) >= cut)
     if not hit.any():
         return None
     f, w, cut, geo = f[hit], w[hit], cut[hit], geometry[hit]

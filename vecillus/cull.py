@@ -41,6 +41,7 @@ from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
+from vecillus.geom import rows_max, rows_min
 from vecillus.tolerances import CELL_DELTA, HUGE, PLANE_TOL
 
 if TYPE_CHECKING:
@@ -125,7 +126,7 @@ class _Grid:
 def _tri_touches(tri: Floats, lines: Floats, x0: Floats, y0: Floats, x1: Floats, y1: Floats) -> Bools:
     """Closed triangle meets closed box (within CELL_DELTA): no separating axis among the box's two
     and the triangle's three edge normals."""
-    lo, hi = tri.min(axis=1), tri.max(axis=1)
+    lo, hi = rows_min(tri), rows_max(tri)
     ok: Bools = ((lo[:, 0] <= x1 + CELL_DELTA) & (hi[:, 0] >= x0 - CELL_DELTA)
                              & (lo[:, 1] <= y1 + CELL_DELTA) & (hi[:, 1] >= y0 - CELL_DELTA))
     for k in range(3):
@@ -261,7 +262,7 @@ def hidden_by_cells(tri: Floats, planes: Floats, lines: Floats, eps: float, widt
     shared = shared_edges(tri) if shared is None else shared
     pid, ref, slack = panels(tri, planes, width, height, drange, shared)
     good = pid >= 0
-    lo, hi = tri.min(axis=1), tri.max(axis=1)
+    lo, hi = rows_min(tri), rows_max(tri)
     t_level = g.start_level((hi - lo).max(axis=1))
     far, least = _build(g, tri, lines, planes, pid, ref, slack, t_level, eps, shared)
     return _test(g, tri, lines, planes, t_level, far, least, eps, width, height) & good
@@ -282,7 +283,7 @@ def _build(g: _Grid, tri: Floats, lines: Floats, planes: Floats, pid: Ints, ref:
             anc[l] = np.minimum(anc[l], g.spread(l + 1, anc[l + 1]))
         # member pairs at this level: the triangles that start here, and those split from above
         new = members[t_level[members] == l]
-        it, ic = g.bbox_cells(l, tri[new].min(axis=1), tri[new].max(axis=1))
+        it, ic = g.bbox_cells(l, rows_min(tri[new]), rows_max(tri[new]))
         t = np.concatenate([new[it], carry_t])
         c = np.concatenate([ic, carry_c])
         x0, y0, x1, y1 = g.box(l, c)
@@ -423,7 +424,7 @@ def _test(g: _Grid, tri: Floats, lines: Floats, planes: Floats, t_level: Ints, f
     carry_c = np.zeros(0, np.int64)
     for l in range(g.top, -1, -1):
         new = np.nonzero(alive & (t_level == l))[0]
-        it, ic = g.bbox_cells(l, tri[new].min(axis=1), tri[new].max(axis=1))
+        it, ic = g.bbox_cells(l, rows_min(tri[new]), rows_max(tri[new]))
         t = np.concatenate([new[it], carry_t])
         c = np.concatenate([ic, carry_c])
         keep = alive[t]
@@ -453,8 +454,8 @@ def depth_complexity(tri: Floats, width: float, height: float, area: Floats) -> 
     nx, ny = int(np.ceil(width / step)), int(np.ceil(height / step))
     x = tri[:, :, 0] / step - 0.5
     y = tri[:, :, 1] / step - 0.5
-    r0 = np.clip(np.ceil(y.min(axis=1)), 0, ny).astype(np.int64)
-    r1 = np.clip(np.floor(y.max(axis=1)), -1, ny - 1).astype(np.int64)
+    r0 = np.clip(np.ceil(rows_min(y)), 0, ny).astype(np.int64)
+    r1 = np.clip(np.floor(rows_max(y)), -1, ny - 1).astype(np.int64)
     n = np.maximum(r1 - r0 + 1, 0)
     t = np.repeat(np.arange(len(tri)), n)
     row = np.repeat(r0, n) + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n))

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from vecillus.geom import grouped_union, triangle_polygons
+from vecillus.geom import grouped_union, rows_max, rows_min, triangle_polygons
 from vecillus.tolerances import GRID
 
 if TYPE_CHECKING:
@@ -75,7 +75,7 @@ def layered_visible(tri: Floats, planes: Floats, lines: Floats, area: Floats, ra
     Layering, or None where the scene has no layers (module docstring)."""
     from vecillus.visibility import _SeparatingAxes, resolve  # (visibility imports this module)
 
-    dmin, dmax = depth.min(axis=1), depth.max(axis=1)
+    dmin, dmax = rows_min(depth), rows_max(depth)
     got = layers_of(dmin, dmax, eps)
     if got is None:
         return None

@@ -20,6 +20,7 @@ import numpy as np
 import shapely
 
 from vecillus.clip import polygon_area
+from vecillus.geom import rows_max, rows_min
 from vecillus.scene import edge_keys
 from vecillus.projection import clip_planes, depth_of, page_xy
 from vecillus.tolerances import COINCIDE, DEPTH_EPS, GRID, MIN_HIDDEN_PX, MIN_LINE_PX, SWEEP_END, SWEEP_WIDEN, TINY, UNTOUCHED_T
@@ -487,7 +488,7 @@ def _intersection_segments(scene: Scene, projected: Projected, planes: Floats, l
     k = good[i] & good[j]
     i, j = i[k], j[k]
     # overlapping depth ranges both ways, and no shared vertex (neighbours meet on an edge)
-    k = (dep.min(axis=1)[i] < dep.max(axis=1)[j]) & (dep.min(axis=1)[j] < dep.max(axis=1)[i])
+    k = (rows_min(dep)[i] < rows_max(dep)[j]) & (rows_min(dep)[j] < rows_max(dep)[i])
     i, j = i[k], j[k]
     fi, fj = projected.tri_face[i], projected.tri_face[j]
     vi, vj = scene.vertex_id[scene.faces[fi]], scene.vertex_id[scene.faces[fj]]
@@ -778,7 +779,7 @@ def _candidates(tri: Floats, p0: Floats, p1: Floats, layering: Layering | None,
     """(segment, triangle) pairs to test: boxes that overlap (an STRtree). With layers, a
     segment of a layer meets only its own layer's triangles here (those in front of its layer
     are taken away afterwards, _behind_layers), and the triangles of no layer as before."""
-    lo_t, hi_t = tri.min(axis=1), tri.max(axis=1)
+    lo_t, hi_t = rows_min(tri), rows_max(tri)
     slo, shi = np.minimum(p0, p1), np.maximum(p0, p1)
     boxes = shapely.box(slo[:, 0], slo[:, 1], shi[:, 0], shi[:, 1])
     if layering is None or seg_layer is None:  # (both or neither)
@@ -852,7 +853,7 @@ def _hidden_line_removal(scene: Scene, projected: Projected, planes: Floats, lin
     tri, dep = projected.tri, projected.depth
     good = np.logical_and.reduce(np.isfinite(planes), axis=1)
     si, tj = _candidates(tri, p0, p1, layering, seg_layer)
-    k = good[tj] & (dep.min(axis=1)[tj] < np.maximum(z0, z1)[si] - eps)
+    k = good[tj] & (rows_min(dep)[tj] < np.maximum(z0, z1)[si] - eps)
     si, tj = si[k], tj[k]
     # a face never hides its own edges (nor the intersection lines it makes)
     nf = len(scene.faces) + 1
