@@ -45,7 +45,8 @@ import shapely
 
 from vecillus.clip import clip_halfspace, polygon_area
 from vecillus.cull import depth_complexity, hidden_by_cells, shared_edges
-from vecillus.geom import expanded_ranges, grouped_union, polygons_from_padded, snap, triangle_polygons
+from vecillus.geom import (expanded_ranges, grouped_union, polygons_from_padded, rows_max, rows_min, snap,
+                           triangle_polygons)
 from vecillus.layers import Layering, layered_visible
 from vecillus.cover import hidden_by_overlap_bound, hidden_under, panel_candidates
 from vecillus.panels import Tiles, flat_tiles, may_share_planes, tile_pairs
@@ -126,7 +127,7 @@ def overlapping_pairs(tri: Floats, lines: Floats, polys: Geoms | None = None, am
     kept only where j reaches in front of i's deepest point (no other use is made of them:
     such an i hides nothing, and two faces apart in depth cannot cross)."""
     if polys is None:
-        lo, hi = tri.min(axis=1), tri.max(axis=1)
+        lo, hi = rows_min(tri), rows_max(tri)
         polys = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
     sub = np.arange(len(polys)) if among is None else np.nonzero(among)[0]
     tree = shapely.STRtree(polys[sub])
@@ -189,7 +190,7 @@ class _SeparatingAxes:
             apart = np.zeros(len(at), dtype=bool)
             for k in range(3):
                 f = x * A[:, k, None] + y * B[:, k, None] + C[:, k, None]
-                apart |= f.max(axis=1) <= tol[:, k]
+                apart |= rows_max(f) <= tol[:, k]
             keep[at[apart]] = False
         return keep
 
@@ -292,7 +293,7 @@ def _general(idx: Ints, tri: Floats, depth: Floats, rank: Ints, area: Floats, pl
     scene was culled already), and the exact stage resolves what is left. Returns (polygons,
     planes, index, ui, uj) for the triangles that remain."""
     polys = triangle_polygons(tri)
-    dmin, dmax = depth.min(axis=1), depth.max(axis=1)
+    dmin, dmax = rows_min(depth), rows_max(depth)
     # (the shared edges serve both the panels and the culling that may follow)
     shared = None
     if page is not None and not culled and len(tri) >= CULL_MIN and may_share_planes(planes, page[0], page[1], drange):
@@ -352,6 +353,8 @@ def resolve(tri: Floats, planes: Floats, lines: Floats, polys: Geoms, area: Floa
     # faces, 99 % of the occluding pairs lie wholly in front); only the others get pieces
     clash = clashing_owners(i, j, ui, uj, T)
     i, j, ti, tk = _drop_covered(polys, dmin, eps, tiles, ti, tk, behind, i, j)
+    if tiles is not None:
+        ti, tk = _behind_tiles_only(polys, dmin, eps, tiles, ti, tk, i, T)
     tile_cut = [_tile_pieces(tri, planes, tiles, ti[s:s + CHUNK], tk[s:s + CHUNK], eps, rank, piece_eps)
                 for s in range(0, len(ti), CHUNK)] if tiles is not None else []
     tiled = np.zeros(T, dtype=bool)  # owners of tile pieces
@@ -392,6 +395,32 @@ def _drop_covered(polys: Geoms, dmin: Floats, eps: float, tiles: Tiles | None, t
         ti, tk = ti[~out[ti]], tk[~out[ti]]
         i, j = i[~out[i]], j[~out[i]]
     return i, j, ti, tk
+
+
+def _behind_tiles_only(polys: Geoms, dmin: Floats, eps: float, tiles: Tiles, ti: Ints, tk: Ints, i: Ints,
+                       T: int) -> tuple[Ints, Ints]:
+    """Triangles that only tiles hide (no triangle among their occluders), every one of those
+    tiles wholly in front of the triangle (the tile's greatest depth, slack included, nearer
+    than the triangle's least by more than eps): what such a tile hides is exactly triangle ∩
+    tile (the depth clip of _tile_pieces would keep it whole), so the visible part is the
+    triangle less the union of its tiles (a coverage where they are one panel's), with no
+    pieces: a union and a difference instead of an intersection per tile as well. Done in
+    `polys`; returns the tile pairs left for the general way."""
+    front = tiles.dmax[tk] + eps < dmin[ti]
+    mine = np.ones(T, dtype=bool)
+    mine[i] = False  # (triangles with a triangle occluder go the general way)
+    ok = np.ones(T, dtype=bool)
+    ok[ti[~front]] = False
+    take = mine[ti] & ok[ti]
+    if not take.any():
+        return ti, tk
+    a, k = ti[take], tk[take]
+    try:
+        owned, cover = grouped_union(tiles.geometry[k], a, coverage=True, repair="union")
+        polys[owned] = shapely.difference(polys[owned], cover, grid_size=GRID)
+    except shapely.errors.GEOSException:  # near-degenerate input: these pairs go the general way
+        return ti, tk
+    return ti[~take], tk[~take]
 
 
 def _hidden_by_few(tri: Floats, lines: Floats, polys: Geoms, area: Floats, i: Ints, j: Ints, simple: Bools,
@@ -500,7 +529,7 @@ def _cull_pays(tri: Floats, dmin: Floats, dmax: Floats, eps: float, ui: Ints, uj
     hidden whole, and the pyramid's fixed cost is a pass over every cell of the page."""
     if len(tri) < CULL_MIN:
         return False
-    lo, hi = tri.min(axis=1), tri.max(axis=1)
+    lo, hi = rows_min(tri), rows_max(tri)
 
     def behind(a: Ints, b_dmax: Floats, b_lo: Floats, b_hi: Floats) -> Bools:
         """Per pair: triangle `a` lies wholly behind an occluder of greatest depth
@@ -622,7 +651,7 @@ def _careful_difference(polys: Geoms, pieces: Geoms, owner: Ints) -> tuple[Ints,
 
 def on_page(tri: Floats, width: float, height: float) -> Bools:
     """Render triangles that reach the page at all (the rest can hide nothing on it)."""
-    lo, hi = tri.min(axis=1), tri.max(axis=1)
+    lo, hi = rows_min(tri), rows_max(tri)
     reach: Bools = (hi[:, 0] >= 0) & (lo[:, 0] <= width) & (hi[:, 1] >= 0) & (lo[:, 1] <= height)
     return reach
 
