@@ -20,7 +20,7 @@ import numpy as np
 import shapely
 
 from vecillus.clip import polygon_area
-from vecillus.geom import rows_max, rows_min
+from vecillus.geom import rows_max, rows_min, rows_norm
 from vecillus.scene import edge_keys
 from vecillus.projection import clip_planes, depth_of, page_xy
 from vecillus.tolerances import COINCIDE, DEPTH_EPS, GRID, MIN_HIDDEN_PX, MIN_LINE_PX, SWEEP_END, SWEEP_WIDEN, TINY, UNTOUCHED_T
@@ -100,7 +100,7 @@ def _line_cells(P: Floats, Q: Floats, tol: float, diag: float) -> tuple[Ints, Fl
     holds; coordinates are offset by 1024 so that they are non-negative."""
     n = len(P)
     d = Q - P
-    length = np.maximum(np.linalg.norm(d, axis=1), TINY)
+    length = np.maximum(rows_norm(d), TINY)
     u = d / length[:, None]
     w = np.array([0.6, 0.48, 0.64])  # a generic axis: a line's direction points along it
     e1 = unit(np.cross(w, [0.0, 0.0, 1.0]))
@@ -120,7 +120,7 @@ def _line_cells(P: Floats, Q: Floats, tol: float, diag: float) -> tuple[Ints, Fl
     coords = np.concatenate([np.stack([U @ e1, U @ e2], axis=1) / BETA,
                              np.stack([foot @ e1, foot @ e2], axis=1) / cell], axis=1)
     dm = turn / BETA
-    fm = (tol + 2 * np.linalg.norm(A, axis=1) * turn) / cell
+    fm = (tol + 2 * rows_norm(A) * turn) / cell
     margin = np.minimum(np.stack([dm, dm, fm, fm], axis=1), 0.5)
     first = np.floor(coords - margin).astype(np.int64) + 1024  # |coords| <= 1 / BETA + 1 / (2 BETA)
     need = np.floor(coords + margin).astype(np.int64) + 1024 > first
@@ -598,7 +598,7 @@ def feature_lines(scene: Scene, projected: Projected, crease_angle: float, inter
             vis_seg, vis_lo, vis_hi = _visible_pieces(scene, projected, planes, eps, p0, p1, z0, z1, inc_e, inc_f,
                                                       layering)
             q0, q1 = _piece_ends(p0, p1, vis_seg, vis_lo, vis_hi)
-            long = np.linalg.norm(q1 - q0, axis=1) > MIN_LINE_PX
+            long = rows_norm(q1 - q0) > MIN_LINE_PX
             _chain(out, kind[vis_seg[long]], np.arange(long.sum()), q0[long], q1[long],
                    None if seg_part is None else seg_part[vis_seg[long]], line_parts)
             if hidden:
@@ -607,7 +607,7 @@ def feature_lines(scene: Scene, projected: Projected, crease_angle: float, inter
                 hid.append((kind[h_seg], *_piece_ends(p0, p1, h_seg, h_lo, h_hi), h_part))
     if hid:
         h_kind, h0, h1, h_part = (np.concatenate(x) for x in zip(*hid))
-        hlong = np.linalg.norm(h1 - h0, axis=1) > MIN_LINE_PX
+        hlong = rows_norm(h1 - h0) > MIN_LINE_PX
         if line_parts is None:
             _chain(behind, h_kind[hlong], np.arange(hlong.sum()), h0[hlong], h1[hlong])
             behind = _single_lines(behind)
@@ -680,7 +680,7 @@ def visible_segments(scene: Scene, projected: Projected, mvp: Floats, a: Floats,
         seg, lo, hi = _hidden_line_removal(scene, projected, planes, shared_edge_halfplanes(projected.tri),
                                            _depth_eps(projected.depth), p0, p1, z0, z1, none, none)
     q0, q1 = _piece_ends(p0, p1, seg, lo, hi)
-    long = np.linalg.norm(q1 - q0, axis=1) > MIN_LINE_PX
+    long = rows_norm(q1 - q0) > MIN_LINE_PX
     return src[seg[long]], q0[long], q1[long]
 
 
@@ -870,7 +870,7 @@ def _hidden_line_removal(scene: Scene, projected: Projected, planes: Floats, lin
         g1 = z1[ii] - (P[:, 0] * q1[:, 0] + P[:, 1] * q1[:, 1] + P[:, 2]) - eps
         a_, b_ = _interval(g0, g1)
         lo, hi = np.maximum(lo, a_), np.minimum(hi, b_)
-        length = np.linalg.norm(q1 - q0, axis=1)
+        length = rows_norm(q1 - q0)
         with np.errstate(invalid="ignore"):  # empty intervals can be (inf, 1) on 0-length ends
             hit = (hi > lo) & ((hi - lo) * length > MIN_HIDDEN_PX)
         H_lo.append(lo[hit])
