@@ -11,12 +11,14 @@ near, a stroke that spills across an occlusion boundary is covered by the nearer
 hidden colour shows through (between parts, painted part by part, at most half a device
 pixel can). Coordinates are rounded to `canvas.precision` decimals of a px.
 
-In a scene of several parts the visible lines are written part by part (the Drawing's
-line_sequence), one <g> per part and kind, id lines-<kind>-<part>. A Drawing with part names
+In a scene of several parts the visible and hidden lines are written part by part (the
+Drawing's line_sequence and hidden_sequence), one <g> per part and kind, id
+lines-<kind>-<part>. A Drawing with part names
 (page.layers parts) is written with Inkscape layers (<g inkscape:groupmode="layer"
 inkscape:label="<part name>" id="layer-<part>">): one per part holding that part's fills,
-then one of the highlights, one of the hidden lines, one of an exploded view's trail lines
-("trail lines"), and one per part of its visible lines ("<name> lines"). The layers are
+then one of the highlights, one per part of its hidden lines ("<name> hidden lines"), one
+of an exploded view's trail lines ("trail lines"), and one per part of its visible lines
+("<name> lines"). The layers are
 plain groups around the paths of the SVG without them, in the same order, and set no paint
 of their own, so the image is the same pixel for pixel.
 
@@ -171,13 +173,16 @@ def _fill_paths(dr, prec, seam_on):
     return out
 
 
-def _line_layer(layer: LineLayer, color: int, prec: int, only: list[int] | None = None, suffix: str = "") -> str:
+def _line_layer(layer: LineLayer, color: int, prec: int, only: list[int] | None = None, suffix: str = "",
+                strings: list[str] | None = None) -> str:
     """One <g> of the lines of one kind: id lines-<kind>, paths <kind>-<n>; hidden pieces:
     id lines-hidden-<kind>, class "lines hidden <kind>", paths hidden-<kind>-<n>. `only`: just
-    those lines, in that order, in a <g> with id lines-<kind><suffix>."""
+    those lines, in that order, in a <g> with id lines-<kind><suffix>; `strings`: the layer's
+    path data, if the caller has it already."""
     kind = layer.kind
     name = f"hidden-{kind}" if layer.hidden else kind
-    strings = line_strings(list(layer.geometry), prec)
+    if strings is None:
+        strings = line_strings(list(layer.geometry), prec)
     numbered = list(enumerate(strings)) if only is None else [(n, strings[n]) for n in only]
     g = {"id": f"lines-{name}{suffix}",
          "class": f"lines {'hidden ' * layer.hidden}{kind}", "fill": "none",
@@ -303,10 +308,11 @@ def _line_runs(layers, sequence, color, prec):
     as (part, markup) per part: its lines kind by kind, one <g> per kind, id
     lines-<kind>-<part> (lines-hidden-<kind>-<part> for hidden ones)."""
     rows = np.asarray(sequence).tolist()
+    strings = [line_strings(list(ly.geometry), prec) for ly in layers]  # (once per layer, not per part)
     out = []
     for p, s, e in _runs([layers[k].part[n] for k, n in rows]):
         sub = rows[s:e]  # kind by kind: runs of one layer index
-        out.append((p, "".join(_line_layer(layers[k], color, prec, [n for _, n in sub[a:b]], f"-{p}")
+        out.append((p, "".join(_line_layer(layers[k], color, prec, [n for _, n in sub[a:b]], f"-{p}", strings[k])
                                for k, a, b in _runs([k for k, _ in sub]))))
     return out
 
