@@ -15,8 +15,9 @@ This stage owns every decision about what the page shows, so a writer only forma
 - In a scene of several parts, regions merge within a part only (a region never spans two
   parts), and fills and lines are painted part by part: the fills with parts in order of
   their farthest region, each part's far to near; then the hidden lines and the visible
-  lines, each parts in order, each part's kind by kind. Part layers (page.layers parts) are then plain groups around the
-  same painting order, and the image is the same with them as without, pixel for pixel.
+  lines, parts in order, each part's kind by kind. Part layers (page.layers parts) are then
+  plain groups around the same painting order, and the image is the same with them as
+  without, pixel for pixel.
 """
 
 from __future__ import annotations
@@ -145,9 +146,9 @@ def shaded_fills(fragments: Fragments, f: Arr, color: Arr, paint: Paint, face_pa
                  style: Style, part: Arr | None = None) -> tuple[Fills, Gradients, Pieces, Arr | None]:
     """The fill regions (merged by colour, far to near) with their gradients and highlight
     pieces, and (given each fragment's part) each region's part, the regions then painted
-    part by part. Phases: which faces get a
-    gradient; which show a soft highlight; merging the rest by colour (within a part, given
-    parts); the highlight pieces; numbering every gradient in painting order.
+    part by part. Phases: which faces get a gradient; which show a soft highlight; merging
+    the rest by colour (within a part, given parts); the highlight pieces; numbering every
+    gradient in painting order.
     f: each fragment's face ordinal."""
     tol = 2 * style.page.gradient_tolerance / 255
     face = _FaceGradients(paint, f, face_page[f], face_whole[f], color, tol)
