@@ -619,7 +619,7 @@ def feature_lines(scene: Scene, projected: Projected, crease_angle: float, inter
 def _single_lines_by_part(kind: Ints, q0: Floats, q1: Floats, part: Ints,
                           owners: dict[str, list[int]]) -> dict[str, list[Any]]:
     """_single_lines for a scene of several parts: the hidden segments q0 -> q1 of each part
-    (parts in order), chained and drawn once as there, a page line that an earlier part (or
+    (parts in order), chained and drawn once as _single_lines does, a page line that an earlier part (or
     kind) draws already left out; each line's part recorded in owners["hidden-<kind>"]. A
     Python loop over the parts."""
     out: dict[str, list[Any]] = {k: [] for k in KINDS}
