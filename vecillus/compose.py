@@ -35,7 +35,6 @@ from vecillus.geom import grouped_union, polygonal, rows_max, rows_min, triangle
 from vecillus.tolerances import (DIFF_STEP, FLAT_SPAN, GRID, INVISIBLE_INTENSITY, MIN_PIECE_PX2, SOLVE_DET,
                                  STOP_TOLERANCE, TINY, WEAK_GRADIENT)
 from vecillus.lines import KINDS
-from vecillus.section import LINE_KINDS as SECTION_KINDS, line_width as section_width
 
 if TYPE_CHECKING:
     from vecillus.visibility import Fragments
@@ -97,9 +96,11 @@ def compose(fragments: Fragments, lines: dict[str, Any], page: Page, style: Styl
         owners = line_parts if known and line_parts is not None else {}
         layers = tuple(LineLayer(kind=kind, width=getattr(st, f"{kind}_width"), geometry=tuple(lines.get(kind, ())),
                                  part=tuple(owners.get(kind, ()))) for kind in KINDS)
-        # a section's hatching and cap outline (vecillus.section), over the feature lines, when it has them
-        layers += tuple(LineLayer(kind=kind, width=section_width(style, kind), geometry=tuple(lines[kind]),
-                                  part=tuple(owners.get(kind, ()))) for kind in SECTION_KINDS if lines.get(kind))
+        if any(lines.get(k) for k in lines if k not in KINDS):
+            # a section's hatching and cap outline (vecillus.section), over the feature lines
+            from vecillus.section import LINE_KINDS as SECTION_KINDS, line_width as section_width
+            layers += tuple(LineLayer(kind=kind, width=section_width(style, kind), geometry=tuple(lines[kind]),
+                                      part=tuple(owners.get(kind, ()))) for kind in SECTION_KINDS if lines.get(kind))
         if known:
             sequence = line_order(layers)
         if st.hidden != "none":

@@ -13,7 +13,7 @@ import numpy as np
 import shapely
 from numpy.typing import ArrayLike, NDArray
 
-from vecillus.tolerances import GRID as GRID  # (re-exported: the overlays elsewhere import it from here)
+from vecillus.tolerances import GRID
 
 # The array types the geometry modules annotate with (shapes are given where they are used):
 Floats: TypeAlias = NDArray[np.float64]  # coordinates, depths, areas, plane coefficients

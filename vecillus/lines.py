@@ -23,9 +23,9 @@ from vecillus.clip import polygon_area
 from vecillus.geom import rows_max, rows_min, rows_norm
 from vecillus.scene import edge_keys
 from vecillus.projection import clip_planes, depth_of, page_xy
-from vecillus.tolerances import COINCIDE, DEPTH_EPS, GRID, MIN_HIDDEN_PX, MIN_LINE_PX, SWEEP_END, SWEEP_WIDEN, TINY, UNTOUCHED_T
+from vecillus.tolerances import COINCIDE, GRID, MIN_HIDDEN_PX, MIN_LINE_PX, SWEEP_END, SWEEP_WIDEN, TINY, UNTOUCHED_T
 from vecillus.shading import unit
-from vecillus.visibility import depth_planes, edge_halfplanes
+from vecillus.visibility import depth_eps, depth_planes, edge_halfplanes
 
 if TYPE_CHECKING:
     from vecillus.geom import Bools, Floats, Ints
@@ -217,14 +217,6 @@ def _runs(inv: Ints, part: Ints, order: Ints, first: Ints) -> Bools:
 
 
 def feature_edges(scene: Scene, projected: Projected, crease_angle: float, looks: Ints | None = None,
-                  tol: float = 0.0) -> tuple[Ints, Ints, Ints, Ints]:
-    """Edges to draw: (vertex pairs (E, 2), kind index (E,), incident (edge, face) pairs);
-    see _feature_edges."""
-    seg, kind, inc_e, inc_f, _, _ = _feature_edges(scene, projected, crease_angle, looks, tol)
-    return seg, kind, inc_e, inc_f
-
-
-def _feature_edges(scene: Scene, projected: Projected, crease_angle: float, looks: Ints | None = None,
                    tol: float = 0.0, unseen: bool = False) -> tuple[Ints, Ints, Ints, Ints, Bools, Ints]:
     """Edges to draw: (vertex pairs (E, 2), kind index (E,), incident (edge, face) pairs,
     unseen (E,), each edge's part (E,): the part of its first half-edge's face).
@@ -437,9 +429,9 @@ def shared_edge_halfplanes(tri: Floats) -> Floats:
 def _edge_segments(scene: Scene, projected: Projected, crease_angle: float, looks: Ints | None = None,
                    tol: float = 0.0, unseen: bool = False) -> tuple[Segments | None, Segments | None]:
     """Feature edges as page segments: (p0, p1, z0, z1, kind, own (segment, face) pairs),
-    for the edges a drawn face has, and (with `unseen`) for those none has (_feature_edges),
+    for the edges a drawn face has, and (with `unseen`) for those none has (feature_edges),
     which are hidden whole."""
-    seg, kind, inc_e, inc_f, only, part = _feature_edges(scene, projected, crease_angle, looks, tol, unseen)
+    seg, kind, inc_e, inc_f, only, part = feature_edges(scene, projected, crease_angle, looks, tol, unseen)
     if not only.any():
         return _page_segments(projected, seg, kind, inc_e, inc_f), None
     keep = np.nonzero(~only)[0]
@@ -538,28 +530,20 @@ def _coplanar(scene: Scene, fi: Ints, fj: Ints, tol: float) -> Bools:
     return flat
 
 
-def visible_lines(scene: Scene, projected: Projected, crease_angle: float, intersections: bool = True,
-                  pairs: tuple[Ints, Ints] | None = None, layering: Layering | None = None,
-                  looks: Ints | None = None) -> dict[str, list[Any]]:
-    """Visible feature lines per kind: dict kind -> list of shapely LineStrings (page units).
-    `pairs`: the overlapping render-triangle pairs visibility found, if it ran; `layering`:
-    the depth layers it resolved the scene in, if it did (layers.py); `looks`: an id per part,
-    equal for parts painted alike (part_looks; None: all alike)."""
-    return feature_lines(scene, projected, crease_angle, intersections, pairs, layering, looks)[0]
-
-
 def feature_lines(scene: Scene, projected: Projected, crease_angle: float, intersections: bool = True,
                   pairs: tuple[Ints, Ints] | None = None, layering: Layering | None = None,
                   looks: Ints | None = None,
                   hidden: bool = False,
                   line_parts: dict[str, list[int]] | None = None) -> tuple[dict[str, list[Any]], dict[str, list[Any]]]:
     """(visible, hidden) feature lines per kind, each a dict kind -> list of LineStrings
-    (page units); the arguments as visible_lines'. The hidden lines are found only with
+    (page units). `pairs`: the overlapping render-triangle pairs visibility found, if it ran;
+    `layering`: the depth layers it resolved the scene in, if it did (layers.py); `looks`: an
+    id per part, equal for parts painted alike (part_looks; None: all alike). The hidden lines are found only with
     `hidden` (else they are empty, at no cost): per segment, the complement of its drawn
     visible pieces (_complement), so the hidden and visible pieces of a segment tile it,
     meeting where the cover begins; plus, whole, the edges that only faces culled as back
     faces have (creases and material lines on the far side of a closed part,
-    _feature_edges). Every kind gets hidden lines, intersection lines too (where parts pass
+    feature_edges). Every kind gets hidden lines, intersection lines too (where parts pass
     through each other behind a nearer face). Each page line is then drawn once
     (_single_lines, snap-rounded to GRID). Pieces no longer than MIN_LINE_PX are dropped.
     Given `line_parts` (a dict, filled in: kind -> the part of each visible line), the
@@ -571,7 +555,7 @@ def feature_lines(scene: Scene, projected: Projected, crease_angle: float, inter
     tri, dep = projected.tri, projected.depth
     planes = depth_planes(tri, dep)
     lines = edge_halfplanes(tri)
-    eps = _depth_eps(dep)
+    eps = depth_eps(dep)
     tol = scene_tolerance(scene)
     edges, unseen = _edge_segments(scene, projected, crease_angle, looks, tol, hidden)
     hid: list[tuple[Ints, Floats, Floats, Ints]] = []  # hidden pieces: (kind, start, end, part)
@@ -635,13 +619,6 @@ def _single_lines_by_part(kind: Ints, q0: Floats, q1: Floats, part: Ints,
     return out
 
 
-def _depth_eps(dep: Floats) -> float:
-    """The depth tolerance of hidden-line removal: DEPTH_EPS of the depth range (or of the
-    largest depth, if that is larger)."""
-    drange = max(float(dep.max() - dep.min()), TINY) if len(dep) else 1.0
-    return DEPTH_EPS * max(drange, float(np.abs(dep).max()) if len(dep) else 1.0)
-
-
 def visible_segments(scene: Scene, projected: Projected, mvp: Floats, a: Floats,
                      b: Floats) -> tuple[Ints, Floats, Floats]:
     """The visible pieces of 3D segments a[k] -> b[k] ((S, 3), the scene's coordinates, as
@@ -678,7 +655,7 @@ def visible_segments(scene: Scene, projected: Projected, mvp: Floats, a: Floats,
     else:
         planes = depth_planes(projected.tri, projected.depth)
         seg, lo, hi = _hidden_line_removal(scene, projected, planes, shared_edge_halfplanes(projected.tri),
-                                           _depth_eps(projected.depth), p0, p1, z0, z1, none, none)
+                                           depth_eps(projected.depth), p0, p1, z0, z1, none, none)
     q0, q1 = _piece_ends(p0, p1, seg, lo, hi)
     long = rows_norm(q1 - q0) > MIN_LINE_PX
     return src[seg[long]], q0[long], q1[long]
@@ -764,14 +741,27 @@ def _chain(out: dict[str, list[Any]], kind: Ints, idx: Ints, q0: Floats, q1: Flo
             merged = shapely.line_merge(shapely.multilinestrings(shapely.linestrings(coords)))
             out[name] = list(shapely.get_parts(merged))
             continue
-        out[name], owners[name] = [], []
-        for p in np.unique(part[m]).tolist():
-            mp = m & (part == p)
-            coords = np.stack([q0[mp], q1[mp]], axis=1)
-            got = list(shapely.get_parts(shapely.line_merge(shapely.multilinestrings(shapely.linestrings(coords)))))
-            out[name] += got
-            owners[name] += [int(p)] * len(got)
+        sel = np.nonzero(m)[0]
+        out[name], owners[name] = chain_by_part(q0[sel], q1[sel], part[sel])
     return out
+
+
+def chain_by_part(q0: Floats, q1: Floats, part: Ints) -> tuple[list[Any], list[int]]:
+    """The segments q0[k] -> q1[k] chained into LineStrings by shapely.line_merge, part by part
+    (parts in order, each part's segments in their order), and each line's part. One stable
+    sort by part, then a slice per part (a loop over parts, not over segments)."""
+    order = np.argsort(part, kind="stable")
+    parts, start = np.unique(part[order], return_index=True)
+    end = np.append(start[1:], len(order))
+    lines: list[Any] = []
+    owners: list[int] = []
+    for p, s, e in zip(parts.tolist(), start.tolist(), end.tolist()):
+        k = order[s:e]
+        got = list(shapely.get_parts(shapely.line_merge(shapely.multilinestrings(
+            shapely.linestrings(np.stack([q0[k], q1[k]], axis=1))))))
+        lines += got
+        owners += [int(p)] * len(got)
+    return lines, owners
 
 
 def _candidates(tri: Floats, p0: Floats, p1: Floats, layering: Layering | None,

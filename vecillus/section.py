@@ -27,8 +27,11 @@ import numpy as np
 import shapely
 
 from vecillus.errors import VecillusError, quote
+from vecillus.geom import rows_norm
+from vecillus.lines import _page_segments, _piece_ends, _visible_pieces, chain_by_part
 from vecillus.scene import Scene, _closed_parts, edge_keys, merge_vertices
-from vecillus.tolerances import DEGENERATE, SECTION_SNAP
+from vecillus.tolerances import DEGENERATE, MIN_LINE_PX, SECTION_SNAP
+from vecillus.visibility import depth_eps, depth_planes
 
 if TYPE_CHECKING:
     from vecillus.geom import Floats, Ints
@@ -357,7 +360,7 @@ def section_lines(scene: Scene, projected: Any, frags: Any, the_cut: Cut, style:
     if len(the_cut.outline):
         q0, q1, seg_part = visible_segments(scene, projected, frags, the_cut.outline, the_cut.outline_faces,
                                             the_cut.outline_part)
-        out["section"], owners["section"] = _chained(q0, q1, seg_part)
+        out["section"], owners["section"] = chain_by_part(q0, q1, seg_part)
     regions = _cap_regions(frags, the_cut)
     variants = _hatch_variants(regions, float(style.section.hatch_spacing))
     for (p, region), (angle, factor) in zip(regions, variants):
@@ -375,9 +378,6 @@ def visible_segments(scene: Scene, projected: Any, frags: Any, seg: Ints, own: I
     pairs of the scene), found as the feature lines' are (vecillus.lines: clipped in clip
     space, then every triangle's hidden interval taken away); the faces `own` (E, 2, -1 for
     none) never hide their edge."""
-    from vecillus.lines import _page_segments, _piece_ends, _visible_pieces
-    from vecillus.tolerances import DEPTH_EPS, MIN_LINE_PX, TINY
-    from vecillus.visibility import depth_planes
     e = np.repeat(np.arange(len(seg)), 2)
     f = own.reshape(-1)
     ok = f >= 0
@@ -389,25 +389,11 @@ def visible_segments(scene: Scene, projected: Any, frags: Any, seg: Ints, own: I
     if len(tri) == 0:
         return p0, p1, part
     planes = depth_planes(tri, dep)
-    drange = max(float(dep.max() - dep.min()), TINY)
-    eps = DEPTH_EPS * max(drange, float(np.abs(dep).max()))
+    eps = depth_eps(dep)
     vis, lo, hi = _visible_pieces(scene, projected, planes, eps, p0, p1, z0, z1, inc_e, inc_f, frags.layering)
     q0, q1 = _piece_ends(p0, p1, vis, lo, hi)
-    long = np.linalg.norm(q1 - q0, axis=1) > MIN_LINE_PX
+    long = rows_norm(q1 - q0) > MIN_LINE_PX
     return q0[long], q1[long], part[vis[long]]
-
-
-def _chained(q0: Floats, q1: Floats, part: Ints) -> tuple[list[Any], list[int]]:
-    """The segments q0 -> q1 chained into LineStrings per part (parts in order), and each line's part."""
-    lines: list[Any] = []
-    owners: list[int] = []
-    for p in np.unique(part).tolist():
-        m = part == p
-        merged = shapely.line_merge(shapely.multilinestrings(shapely.linestrings(np.stack([q0[m], q1[m]], axis=1))))
-        got = list(shapely.get_parts(merged))
-        lines += got
-        owners += [int(p)] * len(got)
-    return lines, owners
 
 
 def _cap_regions(frags: Any, the_cut: Cut) -> list[tuple[int, Any]]:

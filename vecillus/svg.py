@@ -125,9 +125,10 @@ def _gradient_ids(dr):
     return ids
 
 
-def _gradient_defs(dr, prec):
-    """The linearGradient definitions of every gradient, in the Drawing's order, formatted
-    by one %-operation over one template (one template per number of stops)."""
+def _gradient_defs(dr, prec, ids):
+    """The linearGradient definitions of every gradient, in the Drawing's order (`ids`: their
+    id suffixes, _gradient_ids), formatted by one %-operation over one template (one template
+    per number of stops)."""
     gr = dr.gradients
     G = len(gr)
     if G == 0:
@@ -142,7 +143,7 @@ def _gradient_defs(dr, prec):
     # per stop; gradient g's values start at 5 g + 2 first_stop[g]
     base = 5 * np.arange(G) + 2 * gr.first_stop[:-1]
     values = np.empty(5 * G + 2 * len(gr.stop_offset), dtype=object)
-    values[base] = _gradient_ids(dr)
+    values[base] = ids
     for j, col in enumerate((gr.start[:, 0], gr.end[:, 0], gr.start[:, 1], gr.end[:, 1])):
         values[base + 1 + j] = col.astype(object)
     at = 5 * np.repeat(np.arange(G), count) + 5 + 2 * np.arange(len(gr.stop_offset))
@@ -151,9 +152,9 @@ def _gradient_defs(dr, prec):
     return "".join(tpl) % tuple(values.tolist())
 
 
-def _fill_paths(dr, prec, seam_on):
+def _fill_paths(dr, prec, seam_on, gradient_ids):
     """One path per fill region, far to near; a region with highlight pieces is its pieces'
-    paths, each painted with its own gradient."""
+    paths, each painted with its own gradient (`gradient_ids`: _gradient_ids)."""
     fills, pieces = dr.fills, dr.pieces
     refs = [f"url(#g{n})" if g >= 0 else f"#{k:06x}"
             for n, (g, k) in enumerate(zip(fills.gradient.tolist(), fills.color.tolist()))]
@@ -162,7 +163,7 @@ def _fill_paths(dr, prec, seam_on):
     out = [tpl % ((d, r, n, r) if seam_on else (d, r, n))
            for n, (d, r) in enumerate(zip(path_strings(fills.geometry, prec), refs))]
     if len(pieces):
-        ids = _gradient_ids(dr)[pieces.gradient].tolist()
+        ids = gradient_ids[pieces.gradient].tolist()
         d = path_strings(pieces.geometry, prec)
         by_fill = {}
         for n, sfx, dp in zip(pieces.fill.tolist(), ids, d):
@@ -232,9 +233,10 @@ def to_svg(drawing: Drawing, device_scale: float = 1.0) -> str:
     lines.update({"lines-trail": (layer, drawing.line_color) for layer in drawing.trails})
     body = []
     runs = _sequenced(drawing)
+    gradient_ids = _gradient_ids(drawing)
     for name in drawing.layers:
-        if name == "labels":
-            continue  # painted last, after the part layers too
+        if name == "labels" or (parts and name.startswith("lines-")):
+            continue  # labels: painted last, after the part layers too; lines: as part layers, below
         if name == "background":
             rect = {"x": 0, "y": 0, "width": page.width, "height": page.height,
                     "fill": f"#{canvas.background:06x}", "id": "background", "class": "background"}
@@ -244,7 +246,7 @@ def to_svg(drawing: Drawing, device_scale: float = 1.0) -> str:
             attrs = {"id": "fills", "class": "fills", "fill-rule": "evenodd"}
             if seam > 0:
                 attrs.update({"stroke-width": f"{seam:g}", "stroke-linejoin": "round"})
-            paths = _fill_paths(drawing, prec, seam > 0)
+            paths = _fill_paths(drawing, prec, seam > 0, gradient_ids)
             if parts:
                 body.append(_part_layers(drawing, paths, attrs))
             else:
@@ -260,12 +262,11 @@ def to_svg(drawing: Drawing, device_scale: float = 1.0) -> str:
                 body.extend(markup for _, markup in _line_runs(layers, sequence, color, prec))
         else:
             body.append(_line_layer(*lines[name], prec))
-    if parts:
-        at = next((i for i, n in enumerate(drawing.layers) if n.startswith("lines-")), len(drawing.layers))
-        body[at:] = _line_layers(drawing, lines, prec)
+    if parts:  # (the line layers come last in drawing.layers, before the labels)
+        body.extend(_line_layers(drawing, lines, prec))
     if "labels" in drawing.layers and drawing.callouts is not None:
         body.append(_labels(drawing.callouts, prec))
-    return f"<svg{_attrs(root)}><defs>{_gradient_defs(drawing, prec)}</defs>{''.join(body)}</svg>"
+    return f"<svg{_attrs(root)}><defs>{_gradient_defs(drawing, prec, gradient_ids)}</defs>{''.join(body)}</svg>"
 
 
 def _runs(owner):

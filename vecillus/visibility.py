@@ -103,6 +103,15 @@ def depth_planes(tri: Floats, depth: Floats) -> Floats:
     return np.stack([a, b, c], axis=1)
 
 
+def depth_eps(depth: Floats) -> float:
+    """The depth tie tolerance of a scene's render triangles (depth per corner): DEPTH_EPS of
+    the depth range, or of the largest depth where that is larger (1.0 for no triangles)."""
+    if len(depth) == 0:
+        return DEPTH_EPS
+    drange = max(float(depth.max() - depth.min()), TINY)
+    return DEPTH_EPS * max(drange, float(np.abs(depth).max()))
+
+
 def edge_halfplanes(tri: Floats) -> Floats:
     """Per triangle, 3 lines (A, B, C) with A x + B y + C >= 0 inside; (T, 3, 3)."""
     p = tri
@@ -243,7 +252,7 @@ def _visible(tri: Floats, depth: Floats, area_eps: float, rank: Ints, piece_eps:
     if len(tri) == 0:
         return _no_fragments(idx)
     drange = max(float(depth.max() - depth.min()), TINY)
-    eps = DEPTH_EPS * max(drange, float(np.abs(depth).max()))
+    eps = depth_eps(depth)
     culled = False
     if page is not None and depth_complexity(tri, page[0], page[1], area) >= DEEP:
         # a deep scene (stacked parts): in layers that lie wholly one behind another if it can
@@ -414,13 +423,22 @@ def _behind_tiles_only(polys: Geoms, dmin: Floats, eps: float, tiles: Tiles, ti:
     take = mine[ti] & ok[ti]
     if not take.any():
         return ti, tk
-    a, k = ti[take], tk[take]
-    try:
-        owned, cover = grouped_union(tiles.geometry[k], a, coverage=True, repair="union")
-        polys[owned] = shapely.difference(polys[owned], cover, grid_size=GRID)
-    except shapely.errors.GEOSException:  # near-degenerate input: these pairs go the general way
+    if not _less_cover(polys, tiles.geometry[tk[take]], ti[take]):  # these pairs go the general way
         return ti, tk
     return ti[~take], tk[~take]
+
+
+def _less_cover(polys: Geoms, cover: Geoms, owner: Ints) -> bool:
+    """Each owner's polygon in `polys` less the union of its `cover` geometries (a coverage
+    union, unioned in full where that is not valid), snap-rounded; False, with `polys`
+    untouched, where GEOS fails on near-degenerate input."""
+    try:
+        owned, union = grouped_union(cover, owner, coverage=True, repair="union")
+        out = shapely.difference(polys[owned], union, grid_size=GRID)
+    except shapely.errors.GEOSException:
+        return False
+    polys[owned] = out
+    return True
 
 
 def _hidden_by_few(tri: Floats, lines: Floats, polys: Geoms, area: Floats, i: Ints, j: Ints, simple: Bools,
@@ -449,13 +467,9 @@ def _coverage_difference(tri: Floats, polys: Geoms, i: Ints, j: Ints, simple: Bo
     occluders. Returns (polys, simple); where GEOS fails on near-degenerate input the polygons
     start again from the triangles and every pair goes the sure, general way (simple all
     False)."""
-    if simple.any():
-        try:
-            owned, cover = grouped_union(polys[j[simple]], i[simple], coverage=True, repair="union")
-            polys[owned] = shapely.difference(polys[owned], cover, grid_size=GRID)
-        except shapely.errors.GEOSException:  # near-degenerate input: all by the sure path
-            polys = triangle_polygons(tri)
-            simple[:] = False
+    if simple.any() and not _less_cover(polys, polys[j[simple]], i[simple]):  # all by the sure path
+        polys = triangle_polygons(tri)
+        simple[:] = False
     return polys, simple
 
 
