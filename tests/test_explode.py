@@ -372,3 +372,12 @@ def test_chromium_draws_the_exploded_figure_as_cairosvg(tmp_path):
     assert (browser.min(axis=2) < 235).mean() > 0.03
     mean, within = difference(browser, cairo)
     assert mean < MEAN_TOL and within >= SHARE_WITHIN, (mean * 255, within, PIXEL_TOL)
+
+
+def test_any_gap_above_zero_is_taken():
+    """explode.gap is a length above 0, of any size (it once took the trail width's 0-100 px
+    range: 30 mm was refused)."""
+    from vecillus.explode import parse_explode
+    from vecillus.style import parse_length
+    for gap in ("30mm", 150, "0.5mm"):
+        assert parse_explode({"auto": True, "gap": gap}, ["a", "b"], "s.yaml").gap == parse_length(gap)

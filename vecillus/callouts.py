@@ -331,8 +331,6 @@ class _Layout:
         q = np.concatenate(pts) if pts else np.zeros((0, 2))
         inside = (q[:, 0] > self.page[0]) & (q[:, 0] < self.page[2]) & (q[:, 1] > self.page[1]) & (q[:, 1] < self.page[3])
         self.q = q[inside]
-        d = self.q - self.centre
-        self.theta = np.arctan2(d[:, 1], d[:, 0])
 
     def geometry(self, it: _Item, q: Arr) -> tuple[Arr, Arr, Arr, Arr]:
         """For places q (m, 2): box bounds (m, 4), box polygons, leaders and costs (without
@@ -371,9 +369,9 @@ class _Layout:
             & (bounds[:, 2] <= self.page[2]) & (bounds[:, 3] <= self.page[3])
         ok &= ~shapely.intersects(boxes, self.grown)
         if others:
-            taken = shapely.union_all([o.box for o in others]).buffer(self.gap, quad_segs=4)
-            lines = shapely.union_all([o.leader for o in others])
             own = shapely.union_all([o.box for o in others])
+            taken = own.buffer(self.gap, quad_segs=4)
+            lines = shapely.union_all([o.leader for o in others])
             for g in (taken, lines, own):
                 shapely.prepare(g)
             ok &= ~shapely.intersects(boxes, taken)

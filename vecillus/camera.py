@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from vecillus.errors import VecillusError
-from vecillus.style import Length
+from vecillus.style import LENGTH_UNITS, Length
 from vecillus.tolerances import DEPTH_SPAN, NEAR_FLOOR, TINY
 
 # Named views as (azimuth, elevation) in degrees.
@@ -39,7 +39,7 @@ VIEWS = {
 # Y-up models are turned into Z-up ones: (x, y, z) -> (x, -z, y).
 _Y_UP = np.array([[1, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]], dtype=np.float64)
 
-_UNITS = {"px": 1.0, "pt": 96.0 / 72.0, "mm": 96.0 / 25.4, "cm": 96.0 / 2.54, "in": 96.0}
+_UNITS = LENGTH_UNITS  # a page's units: px per unit (the style's lengths have the same)
 # The units a model's coordinates may be in, for a drawing scale: px per model unit at 1:1.
 MODEL_UNITS = {"mm": _UNITS["mm"], "cm": _UNITS["cm"], "m": 100 * _UNITS["cm"], "in": _UNITS["in"],
                "pt": _UNITS["pt"], "px": 1.0}

@@ -51,6 +51,7 @@ import numpy.typing as npt
 import shapely
 
 from vecillus.errors import VecillusError, check_keys, quote
+from vecillus.spec import is_number
 from vecillus.tolerances import EXPLODE_LEVEL, TINY
 
 Floats = npt.NDArray[np.float64]
@@ -79,22 +80,17 @@ class Explode:
 def _axis_value(v: object, source: object, key: str) -> Any:
     if isinstance(v, str) and (v in AXES or v == "main"):
         return v
-    if isinstance(v, (list, tuple)) and len(v) == 3 and all(_is_number(c) for c in v):
+    if isinstance(v, (list, tuple)) and len(v) == 3 and all(is_number(c) for c in v):
         a = np.asarray(v, dtype=np.float64)
-        n = float(np.linalg.norm(a / max(float(np.abs(a).max()), TINY)))
-        if np.abs(a).max() > 0 and math.isfinite(n):
+        if np.abs(a).max() > 0:  # (scaled to at most 1 first, so its norm neither overflows nor vanishes)
             a = a / np.abs(a).max()
             return tuple(float(c) for c in a / np.linalg.norm(a))
     raise VecillusError(source, f"'{key}' must be main, x, y, z or a non-zero vector [x, y, z], got {quote(v)}")
 
 
-def _is_number(v: object) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
 def parse_explode(value: object, part_names: Sequence[str], source: object) -> Explode | None:
     """The checked `explode:` value of a scene (None: not exploded); errors name the key."""
-    from vecillus.style import check_key, parse_length
+    from vecillus.style import parse_length
     if value is None:
         return None
     if value == "auto":
@@ -109,9 +105,8 @@ def parse_explode(value: object, part_names: Sequence[str], source: object) -> E
         if not value["auto"]:
             return None
         axis = _axis_value(value.get("axis", "main"), source, "explode.axis")
-        gap = check_key("lines", "trail_width", value.get("gap", DEFAULT_GAP), source, "explode.gap") \
-            if "gap" in value else parse_length(DEFAULT_GAP)
-        if not gap or gap <= 0:
+        gap = parse_length(value.get("gap", DEFAULT_GAP))
+        if gap is None or gap <= 0:
             raise VecillusError(source, f"'explode.gap' must be a length above 0 (px, or with a unit: 5mm), "
                                 f"got {quote(value.get('gap'))}")
         fixed = value.get("fixed")
@@ -128,11 +123,11 @@ def parse_explode(value: object, part_names: Sequence[str], source: object) -> E
                                 f"(parts: {', '.join(part_names)}; or explode: auto)")
         if isinstance(v, dict):
             check_keys(source, v, OFFSET_KEYS, key)
-            if "distance" not in v or not _is_number(v["distance"]):
+            if "distance" not in v or not is_number(v["distance"]):
                 raise VecillusError(source, f"'{key}.distance' must be a number (model units), got "
                                     f"{quote(v.get('distance'))}")
             out.append((str(name), (_axis_value(v.get("axis", "main"), source, f"{key}.axis"), float(v["distance"]))))
-        elif isinstance(v, (list, tuple)) and len(v) == 3 and all(_is_number(c) for c in v):
+        elif isinstance(v, (list, tuple)) and len(v) == 3 and all(is_number(c) for c in v):
             out.append((str(name), tuple(float(c) for c in v)))
         else:
             raise VecillusError(source, f"'{key}' must be an offset [x, y, z] or {{axis: z, distance: 25}}, "
@@ -246,8 +241,6 @@ def _place(plane: list[Floats], d: Floats, groups: list[list[int]], anchor: int,
             for lo, hi in sorted(blocks):  # the smallest u >= prev outside every interval
                 if lo <= u <= hi:
                     u = hi
-            while any(lo < u < hi for lo, hi in blocks):
-                u = max(hi for lo, hi in blocks if lo < u < hi)
             for k in g:
                 t[k] = side * u
                 placed_side.append(corners[k] + side * u * d)

@@ -322,12 +322,6 @@ class RenderSpec:
         if "units" in self.given and self.drawing_scale is None:
             raise _needs(label, "units", self.raw.get("units", self.units), "drawing_scale")
 
-    def png(self) -> tuple[float, float | None]:
-        """(the PNG scale, the dpi its pHYs chunk records or None): vecillus.export.png_resolution
-        of this spec's page unit, scale (if given) and dpi."""
-        from vecillus.export import png_resolution
-        return png_resolution(self.page.unit, self.scale if "scale" in self.given else None, self.dpi)
-
     def over(self, base: RenderSpec, base_label: Label, label: Label = OPTIONS) -> RenderSpec:
         """This spec's given settings over `base`'s (a scene file's); a given view replaces
         base's view and angles. The rules between settings are checked on the result, naming
