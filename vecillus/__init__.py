@@ -14,7 +14,6 @@ from typing import Any, Callable, Sequence, TypeVar
 import numpy as np
 
 from vecillus import compose
-from vecillus.camera import load_camera, make_camera
 from vecillus.errors import VecillusError, VecillusWarning
 from vecillus.illustration import Illustration
 from vecillus.lines import feature_lines, part_looks
@@ -75,7 +74,7 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
         from vecillus.samples import demo_model
         mesh = demo_model()
     st = apply_overrides(load_style(spec.style), spec.overrides)
-    given_cam = _given_camera(spec)
+    given_cam = spec.given_camera()
     page = spec.page if given_cam is None else given_cam.page
     draw_lines = st.lines.enabled and not face_ids
     plane = _section_plane(section)
@@ -88,10 +87,7 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
     if plane is not None:
         from vecillus.section import cut
         scene, the_cut = clock("section", cut, scene, plane)
-    camera = spec.camera()
-    if scene.unit is not None and "units" not in spec.given:  # a drawing scale in the file's own unit
-        camera["units"] = scene.unit
-    cam = given_cam or make_camera(scene.vertices[np.unique(scene.faces)], page, **camera, margin=st.page.margin)
+    cam = given_cam or spec.fitted_camera(scene.vertices[np.unique(scene.faces)], st.page.margin, scene.unit)
     proj = clock("project", project, scene, cam)
     warnings = scene.warnings + _inside_warnings(scene, cam)
     _issue(warnings)
@@ -134,20 +130,6 @@ def _trails(scene: Any, proj: Any, cam: Any, trails: tuple[Any, Any]) -> tuple[A
     merged = shapely.line_merge(shapely.union_all(shapely.linestrings(np.stack([q0, q1], axis=1)), grid_size=GRID))
     parts = shapely.get_parts(merged)
     return tuple(parts[shapely.get_type_id(parts) == 1])
-
-
-def _given_camera(spec: RenderSpec) -> Any:
-    """The camera of `spec.camera_in` (None without one); a size given beside it must be the
-    camera's own."""
-    if spec.camera_in is None:
-        return None
-    cam = load_camera(spec.camera_in)
-    if "size" in spec.given and (spec.page.width, spec.page.height) != (cam.width, cam.height):
-        raise VecillusError(spec.camera_in, f"the camera is for a {cam.page.attr(cam.width)} x "
-                            f"{cam.page.attr(cam.height)} page, not "
-                            f"{spec.page.attr(spec.page.width)} x {spec.page.attr(spec.page.height)}: "
-                            "leave out the size")
-    return cam
 
 
 def _lines(clock: _Clock, draw: bool, scene: Any, proj: Any, st: Any, materials: Any, frags: Any,

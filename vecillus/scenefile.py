@@ -512,16 +512,15 @@ def _exploded(scene, meshes, spec):
     if scene.explode is None:
         return None, None
     from vecillus import explode as ex
-    from vecillus.camera import load_camera, make_camera
     from vecillus.style import apply_overrides
     placed = [v @ M[:3, :3].T + M[:3, 3] for (v, _), M in zip(meshes.meshes, matrices)]
     keys = [str(p.mesh) for p in scene.parts]
     if scene.explode.auto:
         margin = apply_overrides(spec.style, spec.overrides).page.margin
-        given = load_camera(spec.camera_in) if spec.camera_in is not None else None
+        given = spec.given_camera()
 
-        def fit(vertices):
-            return given if given is not None else make_camera(vertices, spec.page, **spec.camera(), margin=margin)
+        def fit(vertices):  # the camera the render will take (vecillus.spec.RenderSpec.fitted_camera)
+            return given or spec.fitted_camera(vertices, margin)
         offsets = ex.auto_offsets(scene.explode, placed, keys, fit, scene.path, [p.name for p in scene.parts])
     else:
         offsets = ex.given_offsets(scene.explode, [p.name for p in scene.parts], placed, keys)

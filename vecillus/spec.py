@@ -322,6 +322,35 @@ class RenderSpec:
         if "units" in self.given and self.drawing_scale is None:
             raise _needs(label, "units", self.raw.get("units", self.units), "drawing_scale")
 
+    def given_camera(self) -> Any:
+        """The camera of `camera_in` (None without one); a size given beside it must be the
+        camera's own."""
+        if self.camera_in is None:
+            return None
+        from vecillus.camera import load_camera
+        cam = load_camera(self.camera_in)
+        if "size" in self.given and (self.page.width, self.page.height) != (cam.width, cam.height):
+            raise VecillusError(self.camera_in, f"the camera is for a {cam.page.attr(cam.width)} x "
+                                f"{cam.page.attr(cam.height)} page, not "
+                                f"{self.page.attr(self.page.width)} x {self.page.attr(self.page.height)}: "
+                                "leave out the size")
+        return cam
+
+    def fitted_camera(self, vertices: Any, margin: Any, unit: str | None = None) -> Any:
+        """The camera for drawing `vertices` ((N, 3), the points the render draws): the given
+        one (given_camera), else this spec's view fitted to its page within `margin` (the
+        style's page.margin), a drawing scale in `unit` (the file's own, as a STEP file's
+        metres) unless units is given. The render and an exploded view's placement both take
+        their camera from here."""
+        given = self.given_camera()
+        if given is not None:
+            return given
+        from vecillus.camera import make_camera
+        camera = self.camera()
+        if unit is not None and "units" not in self.given:
+            camera["units"] = unit
+        return make_camera(vertices, self.page, **camera, margin=margin)
+
     def over(self, base: RenderSpec, base_label: Label, label: Label = OPTIONS) -> RenderSpec:
         """This spec's given settings over `base`'s (a scene file's); a given view replaces
         base's view and angles. The rules between settings are checked on the result, naming
