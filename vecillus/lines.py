@@ -439,14 +439,15 @@ def _edge_segments(scene: Scene, projected: Projected, crease_angle: float, look
     remap[keep] = np.arange(len(keep))
     m = remap[inc_e] >= 0
     none = np.zeros(0, dtype=np.int64)
-    # the unseen edges' kinds carry their parts through the clipping: code = kind + K * part
-    hidden = _page_segments(projected, seg[only], kind[only] + len(KINDS) * part[only], none, none)
+    # the unseen edges' labels are (kind, part) rows, carried through the clipping alike
+    hidden = _page_segments(projected, seg[only], np.stack([kind[only], part[only]], axis=1), none, none)
     return _page_segments(projected, seg[keep], kind[keep], remap[inc_e][m], inc_f[m]), hidden
 
 
 def _page_segments(projected: Projected, seg: Ints, kind: Ints, inc_e: Ints, inc_f: Ints) -> Segments | None:
     """Edges (vertex pairs) as page segments, clipped in clip space: (p0, p1, z0, z1, kind,
-    own (segment, face) pairs), or None if there are none."""
+    own (segment, face) pairs), or None if there are none. `kind` is any label per edge (a
+    kind index, a part, or rows of several), kept for the edges that survive the clipping."""
     if len(seg) == 0:
         return None
     c0, c1 = projected.clip[seg[:, 0]], projected.clip[seg[:, 1]]
@@ -560,7 +561,7 @@ def feature_lines(scene: Scene, projected: Projected, crease_angle: float, inter
     edges, unseen = _edge_segments(scene, projected, crease_angle, looks, tol, hidden)
     hid: list[tuple[Ints, Floats, Floats, Ints]] = []  # hidden pieces: (kind, start, end, part)
     if unseen is not None:
-        hid.append((unseen[4] % len(KINDS), unseen[0], unseen[1], unseen[4] // len(KINDS)))
+        hid.append((unseen[4][:, 0], unseen[0], unseen[1], unseen[4][:, 1]))
     groups = [edges]
     if intersections and len(tri):
         groups.append(_intersection_segments(scene, projected, planes, lines, eps, pairs, tol))
