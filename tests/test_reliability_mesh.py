@@ -462,3 +462,38 @@ def test_part_warnings_name_the_scene_file(tmp_path):
     (tmp_path / "deg.obj").write_text(_obj() + "f 1 1 2\n")  # one degenerate face
     ill = render_scene(_scene(tmp_path, "  - {mesh: deg.obj, translate: [3, 0, 0]}\n"), size="200x150")
     assert ill.warnings == (f"{tmp_path / 's.yaml'}: 'parts[1]' (deg): dropped 1 degenerate face(s) of 13",), ill.warnings
+
+
+def test_warnings_kept_holds_back_only_its_own_thread():
+    """errors.warnings_kept (what the CLI and builds render in) keeps mesh warnings in
+    ill.warnings without issuing them, in its own thread only: a render in another thread at
+    the same time still issues its VecillusWarning (catch_warnings would swap the filters of
+    the whole process)."""
+    import threading
+    import warnings as w
+
+    import numpy as np
+
+    import vecillus
+    from vecillus.errors import VecillusWarning, warnings_kept
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 2, 2]], float)
+    F = np.array([[0, 1, 2], [0, 0, 3]])  # the second face is degenerate: a warning
+    inside, outside = threading.Event(), threading.Event()
+    seen = {}
+
+    def kept():
+        with warnings_kept():
+            inside.set()
+            outside.wait(10)
+            seen["kept"] = len(vecillus.render((V, F), size="80x60").warnings)
+
+    t = threading.Thread(target=kept)
+    t.start()
+    inside.wait(10)
+    with w.catch_warnings(record=True) as got:
+        w.simplefilter("always")
+        ill = vecillus.render((V, F), size="80x60")
+    outside.set()
+    t.join(30)
+    assert ill.warnings and any(issubclass(g.category, VecillusWarning) for g in got)
+    assert seen["kept"] >= 1  # (kept in the Illustration all the same)

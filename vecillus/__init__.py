@@ -14,7 +14,7 @@ from typing import Any, Callable, Sequence, TypeVar
 import numpy as np
 
 from vecillus import compose
-from vecillus.errors import VecillusError, VecillusWarning
+from vecillus.errors import VecillusError, VecillusWarning, issuing_warnings
 from vecillus.illustration import Illustration
 from vecillus.lines import feature_lines, part_looks
 from vecillus.projection import project
@@ -173,7 +173,10 @@ def _inside_warnings(scene: Any, cam: Any) -> tuple[str, ...]:
 
 
 def _issue(messages: Sequence[str]) -> None:
-    """Issue each mesh warning as a VecillusWarning, pointing at the caller of `render`."""
+    """Issue each mesh warning as a VecillusWarning, pointing at the caller of `render`
+    (none inside errors.warnings_kept)."""
+    if not issuing_warnings():
+        return
     for text in messages:
         _warnings.warn(text, VecillusWarning, stacklevel=4)  # past _issue, render and np.errstate
 

@@ -44,7 +44,7 @@ import uuid
 from pathlib import Path
 from typing import Any, Callable, TextIO
 
-from vecillus.errors import PATH_QUOTE_LIMIT, VecillusError, check_keys, quote
+from vecillus.errors import PATH_QUOTE_LIMIT, VecillusError, check_keys, quote, warnings_kept
 
 CACHE_NAME = ".vecillus-cache.json"
 CACHE_FORMAT = 2
@@ -269,15 +269,11 @@ def render_figure(spec, allowed=None):
 
     `allowed`: folders every file read must be in (vecillus.confine), or None for any.
     Mesh warnings are in the Illustration's `warnings`; they are not issued again."""
-    import warnings
-
     import vecillus
-    from vecillus.errors import VecillusWarning
     from vecillus.scenefile import render_scene
     _confine(spec, allowed)
     rs = figure_spec(spec)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", VecillusWarning)
+    with warnings_kept():  # (reported with the figure; a context variable, safe in worker threads)
         if spec.get("scene"):
             return render_scene(spec["scene"], rs, allowed=allowed)
         return vecillus.render(rs)

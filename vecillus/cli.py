@@ -9,7 +9,7 @@ import warnings
 from pathlib import Path
 from typing import Sequence
 
-from vecillus.errors import VecillusError, VecillusWarning, front_end
+from vecillus.errors import VecillusError, front_end, warnings_kept
 from vecillus.spec import FIELD, SCHEMAS, RenderSpec, cli_choices, cli_help
 from vecillus.names import printable
 
@@ -128,8 +128,7 @@ def _render_with(args, progress):
     if progress is not None:
         progress.expect("svg", *([suffix[1:]] if suffix != ".svg" else []))
     from vecillus import scenefile
-    with warnings.catch_warnings():  # printed below, once each, as `vecillus: warning:` lines
-        warnings.simplefilter("ignore", VecillusWarning)
+    with warnings_kept():  # printed below, once each, as `vecillus: warning:` lines
         if scenefile.is_scene(mesh):  # a scene file: parts, transforms, materials (README "Scene files")
             ill = scenefile.render_scene(mesh, spec, progress=progress)
         else:

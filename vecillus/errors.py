@@ -108,6 +108,28 @@ def front_end(name: str) -> Iterator[None]:
         _FRONT_END.reset(token)
 
 
+_ISSUE_WARNINGS = contextvars.ContextVar("vecillus_issue_warnings", default=True)
+
+
+@contextlib.contextmanager
+def warnings_kept() -> Iterator[None]:
+    """Inside, a render keeps its mesh warnings in `Illustration.warnings` without issuing
+    them as VecillusWarning: for a front end that reports them its own way (the CLI's
+    `vecillus: warning:` lines, a build's report). A context variable, so that threads and
+    tasks (a build's workers) keep their own, where warnings.catch_warnings would swap the
+    whole process's filters."""
+    token = _ISSUE_WARNINGS.set(False)
+    try:
+        yield
+    finally:
+        _ISSUE_WARNINGS.reset(token)
+
+
+def issuing_warnings() -> bool:
+    """Whether a render issues its mesh warnings (not inside warnings_kept)."""
+    return _ISSUE_WARNINGS.get()
+
+
 def option_name(key: str) -> str:
     """`key` as the current front end spells the option: --view, :view: or view (a key
     with an underscore is --drawing-scale on the command line)."""
