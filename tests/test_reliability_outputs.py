@@ -151,12 +151,19 @@ RENDER_CASES = {
 }
 
 
+def _default_signals():
+    """In the child before it runs: SIGINT back to its default. A shell starts background jobs
+    with SIGINT ignored, and a Python started so keeps ignoring it; the tests send it on
+    purpose, whatever started the suite."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _run(args, cwd):
     if args[0] == "driver":
         env = dict(os.environ)
         env.pop("PYTHONWARNINGS", None)
         return subprocess.run([sys.executable, "driver.py", *args[1:]], cwd=cwd, stdin=subprocess.DEVNULL,
-                              capture_output=True, text=True, timeout=120, env=env)
+                              capture_output=True, text=True, timeout=120, env=env, preexec_fn=_default_signals)
     return cli(args, cwd, timeout=120)
 
 
@@ -500,7 +507,7 @@ def test_a_signal_stops_the_build_and_its_workers(slow_project, tmp_path, sig, t
     env.pop("PYTHONWARNINGS", None)
     p = subprocess.Popen([sys.executable, "-m", "vecillus", "build", "figures.yaml", "-j", "2"], cwd=d,
                          stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         env=env, start_new_session=True)
+                         env=env, start_new_session=True, preexec_fn=_default_signals)
     workers = []
     try:
         first = p.stdout.readline()  # visibly working: one figure is done, the others are on the way

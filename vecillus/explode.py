@@ -51,7 +51,7 @@ import numpy.typing as npt
 import shapely
 
 from vecillus.errors import VecillusError, check_keys, quote
-from vecillus.spec import is_number
+from vecillus.style import _is_number as is_number  # (spec.is_number's rule; spec imports explode)
 from vecillus.tolerances import EXPLODE_LEVEL, TINY
 
 Floats = npt.NDArray[np.float64]
