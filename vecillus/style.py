@@ -381,7 +381,8 @@ def _allowed(spec):
     raise AssertionError(k)
 
 
-def _is_number(v):
+def _is_number(v: object) -> bool:
+    """A finite int or float, not a bool: the one rule for numbers in settings (spec.is_number)."""
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
