@@ -28,3 +28,21 @@ def test_clip_and_fan_match_shapely():
     tris, src = fan_triangles(V, n)
     area = np.bincount(src, weights=np.abs(polygon_area(tris, np.full(len(tris), 3))), minlength=500)
     assert np.allclose(area, got, atol=1e-12)
+
+
+def test_clip_lines_through_a_shared_corner_keep_every_vertex():
+    # Two triangles of a scanned surface (found on the benchmark's scan shell) sharing a
+    # corner: clipping the first by the second's edge lines passes two lines through that
+    # corner, and rounding makes crossings within 1e-13 of it. Those repeats once filled the
+    # slots and cut off a real vertex: the piece came out 0.013 px² where the overlap is
+    # 0.080 px², and a hidden speck of the face behind showed.
+    from vecillus.visibility import edge_halfplanes, overlap_pieces
+    a = [[205.6264100074768, 499.4825878739357], [202.9234862923622, 497.61036068201065],
+         [203.67781537771225, 497.9175591468811]]
+    b = [[205.08127230405807, 498.84640967845917], [202.3483099937439, 497.06593441963196],
+         [202.9234862923622, 497.61036068201065]]
+    tri = np.array([a, b])
+    V, n = overlap_pieces(tri, edge_halfplanes(tri), np.array([0]), np.array([1]))
+    want = shapely.intersection(shapely.Polygon(a), shapely.Polygon(b)).area
+    assert abs(abs(polygon_area(V, n)[0]) - want) < 1e-9
+    assert abs(want - 0.0798507) < 1e-6

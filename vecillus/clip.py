@@ -12,7 +12,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from vecillus.geom import Floats, Ints
+    from vecillus.geom import Bools, Floats, Ints
+
+REPEAT = 1e-12  # relative: kept clip points this close to the one before are one point
 
 
 def clip_halfspace(V: Floats, n: Ints, f: Floats) -> tuple[Floats, Ints]:
@@ -35,12 +37,38 @@ def clip_halfspace(V: Floats, n: Ints, f: Floats) -> tuple[Floats, Ints]:
     # Output per edge k: V_k if inside, then the crossing point if the edge crosses.
     cand = np.stack([V, X], axis=2).reshape(M, 2 * K, D)
     keep = np.stack([valid & inside, cross], axis=2).reshape(M, 2 * K)
+    count = keep.sum(axis=1)
+    over = np.nonzero(count > K + 1)[0]
+    if len(over):
+        keep[over] = _without_repeats(cand[over], keep[over])
+        count[over] = keep[over].sum(axis=1)
     order = np.argsort(~keep, axis=1, kind="stable")[:, : K + 1]
     out = np.take_along_axis(cand, order[:, :, None], axis=1)
-    # A convex polygon crosses a line at most twice; more happens only for rounding-level
-    # degenerate polygons (zero-area slivers), which are cut back to the available slots.
-    n_out = np.minimum(keep.sum(axis=1), K + 1)
+    # A convex polygon crosses a line at most twice, so K + 1 slots hold the result; more
+    # happens only where rounding repeats a vertex (a clip line through a corner makes
+    # crossings within 1e-13 of it): those repeats are dropped above, and what is still
+    # too long (a zero-area sliver) is cut back to the available slots.
+    n_out = np.minimum(count, K + 1)
     return out, n_out
+
+
+def _without_repeats(cand: Floats, keep: Bools) -> Bools:
+    """`keep` (M, L) less each kept point that repeats the kept point before it (cyclically),
+    to REPEAT of the coordinates' size: the crossings that rounding adds beside a corner."""
+    M, L = keep.shape
+    order = np.argsort(~keep, axis=1, kind="stable")
+    pts = np.take_along_axis(cand, order[:, :, None], axis=1)
+    count = keep.sum(axis=1)
+    idx = np.arange(L)
+    prev = np.where(idx[None, :] > 0, idx[None, :] - 1, count[:, None] - 1)
+    before = np.take_along_axis(pts, prev[:, :, None], axis=1)
+    size = np.abs(pts).max(axis=2) + np.abs(before).max(axis=2)
+    same = (np.abs(pts - before).max(axis=2) <= REPEAT * size) & (idx[None, :] < count[:, None])
+    same &= count[:, None] > 3
+    out = keep.copy()
+    rows = np.nonzero(same)
+    out[rows[0], order[rows]] = False
+    return out
 
 
 def polygon_area(V: Floats, n: Ints) -> Floats:
