@@ -38,6 +38,7 @@ import shapely
 import trimesh
 
 from tests.support import reference as R
+from tests.support import bench
 from tests.support.compare import (decode_face_ids, fragment_overlap_area, id_disagreement,
                                    line_metrics, load_ref_mesh, rasterize_fragments, svg_to_rgba)
 from tests.support.helpers import CAD_MODELS, ROOT
@@ -133,6 +134,9 @@ def write_mesh(name, folder: Path) -> Path:
         trimesh.creation.icosphere(subdivisions=3).export(p)
     elif name in CAD_FILES:  # real CAD exports: slivers, fans, hidden interiors
         p = CAD_MODELS / f"{name}.STL"
+    elif name == "drilled_plate":
+        p = folder / "drilled_plate.stl"
+        trimesh.Trimesh(*bench.load("models").plate_with_holes(12000), process=False).export(p)
     elif name == "stacked_plates":
         p = folder / "stacked_plates.stl"
         _stacked_plates(80).export(p)
@@ -189,6 +193,9 @@ CASES = {
     # culls the hidden insides of the counter's holes; a deep stack is culled before any pair
     "featuretype_cad": ("featuretype", dict(azimuth=30, elevation=25)),
     "counter_cad": ("counter.unitsmm", dict(azimuth=30, elevation=25)),
+    # the walls of a drilled plate's round holes, seen down the holes: clipped by the holes'
+    # edges in numpy (panels.seen_through_holes)
+    "drilled_plate": ("drilled_plate", dict(azimuth=30, elevation=25)),
     "stacked_plates_top": ("stacked_plates", dict(azimuth=10, elevation=70)),
     # seen along the stack, the same plates and a stack of open triangles fall into depth
     # layers, resolved front to back by halving (layers.py)
@@ -332,8 +339,9 @@ def test_face_ids_match_reference(cases, name):
 
 # the reference's visible-edge samples misjudge edges seen past sub-pixel slivers (it looks for
 # occluders only among the faces its z-buffer shows near a sample), which real CAD exports are
-# full of: there the benchmark re-checks the missed samples exactly (its R* column)
-LINE_CASES = [n for n in CASE_NAMES if CASES[n][0] not in CAD_FILES]
+# full of (and so is the drilled plate, its top a fan of slivers round each hole): there the
+# benchmark re-checks the missed samples exactly (its R* column)
+LINE_CASES = [n for n in CASE_NAMES if CASES[n][0] not in CAD_FILES | {"drilled_plate"}]
 
 
 @pytest.mark.parametrize("name", LINE_CASES)

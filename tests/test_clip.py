@@ -36,7 +36,8 @@ def test_clip_lines_through_a_shared_corner_keep_every_vertex():
     # corner, and rounding makes crossings within 1e-13 of it. Those repeats once filled the
     # slots and cut off a real vertex: the piece came out 0.013 px² where the overlap is
     # 0.080 px², and a hidden speck of the face behind showed.
-    from vecillus.visibility import edge_halfplanes, overlap_pieces
+    from vecillus.clip import edge_halfplanes
+    from vecillus.visibility import overlap_pieces
     a = [[205.6264100074768, 499.4825878739357], [202.9234862923622, 497.61036068201065],
          [203.67781537771225, 497.9175591468811]]
     b = [[205.08127230405807, 498.84640967845917], [202.3483099937439, 497.06593441963196],

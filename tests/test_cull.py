@@ -11,7 +11,8 @@ import numpy as np
 import shapely
 
 from vecillus.cull import hidden_by_cells
-from vecillus.visibility import DEPTH_EPS, depth_planes, edge_halfplanes, visible_fragments
+from vecillus.clip import edge_halfplanes
+from vecillus.visibility import DEPTH_EPS, depth_planes, visible_fragments
 
 PAGE = (100.0, 100.0)
 BACK = [(20.0, 20.0), (80.0, 20.0), (50.0, 75.0)]

@@ -11,10 +11,10 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 import numpy as np
 
+from vecillus.tolerances import REPEAT
+
 if TYPE_CHECKING:
     from vecillus.geom import Bools, Floats, Ints
-
-REPEAT = 1e-12  # relative: kept clip points this close to the one before are one point
 
 
 def clip_halfspace(V: Floats, n: Ints, f: Floats) -> tuple[Floats, Ints]:
@@ -96,3 +96,15 @@ def fan_triangles(V: Floats, n: Ints) -> tuple[Floats, Ints]:
     k = ks[col]
     tri = np.stack([V[src, 0], V[src, k], V[src, k + 1]], axis=1)
     return tri, src
+
+
+def edge_halfplanes(tri: Floats) -> Floats:
+    """Per triangle, 3 lines (A, B, C) with A x + B y + C >= 0 inside; (T, 3, 3)."""
+    p = tri
+    q = np.roll(tri, -1, axis=1)
+    A = -(q[..., 1] - p[..., 1])
+    B = q[..., 0] - p[..., 0]
+    C = -(A * p[..., 0] + B * p[..., 1])
+    s = np.sign(polygon_area(tri, np.full(len(tri), 3)))
+    # A x + B y + C is cross(q - p, r - p): positive inside a counter-clockwise triangle
+    return np.stack([A, B, C], axis=-1) * s[:, None, None]

@@ -19,13 +19,13 @@ from typing import TYPE_CHECKING, Any, Sequence
 import numpy as np
 import shapely
 
-from vecillus.clip import polygon_area
+from vecillus.clip import edge_halfplanes, polygon_area
 from vecillus.geom import rows_max, rows_min, rows_norm
 from vecillus.scene import edge_keys
 from vecillus.projection import clip_planes, depth_of, page_xy
 from vecillus.tolerances import COINCIDE, GRID, MIN_HIDDEN_PX, MIN_LINE_PX, SWEEP_END, SWEEP_WIDEN, TINY, UNTOUCHED_T
 from vecillus.shading import unit
-from vecillus.visibility import depth_eps, depth_planes, edge_halfplanes
+from vecillus.visibility import depth_eps, depth_planes
 
 if TYPE_CHECKING:
     from vecillus.geom import Bools, Floats, Ints

@@ -29,8 +29,9 @@ import numpy as np
 import shapely
 
 from vecillus.cull import panels
-from vecillus.geom import grouped_union
-from vecillus.tolerances import FLAT, OVERLAP_AREA_PX2, OVERLAP_TOL, PLANE_BIN
+from vecillus.clip import clip_halfspace, edge_halfplanes, polygon_area
+from vecillus.geom import grouped_union, polygons_from_padded, rows_max, rows_min
+from vecillus.tolerances import FLAT, OVERLAP_AREA_PX2, OVERLAP_TOL, PLANE_BIN, STRAIGHT_TURN
 
 if TYPE_CHECKING:
     from vecillus.geom import Bools, Floats, Geoms, Ints
@@ -188,3 +189,123 @@ def tile_pairs(tiles: Tiles, polys: Geoms, dmax: Floats, eps: float) -> tuple[In
     # edges have no piece)
     inner = shapely.relate_pattern(polys[i], tiles.geometry[k], "T********")
     return i[inner], k[inner], (b // P, b % P)
+
+
+def seen_through_holes(tiles: Tiles, tri: Floats, polys: Geoms, owner: Ints, panel: Ints) -> tuple[Ints, Geoms]:
+    """What shows of triangles that lie wholly behind one flat panel (`owner`, and `panel` for
+    each: every part of the panel over the triangle is in front of it), where that is cheap to
+    get exactly. A triangle inside the panel's outer ring shows only through the panel's
+    holes; where every hole it meets is convex, each part that shows is the triangle (`tri`,
+    page corners) clipped by the hole's edges, in numpy, with no overlay (a drilled plate's
+    bolt holes, and the walls seen down them). Returns (the owners done, their visible polygons, empty
+    for a triangle that meets no hole); the others are left to the caller."""
+    none = np.zeros(0, dtype=np.int64), np.empty(0, dtype=object)
+    if len(owner) == 0:
+        return none
+    used = np.unique(panel)
+    outline = tiles.outline[used]
+    rings, ring_of = shapely.get_rings(outline, return_index=True)
+    first = np.concatenate([[True], ring_of[1:] != ring_of[:-1]])
+    shell = np.full(len(used), None, dtype=object)
+    simple = shapely.get_type_id(outline) == 3
+    shell[simple] = shapely.polygons(rings[first][simple[ring_of[first]]])
+    holes, hole_panel = rings[~first], used[ring_of[~first]]
+    hole_panel = np.where(simple[ring_of[~first]], hole_panel, -1)
+    slot = np.searchsorted(used, panel)
+    inside = simple[slot]
+    shapely.prepare(shell[simple])
+    inside[inside] = shapely.covers(shell[slot[inside]], polys[owner[inside]])
+    if not inside.any():
+        return none
+    V, n, convex = _ring_vertices(holes)
+    hole_polys = shapely.polygons(holes)
+    o, h = shapely.STRtree(hole_polys).query(polys[owner], predicate="intersects")
+    mine = hole_panel[h] == panel[o]
+    o, h = o[mine], h[mine]
+    bad = np.zeros(len(owner), dtype=bool)
+    bad[o[~convex[h]]] = True
+    done = inside & ~bad
+    take = done[o]
+    o, h = o[take], h[take]
+    out = np.full(len(owner), None, dtype=object)
+    out[done] = shapely.Polygon()
+    if len(o):
+        got, geom = _clip_by_holes(tri[owner[o]], V, n, h, o)
+        out[got] = geom
+    return owner[done], out[done]
+
+
+def _clip_by_holes(T: Floats, V: Floats, n: Ints, h: Ints, o: Ints) -> tuple[Ints, Geoms]:
+    """Triangles T (P, 3, 2) clipped by the convex holes h (padded rings V, counts n) that
+    they meet (a triangle apart from its hole would come back whole), each by only the
+    hole's edges that meet it: every point of a triangle outside a hole lies beyond
+    an edge that meets the triangle (the segment from it to a point inside crosses the ring
+    there, and beyond that crossing stays beyond that edge's line), and a thin wall triangle
+    meets a few of a round hole's hundreds. The edges come from an STRtree of their boxes and
+    a separating-axis test, the clips in rounds over the pairs that still have an edge.
+    Returns (the distinct `o` with a part, one (Multi)Polygon each: holes are apart)."""
+    K = V.shape[1]
+    valid = np.arange(K)[None, :] < n[:, None]
+    nxt = np.roll(V, -1, axis=1)
+    nxt = np.where((np.arange(K)[None, :] == n[:, None] - 1)[..., None], V[:, :1], nxt)
+    sign = np.sign(polygon_area(V, n))
+    hole, col = np.nonzero(valid)
+    a, b = V[hole, col], nxt[hole, col]
+    A, B = (a[:, 1] - b[:, 1]) * sign[hole], (b[:, 0] - a[:, 0]) * sign[hole]
+    C = -(A * a[:, 0] + B * a[:, 1])
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    pair, e = shapely.STRtree(shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])).query(
+        shapely.box(*rows_min(T).T, *rows_max(T).T))
+    keep = hole[e] == h[pair]
+    pair, e = pair[keep], e[keep]
+    # the edge cuts the triangle (a corner beyond it), and no edge line of the triangle has the
+    # whole segment beyond it
+    W = T[pair]
+    f = A[e, None] * W[..., 0] + B[e, None] * W[..., 1] + C[e, None]
+    L = edge_halfplanes(T)[pair]
+    ga = L[..., 0] * a[e, 0, None] + L[..., 1] * a[e, 1, None] + L[..., 2]
+    gb = L[..., 0] * b[e, 0, None] + L[..., 1] * b[e, 1, None] + L[..., 2]
+    meet = (f < 0).any(axis=1) & ~((ga < 0) & (gb < 0)).any(axis=1)
+    pair, e = pair[meet], e[meet]
+    order = np.argsort(pair, kind="stable")
+    pair, e = pair[order], e[order]
+    count = np.bincount(pair, minlength=len(T))
+    first = np.cumsum(count) - count
+    R = int(count.max()) if len(count) else 0
+    W = np.concatenate([T, np.zeros((len(T), R, 2))], axis=1)
+    c = np.full(len(T), 3)
+    for r in range(R):
+        act = np.nonzero(count > r)[0]
+        k = e[first[act] + r]
+        Wa = W[act, :3 + r]
+        Wc, cc = clip_halfspace(Wa, c[act], A[k, None] * Wa[..., 0] + B[k, None] * Wa[..., 1] + C[k, None])
+        W[act, :4 + r] = Wc
+        c[act] = cc
+    ok = (c >= 3) & (np.abs(polygon_area(W, c)) > 0)
+    return grouped_union(polygons_from_padded(W[ok], c[ok]), o[ok], coverage=True)
+
+
+def _ring_vertices(rings: Geoms) -> tuple[Floats, Ints, Bools]:
+    """Closed rings as padded vertices (R, K, 2) without the closing repeat, their counts, and
+    whether each is convex (every turn the same way, or straight)."""
+    xy, which = shapely.get_coordinates(rings, return_index=True)
+    count = np.bincount(which, minlength=len(rings)) - 1
+    start = np.concatenate([[0], np.cumsum(count + 1)[:-1]])
+    K = int(count.max()) if len(count) else 0
+    V = np.zeros((len(rings), K, 2))
+    col = np.arange(len(xy)) - np.repeat(start, count + 1)
+    keep = col < np.repeat(count, count + 1)
+    V[which[keep], col[keep]] = xy[keep]
+    idx = np.arange(K)[None, :]
+    valid = idx < count[:, None]
+    nxt = np.where(idx + 1 < count[:, None], idx + 1, 0)
+    nn = np.where(idx + 2 < count[:, None], idx + 2, idx + 2 - count[:, None])
+    a = V
+    b = np.take_along_axis(V, nxt[:, :, None], axis=1)
+    c = np.take_along_axis(V, np.clip(nn, 0, max(K - 1, 0))[:, :, None], axis=1)
+    cross = (b[..., 0] - a[..., 0]) * (c[..., 1] - b[..., 1]) - (b[..., 1] - a[..., 1]) * (c[..., 0] - b[..., 0])
+    scale = np.abs(V).max(axis=(1, 2))[:, None] ** 2 if K else np.zeros((len(rings), 1))
+    tol = STRAIGHT_TURN * scale
+    pos = ((cross > tol) & valid).any(axis=1)
+    neg = ((cross < -tol) & valid).any(axis=1)
+    return V, count, ~(pos & neg) & (count >= 3)

@@ -186,3 +186,14 @@ SECTION_SNAP: Final = 1e-9
 # exploded view's axis are one group (a pattern of bolts) and move together; a model's own
 # rounding (1e-16 of it) is far below, a part placed apart on purpose far above.
 EXPLODE_LEVEL: Final = 1e-6
+
+# Relative to the size of the coordinates: points a clip keeps this close to the point before
+# them are one point. A clip line through a polygon's corner makes crossings within ~1e-13 of
+# it; dropped, they leave room for the polygon's real vertices (clip.py). Far above rounding,
+# far below the overlay grid at any page size.
+REPEAT: Final = 1e-12
+
+# Relative to the square of a ring's coordinates: turns (cross products of two edges) smaller
+# than this count as straight when a hole is tested for being convex (panels.py); a ring that
+# turns both ways beyond it is not convex.
+STRAIGHT_TURN: Final = 1e-12

@@ -43,13 +43,13 @@ from typing import TYPE_CHECKING, TypeAlias
 import numpy as np
 import shapely
 
-from vecillus.clip import clip_halfspace, polygon_area
+from vecillus.clip import clip_halfspace, edge_halfplanes, polygon_area
 from vecillus.cull import depth_complexity, hidden_by_cells, shared_edges
 from vecillus.geom import (expanded_ranges, grouped_union, polygons_from_padded, rows_max, rows_min, snap,
                            triangle_polygons)
 from vecillus.layers import Layering, layered_visible
 from vecillus.cover import hidden_by_overlap_bound, hidden_under, panel_candidates
-from vecillus.panels import Tiles, flat_tiles, may_share_planes, tile_pairs
+from vecillus.panels import Tiles, flat_tiles, may_share_planes, seen_through_holes, tile_pairs
 from vecillus.tolerances import DEPTH_EPS, GRID, SEPARATION_PX, TINY
 
 if TYPE_CHECKING:
@@ -110,18 +110,6 @@ def depth_eps(depth: Floats) -> float:
         return DEPTH_EPS
     drange = max(float(depth.max() - depth.min()), TINY)
     return DEPTH_EPS * max(drange, float(np.abs(depth).max()))
-
-
-def edge_halfplanes(tri: Floats) -> Floats:
-    """Per triangle, 3 lines (A, B, C) with A x + B y + C >= 0 inside; (T, 3, 3)."""
-    p = tri
-    q = np.roll(tri, -1, axis=1)
-    A = -(q[..., 1] - p[..., 1])
-    B = q[..., 0] - p[..., 0]
-    C = -(A * p[..., 0] + B * p[..., 1])
-    s = np.sign(polygon_area(tri, np.full(len(tri), 3)))
-    # A x + B y + C is cross(q - p, r - p): positive inside a counter-clockwise triangle
-    return np.stack([A, B, C], axis=-1) * s[:, None, None]
 
 
 def overlapping_pairs(tri: Floats, lines: Floats, polys: Geoms | None = None, among: Bools | None = None,
@@ -363,7 +351,7 @@ def resolve(tri: Floats, planes: Floats, lines: Floats, polys: Geoms, area: Floa
     clash = clashing_owners(i, j, ui, uj, T)
     i, j, ti, tk = _drop_covered(polys, dmin, eps, tiles, ti, tk, behind, i, j)
     if tiles is not None:
-        ti, tk = _behind_tiles_only(polys, dmin, eps, tiles, ti, tk, i, T)
+        ti, tk = _behind_tiles_only(polys, tri, dmin, eps, tiles, ti, tk, i, behind, T)
     tile_cut = [_tile_pieces(tri, planes, tiles, ti[s:s + CHUNK], tk[s:s + CHUNK], eps, rank, piece_eps)
                 for s in range(0, len(ti), CHUNK)] if tiles is not None else []
     tiled = np.zeros(T, dtype=bool)  # owners of tile pieces
@@ -406,15 +394,19 @@ def _drop_covered(polys: Geoms, dmin: Floats, eps: float, tiles: Tiles | None, t
     return i, j, ti, tk
 
 
-def _behind_tiles_only(polys: Geoms, dmin: Floats, eps: float, tiles: Tiles, ti: Ints, tk: Ints, i: Ints,
-                       T: int) -> tuple[Ints, Ints]:
+def _behind_tiles_only(polys: Geoms, tri: Floats, dmin: Floats, eps: float, tiles: Tiles, ti: Ints, tk: Ints,
+                       i: Ints, behind: Pairs, T: int) -> tuple[Ints, Ints]:
     """Triangles that only tiles hide (no triangle among their occluders), every one of those
     tiles wholly in front of the triangle (the tile's greatest depth, slack included, nearer
     than the triangle's least by more than eps): what such a tile hides is exactly triangle ∩
     tile (the depth clip of _tile_pieces would keep it whole), so the visible part is the
     triangle less the union of its tiles (a coverage where they are one panel's), with no
-    pieces: a union and a difference instead of an intersection per tile as well. Done in
-    `polys`; returns the tile pairs left for the general way."""
+    pieces: a union and a difference instead of an intersection per tile as well. Where
+    those tiles are all one panel's, and no part of that panel over the triangle lies behind
+    it, what shows is the triangle less the panel, and inside the panel's outer ring that is
+    what lies in its holes: convex holes are clipped in numpy, with no overlay
+    (panels.seen_through_holes). Done in `polys`; returns the tile pairs left for the general
+    way."""
     front = tiles.dmax[tk] + eps < dmin[ti]
     mine = np.ones(T, dtype=bool)
     mine[i] = False  # (triangles with a triangle occluder go the general way)
@@ -423,9 +415,32 @@ def _behind_tiles_only(polys: Geoms, dmin: Floats, eps: float, tiles: Tiles, ti:
     take = mine[ti] & ok[ti]
     if not take.any():
         return ti, tk
-    if not _less_cover(polys, tiles.geometry[tk[take]], ti[take]):  # these pairs go the general way
-        return ti, tk
-    return ti[~take], tk[~take]
+    # those behind one panel alone, all of it over them in front, may be seen through its holes
+    lone = _one_panel_in_front(tiles, ti[take], tk[take], behind, T)
+    done, seen = seen_through_holes(tiles, tri, polys, np.nonzero(lone >= 0)[0], lone[lone >= 0])
+    polys[done] = seen
+    left = np.ones(T, dtype=bool)
+    left[done] = False
+    take &= left[ti]
+    if take.any() and not _less_cover(polys, tiles.geometry[tk[take]], ti[take]):  # the general way
+        return ti[left[ti]], tk[left[ti]]
+    return ti[~take & left[ti]], tk[~take & left[ti]]
+
+
+def _one_panel_in_front(tiles: Tiles, ti: Ints, tk: Ints, behind: Pairs, T: int) -> Ints:
+    """Per render triangle, the panel whose tiles are all that hide it (the pairs (ti, tk),
+    every tile in front), where they are one panel's and no tile of that panel was dropped as
+    lying behind the triangle: then the panel hides exactly the triangle less what lies outside
+    it. -1 elsewhere."""
+    p = tiles.tile_panel[tk]
+    lo = np.full(T, np.iinfo(np.int64).max)
+    hi = np.full(T, -1)
+    np.minimum.at(lo, ti, p)
+    np.maximum.at(hi, ti, p)
+    one = np.where(lo == hi, hi, -1)
+    bt, bp = behind
+    one[bt[one[bt] == bp]] = -1
+    return one
 
 
 def _less_cover(polys: Geoms, cover: Geoms, owner: Ints) -> bool:
