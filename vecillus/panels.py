@@ -186,8 +186,12 @@ def tile_pairs(tiles: Tiles, polys: Geoms, dmax: Floats, eps: float) -> tuple[In
     b = np.unique(i[other & ~reach].astype(np.int64) * P + tiles.tile_panel[k[other & ~reach]])
     i, k = i[other & reach], k[other & reach]
     # boxes that overlap, and interiors that meet (neighbours that only touch a panel along its
-    # edges have no piece)
-    inner = shapely.relate_pattern(polys[i], tiles.geometry[k], "T********")
+    # edges have no piece): they meet and do not only touch, which two prepared predicates
+    # tell faster than one general relate
+    g = tiles.geometry
+    shapely.prepare(g)
+    inner = shapely.intersects(g[k], polys[i])
+    inner[inner] = ~shapely.touches(g[k[inner]], polys[i[inner]])
     return i[inner], k[inner], (b // P, b % P)
 
 
