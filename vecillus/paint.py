@@ -19,7 +19,7 @@ import numpy as np
 from vecillus.models import Part, Ramp, builder
 from vecillus.shading import FloatArray, unit, vertex_star
 from vecillus.style import Highlight, style_for
-from vecillus.tolerances import COS_SLACK
+from vecillus.tolerances import COS_SLACK, NORMAL_CLASS
 
 
 def corner_normals(scene: Any, face_normals: FloatArray, angle_deg: float) -> FloatArray:
@@ -39,22 +39,30 @@ def corner_normals(scene: Any, face_normals: FloatArray, angle_deg: float) -> Fl
     crease = worst[inv] < np.cos(np.radians(angle_deg) / 2)
     if crease.any():
         cidx = np.nonzero(crease)[0]
-        ckey = inv[cidx]
-        order = np.argsort(ckey, kind="stable")
-        k = ckey[order]
+        # corners at one vertex whose faces' normals agree to NORMAL_CLASS are one class (a
+        # flat CAD face cut into a fan of hundreds): the pairs below are pairs of classes, not
+        # of corners, which such a fan would square. A class adds up its corners' own
+        # angle-weighted normals; only the crease test uses its first normal
+        vert, n3 = inv[cidx], nc[cidx]
+        q = np.round(n3 / NORMAL_CLASS).astype(np.int64)
+        order = np.lexsort((q[:, 2], q[:, 1], q[:, 0], vert))
+        vs, qs = vert[order], q[order]
+        first = np.concatenate([[True], (vs[1:] != vs[:-1]) | (qs[1:] != qs[:-1]).any(axis=1)])
+        cls = np.empty(len(order), dtype=np.int64)
+        cls[order] = np.cumsum(first) - 1
+        k, cn = vs[first], n3[order[first]]  # (k sorted: each vertex's classes in one run)
+        cs = np.stack([np.bincount(cls, weights=ang[cidx] * n3[:, ax], minlength=len(k)) for ax in range(3)],
+                      axis=1)
         starts = np.flatnonzero(np.concatenate([[True], k[1:] != k[:-1]]))
         counts = np.diff(np.concatenate([starts, [len(k)]]))
-        # all ordered pairs (c, d) of corners at the same crease vertex
+        # all ordered pairs (c, d) of classes at the same crease vertex
         gsize = np.repeat(counts, counts)
         gstart = np.repeat(starts, counts)
         c = np.repeat(np.arange(len(k)), gsize)
         d = np.repeat(gstart, gsize) + (np.arange(len(c)) - np.repeat(np.cumsum(gsize) - gsize, gsize))
-        cc, dd = cidx[order[c]], cidx[order[d]]
-        ok = np.einsum("ij,ij->i", nc[cc], nc[dd]) >= np.cos(np.radians(angle_deg)) - COS_SLACK
-        w = ang[dd] * ok
-        sel = np.stack([np.bincount(order[c], weights=w * nc[dd, ax], minlength=len(cidx))
-                        for ax in range(3)], axis=1)
-        out[cidx] = unit(sel)
+        ok = np.einsum("ij,ij->i", cn[c], cn[d]) >= np.cos(np.radians(angle_deg)) - COS_SLACK
+        sel = np.stack([np.bincount(c, weights=ok * cs[d, ax], minlength=len(k)) for ax in range(3)], axis=1)
+        out[cidx] = unit(sel)[cls]
     bad = np.linalg.norm(out, axis=1) < 0.5
     out[bad] = nc[bad]
     return out.reshape(nf, 3, 3)

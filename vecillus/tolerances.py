@@ -197,3 +197,9 @@ REPEAT: Final = 1e-12
 # than this count as straight when a hole is tested for being convex (panels.py); a ring that
 # turns both ways beyond it is not convex.
 STRAIGHT_TURN: Final = 1e-12
+
+# Unit-normal components: face normals at one vertex that agree to this (per component) are one
+# class when corner normals are averaged across creases (paint.py), the crease test made once
+# per class. Far below any crease angle (1e-9 rad), far above the rounding of a flat face's
+# normals (1e-16).
+NORMAL_CLASS: Final = 1e-9
