@@ -173,3 +173,43 @@ def test_vertex_streak_axes_follow_a_bent_tube():
     # signs agree along every edge
     a, b = ax, np.roll(ax, -1, axis=1)
     assert (np.einsum("ijk,ijk->ij", a, b) > 0).all()
+
+
+def test_corner_normals_match_a_corner_by_corner_average():
+    """Each corner's normal is the angle-weighted mean of the face normals at its vertex that
+    lie within the crease angle of its own face's: checked corner by corner, in plain Python,
+    on a box (creases everywhere), a cylinder whose caps are fans of slivers round one vertex
+    (classes of equal normals), and a bent strip whose faces meet just inside and just
+    outside the angle."""
+    from types import SimpleNamespace
+
+    import trimesh
+
+    from vecillus.paint import corner_normals
+
+    meshes = [trimesh.creation.box(), trimesh.creation.cylinder(radius=1.0, height=1.0, sections=40)]
+    # a strip folded at 29.9 and 30.1 degrees about two lines
+    v = np.array([[0, 0, 0], [0, 1, 0], [1, 0, 0], [1, 1, 0],
+                  [2, 0, np.tan(np.radians(29.9))], [2, 1, np.tan(np.radians(29.9))]], float)
+    a = np.radians(29.9) + np.radians(30.1)
+    v = np.vstack([v, [v[4] + [np.cos(a), 0, np.sin(a)], v[5] + [np.cos(a), 0, np.sin(a)]]])
+    f = np.array([[0, 2, 1], [1, 2, 3], [2, 4, 3], [3, 4, 5], [4, 6, 5], [5, 6, 7]])
+    meshes.append(trimesh.Trimesh(v, f, process=False))
+    for m in meshes:
+        V, F = np.asarray(m.vertices, float), np.asarray(m.faces)
+        n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        scene = SimpleNamespace(faces=F, vertices=V, vertex_id=np.arange(len(V)), part=np.zeros(len(F), int))
+        got = corner_normals(scene, n, 30.0)
+        for fi in range(len(F)):
+            for c in range(3):
+                want = np.zeros(3)
+                for gi in range(len(F)):
+                    for d in range(3):
+                        if F[gi, d] != F[fi, c] or n[fi] @ n[gi] < np.cos(np.radians(30.0)) - 1e-12:
+                            continue
+                        p, q, r = V[F[gi, d]], V[F[gi, (d + 1) % 3]], V[F[gi, (d + 2) % 3]]
+                        e1, e2 = (q - p) / np.linalg.norm(q - p), (r - p) / np.linalg.norm(r - p)
+                        want += np.arccos(np.clip(e1 @ e2, -1, 1)) * n[gi]
+                want /= np.linalg.norm(want)
+                assert np.abs(got[fi, c] - want).max() < 1e-9, (fi, c, got[fi, c], want)
