@@ -37,6 +37,7 @@ if TYPE_CHECKING:
 # painting order, heaviest on top; "material": edges where two parts meet, "intersection":
 # where faces pass through each other
 KINDS = ("crease", "material", "intersection", "boundary", "silhouette")
+OWN_SLOTS = 4  # faces per segment laid out in a row by _own_face (more: a sorted lookup)
 CHUNK = 1_000_000
 BETA = 1 / 64  # cell of line directions in which edges are sought that lie along one another
 # page segments: (p0 (S, 2), p1 (S, 2), depth at p0 (S,), at p1 (S,), kind index (S,), and the
@@ -847,9 +848,7 @@ def _hidden_line_removal(scene: Scene, projected: Projected, planes: Floats, lin
     k = good[tj] & (rows_min(dep)[tj] < np.maximum(z0, z1)[si] - eps)
     si, tj = si[k], tj[k]
     # a face never hides its own edges (nor the intersection lines it makes)
-    nf = len(scene.faces) + 1
-    own = np.unique(inc_e.astype(np.int64) * nf + inc_f)
-    k = ~np.isin(si.astype(np.int64) * nf + projected.tri_face[tj], own)
+    k = ~_own_face(len(p0), inc_e, inc_f, si, projected.tri_face[tj], len(scene.faces))
     si, tj = si[k], tj[k]
     H_lo, H_hi, H_seg = [np.zeros(0)], [np.zeros(0)], [np.zeros(0, dtype=np.int64)]
     for s in range(0, len(si), CHUNK):
@@ -868,6 +867,29 @@ def _hidden_line_removal(scene: Scene, projected: Projected, planes: Floats, lin
         H_hi.append(hi[hit])
         H_seg.append(ii[hit])
     return _visible_intervals(len(p0), np.concatenate(H_seg), np.concatenate(H_lo), np.concatenate(H_hi))
+
+
+def _own_face(n_seg: int, inc_e: Ints, inc_f: Ints, seg: Ints, face: Ints, n_faces: int) -> Bools:
+    """Per (segment, face) pair: the face is one the segment's edge belongs to (incidences
+    (inc_e, inc_f)). A segment has one or two such faces, a few at a non-manifold edge: they
+    are laid out in a row per segment and compared, with no set operation over the pairs;
+    past OWN_SLOTS of them, a sorted lookup."""
+    count = np.bincount(inc_e, minlength=n_seg)
+    width = int(count.max()) if len(count) else 0
+    if width > OWN_SLOTS:
+        key = np.unique(inc_e.astype(np.int64) * (n_faces + 1) + inc_f)
+        mine: Bools = np.isin(seg.astype(np.int64) * (n_faces + 1) + face, key)
+        return mine
+    order = np.argsort(inc_e, kind="stable")
+    e, f = inc_e[order], inc_f[order]
+    col = np.arange(len(e)) - np.searchsorted(e, e)
+    table = np.full((n_seg, max(width, 1)), -1, dtype=np.int64)
+    table[e, col] = f
+    rows = table[seg]
+    mine = rows[:, 0] == face
+    for c in range(1, width):
+        mine |= rows[:, c] == face
+    return mine
 
 
 def _complement(n_seg: int, seg: Ints, lo: Floats, hi: Floats) -> tuple[Ints, Floats, Floats]:
