@@ -382,3 +382,23 @@ def test_limits_are_settings(tmp_path, monkeypatch):
             m.setattr(yamlfile, name, value)
             with pytest.raises(VecillusError, match=message):
                 load_style(p)
+
+
+def test_a_bundled_style_is_read_once_per_version_of_its_file(tmp_path, monkeypatch):
+    """Bundled styles are cached (a batch reads each once), keyed by the file's time and size:
+    an edited file is read again."""
+    import os
+    import shutil
+
+    from vecillus import style as S
+
+    shutil.copy(S.styles_dir() / "gooch.yaml", tmp_path / "gooch.yaml")
+    monkeypatch.setattr(S, "styles_dir", lambda: tmp_path)
+    first = S.load_style("gooch")
+    assert S.load_style("gooch") is first
+    text = (tmp_path / "gooch.yaml").read_text(encoding="utf-8")
+    (tmp_path / "gooch.yaml").write_text(text.replace("  b: 0.4", "  b: 0.3"), encoding="utf-8")
+    st = os.stat(tmp_path / "gooch.yaml")
+    os.utime(tmp_path / "gooch.yaml", ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))
+    edited = S.load_style("gooch")
+    assert first.shading.b == 0.4 and edited.shading.b == 0.3

@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 import dataclasses
+import functools
 import math
 import os
 from dataclasses import dataclass, field
@@ -580,7 +581,16 @@ def load_style(name_or_path: Any = "gooch") -> Style:
         names = ", ".join(n for n, _ in available_styles())
         shown = s if isinstance(name_or_path, str) and len(s) <= 60 else quote(name_or_path, 60)
         raise VecillusError(shown, f"unknown style (bundled styles: {names}; or give a .yaml path)")
-    return style_from_mapping(_read_yaml(styles_dir() / f"{s}.yaml"), styles_dir() / f"{s}.yaml", name=s)
+    path = styles_dir() / f"{s}.yaml"
+    st = path.stat()
+    return _bundled(s, str(path), st.st_mtime_ns, st.st_size)
+
+
+@functools.lru_cache(maxsize=64)
+def _bundled(name: str, path: str, mtime_ns: int, size: int) -> Style:
+    """A bundled style, read once per version of its file (a Style is immutable, so one
+    object serves every render; a batch of figures reads and checks it once)."""
+    return style_from_mapping(_read_yaml(Path(path)), Path(path), name=name)
 
 
 def apply_overrides(style: Style, overrides: Any, check: bool = True) -> Style:
