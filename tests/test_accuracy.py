@@ -137,6 +137,9 @@ def write_mesh(name, folder: Path) -> Path:
     elif name == "drilled_plate":
         p = folder / "drilled_plate.stl"
         trimesh.Trimesh(*bench.load("models").plate_with_holes(12000), process=False).export(p)
+    elif name == "scan_shell":
+        p = folder / "scan_shell.ply"
+        trimesh.Trimesh(*bench.load("models").scan_shell(12000), process=False).export(p)
     elif name == "stacked_plates":
         p = folder / "stacked_plates.stl"
         _stacked_plates(80).export(p)
@@ -196,6 +199,9 @@ CASES = {
     # the walls of a drilled plate's round holes, seen down the holes: clipped by the holes'
     # edges in numpy (panels.seen_through_holes)
     "drilled_plate": ("drilled_plate", dict(azimuth=30, elevation=25)),
+    # an open scan-like bowl, both sides drawn: its far side behind its near side is culled
+    # by the z-pyramid's sheets (cull.py), and what shows through the rim and holes is exact
+    "scan_shell": ("scan_shell", dict(azimuth=30, elevation=25)),
     "stacked_plates_top": ("stacked_plates", dict(azimuth=10, elevation=70)),
     # seen along the stack, the same plates and a stack of open triangles fall into depth
     # layers, resolved front to back by halving (layers.py)

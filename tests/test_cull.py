@@ -283,3 +283,132 @@ def test_occluders_whose_areas_add_up_past_a_face_but_leave_a_hole_do_not_hide_i
     want = shapely.union_all(polys[:2]).difference(front)
     assert want.area > 50
     assert _same(hole, want)
+
+
+def _sheet(n, depth_at, hole=None, box=(10.0, 10.0, 90.0, 90.0)):
+    """A fine grid of 2 n² triangles over `box`, depth `depth_at(x, y)` at each corner (bumpy:
+    every triangle in its own plane), less the two triangles of grid square `hole` (i, j)."""
+    x0, y0, x1, y1 = box
+    xs, ys = np.linspace(x0, x1, n + 1), np.linspace(y0, y1, n + 1)
+    tris, deps = [], []
+    for i in range(n):
+        for j in range(n):
+            if hole is not None and (i, j) == hole:
+                continue
+            a, b = (xs[i], ys[j]), (xs[i + 1], ys[j])
+            c, d = (xs[i + 1], ys[j + 1]), (xs[i], ys[j + 1])
+            for t in ((a, b, c), (a, c, d)):
+                tris.append(t)
+                deps.append([depth_at(*p) for p in t])
+    return np.asarray(tris, float), np.asarray(deps, float)
+
+
+def _bumps(x, y):
+    return 0.3 + 0.02 * np.sin(0.7 * x) * np.cos(0.9 * y)
+
+
+def _culled_by_sheets(tri, depth):
+    planes = depth_planes(tri, depth)
+    drange = float(depth.max() - depth.min())
+    eps = DEPTH_EPS * max(drange, float(np.abs(depth).max()))
+    every = np.ones(len(tri), dtype=bool)
+    return hidden_by_cells(tri, planes, edge_halfplanes(tri), eps, PAGE[0], PAGE[1], drange,
+                           sheets=(every, every))
+
+
+def test_a_fine_bumpy_sheet_culls_what_it_covers_and_a_hole_in_it_does_not():
+    # triangles of about 2 px, each in its own plane: no panel covers a whole pixel, but the
+    # sheet they form does, wherever no edge of its outline (or of a hole) meets the pixel
+    front, fd = _sheet(40, _bumps)
+    tri, depth = _scene(front, fd)
+    assert not _culled(tri, depth)[0], "no panel of this mesh holds a pixel"
+    assert _culled_by_sheets(tri, depth)[0]
+    front, fd = _sheet(40, _bumps, hole=(20, 12), box=(10.37, 10.61, 89.53, 90.17))
+    tri, depth = _scene(front, fd)
+    assert not _culled_by_sheets(tri, depth)[0]
+    out = _fragments(tri, depth)
+    want = shapely.Polygon(BACK).difference(shapely.union_all(shapely.polygons(front)))
+    assert want.area > 1.0
+    assert _same(out.get(0), want, tol=1e-6)
+
+
+def test_every_triangle_sheets_cull_in_an_open_scan_is_hidden_at_every_sample():
+    # bumpy sheets off the pixel grid: a far one seen past the near one's edge and through
+    # its holes, a steep one that crosses the near one in depth, and one that folds over
+    # itself (its triangles overlap one another on the page)
+    rng = np.random.default_rng(11)
+    near, nd = _sheet(30, _bumps, hole=(7, 9), box=(5.29, 5.71, 70.13, 80.47))
+    far, fdp = _sheet(36, lambda x, y: 0.8 + 0.03 * np.sin(x) * np.sin(y), hole=(30, 3),
+                      box=(10.37, 10.61, 89.53, 90.17))
+    steep, sd = _sheet(20, lambda x, y: 0.2 + 0.25 * (x - 30.0) / 40.0 + 0.004 * np.sin(3 * y),
+                       box=(30.41, 20.33, 70.77, 60.29))
+    fold, fod = _sheet(12, lambda x, y: 0.5 + 0.01 * x, box=(40.13, 40.27, 60.13, 60.27))
+    fold[:, :, 0] = 40.13 + np.abs(fold[:, :, 0] - 50.13) * 2.0  # folded over x = 50.13
+    tri = np.concatenate([near, far, steep, fold])
+    depth = np.concatenate([nd, fdp, sd, fod])
+    culled = _culled_by_sheets(tri, depth)
+    assert culled.sum() > 500
+    planes = depth_planes(tri, depth)
+    eps = DEPTH_EPS * float(np.abs(depth).max())
+    for t in np.nonzero(culled)[0]:
+        w = rng.dirichlet([1, 1, 1], 12)
+        pts = np.concatenate([w @ tri[t], tri[t], 0.5 * (tri[t] + np.roll(tri[t], -1, axis=0))])
+        for p in pts:
+            z = planes[:, 0] * p[0] + planes[:, 1] * p[1] + planes[:, 2]
+            front = _inside(tri, p) & (z < z[t] - eps)
+            front[t] = False
+            assert front.any(), f"culled triangle {t} shows at {p}"
+
+
+def test_a_face_seen_through_a_sub_pixel_slit_between_two_sheets_is_not_culled():
+    # two bumpy sheets 0.2 px apart (their facing edges are outline): every pixel along the
+    # slit has its centre in one of them, but an edge of an outline meets it, so it proves
+    # nothing, and the strip of the face behind shows exactly
+    left, ld = _sheet(25, _bumps, box=(10.37, 10.61, 50.21, 90.17))
+    right, rd = _sheet(25, _bumps, box=(50.41, 10.61, 89.53, 90.17))
+    front = np.concatenate([left, right])
+    tri, depth = _scene(front, np.concatenate([ld, rd]))
+    assert not _culled_by_sheets(tri, depth)[0]
+    out = _fragments(tri, depth)
+    want = shapely.Polygon(BACK).difference(shapely.union_all(shapely.polygons(front)))
+    assert want.area > 0.5 * 0.2 * 50
+    assert _same(out.get(0), want)
+
+
+def test_faces_just_behind_a_rippled_sheet_are_culled_only_where_it_hides_them_whole():
+    # a sheet whose depth ripples by a tenth over a few pixels, and small faces lying just
+    # behind it at their corners (they may come in front of it between them): every face the
+    # sheets cull is hidden at every sample
+    ripple = lambda x, y: 0.5 + 0.05 * np.sin(2.9 * x + 1.7 * y)  # noqa: E731
+    sheet, sd = _sheet(40, ripple, box=(10.37, 10.61, 89.53, 90.17))
+    rng = np.random.default_rng(5)
+    small = rng.uniform(20, 80, size=(300, 1, 2)) + rng.normal(scale=0.8, size=(300, 3, 2))
+    tri = np.concatenate([sheet, small])
+    depth = np.concatenate([sd, ripple(small[..., 0], small[..., 1]) + 0.02])
+    culled = _culled_by_sheets(tri, depth)
+    assert culled[len(sheet):].sum() >= 5
+    planes = depth_planes(tri, depth)
+    eps = DEPTH_EPS * float(np.abs(depth).max())
+    for t in np.nonzero(culled)[0]:
+        w = rng.dirichlet([1, 1, 1], 200)
+        for p in np.concatenate([w @ tri[t], tri[t]]):
+            z = planes[:, 0] * p[0] + planes[:, 1] * p[1] + planes[:, 2]
+            front = _inside(tri, p) & (z < z[t] - eps)
+            front[t] = False
+            assert front.any(), f"culled triangle {t} shows at {p}"
+
+
+def test_faces_culled_behind_a_sheet_still_give_their_pairs_to_the_lines():
+    # two small faces that cross each other behind a fine sheet of 10k triangles (with another
+    # sheet behind them all, so that culling pays): both are culled, but their pair still reaches hidden-line removal, which draws the line
+    # where they cross as a hidden line
+    front, fd = _sheet(72, _bumps, box=(10.37, 10.61, 89.53, 90.17))
+    back, bd = _sheet(72, lambda x, y: 0.8 + 0.01 * np.sin(x), box=(12.29, 12.43, 87.71, 88.59))
+    a = [(40.0, 40.0), (60.0, 42.0), (50.0, 60.0)]
+    b = [(40.0, 55.0), (60.0, 50.0), (48.0, 38.0)]
+    tri = np.concatenate([np.asarray([a, b], float), front, back])
+    depth = np.concatenate([[[0.7, 0.75, 0.7], [0.75, 0.7, 0.72]], fd, bd])
+    parts, idx, _, (pi, pj) = visible_fragments(tri, depth, 1e-9, np.arange(len(tri)), page=PAGE)
+    assert not np.isin([0, 1], idx).any(), "both faces are hidden"
+    pair = {(int(x), int(y)) for x, y in zip(pi, pj)}
+    assert (0, 1) in pair or (1, 0) in pair

@@ -16,6 +16,15 @@ reference over the page). A cell's *far depth* is the least such bound over the 
 cover it, or over those that cover a cell above it; a cell whose four children all have a far
 depth has the largest of theirs.
 
+Sheets. On a fine smooth mesh every triangle is its own panel and smaller than a cell, so no
+panel covers anything; there (an open scan, whose far side lies behind its near side) cells of
+level 0 are covered by *sheets* as well: small triangles joined across shared edges (a piece
+of surface that does not fold over on the page). A sheet covers a cell where a member holds
+the cell's centre and no boundary edge of the sheet meets the cell, and over it the sheet
+lies no deeper than the greatest depth over the cell of any member that meets it
+(_sheet_far). Only the triangles with an occluder wholly in front are tested then, and only
+those occluders form sheets.
+
 Testing. A triangle is hidden whole if every cell its closed footprint meets has, at some
 level, a far depth that its own plane's least value over that cell exceeds by more than 2 eps.
 It is tested from the level where it spans a few cells, and only cells that fail are split.
@@ -48,6 +57,7 @@ if TYPE_CHECKING:
     from vecillus.geom import Bools, Floats, Ints
 
 MAX_CELLS = 2_000_000  # cells of level 0: one px each, coarser on very large pages
+SHEET_LEVEL = 2  # triangles in sheets start at most here (span at most 8 cells of level 0)
 START_SPAN = 2.0  # a triangle or edge starts at the finest level where it spans <= 2 cells
 
 
@@ -250,11 +260,14 @@ def boundary_edges(pid: Ints, shared: tuple[Ints, Ints]) -> Bools:
 
 
 def hidden_by_cells(tri: Floats, planes: Floats, lines: Floats, eps: float, width: float, height: float,
-                    drange: float, shared: tuple[Ints, Ints] | None = None) -> Bools:
+                    drange: float, shared: tuple[Ints, Ints] | None = None,
+                    sheets: tuple[Bools, Bools] | None = None) -> Bools:
     """Boolean per render triangle: proved hidden by the z-pyramid (module docstring). `tri`
     (T, 3, 2) page corners, `planes` (T, 3) depth planes, `lines` (T, 3, 3) inside-positive edge
     lines, `eps` the depth tolerance, `drange` the depth range (for the panel key); `shared`,
-    the triangles' shared_edges if the caller has them."""
+    the triangles' shared_edges if the caller has them; `sheets`, (the triangles that may be
+    hidden, those that may cover them) where sheets of small triangles are to cover cells as
+    well (_sheet_far): only the first are tested."""
     T = len(tri)
     if T < 2:
         return np.zeros(T, dtype=bool)
@@ -264,18 +277,87 @@ def hidden_by_cells(tri: Floats, planes: Floats, lines: Floats, eps: float, widt
     good = pid >= 0
     lo, hi = rows_min(tri), rows_max(tri)
     t_level = g.start_level((hi - lo).max(axis=1))
-    far, least = _build(g, tri, lines, planes, pid, ref, slack, t_level, eps, shared)
-    return _test(g, tri, lines, planes, t_level, far, least, eps, width, height) & good
+    sheet_far = None
+    if sheets is not None:
+        sheet_far = _sheet_far(g, tri, lines, planes, t_level, shared, sheets[1])
+        # a panel of one small triangle covers no more than its sheet does, or (if it covers
+        # nothing wholly in front) than what matters: leaving it out proves less, never wrong
+        alone = np.bincount(pid[good], minlength=len(ref))[np.maximum(pid, 0)] == 1
+        pid = np.where(alone & good & (t_level <= SHEET_LEVEL), -1, pid)
+    far, least = _build(g, tri, lines, planes, pid, ref, slack, t_level, eps, shared, sheet_far)
+    hidden = _test(g, tri, lines, planes, t_level, far, least, eps, width, height,
+                   None if sheets is None else sheets[0])
+    return hidden & good
+
+
+def _sheet_far(g: _Grid, tri: Floats, lines: Floats, planes: Floats, t_level: Ints,
+               shared: tuple[Ints, Ints], cover: Bools) -> Floats:
+    """The far depths of the cells of level 0 that *sheets* cover (inf elsewhere). A sheet is
+    a set of small triangles (starting at most at SHEET_LEVEL, and among `cover`, those that
+    may cover something) joined across shared edges: a piece
+    of a smooth surface that does not fold over on the page. It covers a cell where a member
+    holds the cell's centre and no boundary edge of the sheet (an edge without a member on its
+    other side) meets the cell: across every edge that meets the cell the surface goes on, on
+    the other side, so the part of the cell it covers is open as well as closed, hence all of
+    it. Over the cell the sheet lies no deeper than the greatest depth, over the cell, of any
+    member that meets it. Panels prove nothing on a fine mesh, where each triangle is its own
+    panel and smaller than a cell; sheets do."""
+    T = len(tri)
+    finite = np.logical_and.reduce(np.isfinite(planes), axis=1)
+    lev = 0
+    small = (t_level <= SHEET_LEVEL) & finite & cover
+    h0, h1 = shared
+    inner = small[h0 // 3] & small[h1 // 3]
+    h0, h1 = h0[inner], h1[inner]
+    sheet = components(T, h0 // 3, h1 // 3)
+    bnd = np.repeat(small, 3)
+    bnd[h0] = False
+    bnd[h1] = False
+    p = tri.reshape(-1, 2)[bnd]
+    q = np.roll(tri, -1, axis=1).reshape(-1, 2)[bnd]
+    n = g.size(lev)
+    ei, ec = _segment_cells(g, lev, p, q, np.minimum(p, q), np.maximum(p, q))
+    crossed = np.unique(sheet[np.nonzero(bnd)[0] // 3][ei] * n + ec)
+    members = np.nonzero(small)[0]
+    it, c = g.bbox_cells(lev, rows_min(tri[members]), rows_max(tri[members]))
+    t = members[it]
+    S = g.side[lev]
+    x0 = (c % g.nx[lev]).astype(float) * S
+    y0 = (c // g.nx[lev]).astype(float) * S
+    # touch (no separating axis among the triangle's edge normals: the boxes meet already)
+    # and centre inside, from each edge line's value at the cell's centre
+    L = lines[t]
+    A, B, C0 = L[:, :, 0], L[:, :, 1], L[:, :, 2]
+    at_centre = A * (x0 + 0.5 * S)[:, None] + B * (y0 + 0.5 * S)[:, None] + C0
+    reach = 0.5 * S * (np.abs(A) + np.abs(B))
+    touch = np.asarray((at_centre + reach >= -CELL_DELTA * np.hypot(A, B)).all(axis=1))
+    centre_in = np.asarray((at_centre >= 0).all(axis=1))  # (closed: a centre on a shared edge counts)
+    t, c, x0, y0, centre_in = t[touch], c[touch], x0[touch], y0[touch], centre_in[touch]
+    _, top = _plane_range(planes[t], x0, y0, x0 + S, y0 + S)
+    key = sheet[t] * n + c
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    start = np.flatnonzero(np.concatenate([[True], ks[1:] != ks[:-1]]))
+    ukey = ks[start]
+    has_centre: Bools = np.logical_or.reduceat(centre_in[order], start) if len(start) else np.zeros(0, bool)
+    bound: Floats = np.maximum.reduceat(top[order], start) if len(start) else np.zeros(0)
+    cov = has_centre & ~np.isin(ukey, crossed, assume_unique=True)
+    far = np.full(n, np.inf)
+    np.minimum.at(far, ukey[cov] % n, bound[cov])
+    return far
 
 
 def _build(g: _Grid, tri: Floats, lines: Floats, planes: Floats, pid: Ints, ref: Floats, slack: Floats,
-           t_level: Ints, eps: float, shared: tuple[Ints, Ints]) -> tuple[list[Floats], list[Floats]]:
+           t_level: Ints, eps: float, shared: tuple[Ints, Ints],
+           sheet_far: Floats | None) -> tuple[list[Floats], list[Floats]]:
     """The far depth of every cell of every level (inf where nothing is proved), top-down:
     at each level the panel triangles that start there or were split from above are paired
     with the cells they touch, the cells they cover take the panel's bound (_cover_cells), and
     what is not covered is split to the level below. Returns (far, least) (_far_and_least)."""
     members, edges = _thick_panels(g, tri, pid, ref, t_level, shared)
     anc = [np.full(g.size(l), np.inf) for l in range(g.top + 1)]
+    if sheet_far is not None:
+        anc[0] = sheet_far
     carry_t = np.zeros(0, np.int64)
     carry_c = np.zeros(0, np.int64)
     for l in range(g.top, -1, -1):
@@ -415,11 +497,14 @@ def _segment_cells(g: _Grid, l: int, p0: Floats, p1: Floats, lo: Floats, hi: Flo
 
 
 def _test(g: _Grid, tri: Floats, lines: Floats, planes: Floats, t_level: Ints, far: list[Floats],
-          least: list[Floats], eps: float, width: float, height: float) -> Bools:
-    """Per triangle: every cell its footprint meets is, at some level, behind a far depth."""
+          least: list[Floats], eps: float, width: float, height: float, among: Bools | None = None) -> Bools:
+    """Per triangle (`among` these, if given): every cell its footprint meets is, at some
+    level, behind a far depth."""
     inside_page = ((tri[:, :, 0] >= 0).all(axis=1) & (tri[:, :, 0] <= width).all(axis=1)
                    & (tri[:, :, 1] >= 0).all(axis=1) & (tri[:, :, 1] <= height).all(axis=1))
     alive: Bools = inside_page & np.logical_and.reduce(np.isfinite(planes), axis=1)
+    if among is not None:
+        alive &= among
     carry_t = np.zeros(0, np.int64)
     carry_c = np.zeros(0, np.int64)
     for l in range(g.top, -1, -1):

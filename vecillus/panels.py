@@ -18,6 +18,12 @@ front or behind, as it is with each triangle's own plane; one that comes within 
 tie, decided by rank as everywhere else (the panel ranks as its first triangle), so a face lying
 on a panel never shows through it in specks. A tie band of 1e-9 of the depth range is a band of
 about 1e-9 of the page on the page, far below what any output resolves.
+
+Seen through holes. A triangle whose only occluders are one panel's tiles, all in front of it,
+shows as the triangle less the panel; inside the panel's outer ring that is what lies in the
+panel's holes, and where those are convex (a drilled plate's bolt holes) each part is the
+triangle clipped by the few hole edges that meet it, in numpy, with no overlay
+(seen_through_holes).
 """
 
 from __future__ import annotations

@@ -25,7 +25,8 @@ their pieces.
 Before that, two steps cut the pairs down to those that matter, without changing the answer:
 flat panels (panels.py: the coplanar slivers of one CAD face occlude as a few tiles of their
 union), and occlusion culling (cull.py: a conservative z-pyramid drops triangles proved hidden
-at every point, as faces and as occluders), where the scene is deep enough for it to pay; a
+at every point, as faces and as occluders, covered by flat panels or, on a fine mesh, by
+sheets of small triangles), where the scene is deep enough for it to pay; a
 deep scene that falls into depth layers (layers.py: stacked parts seen along the stack) is
 resolved layer by layer instead, the union of the layers in front taken away by halving.
 
@@ -248,16 +249,16 @@ def _visible(tri: Floats, depth: Floats, area_eps: float, rank: Ints, piece_eps:
         layered = layered_visible(tri, planes, lines, area, rank, depth, eps, area_eps, piece_eps)
         if layered is not None:
             polys, ui, uj, lay = layered
-            return _fragments(polys, planes, idx, ui, uj, area_eps) + ((idx, lay),)
+            return _fragments(polys, planes, idx, (idx[ui], idx[uj]), area_eps) + ((idx, lay),)
         kept = ~hidden_by_cells(tri, planes, lines, eps, page[0], page[1], drange)
         idx, rank = idx[kept], rank[kept]
         tri, depth, area, planes, lines = tri[kept], depth[kept], area[kept], planes[kept], lines[kept]
         culled = True
     if len(tri) == 0:
         return _no_fragments(idx)
-    polys, planes, idx, ui, uj = _general(idx, tri, depth, rank, area, planes, lines, eps, drange, area_eps,
-                                          piece_eps, page, culled)
-    return _fragments(polys, planes, idx, ui, uj, area_eps) + (None,)
+    polys, planes, idx, pairs = _general(idx, tri, depth, rank, area, planes, lines, eps, drange, area_eps,
+                                         piece_eps, page, culled)
+    return _fragments(polys, planes, idx, pairs, area_eps) + (None,)
 
 
 def _kept_triangles(tri: Floats, depth: Floats, rank: Ints,
@@ -284,11 +285,13 @@ def _no_fragments(idx: Ints) -> tuple[Geoms, Ints, Floats, Pairs, None]:
 
 def _general(idx: Ints, tri: Floats, depth: Floats, rank: Ints, area: Floats, planes: Floats, lines: Floats,
              eps: float, drange: float, area_eps: float, piece_eps: float, page: tuple[float, float] | None,
-             culled: bool) -> tuple[Geoms, Floats, Ints, Ints, Ints]:
+             culled: bool) -> tuple[Geoms, Floats, Ints, Pairs]:
     """The general path of _visible: flat panels (panels.py) occlude as tiles in place of their
     triangles, the overlapping pairs are found, the z-pyramid runs where it pays (unless the
     scene was culled already), and the exact stage resolves what is left. Returns (polygons,
-    planes, index, ui, uj) for the triangles that remain."""
+    planes, index) for the triangles that remain, and the overlapping pairs as triangle
+    indices from before the culling: a culled face is hidden, but the lines it makes with
+    another face are still drawn as hidden lines."""
     polys = triangle_polygons(tri)
     dmin, dmax = rows_min(depth), rows_max(depth)
     # (the shared edges serve both the panels and the culling that may follow)
@@ -298,22 +301,29 @@ def _general(idx: Ints, tri: Floats, depth: Floats, rank: Ints, area: Floats, pl
     tiles = flat_tiles(tri, planes, polys, area, rank, eps, page[0], page[1], drange, shared) if page is not None else None
     occluder = None if tiles is None else ~tiles.member
     ui, uj = overlapping_pairs(tri, lines, polys, occluder, None if occluder is None else (dmin, dmax, eps))
+    pairs = (idx[ui], idx[uj])
     ti = tk = np.zeros(0, dtype=np.int64)
     behind = (ti, ti)
     if tiles is not None:
         ti, tk, behind = tile_pairs(tiles, polys, dmax, eps)
-    if page is not None and not culled and _cull_pays(tri, dmin, dmax, eps, ui, uj, occluder, ti, tk, tiles):
-        kept = ~hidden_by_cells(tri, planes, lines, eps, page[0], page[1], drange, shared)
+    # the z-pyramid where panels may cover (CAD), else with sheets where a fine mesh hides much
+    # of itself (an open scan)
+    pays = page is not None and not culled and _cull_pays(tri, dmin, dmax, eps, ui, uj, occluder, ti, tk, tiles)
+    sheet = _sheet_pays(dmin, dmax, eps, ui, uj, occluder) if page is not None and not culled and not pays else None
+    if page is not None and (pays or sheet is not None):
+        if shared is None:
+            shared = shared_edges(tri)
+        kept = ~hidden_by_cells(tri, planes, lines, eps, page[0], page[1], drange, shared, sheet)
         (idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax,
          occluder, ui, uj, ti, tk, tiles, behind) = _drop_culled(kept, idx, tri, depth, rank, area, planes, lines,
                                                                 polys, dmin, dmax, occluder, ui, uj, ti, tk, tiles,
                                                                 behind)
     polys = resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occluder, tiles, ti, tk,
                     area_eps, piece_eps, behind)
-    return polys, planes, idx, ui, uj
+    return polys, planes, idx, pairs
 
 
-def _fragments(polys: Geoms, planes: Floats, idx: Ints, ui: Ints, uj: Ints,
+def _fragments(polys: Geoms, planes: Floats, idx: Ints, pairs: Pairs,
                area_eps: float) -> tuple[Geoms, Ints, Floats, Pairs]:
     """visible_fragments' answer from each render triangle's visible polygon."""
     parts, src = shapely.get_parts(polys, return_index=True)
@@ -323,7 +333,7 @@ def _fragments(polys: Geoms, planes: Floats, idx: Ints, ui: Ints, uj: Ints,
     pt = shapely.get_coordinates(shapely.point_on_surface(parts))
     pl = planes[src]
     dep = pl[:, 0] * pt[:, 0] + pl[:, 1] * pt[:, 1] + pl[:, 2]
-    return parts, idx[src], dep, (idx[ui], idx[uj])
+    return parts, idx[src], dep, pairs
 
 
 def resolve(tri: Floats, planes: Floats, lines: Floats, polys: Geoms, area: Floats, rank: Ints, dmin: Floats,
@@ -548,6 +558,31 @@ def _covered(polys: Geoms, dmin: Floats, eps: float, tiles: Tiles | None, ti: In
         return np.zeros(0, dtype=np.int64)
     t, g, alone, together = panel_candidates(tiles, dmin, eps, ti, tk, behind)
     return hidden_under(t, g, alone, together, tiles.outline, polys)
+
+
+def _sheet_pays(dmin: Floats, dmax: Floats, eps: float, ui: Ints, uj: Ints,
+                occluder: Bools | None) -> tuple[Bools, Bools] | None:
+    """Where a fine, smooth mesh hides much of itself (an open scan's far side behind its near
+    side): from CULL_MIN triangles, where CULL_WORTH of them have an occluder wholly in front
+    (beyond 2 eps), (those triangles, the occluders) for the z-pyramid's sheets (cull.py): only
+    they can be proved hidden, and only those occluders can cover. Else None."""
+    T = len(dmin)
+    if T < CULL_MIN:
+        return None
+    a = dmax[uj] + 2 * eps < dmin[ui]
+    b = dmax[ui] + 2 * eps < dmin[uj]
+    if occluder is not None:
+        a &= occluder[uj]
+        b &= occluder[ui]
+    behind = np.zeros(T, dtype=bool)
+    behind[ui[a]] = True
+    behind[uj[b]] = True
+    if behind.mean() < CULL_WORTH:
+        return None
+    front = np.zeros(T, dtype=bool)
+    front[uj[a]] = True
+    front[ui[b]] = True
+    return behind, front
 
 
 def _cull_pays(tri: Floats, dmin: Floats, dmax: Floats, eps: float, ui: Ints, uj: Ints, occluder: Bools | None,
