@@ -139,7 +139,7 @@ def write_mesh(name, folder: Path) -> Path:
         trimesh.Trimesh(*bench.load("models").plate_with_holes(12000), process=False).export(p)
     elif name == "scan_shell":
         p = folder / "scan_shell.ply"
-        trimesh.Trimesh(*bench.load("models").scan_shell(12000), process=False).export(p)
+        trimesh.Trimesh(*bench.load("models").scan_shell(40000), process=False).export(p)
     elif name == "stacked_plates":
         p = folder / "stacked_plates.stl"
         _stacked_plates(80).export(p)

@@ -290,6 +290,17 @@ def hidden_by_cells(tri: Floats, planes: Floats, lines: Floats, eps: float, widt
     return hidden & good
 
 
+def fine_for_sheets(tri: Floats, width: float, height: float) -> bool:
+    """Whether most triangles are small enough to form sheets (they start at most at
+    SHEET_LEVEL): where they are larger, sheets are few and costly, and culling there is left
+    to the panels."""
+    if len(tri) == 0:
+        return False
+    g = _Grid(width, height)
+    extent = (rows_max(tri) - rows_min(tri)).max(axis=1)
+    return bool(np.median(g.start_level(extent)) <= SHEET_LEVEL - 1)
+
+
 def _sheet_far(g: _Grid, tri: Floats, lines: Floats, planes: Floats, t_level: Ints,
                shared: tuple[Ints, Ints], cover: Bools) -> Floats:
     """The far depths of the cells of level 0 that *sheets* cover (inf elsewhere). A sheet is

@@ -45,7 +45,7 @@ import numpy as np
 import shapely
 
 from vecillus.clip import clip_halfspace, edge_halfplanes, polygon_area
-from vecillus.cull import depth_complexity, hidden_by_cells, shared_edges
+from vecillus.cull import depth_complexity, fine_for_sheets, hidden_by_cells, shared_edges
 from vecillus.geom import (expanded_ranges, grouped_union, polygons_from_padded, rows_max, rows_min, snap,
                            triangle_polygons)
 from vecillus.layers import Layering, layered_visible
@@ -309,7 +309,9 @@ def _general(idx: Ints, tri: Floats, depth: Floats, rank: Ints, area: Floats, pl
     # the z-pyramid where panels may cover (CAD), else with sheets where a fine mesh hides much
     # of itself (an open scan)
     pays = page is not None and not culled and _cull_pays(tri, dmin, dmax, eps, ui, uj, occluder, ti, tk, tiles)
-    sheet = _sheet_pays(dmin, dmax, eps, ui, uj, occluder) if page is not None and not culled and not pays else None
+    sheet = None
+    if page is not None and not culled and not pays and fine_for_sheets(tri, page[0], page[1]):
+        sheet = _sheet_pays(dmin, dmax, eps, ui, uj, occluder)
     if page is not None and (pays or sheet is not None):
         if shared is None:
             shared = shared_edges(tri)
