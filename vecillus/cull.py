@@ -305,8 +305,8 @@ def _sheet_far(g: _Grid, tri: Floats, lines: Floats, planes: Floats, t_level: In
                shared: tuple[Ints, Ints], cover: Bools) -> Floats:
     """The far depths of the cells of level 0 that *sheets* cover (inf elsewhere). A sheet is
     a set of small triangles (starting at most at SHEET_LEVEL, and among `cover`, those that
-    may cover something) joined across shared edges: a piece
-    of a smooth surface that does not fold over on the page. It covers a cell where a member
+    may cover something) joined across shared edges: a piece of a smooth surface that does
+    not fold over on the page. It covers a cell where a member
     holds the cell's centre and no boundary edge of the sheet (an edge without a member on its
     other side) meets the cell: across every edge that meets the cell the surface goes on, on
     the other side, so the part of the cell it covers is open as well as closed, hence all of
@@ -315,7 +315,7 @@ def _sheet_far(g: _Grid, tri: Floats, lines: Floats, planes: Floats, t_level: In
     panel and smaller than a cell; sheets do."""
     T = len(tri)
     finite = np.logical_and.reduce(np.isfinite(planes), axis=1)
-    lev = 0
+    lev = 0  # (the cells of level 0: one px each on an ordinary page)
     small = (t_level <= SHEET_LEVEL) & finite & cover
     h0, h1 = shared
     inner = small[h0 // 3] & small[h1 // 3]

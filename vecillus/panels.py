@@ -207,8 +207,8 @@ def seen_through_holes(tiles: Tiles, tri: Floats, polys: Geoms, owner: Ints, pan
     get exactly. A triangle inside the panel's outer ring shows only through the panel's
     holes; where every hole it meets is convex, each part that shows is the triangle (`tri`,
     page corners) clipped by the hole's edges, in numpy, with no overlay (a drilled plate's
-    bolt holes, and the walls seen down them). Returns (the owners done, their visible polygons, empty
-    for a triangle that meets no hole); the others are left to the caller."""
+    bolt holes, and the walls seen down them). Returns (the owners done, their visible
+    polygons, empty for a triangle that meets no hole); the others are left to the caller."""
     none = np.zeros(0, dtype=np.int64), np.empty(0, dtype=object)
     if len(owner) == 0:
         return none
