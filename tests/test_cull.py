@@ -114,6 +114,21 @@ def _inside(tri, p):
     return ((s1 >= 0) & (s2 >= 0) & (s3 >= 0)) | ((s1 <= 0) & (s2 <= 0) & (s3 <= 0))
 
 
+def _assert_hidden_at_samples(tri, depth, culled, rng, n, edges=True):
+    """Every culled triangle is hidden at n random points and its corners (and edge midpoints):
+    some other triangle covers each point, nearer by more than the tie tolerance."""
+    planes = depth_planes(tri, depth)
+    eps = DEPTH_EPS * float(np.abs(depth).max())
+    for t in np.nonzero(culled)[0]:
+        w = rng.dirichlet([1, 1, 1], n)
+        pts = [w @ tri[t], tri[t]] + ([0.5 * (tri[t] + np.roll(tri[t], -1, axis=0))] if edges else [])
+        for p in np.concatenate(pts):
+            z = planes[:, 0] * p[0] + planes[:, 1] * p[1] + planes[:, 2]
+            front = _inside(tri, p) & (z < z[t] - eps)
+            front[t] = False
+            assert front.any(), f"culled triangle {t} shows at {p}"
+
+
 def test_every_culled_triangle_of_a_jittered_stack_is_hidden_at_every_sample():
     rng = np.random.default_rng(7)
     tris, depths = [], []
@@ -128,16 +143,7 @@ def test_every_culled_triangle_of_a_jittered_stack_is_hidden_at_every_sample():
     tri, depth = np.asarray(tris), np.asarray(depths)
     culled = _culled(tri, depth)
     assert culled.sum() > 20
-    planes = depth_planes(tri, depth)
-    eps = DEPTH_EPS * float(np.abs(depth).max())
-    for t in np.nonzero(culled)[0]:
-        w = rng.dirichlet([1, 1, 1], 300)
-        pts = np.concatenate([w @ tri[t], tri[t], 0.5 * (tri[t] + np.roll(tri[t], -1, axis=0))])
-        for p in pts:
-            z = planes[:, 0] * p[0] + planes[:, 1] * p[1] + planes[:, 2]
-            front = _inside(tri, p) & (z < z[t] - eps)
-            front[t] = False
-            assert front.any(), f"culled triangle {t} shows at {p}"
+    _assert_hidden_at_samples(tri, depth, culled, rng, 300)
     # and the whole answer is the direct one: each face less the union of the faces in front
     # (these plates lie in depth layers, so this is layers.py's answer)
     out = _fragments(tri, depth)
@@ -348,16 +354,7 @@ def test_every_triangle_sheets_cull_in_an_open_scan_is_hidden_at_every_sample():
     depth = np.concatenate([nd, fdp, sd, fod])
     culled = _culled_by_sheets(tri, depth)
     assert culled.sum() > 500
-    planes = depth_planes(tri, depth)
-    eps = DEPTH_EPS * float(np.abs(depth).max())
-    for t in np.nonzero(culled)[0]:
-        w = rng.dirichlet([1, 1, 1], 12)
-        pts = np.concatenate([w @ tri[t], tri[t], 0.5 * (tri[t] + np.roll(tri[t], -1, axis=0))])
-        for p in pts:
-            z = planes[:, 0] * p[0] + planes[:, 1] * p[1] + planes[:, 2]
-            front = _inside(tri, p) & (z < z[t] - eps)
-            front[t] = False
-            assert front.any(), f"culled triangle {t} shows at {p}"
+    _assert_hidden_at_samples(tri, depth, culled, rng, 12)
 
 
 def test_a_face_seen_through_a_sub_pixel_slit_between_two_sheets_is_not_culled():
@@ -387,15 +384,7 @@ def test_faces_just_behind_a_rippled_sheet_are_culled_only_where_it_hides_them_w
     depth = np.concatenate([sd, ripple(small[..., 0], small[..., 1]) + 0.02])
     culled = _culled_by_sheets(tri, depth)
     assert culled[len(sheet):].sum() >= 5
-    planes = depth_planes(tri, depth)
-    eps = DEPTH_EPS * float(np.abs(depth).max())
-    for t in np.nonzero(culled)[0]:
-        w = rng.dirichlet([1, 1, 1], 200)
-        for p in np.concatenate([w @ tri[t], tri[t]]):
-            z = planes[:, 0] * p[0] + planes[:, 1] * p[1] + planes[:, 2]
-            front = _inside(tri, p) & (z < z[t] - eps)
-            front[t] = False
-            assert front.any(), f"culled triangle {t} shows at {p}"
+    _assert_hidden_at_samples(tri, depth, culled, rng, 200, edges=False)
 
 
 def test_faces_culled_behind_a_sheet_still_give_their_pairs_to_the_lines():
