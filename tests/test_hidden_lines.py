@@ -249,3 +249,27 @@ def test_hidden_lines_on_one_page_line_are_drawn_once(monkeypatch):
     outline = shapely.union_all(_all(ill.lines)).buffer(1e-6)
     off = shapely.difference(shapely.union_all(_all(ill.hidden_lines)), outline)
     assert off.length == pytest.approx(2 * height, rel=1e-6)
+
+
+def test_a_faces_own_edges_are_found_by_the_row_and_by_the_sorted_lookup(monkeypatch):
+    """lines._own_face against a plain set lookup: segments with one to six faces (six: a
+    non-manifold edge, past the row's slots), pairs drawn at random."""
+    import numpy as np
+
+    from vecillus import lines as L
+
+    rng = np.random.default_rng(2)
+    n_seg, n_faces = 500, 300
+    count = rng.integers(1, 7, n_seg)
+    inc_e = np.repeat(np.arange(n_seg), count)
+    inc_f = rng.integers(0, n_faces, len(inc_e))
+    pick = rng.integers(0, len(inc_e), 20000)
+    mine = rng.random(20000) < 0.5  # half of them an incidence, half at random
+    seg = np.where(mine, inc_e[pick], rng.integers(0, n_seg, 20000))
+    face = np.where(mine, inc_f[pick], rng.integers(0, n_faces, 20000))
+    own = set(zip(inc_e.tolist(), inc_f.tolist()))
+    want = np.array([(s, f) in own for s, f in zip(seg.tolist(), face.tolist())])
+    assert want.sum() > 1000
+    assert (L._own_face(n_seg, inc_e, inc_f, seg, face, n_faces) == want).all()  # sorted lookup
+    monkeypatch.setattr(L, "OWN_SLOTS", 8)
+    assert (L._own_face(n_seg, inc_e, inc_f, seg, face, n_faces) == want).all()  # the row
