@@ -313,8 +313,6 @@ def _general(idx: Ints, tri: Floats, depth: Floats, rank: Ints, area: Floats, pl
     if page is not None and not culled and not pays and fine_for_sheets(tri, page[0], page[1]):
         sheet = _sheet_pays(dmin, dmax, eps, ui, uj, occluder)
     if page is not None and (pays or sheet is not None):
-        if shared is None:
-            shared = shared_edges(tri)
         kept = ~hidden_by_cells(tri, planes, lines, eps, page[0], page[1], drange, shared, sheet)
         (idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax,
          occluder, ui, uj, ti, tk, tiles, behind) = _drop_culled(kept, idx, tri, depth, rank, area, planes, lines,
