@@ -443,8 +443,8 @@ def _place_point(p: Placed, it: _Item, layout: _Layout) -> Arr:
         out: Arr = c - u * p.radius
         return out
     t = 1 / max(abs(u[0]) / (it.w / 2), abs(u[1]) / (it.h / 2))
-    out = c - u * t
-    return out
+    edge: Arr = c - u * t
+    return edge
 
 
 # ------------------------------------------------------------------ the layer

@@ -55,7 +55,8 @@ def rows_norm(a: NDArray[Any]) -> NDArray[Any]:
 
 def snap(a: ArrayLike) -> Floats:
     """Round coordinates to the overlay grid."""
-    return np.round(np.asarray(a) / GRID) * GRID
+    out: Floats = np.round(np.asarray(a) / GRID) * GRID
+    return out
 
 
 def polygons_from_padded(V: Floats, n: Ints) -> Geoms:
