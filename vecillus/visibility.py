@@ -20,7 +20,9 @@ hidden, by adding up areas, with no overlay; tried first on the triangles of (1)
 occluders (most of them are hidden whole), and on every triangle that gets convex pieces.
 Where occluders overlap one another, cover.py proves more triangles hidden whole without an
 overlay: behind flat panels whose outlines cover them, or by a lower bound on the union of
-their pieces.
+their pieces; and remainder.py proves most of the rest by taking the pieces away from the
+triangle in convex cells, in numpy (on CAD parts and open scans, most triangles left to
+the overlays are hidden whole).
 
 Before that, two steps cut the pairs down to those that matter, without changing the answer:
 flat panels (panels.py: the coplanar slivers of one CAD face occlude as a few tiles of their
@@ -50,6 +52,7 @@ from vecillus.geom import (expanded_ranges, grouped_union, polygons_from_padded,
                            triangle_polygons)
 from vecillus.layers import Layering, layered_visible
 from vecillus.cover import hidden_by_overlap_bound, hidden_under, panel_candidates
+from vecillus.remainder import hidden_by_remainder
 from vecillus.panels import Tiles, flat_tiles, may_share_planes, seen_through_holes, tile_pairs
 from vecillus.tolerances import DEPTH_EPS, GRID, SEPARATION_PX, TINY
 
@@ -386,6 +389,10 @@ def resolve(tri: Floats, planes: Floats, lines: Floats, polys: Geoms, area: Floa
                              tiled, area_eps)
     polys[gone] = shapely.Polygon()
     rest = ~np.isin(owner, gone)
+    pieces, owner = pieces[rest], owner[rest]
+    gone = _hidden_by_cells(tri, polys, pieces, owner, area_eps)
+    polys[gone] = shapely.Polygon()
+    rest = ~np.isin(owner, gone)
     return _subtract_pieces(polys, pieces[rest], owner[rest])
 
 
@@ -535,6 +542,16 @@ def _hidden_by_pieces(tri: Floats, planes: Floats, lines: Floats, rank: Ints, ep
         gone = np.union1d(gone, hidden_by_overlap_bound(tri, planes, lines, rank, eps, area, V, n, o, q, a,
                                                         ui, uj, clash & ~tiled, area_eps))
     return gone
+
+
+def _hidden_by_cells(tri: Floats, polys: Geoms, pieces: Geoms, owner: Ints, area_eps: float) -> Ints:
+    """The triangles their pieces hide whole, by taking the pieces away from the triangle in
+    convex cells (remainder.py), with no overlay. Returns the triangle indices."""
+    cand, inv = np.unique(owner, return_inverse=True)
+    whole = shapely.get_num_coordinates(polys[cand]) == 4  # (still the triangle itself)
+    hidden = hidden_by_remainder(tri, cand, pieces, inv.reshape(-1), area_eps)
+    out: Ints = cand[hidden & whole]
+    return out
 
 
 def _subtract_pieces(polys: Geoms, pieces: Geoms, owner: Ints) -> Geoms:

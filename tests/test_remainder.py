@@ -1,0 +1,140 @@
+"""Triangles proved hidden whole by taking their convex pieces away in cells (remainder.py),
+against shapely's exact union and difference."""
+
+import numpy as np
+import shapely
+
+from vecillus.remainder import hidden_by_remainder, split
+
+EPS = 1e-9  # px^2: the smallest area shown, as the render gives it for a small page
+
+
+def _cells(poly, lines):
+    """`poly` cut by every line of `lines` ((a, b, c): a x + b y = c), as shapely polygons."""
+    cells = [poly]
+    for a, b, c in lines:
+        big = 1e4
+        if abs(b) > abs(a):
+            half = shapely.Polygon([(-big, (c + big * a) / b), (big, (c - big * a) / b), (big, big * np.sign(b) * 3),
+                                    (-big, big * np.sign(b) * 3)])
+        else:
+            half = shapely.Polygon([((c + big * b) / a, -big), ((c - big * b) / a, big), (big * np.sign(a) * 3, big),
+                                    (big * np.sign(a) * 3, -big)])
+        nxt = []
+        for cell in cells:
+            for part in (shapely.intersection(cell, half), shapely.difference(cell, half)):
+                nxt += [g for g in shapely.get_parts(part) if g.geom_type == "Polygon" and g.area > 0]
+        cells = nxt
+    return cells
+
+
+def _triangle(rng):
+    while True:
+        t = rng.uniform(0, 100, size=(3, 2))
+        u, v = t[1] - t[0], t[2] - t[0]
+        if abs(u[0] * v[1] - u[1] * v[0]) > 400:
+            return t
+
+
+def _case(rng, lines=4):
+    t = _triangle(rng)
+    poly = shapely.Polygon(t)
+    ls = []
+    for _ in range(lines):
+        p = rng.uniform(0, 100, size=2)
+        d = rng.normal(size=2)
+        a, b = -d[1], d[0]
+        ls.append((a, b, a * p[0] + b * p[1]))
+    return t, poly, _cells(poly, ls)
+
+
+def _run(cases):
+    tri = np.array([t for t, _ in cases])
+    pieces, owner = [], []
+    for o, (_, ps) in enumerate(cases):
+        pieces += ps
+        owner += [o] * len(ps)
+    return hidden_by_remainder(tri, np.arange(len(tri)), np.array(pieces, dtype=object), np.array(owner), EPS)
+
+
+def test_pieces_that_tile_the_triangle_hide_it_and_a_missing_one_shows():
+    rng = np.random.default_rng(5)
+    whole, short = [], []
+    gap = []
+    for _ in range(60):
+        t, poly, cells = _case(rng, lines=int(rng.integers(1, 7)))
+        rng.shuffle(cells)
+        whole.append((t, cells))
+        if len(cells) > 1:
+            short.append((t, cells[1:]))  # one cell left out
+            gap.append(shapely.area(cells[0]))
+    assert _run(whole).all()
+    assert not _run(short).any()
+    assert min(gap) > EPS
+
+
+def test_many_small_pieces_past_the_look_ahead_window():
+    # a 9 x 9 grid of squares over the triangle (up to 81 pieces, most of them missing it):
+    # the cells meet only a few of them each
+    t = np.array([[5.0, 5.0], [95.0, 12.0], [40.0, 90.0]])
+    poly = shapely.Polygon(t)
+    grid = [shapely.intersection(poly, shapely.box(x, y, x + 11.2, y + 11.2)) for x in np.arange(0, 100, 11.2)
+            for y in np.arange(0, 100, 11.2)]
+    grid = [g for g in grid if g.geom_type == "Polygon" and g.area > 0]
+    assert len(grid) > 40
+    order = np.random.default_rng(1).permutation(len(grid))
+    cover = [grid[k] for k in order]
+    assert _run([(t, cover)]).all()
+    # and a hair-thin slit left open between two columns of squares
+    slit = [shapely.difference(g, shapely.box(49.0, -1, 49.0 + 1e-5, 101)) for g in cover]
+    slit = [p for g in slit for p in shapely.get_parts(g) if p.area > 0]
+    assert shapely.area(shapely.difference(poly, shapely.union_all(slit))) > EPS
+    assert not _run([(t, slit)]).any()
+
+
+def test_overlapping_random_pieces_agree_with_shapely_where_they_prove_anything():
+    # pieces: the triangle's cells, each grown a little (they overlap) or shrunk (they leave
+    # slivers); hidden only where shapely's difference leaves no more than EPS
+    rng = np.random.default_rng(11)
+    cases, truth = [], []
+    for k in range(150):
+        t, poly, cells = _case(rng, lines=int(rng.integers(1, 6)))
+        grow = rng.choice([1e-3, 0.0, -1e-3, -1e-7]) if k % 3 else 0.0
+        ps = []
+        for c in cells:
+            g = shapely.intersection(_scale(c, 1 + grow), poly)
+            ps += [p for p in shapely.get_parts(g) if p.geom_type == "Polygon" and p.area > 0]
+        cases.append((t, ps))
+        truth.append(shapely.area(shapely.difference(poly, shapely.union_all(ps))))
+    got = _run(cases)
+    truth = np.array(truth)
+    assert (truth[got] <= EPS).all()
+    assert got[truth == 0].mean() > 0.9  # (and it proves most of those it should)
+    assert (truth > EPS).sum() > 20
+
+
+def _scale(poly, f):
+    c = np.asarray(poly.centroid.coords[0])
+    xy = np.asarray(poly.exterior.coords)
+    return shapely.Polygon(c + f * (xy - c))
+
+
+def test_a_piece_that_is_not_convex_or_has_a_hole_never_proves_too_much():
+    t = np.array([[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])
+    # an L covering all of the triangle but its corner in the notch, and that corner
+    ell = shapely.Polygon([(-1, -1), (11, -1), (11, 3), (3, 3), (3, 11), (-1, 11)])
+    notch = shapely.Polygon([(3, 3), (7, 3), (3, 7)])
+    assert shapely.difference(shapely.Polygon(t), shapely.union_all([ell, notch])).area == 0
+    assert not _run([(t, [ell])]).any()
+    square_with_hole = shapely.Polygon([(-1, -1), (12, -1), (12, 12), (-1, 12)], [[(1, 1), (1, 2), (2, 2), (2, 1)]])
+    assert not _run([(t, [square_with_hole])]).any()
+
+
+def test_split_keeps_both_sides_and_the_corners_on_the_line():
+    V = np.array([[[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [0.0, 4.0]], [[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 0.0]]])
+    n = np.array([4, 3])
+    f = V[..., 0] - 2.0  # the line x = 2: the second square has an edge on it
+    inside, ni, outside, no = split(V, n, f)
+    area = lambda W, m: [shapely.Polygon(W[r, :m[r]]).area if m[r] >= 3 else 0.0 for r in range(len(m))]
+    assert area(inside, ni) == [8.0, 0.0]
+    assert area(outside, no) == [8.0, 2.0]

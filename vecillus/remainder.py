@@ -1,0 +1,224 @@
+"""What a triangle keeps when its convex pieces are taken away, as convex cells, in numpy.
+
+The exact stage ends, for each partly hidden triangle, in a union of the pieces its occluders
+hide and a difference: two GEOS overlays per triangle, some 200 to 800 µs. On CAD parts and
+open scans most of those triangles turn out hidden whole, which the area and overlap bounds of
+cover.py do not always prove. This module decides it without an overlay.
+
+A convex cell C less a convex polygon P = h_1 ∩ ... ∩ h_k (h_a the closed half-plane of P's
+edge a) is the union of the convex cells
+
+    C ∩ h_1',  C ∩ h_1 ∩ h_2',  ...,  C ∩ h_1 ∩ ... ∩ h_{k-1} ∩ h_k'
+
+(h' the closed outside of h), which meet only on their edges: what C keeps outside P, edge by
+edge. Taking a triangle's pieces away one after another (largest first) leaves what shows of
+it as interior-disjoint convex cells, and its area is their sum. Each step is two half-plane
+clips (clip.py), for all the cells of all the triangles at once; a cell whose box misses the
+piece passes unchanged.
+
+Used only to prove a triangle hidden whole: where the cells left (with every cell dropped
+along the way as too small counted in) add up to no more than the smallest area shown. A
+piece given as a polygon that is not convex is taken away as the intersection of its edges'
+half-planes, which lies inside it: less is taken away, so that can only leave more, never
+prove too much. A triangle is given up (left to the overlays) where its cells outgrow CELLS,
+and decided as shown, early, where its cells so far outweigh all its pieces still to come.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+import shapely
+
+from vecillus.clip import clip_halfspace, polygon_area
+
+if TYPE_CHECKING:
+    from vecillus.geom import Bools, Floats, Geoms, Ints
+
+CELLS = 48  # cells of one triangle beyond which it is left to the overlays
+WINDOW = 16  # pieces looked ahead at a time for the next one a cell meets
+
+
+def hidden_by_remainder(tri: Floats, owners: Ints, pieces: Geoms, owner: Ints, area_eps: float) -> Bools:
+    """Per triangle `owners[o]` (tri: all render triangles, page coordinates): True where its
+    pieces (shapely Polygons; `owner` gives each one's index into `owners`) leave no more than
+    `area_eps` of it uncovered, proved as in the module docstring. False means shown or not
+    decided."""
+    O = len(owners)
+    hidden = np.zeros(O, dtype=bool)
+    if O == 0 or len(pieces) == 0:
+        return hidden
+    PV, pk, L, parea = _piece_edges(pieces)
+    # (a piece left out takes nothing away: less is taken, never too much)
+    use = pk >= 3
+    PV, pk, L, parea, owner = PV[use], pk[use], L[use], parea[use], owner[use]
+    if len(owner) == 0:
+        return hidden
+    # each triangle's pieces together, largest first
+    order = np.lexsort((-parea, owner))
+    PV, pk, L, parea, powner = PV[order], pk[order], L[order], parea[order], owner[order]
+    pcount = np.bincount(powner, minlength=O)
+    pstart = np.cumsum(pcount) - pcount
+    cs = np.cumsum(parea)
+    end = pstart + pcount
+    lo_p, hi_p = _boxes(PV, pk)
+    tiny = area_eps / (4 * CELLS)
+
+    V = tri[owners].astype(np.float64, copy=True)
+    n = np.full(O, 3)
+    cown = np.arange(O)
+    ptr = pstart.copy()  # each cell's next piece
+    lost = np.zeros(O)  # area of the cells dropped as too small
+    done = np.zeros(O, dtype=bool)  # decided shown, or given up
+    left = np.zeros(O)  # area of the cells with no pieces to come
+    while True:
+        live = (ptr < end[cown]) & ~done[cown]
+        np.add.at(left, cown[~live], _areas(V[~live], n[~live]))  # (those cells change no more)
+        V, n, cown, ptr = V[live], n[live], cown[live], ptr[live]
+        if len(cown) == 0:
+            break
+        # the first of the next WINDOW pieces whose box meets the cell's
+        lo_c, hi_c = _boxes(V, n)
+        w = np.minimum(end[cown] - ptr, WINDOW)
+        r = np.repeat(np.arange(len(cown)), w)
+        q = ptr[r] + np.arange(len(r)) - np.repeat(np.cumsum(w) - w, w)
+        hit = (lo_c[r] <= hi_p[q]).all(axis=1) & (lo_p[q] <= hi_c[r]).all(axis=1)
+        meets = np.zeros(len(cown), dtype=bool)
+        meets[r[hit]] = True
+        p = np.full(len(cown), -1)
+        first = np.flatnonzero(hit)[::-1]  # (the last write wins: the first hit of each cell)
+        p[r[first]] = q[first]
+        skip = ~meets
+        keepV, keepn, keepo, keepp = [V[skip]], [n[skip]], [cown[skip]], [ptr[skip] + w[skip]]
+        V, n, cown, p = V[meets], n[meets], cown[meets], p[meets]
+        # each edge of the piece against the cell's corners: a cell wholly outside one edge
+        # keeps itself, one inside every edge goes whole, and only the edges that cross a
+        # cell cut it (an edge the cell lies inside of leaves nothing outside)
+        E = L[p, :max(int(pk[p].max()), 3) if len(p) else 3]
+        F = (V[:, None, :, 0] * E[:, :, None, 0] + V[:, None, :, 1] * E[:, :, None, 1] + E[:, :, None, 2])
+        valid = (np.arange(V.shape[1])[None, :] < n[:, None])[:, None, :]
+        fmin, fmax = np.where(valid, F, np.inf).min(axis=2), np.where(valid, F, -np.inf).max(axis=2)
+        apart = (fmax <= 0).any(axis=1)
+        keepV.append(V[apart])
+        keepn.append(n[apart])
+        keepo.append(cown[apart])
+        keepp.append(p[apart] + 1)
+        cut = (fmin < 0) & (fmax > 0) & ~apart[:, None]
+        rows = cut.any(axis=1)  # (the other cells lie inside the piece: taken away whole)
+        W, c, o, E, cut, p = V[rows], n[rows], cown[rows], E[rows], cut[rows], p[rows]
+        # the crossing edges of each cell first, in order
+        by = np.argsort(~cut, axis=1, kind="stable")
+        E = np.take_along_axis(E, by[:, :, None], axis=1)
+        ncut = cut.sum(axis=1)
+        for a in range(int(ncut.max()) if len(ncut) else 0):
+            go = ncut > a  # (the others are now inside the piece: taken away)
+            W, c, o, E, ncut, p = W[go], c[go], o[go], E[go], ncut[go], p[go]
+            Ea = E[:, a]
+            f = W[..., 0] * Ea[:, None, 0] + W[..., 1] * Ea[:, None, 1] + Ea[:, None, 2]
+            W, c, out, m = split(W, c, f)
+            keepV.append(out)
+            keepn.append(m)
+            keepo.append(o)
+            keepp.append(p + 1)
+        # (what is left in W is the part of the cell inside the piece: taken away)
+        V, n, cown = _gather(keepV, keepn, keepo)
+        ptr = np.concatenate(keepp)
+        size = _areas(V, n)
+        small = size <= tiny
+        np.add.at(lost, cown[small], size[small])
+        V, n, cown, ptr, size = V[~small], n[~small], cown[~small], ptr[~small], size[~small]
+        V, n = _trim(V, n)
+        # given up where the cells are too many; shown where they hold more than all the
+        # pieces still to come could cover
+        low = end.copy()
+        np.minimum.at(low, cown, ptr)
+        to_come = np.where(low < end, cs[np.maximum(end - 1, 0)] - np.where(low > 0, cs[np.maximum(low - 1, 0)], 0.0), 0.0)
+        have = np.bincount(cown, weights=size, minlength=O) + left + lost
+        done |= (np.bincount(cown, minlength=O) > CELLS) | (have - to_come > area_eps)
+    hidden = ~done & (left + lost <= area_eps)
+    return hidden
+
+
+def _areas(V: Floats, n: Ints) -> Floats:
+    return np.where(n >= 3, np.abs(polygon_area(V, n)), 0.0) if len(n) else np.zeros(0)
+
+
+def _piece_edges(pieces: Geoms) -> tuple[Floats, Ints, Floats, Floats]:
+    """The pieces' outer rings as padded polygons (P, K, 2) with vertex counts (0 for a piece
+    with holes), their edges as lines (P, K, 3) (A, B, C: A x + B y + C >= 0 on the inner
+    side; padding 0, 0, 1) and their areas."""
+    xy, which = shapely.get_coordinates(pieces, return_index=True)
+    P = len(pieces)
+    count = np.bincount(which, minlength=P)
+    start = np.cumsum(count) - count
+    k = np.maximum(count - 1, 0)  # (rings are closed: the last point repeats the first)
+    k[shapely.get_num_interior_rings(pieces) > 0] = 0  # (a piece with holes: left out)
+    # edges on the flat coordinates: point e to point e + 1 of the same ring
+    e = np.repeat(start, k) + np.arange(k.sum()) - np.repeat(np.cumsum(k) - k, k)
+    p, q = xy[e], xy[e + 1]
+    row = np.repeat(np.arange(P), k)
+    col = e - start[row]
+    sign = np.sign(np.bincount(row, weights=p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1], minlength=P))[row]
+    A, B = (p[:, 1] - q[:, 1]) * sign, (q[:, 0] - p[:, 0]) * sign
+    K = int(k.max())
+    PV = np.zeros((P, K, 2))
+    PV[row, col] = p
+    L = np.zeros((P, K, 3))
+    L[..., 2] = 1.0
+    L[row, col] = np.stack([A, B, -(A * p[:, 0] + B * p[:, 1])], axis=1)
+    return PV, k, L, shapely.area(pieces)
+
+
+def _boxes(V: Floats, n: Ints) -> tuple[Floats, Floats]:
+    valid = (np.arange(V.shape[1])[None, :] < n[:, None])[..., None]
+    return np.where(valid, V, np.inf).min(axis=1), np.where(valid, V, -np.inf).max(axis=1)
+
+
+def _trim(V: Floats, n: Ints) -> tuple[Floats, Ints]:
+    """Padded polygons cut to as many slots as the longest one needs."""
+    K = max(int(n.max()) if len(n) else 0, 3)
+    return V[:, :K], n
+
+
+def _gather(Vs: list[Floats], ns: list[Ints], os: list[Ints]) -> tuple[Floats, Ints, Ints]:
+    """Padded polygons of different widths joined into one array."""
+    K = max(v.shape[1] for v in Vs)
+    out = np.zeros((sum(len(v) for v in Vs), K, 2))
+    at = 0
+    for v in Vs:
+        out[at:at + len(v), :v.shape[1]] = v
+        at += len(v)
+    return out, np.concatenate(ns), np.concatenate(os)
+
+
+def split(V: Floats, n: Ints, f: Floats) -> tuple[Floats, Ints, Floats, Ints]:
+    """Convex polygons V (M, K, 2) with counts n cut by the line f = 0 (f (M, K): an affine
+    function at each corner) into the part with f >= 0 and the part with f <= 0, as clip.py's
+    clip_halfspace does each, in one pass. A corner on the line goes to both parts, and the
+    crossing points of the edges that cross it strictly. Returns (inside, n_in, outside,
+    n_out), each as wide as its longest polygon."""
+    M, K, _ = V.shape
+    idx = np.arange(K)
+    valid = idx[None, :] < n[:, None]
+    nxt = np.where(idx[None, :] + 1 < n[:, None], idx[None, :] + 1, 0)
+    rows = np.arange(M)[:, None]
+    Vn, fn = V[rows, nxt], f[rows, nxt]
+    cross = valid & (((f > 0) & (fn < 0)) | ((f < 0) & (fn > 0)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(cross, f / (f - fn), 0.0)
+    X = V + t[..., None] * (Vn - V)
+    cand = np.stack([V, X], axis=2).reshape(M, 2 * K, 2)
+    W_in, n_in = _kept(cand, np.stack([valid & (f >= 0), cross], axis=2).reshape(M, 2 * K))
+    W_out, n_out = _kept(cand, np.stack([valid & (f <= 0), cross], axis=2).reshape(M, 2 * K))
+    return W_in, n_in, W_out, n_out
+
+
+def _kept(cand: Floats, keep: Bools) -> tuple[Floats, Ints]:
+    """The kept points of each row of `cand` (M, L, 2), in order, as padded polygons as wide
+    as the longest."""
+    r, c = np.nonzero(keep)
+    count = keep.sum(axis=1)
+    W = np.zeros((len(cand), max(int(count.max()) if len(cand) else 0, 3), 2))
+    W[r, np.arange(len(r)) - np.repeat(np.cumsum(count) - count, count)] = cand[r, c]
+    return W, count
