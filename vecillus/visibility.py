@@ -351,8 +351,9 @@ def resolve(tri: Floats, planes: Floats, lines: Floats, polys: Geoms, area: Floa
     Phases: the ordered pairs and the triangles flat panels cover whole (_drop_covered); the
     pieces tiles cut; shortcut (2) where occluders are few (_hidden_by_few); shortcut (1) by a
     coverage union (_coverage_difference); convex pieces for the rest (_convex_pieces); the
-    triangles their areas or the overlap bound show hidden (_hidden_by_pieces); and the one
-    difference per occluded triangle (_subtract_pieces)."""
+    triangles their areas or the overlap bound show hidden (_hidden_by_pieces); those the
+    convex cells left of them show hidden (_hidden_by_remainder); and the one difference per
+    occluded triangle (_subtract_pieces)."""
     if ti is None or tk is None:
         ti = tk = np.zeros(0, dtype=np.int64)
     if behind is None:
@@ -390,7 +391,7 @@ def resolve(tri: Floats, planes: Floats, lines: Floats, polys: Geoms, area: Floa
     polys[gone] = shapely.Polygon()
     rest = ~np.isin(owner, gone)
     pieces, owner = pieces[rest], owner[rest]
-    gone = _hidden_by_cells(tri, polys, pieces, owner, area_eps)
+    gone = _hidden_by_remainder(tri, polys, pieces, owner, area_eps)
     polys[gone] = shapely.Polygon()
     rest = ~np.isin(owner, gone)
     return _subtract_pieces(polys, pieces[rest], owner[rest])
@@ -544,7 +545,7 @@ def _hidden_by_pieces(tri: Floats, planes: Floats, lines: Floats, rank: Ints, ep
     return gone
 
 
-def _hidden_by_cells(tri: Floats, polys: Geoms, pieces: Geoms, owner: Ints, area_eps: float) -> Ints:
+def _hidden_by_remainder(tri: Floats, polys: Geoms, pieces: Geoms, owner: Ints, area_eps: float) -> Ints:
     """The triangles their pieces hide whole, by taking the pieces away from the triangle in
     convex cells (remainder.py), with no overlay. Returns the triangle indices."""
     cand, inv = np.unique(owner, return_inverse=True)
