@@ -247,16 +247,22 @@ def test_a_surface_folding_over_itself_does_not_hide_its_own_triangles():
     assert _same(out.get(0), want)
 
 
-def test_a_face_behind_overlapping_occluders_is_hidden_by_the_bound_and_one_past_them_shows(monkeypatch):
+def test_a_face_behind_overlapping_occluders_is_hidden_by_its_cells_and_one_past_them_shows(monkeypatch):
     # a fan whose slivers are all tilted differently (no panel), and a face in front of it that
     # overlaps it: the occluders of the two faces behind overlap one another, so adding up
-    # their pieces would count twice. The one inside the fan's rim is hidden (the bound on the
-    # union proves it); the one reaching past the rim keeps exactly what shows
+    # their pieces would count twice. The one inside the fan's rim is hidden (the convex cells
+    # of remainder.py prove it); the one reaching past the rim keeps exactly what shows
     import vecillus.visibility as vis
     taken = []
-    real = vis.hidden_by_overlap_bound
-    monkeypatch.setattr(vis, "hidden_by_overlap_bound", lambda *a: taken.append(real(*a)) or taken[-1])
-    fan = _fan(12)  # (few pieces per face: the bound is tried up to cover.MAX_PIECES)
+    real = vis.hidden_by_remainder
+
+    def spy(tri, owners, *a):
+        hidden = real(tri, owners, *a)
+        taken.append(owners[hidden])
+        return hidden
+
+    monkeypatch.setattr(vis, "hidden_by_remainder", spy)
+    fan = _fan(12)
     k = np.arange(len(fan))
     fan_depth = np.stack([np.full(len(fan), -0.3), -0.3 + 0.05 * np.sin(k), -0.3 + 0.05 * np.sin(k + 1)], axis=1)
     inside = [(40.0, 40.0), (60.0, 40.0), (50.0, 55.0)]
@@ -274,7 +280,7 @@ def test_a_face_behind_overlapping_occluders_is_hidden_by_the_bound_and_one_past
 
 def test_occluders_whose_areas_add_up_past_a_face_but_leave_a_hole_do_not_hide_it():
     # two overlapping faces in front cover 75 % of the square each (their areas add up to
-    # 150 %), yet leave one corner of it uncovered: the bound must see the overlap
+    # 150 %), yet leave one corner of it uncovered: adding up areas must not hide it
     square = [[(0, 0), (40, 0), (40, 40)], [(0, 0), (40, 40), (0, 40)]]
     q1 = [(-1, -1), (41, -1), (41, 30)]
     q1b = [(-1, -1), (41, 30), (-1, 30)]

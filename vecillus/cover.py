@@ -3,7 +3,7 @@
 Most triangles that the exact stage has to cut are in the end hidden whole: behind one flat
 face of a CAD part, or behind a few triangles of a curved wall that overlap one another.
 Cutting such a triangle by every occluder and subtracting the union of the pieces costs two
-overlays. Two proofs here cost less, and each is taken only where its reasoning holds.
+overlays. The proof here costs less, and is taken only where its reasoning holds.
 
 **Panels in front** (hidden_under). A triangle t is hidden whole if the outlines of a set of
 flat panels (panels.py) cover it on the page, and every point of those panels over t lies
@@ -18,14 +18,8 @@ a panel must also have no dropped tile whose box meets t's. Sets are tried as ea
 alone, then as the union of all of a triangle's panels that qualify for sets; triangles with
 the same set share one union (neighbours lie behind the same few faces).
 
-**A lower bound of the union** (hidden_by_overlap_bound). For the convex pieces P_1..P_m of t
-(the part of t each occluder hides, visibility.hidden_pieces), Bonferroni's inequality
-    area(P_1 ∪ ... ∪ P_m) >= Σ area(P_a) - Σ_{a<b} area(P_a ∩ P_b)
-holds for any sets. Each P_a ∩ P_b is P_a clipped by the three edges and the depth half-plane
-of b's occluder, in numpy. Where the bound leaves less than the smallest area shown uncovered,
-t is hidden, by the same rule as visibility.hidden_by_area, which is this bound's special case
-with no overlaps. It serves the triangles whose occluders overlap one another, where plain
-adding up would count twice.
+The triangles behind curved walls, whose occluders overlap one another, are proved hidden by
+remainder.py, which takes their pieces away in convex cells.
 """
 
 from __future__ import annotations
@@ -35,7 +29,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import shapely
 
-from vecillus.geom import expanded_ranges, grouped_union
+from vecillus.geom import grouped_union
 
 if TYPE_CHECKING:
     from vecillus.geom import Bools, Floats, Geoms, Ints
@@ -105,82 +99,3 @@ def panel_candidates(tiles: Tiles, dmin: Floats, eps: float, ti: Ints, tk: Ints,
     P = len(tiles.outline)
     key, ahead = all_per_pair(ti.astype(np.int64) * P + tiles.tile_panel[tk], tiles.dmax[tk] + eps < dmin[ti])
     return key // P, key % P, ahead, ahead & ~np.isin(key, behind[0].astype(np.int64) * P + behind[1])
-
-
-MAX_PIECES = 16  # pieces of a triangle up to which the bound is tried (more overlap in threes and up)
-EXPAND = 4_000_000  # (piece, overlapping occluder) probes at a time (bounds memory)
-
-
-def hidden_by_overlap_bound(tri: Floats, planes: Floats, lines: Floats, rank: Ints, eps: float, area: Floats,
-                            V: Floats, n: Ints, owner: Ints, occ: Ints, piece_area: Floats, ui: Ints, uj: Ints,
-                            which: Bools, area_eps: float) -> Ints:
-    """Triangles among `which` (a mask) that their convex pieces hide whole by Bonferroni's
-    bound (module docstring): pieces as padded polygons V, n, with their owner triangle, the
-    occluder `occ` that makes each, and their areas. Two pieces of one triangle can overlap
-    only where their occluders do, so the pairs of pieces come from the overlapping pairs of
-    triangles (ui, uj) (_piece_pairs). Returns the triangle indices."""
-    from vecillus.clip import clip_halfspace, polygon_area
-
-    k = which[owner]
-    V, n, owner, occ, piece_area = V[k], n[k], owner[k], occ[k], piece_area[k]
-    if len(owner) == 0:
-        return np.zeros(0, dtype=np.int64)
-    cand, inv = np.unique(owner, return_inverse=True)
-    total = np.bincount(inv, weights=piece_area, minlength=len(cand))
-    # worth a try only where the pieces' areas add up to the triangle's, and where there are
-    # few of them (with many, overlaps of three and more make the bound too weak to pay)
-    m = np.bincount(inv, minlength=len(cand))
-    worth = (total >= area[cand] - area_eps) & (m <= MAX_PIECES)
-    k = worth[inv]
-    V, n, owner, occ, piece_area, inv = V[k], n[k], owner[k], occ[k], piece_area[k], inv[k]
-    if len(owner) == 0:
-        return np.zeros(0, dtype=np.int64)
-    pa, pb = _piece_pairs(len(tri), V, n, owner, occ, ui, uj)
-    both: Floats = np.zeros(len(cand))
-    if len(pa):
-        # P_a ∩ P_b: P_a clipped by the three edges and the depth half-plane of b's occluder
-        W, c = V[pa], n[pa]
-        t, j = owner[pa], occ[pb]
-        for e in range(3):
-            L = lines[j, e]
-            W, c = clip_halfspace(W, c, W[..., 0] * L[:, None, 0] + W[..., 1] * L[:, None, 1] + L[:, None, 2])
-        D = planes[t] - planes[j]
-        off = np.where(rank[t] < rank[j], eps, -eps)
-        W, c = clip_halfspace(W, c, W[..., 0] * D[:, None, 0] + W[..., 1] * D[:, None, 1] + (D[:, 2] - off)[:, None])
-        inter = np.where(c >= 3, np.abs(polygon_area(W, c)), 0.0)
-        both = np.bincount(inv[pa], weights=inter, minlength=len(cand)).astype(np.float64, copy=False)
-    return cand[worth & (total - both >= area[cand] - area_eps)]
-
-
-def _piece_pairs(T: int, V: Floats, n: Ints, owner: Ints, occ: Ints, ui: Ints, uj: Ints) -> tuple[Ints, Ints]:
-    """The unordered pairs (pa, pb) of pieces of one triangle whose occluders overlap (by the
-    overlapping triangle pairs (ui, uj) of the T triangles) and whose boxes meet: the only
-    pairs that can overlap. Found by sorted keys, EXPAND probes at a time."""
-    keys = owner.astype(np.int64) * T + occ
-    by_key = np.argsort(keys, kind="stable")
-    skeys = keys[by_key]
-    by_occ = np.argsort(occ, kind="stable")
-    socc = occ[by_occ]
-    # both orders of each overlapping pair: pieces made by u, probed for a piece made by v
-    u, v = np.concatenate([ui, uj]), np.concatenate([uj, ui])
-    lo, hi = np.searchsorted(socc, u, "left"), np.searchsorted(socc, u, "right")
-    has = hi > lo
-    u, v, lo, hi = u[has], v[has], lo[has], hi[has]
-    count = hi - lo
-    pa_all, pb_all = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
-    for s0, s1, r in expanded_ranges(lo, count, EXPAND):
-        pa = by_occ[r]
-        probe = owner[pa].astype(np.int64) * T + np.repeat(v[s0:s1], count[s0:s1])
-        pos = np.minimum(np.searchsorted(skeys, probe), len(skeys) - 1)
-        found = skeys[pos] == probe
-        pa, pb = pa[found], by_key[pos[found]]
-        first = pa < pb  # each unordered pair of pieces once
-        pa_all.append(pa[first])
-        pb_all.append(pb[first])
-    pa, pb = np.concatenate(pa_all), np.concatenate(pb_all)
-    # boxes first: pieces apart on the page overlap in nothing
-    K = V.shape[1]
-    valid = (np.arange(K)[None, :] < n[:, None])[..., None]
-    lo, hi = np.where(valid, V, np.inf).min(axis=1), np.where(valid, V, -np.inf).max(axis=1)
-    meet = (lo[pa] < hi[pb]).all(axis=1) & (lo[pb] < hi[pa]).all(axis=1)
-    return pa[meet], pb[meet]

@@ -18,11 +18,10 @@ is not valid, as at a T-junction, is unioned in full). (2) A triangle whose occl
 overlap each other and whose pieces leave less than the smallest area shown uncovered is
 hidden, by adding up areas, with no overlay; tried first on the triangles of (1) with few
 occluders (most of them are hidden whole), and on every triangle that gets convex pieces.
-Where occluders overlap one another, cover.py proves more triangles hidden whole without an
-overlay: behind flat panels whose outlines cover them, or by a lower bound on the union of
-their pieces; and remainder.py proves most of the rest by taking the pieces away from the
-triangle in convex cells, in numpy (on CAD parts and open scans, most triangles left to
-the overlays are hidden whole).
+Where occluders overlap one another, more triangles are proved hidden whole without an
+overlay: behind flat panels whose outlines cover them (cover.py), or, for the rest, by
+taking their pieces away from the triangle in convex cells, in numpy (remainder.py; on CAD
+parts and open scans, most of the triangles left to the overlays are hidden whole).
 
 Before that, two steps cut the pairs down to those that matter, without changing the answer:
 flat panels (panels.py: the coplanar slivers of one CAD face occlude as a few tiles of their
@@ -51,7 +50,7 @@ from vecillus.cull import depth_complexity, fine_for_sheets, hidden_by_cells, sh
 from vecillus.geom import (expanded_ranges, grouped_union, polygons_from_padded, rows_max, rows_min, snap,
                            triangle_polygons)
 from vecillus.layers import Layering, layered_visible
-from vecillus.cover import hidden_by_overlap_bound, hidden_under, panel_candidates
+from vecillus.cover import hidden_under, panel_candidates
 from vecillus.remainder import hidden_by_remainder
 from vecillus.panels import Tiles, flat_tiles, may_share_planes, seen_through_holes, tile_pairs
 from vecillus.tolerances import DEPTH_EPS, GRID, SEPARATION_PX, TINY
@@ -60,7 +59,6 @@ if TYPE_CHECKING:
     from vecillus.geom import Bools, Floats, Geoms, Ints
 
     Pairs: TypeAlias = tuple[Ints, Ints]  # pairs of render triangles, as two (M,) arrays
-    Padded: TypeAlias = tuple[Floats, Ints, Ints, Ints, Floats]  # pieces: V, n, owner, occluder, area
     # everything _visible indexes by render triangle, and the pairs (see _drop_culled)
     Culled: TypeAlias = tuple[Ints, Floats, Floats, Ints, Floats, Floats, Floats, Geoms, Floats, Floats,
                               Bools | None, Ints, Ints, Ints, Ints, Tiles | None, Pairs]
@@ -351,9 +349,9 @@ def resolve(tri: Floats, planes: Floats, lines: Floats, polys: Geoms, area: Floa
     Phases: the ordered pairs and the triangles flat panels cover whole (_drop_covered); the
     pieces tiles cut; shortcut (2) where occluders are few (_hidden_by_few); shortcut (1) by a
     coverage union (_coverage_difference); convex pieces for the rest (_convex_pieces); the
-    triangles their areas or the overlap bound show hidden (_hidden_by_pieces); those the
-    convex cells left of them show hidden (_hidden_by_remainder); and the one difference per
-    occluded triangle (_subtract_pieces)."""
+    triangles their areas show hidden (hidden_by_area); those the convex cells left of them
+    show hidden (_hidden_by_remainder); and the one difference per occluded triangle
+    (_subtract_pieces)."""
     if ti is None or tk is None:
         ti = tk = np.zeros(0, dtype=np.int64)
     if behind is None:
@@ -378,7 +376,7 @@ def resolve(tri: Floats, planes: Floats, lines: Floats, polys: Geoms, area: Floa
     simple = _hidden_by_few(tri, lines, polys, area, i, j, simple, clash, area_eps)
     polys, simple = _coverage_difference(tri, polys, i, j, simple)
     i, j = i[~simple], j[~simple]
-    piece_list, owner_list, area_list, padded = _convex_pieces(tri, planes, lines, i, j, eps, rank, piece_eps)
+    piece_list, owner_list, area_list = _convex_pieces(tri, planes, lines, i, j, eps, rank, piece_eps)
     for p, o, a in tile_cut:
         piece_list.append(p)
         owner_list.append(o)
@@ -386,8 +384,7 @@ def resolve(tri: Floats, planes: Floats, lines: Floats, polys: Geoms, area: Floa
     if not piece_list:
         return polys
     pieces, owner, piece_area = np.concatenate(piece_list), np.concatenate(owner_list), np.concatenate(area_list)
-    gone = _hidden_by_pieces(tri, planes, lines, rank, eps, area, owner, piece_area, padded, ui, uj, clash,
-                             tiled, area_eps)
+    gone = hidden_by_area(area, owner, piece_area, clash, area_eps)
     polys[gone] = shapely.Polygon()
     rest = ~np.isin(owner, gone)
     pieces, owner = pieces[rest], owner[rest]
@@ -507,12 +504,10 @@ def _coverage_difference(tri: Floats, polys: Geoms, i: Ints, j: Ints, simple: Bo
 
 
 def _convex_pieces(tri: Floats, planes: Floats, lines: Floats, i: Ints, j: Ints, eps: float, rank: Ints,
-                   piece_eps: float) -> tuple[list[Geoms], list[Ints], list[Floats], list[Padded]]:
+                   piece_eps: float) -> tuple[list[Geoms], list[Ints], list[Floats]]:
     """The convex pieces the ordered pairs (i, j) hide, CHUNK pairs at a time: lists of
-    pieces (shapely Polygons), owners and areas, and of the same pieces as padded polygons
-    with their occluder, (V, n, owner, occluder, area), for the overlap bound."""
+    pieces (shapely Polygons), owners and areas."""
     pieces, owner, piece_area = [], [], []
-    padded = []
     for s in range(0, len(i), CHUNK):
         ii, jj = i[s:s + CHUNK], j[s:s + CHUNK]
         V, n = hidden_pieces(tri, planes, lines, ii, jj, eps, rank)
@@ -527,22 +522,7 @@ def _convex_pieces(tri: Floats, planes: Floats, lines: Floats, i: Ints, j: Ints,
             pieces.append(hull[ok])
             owner.append(ii[keep][ok])
             piece_area.append(a[keep][ok])
-            padded.append((V[keep][ok], n[keep][ok], ii[keep][ok], jj[keep][ok], a[keep][ok]))
-    return pieces, owner, piece_area, padded
-
-
-def _hidden_by_pieces(tri: Floats, planes: Floats, lines: Floats, rank: Ints, eps: float, area: Floats,
-                      owner: Ints, piece_area: Floats, padded: list[Padded], ui: Ints, uj: Ints, clash: Bools,
-                      tiled: Bools, area_eps: float) -> Ints:
-    """The triangles their pieces hide whole with no overlay: shortcut (2) by adding up areas,
-    and, where occluders overlap, a lower bound of the pieces' union (cover.py). Returns the
-    triangle indices."""
-    gone = hidden_by_area(area, owner, piece_area, clash, area_eps)
-    if padded:
-        V, n, o, q, a = (np.concatenate(x) for x in zip(*padded))
-        gone = np.union1d(gone, hidden_by_overlap_bound(tri, planes, lines, rank, eps, area, V, n, o, q, a,
-                                                        ui, uj, clash & ~tiled, area_eps))
-    return gone
+    return pieces, owner, piece_area
 
 
 def _hidden_by_remainder(tri: Floats, polys: Geoms, pieces: Geoms, owner: Ints, area_eps: float) -> Ints:
