@@ -254,14 +254,14 @@ def test_a_face_behind_overlapping_occluders_is_hidden_by_its_cells_and_one_past
     # of remainder.py prove it); the one reaching past the rim keeps exactly what shows
     import vecillus.visibility as vis
     taken = []
-    real = vis.hidden_by_remainder
+    real = vis.remainder
 
     def spy(tri, owners, *a):
-        hidden = real(tri, owners, *a)
-        taken.append(owners[hidden])
-        return hidden
+        got = real(tri, owners, *a)
+        taken.append(owners[got[0]])
+        return got
 
-    monkeypatch.setattr(vis, "hidden_by_remainder", spy)
+    monkeypatch.setattr(vis, "remainder", spy)
     fan = _fan(12)
     k = np.arange(len(fan))
     fan_depth = np.stack([np.full(len(fan), -0.3), -0.3 + 0.05 * np.sin(k), -0.3 + 0.05 * np.sin(k + 1)], axis=1)

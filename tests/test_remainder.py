@@ -4,7 +4,7 @@ against shapely's exact union and difference."""
 import numpy as np
 import shapely
 
-from vecillus.remainder import hidden_by_remainder, split
+from vecillus.remainder import remainder, split
 
 EPS = 1e-9  # px^2: the smallest area shown, as the render gives it for a small page
 
@@ -48,13 +48,17 @@ def _case(rng, lines=4):
     return t, poly, _cells(poly, ls)
 
 
-def _run(cases):
+def _take_away(cases):
     tri = np.array([t for t, _ in cases])
     pieces, owner = [], []
     for o, (_, ps) in enumerate(cases):
         pieces += ps
         owner += [o] * len(ps)
-    return hidden_by_remainder(tri, np.arange(len(tri)), np.array(pieces, dtype=object), np.array(owner), EPS)
+    return remainder(tri, np.arange(len(tri)), np.array(pieces, dtype=object), np.array(owner), EPS)
+
+
+def _run(cases):
+    return _take_away(cases)[0]
 
 
 def test_pieces_that_tile_the_triangle_hide_it_and_a_missing_one_shows():
@@ -138,3 +142,51 @@ def test_split_keeps_both_sides_and_the_corners_on_the_line():
     area = lambda W, m: [shapely.Polygon(W[r, :m[r]]).area if m[r] >= 3 else 0.0 for r in range(len(m))]
     assert area(inside, ni) == [8.0, 0.0]
     assert area(outside, no) == [8.0, 2.0]
+
+
+def test_the_one_cell_left_is_what_shows():
+    # pieces taken from random triangles: some leave one convex cell (a triangle cut along
+    # one line, or corners bitten off), some more; the one-cell answers match shapely's
+    # difference, and the others are not given as one cell
+    rng = np.random.default_rng(23)
+    cases, want = [], []
+    for k in range(200):
+        t = _triangle(rng)
+        poly = shapely.Polygon(t)
+        ps = []
+        for _ in range(int(rng.integers(1, 5))):
+            q = shapely.Polygon(rng.uniform(-20, 120, size=(3, 2)))
+            g = shapely.intersection(q if q.is_valid else q.buffer(0), poly)
+            ps += [p for p in shapely.get_parts(g) if p.geom_type == "Polygon" and p.area > 1e-6]
+        if not ps:
+            continue
+        cases.append((t, ps))
+        want.append(shapely.difference(poly, shapely.union_all(ps)))
+    hidden, alone, V, n = _take_away(cases)
+    assert len(alone) > 40
+    for o, W, m in zip(alone, V, n):
+        cell = shapely.Polygon(W[:m])
+        parts = [p for p in shapely.get_parts(want[o]) if p.area > EPS]  # (less the specks dropped)
+        assert len(parts) == 1
+        assert abs(cell.area - want[o].area) <= 1e-9 * max(want[o].area, 1.0)
+        assert shapely.symmetric_difference(cell, want[o]).area <= 1e-9 * max(want[o].area, 1.0)
+    split_up = [o for o in range(len(cases)) if sum(p.area > EPS for p in shapely.get_parts(want[o])) > 1]
+    assert len(split_up) > 10 and not set(split_up) & set(alone.tolist())
+    assert all(want[o].area <= EPS for o in np.flatnonzero(hidden))
+
+
+def test_a_triangle_with_a_piece_not_convex_is_not_given_as_one_cell():
+    # the piece's notch lies off the triangle, but one of the notch's edges, taken as a
+    # half-plane, misses the triangle whole: as the intersection of its half-planes the piece
+    # takes nothing away, and the triangle left whole would be one cell, and wrong
+    t = np.array([[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])
+    notched = shapely.Polygon([(-1, -1), (20, -1), (20, 2), (15, 1), (14, 2), (-1, 2)])
+    want = shapely.difference(shapely.Polygon(t), notched)
+    assert abs(want.area - 32.0) < 1e-9
+    hidden, alone, _, _ = _take_away([(t, [notched])])
+    assert not hidden.any() and len(alone) == 0
+    # and with two convex pieces in its place, one cell is left, exactly
+    a, b = shapely.box(-1, -1, 14.5, 2), shapely.Polygon([(14.5, -1), (20, -1), (20, 2), (15, 1)])
+    hidden, alone, V, n = _take_away([(t, [a, b])])
+    assert list(alone) == [0]
+    assert abs(shapely.Polygon(V[0, :n[0]]).area - 32.0) < 1e-9

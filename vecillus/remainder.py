@@ -36,25 +36,35 @@ from vecillus.clip import clip_halfspace, polygon_area
 if TYPE_CHECKING:
     from vecillus.geom import Bools, Floats, Geoms, Ints
 
+STRAIGHT = 1e-12  # sine of the angle a corner may turn backwards and still count as straight
 CELLS = 48  # cells of one triangle beyond which it is left to the overlays
 WINDOW = 16  # pieces looked ahead at a time for the next one a cell meets
+SHOWN_CELLS = 8  # cells from which a triangle shown is left to the overlays (one cell, it is done here)
 
 
-def hidden_by_remainder(tri: Floats, owners: Ints, pieces: Geoms, owner: Ints, area_eps: float) -> Bools:
-    """Per triangle `owners[o]` (tri: all render triangles, page coordinates): True where its
-    pieces (shapely Polygons; `owner` gives each one's index into `owners`) leave no more than
-    `area_eps` of it uncovered, proved as in the module docstring. False means shown or not
-    decided."""
+def remainder(tri: Floats, owners: Ints, pieces: Geoms, owner: Ints,
+              area_eps: float) -> tuple[Bools, Ints, Floats, Ints]:
+    """For the triangles `owners` (tri: all render triangles, page coordinates) less their
+    pieces (shapely Polygons; `owner` gives each one's index into `owners`), as in the module
+    docstring: (hidden, alone, V, n). hidden: per triangle, True where the pieces leave no
+    more than `area_eps` of it; alone: the triangles (indices into `owners`) of which one
+    convex cell is left, and those cells, padded (V, n). The others are shown in more than
+    one cell, or not decided."""
     O = len(owners)
     hidden = np.zeros(O, dtype=bool)
+    none = (hidden, np.zeros(0, dtype=np.int64), np.zeros((0, 3, 2)), np.zeros(0, dtype=np.int64))
     if O == 0 or len(pieces) == 0:
-        return hidden
-    PV, pk, L, parea = _piece_edges(pieces)
-    # (a piece left out takes nothing away: less is taken, never too much)
+        return none
+    PV, pk, L, parea, convex = _piece_edges(pieces)
+    # (a piece left out takes nothing away, a piece not convex less than itself: less is
+    # taken, which can never prove too much, but what is left of its triangle is then more
+    # than what shows)
+    inexact = np.zeros(O, dtype=bool)
+    inexact[owner[~convex]] = True
     use = pk >= 3
     PV, pk, L, parea, owner = PV[use], pk[use], L[use], parea[use], owner[use]
     if len(owner) == 0:
-        return hidden
+        return none
     # each triangle's pieces together, largest first
     order = np.lexsort((-parea, owner))
     PV, pk, L, parea, powner = PV[order], pk[order], L[order], parea[order], owner[order]
@@ -70,11 +80,15 @@ def hidden_by_remainder(tri: Floats, owners: Ints, pieces: Geoms, owner: Ints, a
     cown = np.arange(O)
     ptr = pstart.copy()  # each cell's next piece
     lost = np.zeros(O)  # area of the cells dropped as too small
-    done = np.zeros(O, dtype=bool)  # decided shown, or given up
+    done = np.zeros(O, dtype=bool)  # decided shown in more than one cell, or given up
     left = np.zeros(O)  # area of the cells with no pieces to come
+    final: list[tuple[Floats, Ints, Ints]] = []  # those cells
+    parked = np.zeros(O, dtype=np.int64)  # how many of them each triangle has
     while True:
         live = (ptr < end[cown]) & ~done[cown]
         np.add.at(left, cown[~live], _areas(V[~live], n[~live]))  # (those cells change no more)
+        final.append((V[~live], n[~live], cown[~live]))
+        parked += np.bincount(cown[~live], minlength=O)
         V, n, cown, ptr = V[live], n[live], cown[live], ptr[live]
         if len(cown) == 0:
             break
@@ -135,19 +149,25 @@ def hidden_by_remainder(tri: Floats, owners: Ints, pieces: Geoms, owner: Ints, a
         np.minimum.at(low, cown, ptr)
         to_come = np.where(low < end, cs[np.maximum(end - 1, 0)] - np.where(low > 0, cs[np.maximum(low - 1, 0)], 0.0), 0.0)
         have = np.bincount(cown, weights=size, minlength=O) + left + lost
-        done |= (np.bincount(cown, minlength=O) > CELLS) | (have - to_come > area_eps)
+        cells = np.bincount(cown, minlength=O) + parked
+        done |= (cells > CELLS) | ((have - to_come > area_eps) & (cells > SHOWN_CELLS))
     hidden = ~done & (left + lost <= area_eps)
-    return hidden
+    FV, fn, fo = _gather([f[0] for f in final], [f[1] for f in final], [f[2] for f in final])
+    keep = ~done[fo] & ~hidden[fo] & ~inexact[fo] & (fn >= 3)
+    FV, fn, fo = FV[keep], fn[keep], fo[keep]
+    one = np.bincount(fo, minlength=O)[fo] == 1
+    return hidden, fo[one], FV[one], fn[one]
 
 
 def _areas(V: Floats, n: Ints) -> Floats:
     return np.where(n >= 3, np.abs(polygon_area(V, n)), 0.0) if len(n) else np.zeros(0)
 
 
-def _piece_edges(pieces: Geoms) -> tuple[Floats, Ints, Floats, Floats]:
+def _piece_edges(pieces: Geoms) -> tuple[Floats, Ints, Floats, Floats, Bools]:
     """The pieces' outer rings as padded polygons (P, K, 2) with vertex counts (0 for a piece
     with holes), their edges as lines (P, K, 3) (A, B, C: A x + B y + C >= 0 on the inner
-    side; padding 0, 0, 1) and their areas."""
+    side; padding 0, 0, 1), their areas, and whether each is convex (the intersection of its
+    edges' half-planes is then the piece itself)."""
     xy, which = shapely.get_coordinates(pieces, return_index=True)
     P = len(pieces)
     count = np.bincount(which, minlength=P)
@@ -167,7 +187,14 @@ def _piece_edges(pieces: Geoms) -> tuple[Floats, Ints, Floats, Floats]:
     L = np.zeros((P, K, 3))
     L[..., 2] = 1.0
     L[row, col] = np.stack([A, B, -(A * p[:, 0] + B * p[:, 1])], axis=1)
-    return PV, k, L, shapely.area(pieces)
+    # convex: no corner turns against the ring's orientation (beyond STRAIGHT of the edges)
+    d = q - p
+    nx = e + np.where(col + 1 < k[row], 1, 1 - k[row])  # (the ring's next edge)
+    dn = xy[nx + 1] - xy[nx]
+    turn = (d[:, 0] * dn[:, 1] - d[:, 1] * dn[:, 0]) * sign
+    bent = turn < -STRAIGHT * np.hypot(d[:, 0], d[:, 1]) * np.hypot(dn[:, 0], dn[:, 1])
+    convex = (k >= 3) & (np.bincount(row, weights=bent, minlength=P) == 0)
+    return PV, k, L, shapely.area(pieces), convex
 
 
 def _boxes(V: Floats, n: Ints) -> tuple[Floats, Floats]:

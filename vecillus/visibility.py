@@ -51,7 +51,7 @@ from vecillus.geom import (expanded_ranges, grouped_union, polygons_from_padded,
                            triangle_polygons)
 from vecillus.layers import Layering, layered_visible
 from vecillus.cover import hidden_under, panel_candidates
-from vecillus.remainder import hidden_by_remainder
+from vecillus.remainder import remainder
 from vecillus.panels import Tiles, flat_tiles, may_share_planes, seen_through_holes, tile_pairs
 from vecillus.tolerances import DEPTH_EPS, GRID, SEPARATION_PX, TINY
 
@@ -350,8 +350,8 @@ def resolve(tri: Floats, planes: Floats, lines: Floats, polys: Geoms, area: Floa
     pieces tiles cut; shortcut (2) where occluders are few (_hidden_by_few); shortcut (1) by a
     coverage union (_coverage_difference); convex pieces for the rest (_convex_pieces); the
     triangles their areas show hidden (hidden_by_area); those the convex cells left of them
-    show hidden (_hidden_by_remainder); and the one difference per occluded triangle
-    (_subtract_pieces)."""
+    show hidden, or shown in one cell (_in_cells); and the one difference per occluded
+    triangle (_subtract_pieces)."""
     if ti is None or tk is None:
         ti = tk = np.zeros(0, dtype=np.int64)
     if behind is None:
@@ -388,9 +388,8 @@ def resolve(tri: Floats, planes: Floats, lines: Floats, polys: Geoms, area: Floa
     polys[gone] = shapely.Polygon()
     rest = ~np.isin(owner, gone)
     pieces, owner = pieces[rest], owner[rest]
-    gone = _hidden_by_remainder(tri, polys, pieces, owner, area_eps)
-    polys[gone] = shapely.Polygon()
-    rest = ~np.isin(owner, gone)
+    done = _in_cells(tri, polys, pieces, owner, area_eps)
+    rest = ~np.isin(owner, done)
     return _subtract_pieces(polys, pieces[rest], owner[rest])
 
 
@@ -525,13 +524,22 @@ def _convex_pieces(tri: Floats, planes: Floats, lines: Floats, i: Ints, j: Ints,
     return pieces, owner, piece_area
 
 
-def _hidden_by_remainder(tri: Floats, polys: Geoms, pieces: Geoms, owner: Ints, area_eps: float) -> Ints:
-    """The triangles their pieces hide whole, by taking the pieces away from the triangle in
-    convex cells (remainder.py), with no overlay. Returns the triangle indices."""
+def _in_cells(tri: Floats, polys: Geoms, pieces: Geoms, owner: Ints, area_eps: float) -> Ints:
+    """The triangles their pieces hide whole, and those of which one convex cell shows, found
+    by taking the pieces away from the triangle in convex cells (remainder.py), with no
+    overlay. Done in `polys` (a cell snapped to GRID, as the overlays' output is); returns the
+    triangles done."""
     cand, inv = np.unique(owner, return_inverse=True)
     whole = shapely.get_num_coordinates(polys[cand]) == 4  # (still the triangle itself)
-    hidden = hidden_by_remainder(tri, cand, pieces, inv.reshape(-1), area_eps)
-    out: Ints = cand[hidden & whole]
+    hidden, alone, V, n = remainder(tri, cand, pieces, inv.reshape(-1), area_eps)
+    gone = cand[hidden & whole]
+    polys[gone] = shapely.Polygon()
+    ok = whole[alone]
+    cells = polygons_from_padded(snap(V[ok]), n[ok])
+    valid = shapely.is_valid(cells)
+    shown = cand[alone[ok][valid]]
+    polys[shown] = cells[valid]
+    out: Ints = np.union1d(gone, shown)
     return out
 
 
