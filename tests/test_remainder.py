@@ -4,7 +4,7 @@ against shapely's exact union and difference."""
 import numpy as np
 import shapely
 
-from vecillus.remainder import remainder, split
+from vecillus.remainder import remainder, shapely_rings, split
 
 EPS = 1e-9  # px^2: the smallest area shown, as the render gives it for a small page
 
@@ -54,7 +54,7 @@ def _take_away(cases):
     for o, (_, ps) in enumerate(cases):
         pieces += ps
         owner += [o] * len(ps)
-    return remainder(tri, np.arange(len(tri)), np.array(pieces, dtype=object), np.array(owner), EPS)
+    return remainder(tri, np.arange(len(tri)), shapely_rings(np.array(pieces, dtype=object)), np.array(owner), EPS)
 
 
 def _run(cases):
@@ -190,3 +190,25 @@ def test_a_triangle_with_a_piece_not_convex_is_not_given_as_one_cell():
     hidden, alone, V, n = _take_away([(t, [a, b])])
     assert list(alone) == [0]
     assert abs(shapely.Polygon(V[0, :n[0]]).area - 32.0) < 1e-9
+
+
+def test_padded_pieces_with_repeated_corners_and_a_bow_tie():
+    # the clips repeat a corner where a line passes through it (to rounding): a piece with a
+    # corner repeated exactly and one within 1e-12 px takes away what the clean piece does;
+    # a piece folded into a bow-tie is not convex, and its triangle is not given as a cell
+    from vecillus.remainder import join_rings, padded_rings
+
+    t = np.array([[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])
+    clean = np.array([[[-1.0, -1.0], [12.0, -1.0], [12.0, 2.0], [-1.0, 2.0], [0, 0], [0, 0], [0, 0]]])
+    dup = np.array([[[-1.0, -1.0], [12.0, -1.0], [12.0, -1.0], [12.0, 2.0], [12.0, 2.0 + 1e-12], [-1.0, 2.0],
+                     [0, 0]]])
+    bow = np.array([[[-1.0, -1.0], [12.0, 2.0], [12.0, -1.0], [-1.0, 2.0], [0, 0], [0, 0], [0, 0]]])
+    tri = np.stack([t, t, t])
+    rings = join_rings(padded_rings(clean, np.array([4]), np.array([39.0])),
+                       padded_rings(dup, np.array([6]), np.array([39.0])),
+                       padded_rings(bow, np.array([4]), np.array([0.0])))
+    hidden, alone, V, n = remainder(tri, np.arange(3), rings, np.array([0, 1, 2]), EPS)
+    assert list(alone) == [0, 1] and not hidden.any()
+    want = shapely.difference(shapely.Polygon(t), shapely.box(-1, -1, 12, 2))
+    for W, m in zip(V, n):
+        assert shapely.symmetric_difference(shapely.Polygon(W[:m]), want).area < 1e-9

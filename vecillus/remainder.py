@@ -31,31 +31,39 @@ from typing import TYPE_CHECKING
 import numpy as np
 import shapely
 
-from vecillus.clip import clip_halfspace, polygon_area
+from vecillus.clip import polygon_area
+from vecillus.tolerances import GRID
 
 if TYPE_CHECKING:
+    from typing import TypeAlias
+
     from vecillus.geom import Bools, Floats, Geoms, Ints
 
+    # pieces' outer rings: the corners of all of them in order (N, 2), each one's corner
+    # count, area, and whether it is whole (False: left out, as a piece with holes is)
+    Rings: TypeAlias = tuple[Floats, Ints, Floats, Bools]
+
+SHORT = GRID / 4  # px: a corner this close to the one before it is the same corner
 STRAIGHT = 1e-12  # sine of the angle a corner may turn backwards and still count as straight
 CELLS = 48  # cells of one triangle beyond which it is left to the overlays
 WINDOW = 16  # pieces looked ahead at a time for the next one a cell meets
 SHOWN_CELLS = 8  # cells from which a triangle shown is left to the overlays (one cell, it is done here)
 
 
-def remainder(tri: Floats, owners: Ints, pieces: Geoms, owner: Ints,
+def remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
               area_eps: float) -> tuple[Bools, Ints, Floats, Ints]:
     """For the triangles `owners` (tri: all render triangles, page coordinates) less their
-    pieces (shapely Polygons; `owner` gives each one's index into `owners`), as in the module
-    docstring: (hidden, alone, V, n). hidden: per triangle, True where the pieces leave no
-    more than `area_eps` of it; alone: the triangles (indices into `owners`) of which one
-    convex cell is left, and those cells, padded (V, n). The others are shown in more than
-    one cell, or not decided."""
+    pieces (`rings`: the pieces' outer rings, from padded_rings or shapely_rings; `owner`
+    gives each one's index into `owners`), as in the module docstring: (hidden, alone, V, n).
+    hidden: per triangle, True where the pieces leave no more than `area_eps` of it; alone:
+    the triangles (indices into `owners`) of which one convex cell is left, and those cells,
+    padded (V, n). The others are shown in more than one cell, or not decided."""
     O = len(owners)
     hidden = np.zeros(O, dtype=bool)
     none = (hidden, np.zeros(0, dtype=np.int64), np.zeros((0, 3, 2)), np.zeros(0, dtype=np.int64))
-    if O == 0 or len(pieces) == 0:
+    if O == 0 or len(owner) == 0:
         return none
-    PV, pk, L, parea, convex = _piece_edges(pieces)
+    PV, pk, L, parea, convex = _piece_edges(rings)
     # (a piece left out takes nothing away, a piece not convex less than itself: less is
     # taken, which can never prove too much, but what is left of its triangle is then more
     # than what shows)
@@ -163,25 +171,61 @@ def _areas(V: Floats, n: Ints) -> Floats:
     return np.where(n >= 3, np.abs(polygon_area(V, n)), 0.0) if len(n) else np.zeros(0)
 
 
-def _piece_edges(pieces: Geoms) -> tuple[Floats, Ints, Floats, Floats, Bools]:
-    """The pieces' outer rings as padded polygons (P, K, 2) with vertex counts (0 for a piece
-    with holes), their edges as lines (P, K, 3) (A, B, C: A x + B y + C >= 0 on the inner
-    side; padding 0, 0, 1), their areas, and whether each is convex (the intersection of its
-    edges' half-planes is then the piece itself)."""
+def padded_rings(V: Floats, n: Ints, area: Floats) -> Rings:
+    """Rings of pieces given as padded polygons (M, K, 2) with vertex counts, and their areas."""
+    valid = np.arange(V.shape[1])[None, :] < n[:, None]
+    return V[valid], np.asarray(n, dtype=np.int64), np.asarray(area, dtype=float), np.ones(len(n), dtype=bool)
+
+
+def shapely_rings(pieces: Geoms) -> Rings:
+    """Rings of shapely Polygons; a piece with holes is given no ring (it is left out)."""
     xy, which = shapely.get_coordinates(pieces, return_index=True)
-    P = len(pieces)
-    count = np.bincount(which, minlength=P)
-    start = np.cumsum(count) - count
-    k = np.maximum(count - 1, 0)  # (rings are closed: the last point repeats the first)
-    k[shapely.get_num_interior_rings(pieces) > 0] = 0  # (a piece with holes: left out)
-    # edges on the flat coordinates: point e to point e + 1 of the same ring
-    e = np.repeat(start, k) + np.arange(k.sum()) - np.repeat(np.cumsum(k) - k, k)
-    p, q = xy[e], xy[e + 1]
+    count = np.bincount(which, minlength=len(pieces))
+    last = np.cumsum(count) - 1
+    keep = np.ones(len(xy), dtype=bool)
+    keep[last[count > 0]] = False  # (rings are closed: the last point repeats the first)
+    holed = shapely.get_num_interior_rings(pieces) > 0
+    keep &= ~holed[which]
+    k = np.where(holed, 0, np.maximum(count - 1, 0))
+    return xy[keep], k, shapely.area(pieces), ~holed
+
+
+def join_rings(*rings: Rings) -> Rings:
+    """Rings of several sets of pieces, in order, as one."""
+    xy, k, area, whole = (np.concatenate(x) for x in zip(*rings))
+    return xy, k, area, whole
+
+
+def _piece_edges(rings: Rings) -> tuple[Floats, Ints, Floats, Floats, Bools]:
+    """The pieces' outer rings as padded polygons (P, K, 2) with vertex counts (0 for a piece
+    left out), their edges as lines (P, K, 3) (A, B, C: A x + B y + C >= 0 on the inner side;
+    padding 0, 0, 1), their areas, and whether each is convex (the intersection of its edges'
+    half-planes is then the piece itself). A corner within SHORT of the one before it is
+    dropped (the edge between them has no direction to speak of; SHORT is below the grid the
+    overlays round to)."""
+    xy, k, area, whole = rings
+    P = len(k)
+    start = np.cumsum(k) - k
     row = np.repeat(np.arange(P), k)
+    prev = np.arange(len(xy)) - 1
+    first = start[k > 0]
+    prev[first] = first + k[k > 0] - 1
+    step = xy - xy[prev]
+    keep = np.abs(step).max(axis=1) > SHORT
+    xy, row = xy[keep], row[keep]
+    k = np.bincount(row, minlength=P)
+    k[k < 3] = 0
+    keep = k[row] > 0
+    xy, row = xy[keep], row[keep]
+    start = np.cumsum(k) - k
+    e = np.arange(len(xy))
     col = e - start[row]
-    sign = np.sign(np.bincount(row, weights=p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1], minlength=P))[row]
+    nxt = np.where(col + 1 < k[row], e + 1, e + 1 - k[row])  # (the ring's next corner)
+    p, q = xy, xy[nxt]
+    orient = np.sign(np.bincount(row, weights=p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1], minlength=P))
+    sign = orient[row]
     A, B = (p[:, 1] - q[:, 1]) * sign, (q[:, 0] - p[:, 0]) * sign
-    K = int(k.max())
+    K = max(int(k.max()) if P else 0, 3)
     PV = np.zeros((P, K, 2))
     PV[row, col] = p
     L = np.zeros((P, K, 3))
@@ -189,12 +233,11 @@ def _piece_edges(pieces: Geoms) -> tuple[Floats, Ints, Floats, Floats, Bools]:
     L[row, col] = np.stack([A, B, -(A * p[:, 0] + B * p[:, 1])], axis=1)
     # convex: no corner turns against the ring's orientation (beyond STRAIGHT of the edges)
     d = q - p
-    nx = e + np.where(col + 1 < k[row], 1, 1 - k[row])  # (the ring's next edge)
-    dn = xy[nx + 1] - xy[nx]
+    dn = d[nxt]
     turn = (d[:, 0] * dn[:, 1] - d[:, 1] * dn[:, 0]) * sign
     bent = turn < -STRAIGHT * np.hypot(d[:, 0], d[:, 1]) * np.hypot(dn[:, 0], dn[:, 1])
-    convex = (k >= 3) & (np.bincount(row, weights=bent, minlength=P) == 0)
-    return PV, k, L, shapely.area(pieces), convex
+    convex = whole & (k >= 3) & (orient != 0) & (np.bincount(row, weights=bent, minlength=P) == 0)
+    return PV, k, L, area, convex
 
 
 def _boxes(V: Floats, n: Ints) -> tuple[Floats, Floats]:

@@ -51,7 +51,7 @@ from vecillus.geom import (expanded_ranges, grouped_union, polygons_from_padded,
                            triangle_polygons)
 from vecillus.layers import Layering, layered_visible
 from vecillus.cover import hidden_under, panel_candidates
-from vecillus.remainder import remainder
+from vecillus.remainder import join_rings, padded_rings, remainder, shapely_rings
 from vecillus.panels import Tiles, flat_tiles, may_share_planes, seen_through_holes, tile_pairs
 from vecillus.tolerances import DEPTH_EPS, GRID, SEPARATION_PX, TINY
 
@@ -63,6 +63,7 @@ if TYPE_CHECKING:
     Culled: TypeAlias = tuple[Ints, Floats, Floats, Ints, Floats, Floats, Floats, Geoms, Floats, Floats,
                               Bools | None, Ints, Ints, Ints, Ints, Tiles | None, Pairs]
     from vecillus.projection import Projected
+    from vecillus.remainder import Rings
 
 CHUNK = 400_000  # triangle pairs clipped per numpy pass (bounds peak memory)
 FEW = 32  # occluders up to which a triangle is first tested for being hidden whole by area
@@ -376,21 +377,30 @@ def resolve(tri: Floats, planes: Floats, lines: Floats, polys: Geoms, area: Floa
     simple = _hidden_by_few(tri, lines, polys, area, i, j, simple, clash, area_eps)
     polys, simple = _coverage_difference(tri, polys, i, j, simple)
     i, j = i[~simple], j[~simple]
-    piece_list, owner_list, area_list = _convex_pieces(tri, planes, lines, i, j, eps, rank, piece_eps)
-    for p, o, a in tile_cut:
-        piece_list.append(p)
-        owner_list.append(o)
-        area_list.append(a)
-    if not piece_list:
+    V, n, own, a = _convex_pieces(tri, planes, lines, i, j, eps, rank, piece_eps)
+    geoms = np.concatenate([np.zeros(0, dtype=object)] + [p for p, _, _ in tile_cut])
+    tile_own = np.concatenate([np.zeros(0, dtype=np.int64)] + [o for _, o, _ in tile_cut])
+    tile_area = np.concatenate([np.zeros(0)] + [x for _, _, x in tile_cut])
+    owner = np.concatenate([own, tile_own])
+    if len(owner) == 0:
         return polys
-    pieces, owner, piece_area = np.concatenate(piece_list), np.concatenate(owner_list), np.concatenate(area_list)
-    gone = hidden_by_area(area, owner, piece_area, clash, area_eps)
+    gone = hidden_by_area(area, owner, np.concatenate([a, tile_area]), clash, area_eps)
     polys[gone] = shapely.Polygon()
     rest = ~np.isin(owner, gone)
-    pieces, owner = pieces[rest], owner[rest]
-    done = _in_cells(tri, polys, pieces, owner, area_eps)
-    rest = ~np.isin(owner, done)
-    return _subtract_pieces(polys, pieces[rest], owner[rest])
+    first, second = rest[:len(own)], rest[len(own):]
+    V, n, own, a = V[first], n[first], own[first], a[first]
+    geoms, tile_own, tile_area = geoms[second], tile_own[second], tile_area[second]
+    done = _in_cells(tri, polys, join_rings(padded_rings(V, n, a), shapely_rings(geoms)),
+                     np.concatenate([own, tile_own]), area_eps)
+    # the rest by the overlays: the triangles' pieces as their convex hulls (rounding in the
+    # clips can fold a near-degenerate piece into a bow-tie, and one invalid polygon derails
+    # a GEOS overlay, a face lost whole to a 1e-6 px sliver: the hulls are the same pieces,
+    # valid)
+    first, second = ~np.isin(own, done), ~np.isin(tile_own, done)
+    hull = shapely.convex_hull(polygons_from_padded(V[first], n[first]))
+    ok = shapely.get_type_id(hull) == 3
+    pieces = np.concatenate([hull[ok], geoms[second]])
+    return _subtract_pieces(polys, pieces, np.concatenate([own[first][ok], tile_own[second]]))
 
 
 def _drop_covered(polys: Geoms, dmin: Floats, eps: float, tiles: Tiles | None, ti: Ints, tk: Ints, behind: Pairs,
@@ -503,35 +513,29 @@ def _coverage_difference(tri: Floats, polys: Geoms, i: Ints, j: Ints, simple: Bo
 
 
 def _convex_pieces(tri: Floats, planes: Floats, lines: Floats, i: Ints, j: Ints, eps: float, rank: Ints,
-                   piece_eps: float) -> tuple[list[Geoms], list[Ints], list[Floats]]:
-    """The convex pieces the ordered pairs (i, j) hide, CHUNK pairs at a time: lists of
-    pieces (shapely Polygons), owners and areas."""
-    pieces, owner, piece_area = [], [], []
+                   piece_eps: float) -> tuple[Floats, Ints, Ints, Floats]:
+    """The convex pieces the ordered pairs (i, j) hide, CHUNK pairs at a time, larger than
+    piece_eps: (V, n, owner, area), the pieces as padded polygons (M, 7, 2) with counts."""
+    out: list[tuple[Floats, Ints, Ints, Floats]] = [(np.zeros((0, 7, 2)), np.zeros(0, dtype=np.int64),
+                                                    np.zeros(0, dtype=np.int64), np.zeros(0))]
     for s in range(0, len(i), CHUNK):
         ii, jj = i[s:s + CHUNK], j[s:s + CHUNK]
         V, n = hidden_pieces(tri, planes, lines, ii, jj, eps, rank)
         a = np.abs(polygon_area(V, n))
         keep = (n >= 3) & (a > piece_eps)
-        if keep.any():
-            # the pieces are convex, but rounding in the clips can fold a near-degenerate one
-            # into a bow-tie, and one invalid polygon derails a GEOS overlay (a face lost
-            # whole to a 1e-6 px sliver): their convex hulls are the same pieces, valid
-            hull = shapely.convex_hull(polygons_from_padded(V[keep], n[keep]))
-            ok = shapely.get_type_id(hull) == 3
-            pieces.append(hull[ok])
-            owner.append(ii[keep][ok])
-            piece_area.append(a[keep][ok])
-    return pieces, owner, piece_area
+        out.append((V[keep], n[keep], ii[keep], a[keep]))
+    V, n, owner, area = (np.concatenate(x) for x in zip(*out))
+    return V, n, owner, area
 
 
-def _in_cells(tri: Floats, polys: Geoms, pieces: Geoms, owner: Ints, area_eps: float) -> Ints:
+def _in_cells(tri: Floats, polys: Geoms, rings: Rings, owner: Ints, area_eps: float) -> Ints:
     """The triangles their pieces hide whole, and those of which one convex cell shows, found
     by taking the pieces away from the triangle in convex cells (remainder.py), with no
     overlay. Done in `polys` (a cell snapped to GRID, as the overlays' output is); returns the
     triangles done."""
     cand, inv = np.unique(owner, return_inverse=True)
     whole = shapely.get_num_coordinates(polys[cand]) == 4  # (still the triangle itself)
-    hidden, alone, V, n = remainder(tri, cand, pieces, inv.reshape(-1), area_eps)
+    hidden, alone, V, n = remainder(tri, cand, rings, inv.reshape(-1), area_eps)
     gone = cand[hidden & whole]
     polys[gone] = shapely.Polygon()
     ok = whole[alone]
