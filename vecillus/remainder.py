@@ -31,7 +31,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 import shapely
 
-from vecillus.clip import polygon_area
 from vecillus.tolerances import GRID
 
 if TYPE_CHECKING:
@@ -80,7 +79,7 @@ def remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
     pstart = np.cumsum(pcount) - pcount
     cs = np.cumsum(parea)
     end = pstart + pcount
-    lo_p, hi_p = _boxes(PV, pk)
+    lo_p, hi_p = _boxes(PV)
     tiny = area_eps / (4 * CELLS)
 
     V = tri[owners].astype(np.float64, copy=True)
@@ -94,23 +93,27 @@ def remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
     parked = np.zeros(O, dtype=np.int64)  # how many of them each triangle has
     while True:
         live = (ptr < end[cown]) & ~done[cown]
-        np.add.at(left, cown[~live], _areas(V[~live], n[~live]))  # (those cells change no more)
+        np.add.at(left, cown[~live], _areas(V[~live]))  # (those cells change no more)
         final.append((V[~live], n[~live], cown[~live]))
         parked += np.bincount(cown[~live], minlength=O)
         V, n, cown, ptr = V[live], n[live], cown[live], ptr[live]
         if len(cown) == 0:
             break
         # the first of the next WINDOW pieces whose box meets the cell's
-        lo_c, hi_c = _boxes(V, n)
+        # (most cells meet their next piece: the window is walked for those that do not)
+        lo_c, hi_c = _boxes(V)
         w = np.minimum(end[cown] - ptr, WINDOW)
-        r = np.repeat(np.arange(len(cown)), w)
-        q = ptr[r] + np.arange(len(r)) - np.repeat(np.cumsum(w) - w, w)
-        hit = (lo_c[r] <= hi_p[q]).all(axis=1) & (lo_p[q] <= hi_c[r]).all(axis=1)
-        meets = np.zeros(len(cown), dtype=bool)
-        meets[r[hit]] = True
         p = np.full(len(cown), -1)
-        first = np.flatnonzero(hit)[::-1]  # (the last write wins: the first hit of each cell)
-        p[r[first]] = q[first]
+        look = np.arange(len(cown))
+        for j in range(WINDOW):
+            look = look[w[look] > j]
+            q = ptr[look] + j
+            hit = (lo_c[look] <= hi_p[q]).all(axis=1) & (lo_p[q] <= hi_c[look]).all(axis=1)
+            p[look[hit]] = q[hit]
+            look = look[~hit]
+            if len(look) == 0:
+                break
+        meets = p >= 0
         skip = ~meets
         keepV, keepn, keepo, keepp = [V[skip]], [n[skip]], [cown[skip]], [ptr[skip] + w[skip]]
         V, n, cown, p = V[meets], n[meets], cown[meets], p[meets]
@@ -119,8 +122,7 @@ def remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
         # cell cut it (an edge the cell lies inside of leaves nothing outside)
         E = L[p, :max(int(pk[p].max()), 3) if len(p) else 3]
         F = (V[:, None, :, 0] * E[:, :, None, 0] + V[:, None, :, 1] * E[:, :, None, 1] + E[:, :, None, 2])
-        valid = (np.arange(V.shape[1])[None, :] < n[:, None])[:, None, :]
-        fmin, fmax = np.where(valid, F, np.inf).min(axis=2), np.where(valid, F, -np.inf).max(axis=2)
+        fmin, fmax = _range(F, 2)
         apart = (fmax <= 0).any(axis=1)
         keepV.append(V[apart])
         keepn.append(n[apart])
@@ -146,7 +148,7 @@ def remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
         # (what is left in W is the part of the cell inside the piece: taken away)
         V, n, cown = _gather(keepV, keepn, keepo)
         ptr = np.concatenate(keepp)
-        size = _areas(V, n)
+        size = _areas(V)
         small = size <= tiny
         np.add.at(lost, cown[small], size[small])
         V, n, cown, ptr, size = V[~small], n[~small], cown[~small], ptr[~small], size[~small]
@@ -167,8 +169,10 @@ def remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
     return hidden, fo[one], FV[one], fn[one]
 
 
-def _areas(V: Floats, n: Ints) -> Floats:
-    return np.where(n >= 3, np.abs(polygon_area(V, n)), 0.0) if len(n) else np.zeros(0)
+def _areas(V: Floats) -> Floats:
+    """Areas of padded polygons padded with their first corner (0 for fewer than 3)."""
+    x, y = V[..., 0], V[..., 1]
+    return np.abs(0.5 * (x * np.roll(y, -1, axis=1) - np.roll(x, -1, axis=1) * y).sum(axis=1))
 
 
 def padded_rings(V: Floats, n: Ints, area: Floats) -> Rings:
@@ -228,6 +232,7 @@ def _piece_edges(rings: Rings) -> tuple[Floats, Ints, Floats, Floats, Bools]:
     K = max(int(k.max()) if P else 0, 3)
     PV = np.zeros((P, K, 2))
     PV[row, col] = p
+    PV = _pad_with_first(PV, k)
     L = np.zeros((P, K, 3))
     L[..., 2] = 1.0
     L[row, col] = np.stack([A, B, -(A * p[:, 0] + B * p[:, 1])], axis=1)
@@ -240,9 +245,19 @@ def _piece_edges(rings: Rings) -> tuple[Floats, Ints, Floats, Floats, Bools]:
     return PV, k, L, area, convex
 
 
-def _boxes(V: Floats, n: Ints) -> tuple[Floats, Floats]:
-    valid = (np.arange(V.shape[1])[None, :] < n[:, None])[..., None]
-    return np.where(valid, V, np.inf).min(axis=1), np.where(valid, V, -np.inf).max(axis=1)
+def _boxes(V: Floats) -> tuple[Floats, Floats]:
+    """Boxes of padded polygons padded with their first corner."""
+    return _range(V, 1)
+
+
+def _range(a: Floats, axis: int) -> tuple[Floats, Floats]:
+    """Least and greatest along a short `axis`, slice by slice (numpy's reductions over a
+    short, strided axis are some five times slower)."""
+    lo = hi = np.take(a, 0, axis=axis)
+    for k in range(1, a.shape[axis]):
+        s = np.take(a, k, axis=axis)
+        lo, hi = np.minimum(lo, s), np.maximum(hi, s)
+    return lo, hi
 
 
 def _trim(V: Floats, n: Ints) -> tuple[Floats, Ints]:
@@ -258,6 +273,7 @@ def _gather(Vs: list[Floats], ns: list[Ints], os: list[Ints]) -> tuple[Floats, I
     at = 0
     for v in Vs:
         out[at:at + len(v), :v.shape[1]] = v
+        out[at:at + len(v), v.shape[1]:] = v[:, :1]  # (padded with the first corner)
         at += len(v)
     return out, np.concatenate(ns), np.concatenate(os)
 
@@ -291,4 +307,12 @@ def _kept(cand: Floats, keep: Bools) -> tuple[Floats, Ints]:
     count = keep.sum(axis=1)
     W = np.zeros((len(cand), max(int(count.max()) if len(cand) else 0, 3), 2))
     W[r, np.arange(len(r)) - np.repeat(np.cumsum(count) - count, count)] = cand[r, c]
-    return W, count
+    return _pad_with_first(W, count), count
+
+
+def _pad_with_first(V: Floats, n: Ints) -> Floats:
+    """Padded polygons with their padding slots holding the first corner: boxes, ranges of
+    an affine function and areas then need no mask (an edge from a corner to itself adds
+    nothing)."""
+    pad = np.arange(V.shape[1])[None, :] >= n[:, None]
+    return np.where(pad[..., None], V[:, :1], V)
