@@ -123,7 +123,7 @@ def remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
         E = L[p, :max(int(pk[p].max()), 3) if len(p) else 3]
         F = (V[:, None, :, 0] * E[:, :, None, 0] + V[:, None, :, 1] * E[:, :, None, 1] + E[:, :, None, 2])
         fmin, fmax = _range(F, 2)
-        apart = (fmax <= 0).any(axis=1)
+        apart: Bools = np.any(fmax <= 0, axis=1)
         keepV.append(V[apart])
         keepn.append(n[apart])
         keepo.append(cown[apart])
@@ -253,9 +253,10 @@ def _boxes(V: Floats) -> tuple[Floats, Floats]:
 def _range(a: Floats, axis: int) -> tuple[Floats, Floats]:
     """Least and greatest along a short `axis`, slice by slice (numpy's reductions over a
     short, strided axis are some five times slower)."""
-    lo = hi = np.take(a, 0, axis=axis)
+    lo: Floats = np.take(a, 0, axis=axis)
+    hi: Floats = lo
     for k in range(1, a.shape[axis]):
-        s = np.take(a, k, axis=axis)
+        s: Floats = np.take(a, k, axis=axis)
         lo, hi = np.minimum(lo, s), np.maximum(hi, s)
     return lo, hi
 
