@@ -212,3 +212,21 @@ def test_padded_pieces_with_repeated_corners_and_a_bow_tie():
     want = shapely.difference(shapely.Polygon(t), shapely.box(-1, -1, 12, 2))
     for W, m in zip(V, n):
         assert shapely.symmetric_difference(shapely.Polygon(W[:m]), want).area < 1e-9
+
+
+def test_blocks_of_triangles_give_the_same_answer(monkeypatch):
+    # the triangles taken a few pieces at a time (the memory bound at a million faces) get
+    # the same answers as all at once
+    import vecillus.remainder as R
+
+    rng = np.random.default_rng(31)
+    cases = [(t, cells[1:] if k % 3 == 0 else cells) for k, (t, _, cells) in
+             enumerate(_case(rng, lines=int(rng.integers(1, 5))) for _ in range(40))]
+    whole = _take_away(cases)
+    monkeypatch.setattr(R, "PIECES_AT_ONCE", 7)
+    blocks = _take_away(cases)
+    assert (whole[0] == blocks[0]).all() and whole[0].sum() > 10
+    one, other = np.argsort(whole[1]), np.argsort(blocks[1])  # (the cells come in another order)
+    assert list(whole[1][one]) == list(blocks[1][other]) and len(one) > 5
+    for a, b, m in zip(whole[2][one], blocks[2][other], whole[3][one]):
+        assert np.array_equal(a[:m], b[:m])

@@ -2,8 +2,8 @@
 
 The exact stage ends, for each partly hidden triangle, in a union of the pieces its occluders
 hide and a difference: two GEOS overlays per triangle, some 200 to 800 µs. On CAD parts and
-open scans most of those triangles turn out hidden whole, which the area and overlap bounds of
-cover.py do not always prove. This module decides it without an overlay.
+open scans most of those triangles turn out hidden whole, and most of the others keep one
+convex piece. This module finds both without an overlay.
 
 A convex cell C less a convex polygon P = h_1 ∩ ... ∩ h_k (h_a the closed half-plane of P's
 edge a) is the union of the convex cells
@@ -12,16 +12,19 @@ edge a) is the union of the convex cells
 
 (h' the closed outside of h), which meet only on their edges: what C keeps outside P, edge by
 edge. Taking a triangle's pieces away one after another (largest first) leaves what shows of
-it as interior-disjoint convex cells, and its area is their sum. Each step is two half-plane
-clips (clip.py), for all the cells of all the triangles at once; a cell whose box misses the
-piece passes unchanged.
+it as interior-disjoint convex cells, and its area is their sum. Each step cuts the cells by
+the piece's edges that cross them (split: both sides of a line in one pass), for all the
+cells of all the triangles at once; a cell whose box misses the piece, or that lies wholly
+outside one of its edges, passes unchanged, and one inside all of them is taken away whole.
 
-Used only to prove a triangle hidden whole: where the cells left (with every cell dropped
+Two answers come of it. A triangle is hidden where the cells left (with every cell dropped
 along the way as too small counted in) add up to no more than the smallest area shown. A
-piece given as a polygon that is not convex is taken away as the intersection of its edges'
-half-planes, which lies inside it: less is taken away, so that can only leave more, never
-prove too much. A triangle is given up (left to the overlays) where its cells outgrow CELLS,
-and decided as shown, early, where its cells so far outweigh all its pieces still to come.
+piece that is not convex is taken away as the intersection of its edges' half-planes, which
+lies inside it, and a piece with holes not at all: less is taken away, which can only leave
+more, never prove too much. And a triangle left as one convex cell, all of whose pieces were
+convex, shows as exactly that cell. A triangle is given up (left to the overlays) where its
+cells outgrow CELLS, and where, in more than SHOWN_CELLS cells, they already outweigh all its
+pieces still to come (it shows, and not as one cell).
 """
 
 from __future__ import annotations
@@ -46,6 +49,7 @@ SHORT = GRID / 4  # px: a corner this close to the one before it is the same cor
 STRAIGHT = 1e-12  # sine of the angle a corner may turn backwards and still count as straight
 CELLS = 48  # cells of one triangle beyond which it is left to the overlays
 WINDOW = 16  # pieces looked ahead at a time for the next one a cell meets
+PIECES_AT_ONCE = 100_000  # pieces taken away at a time (bounds the cells' memory)
 SHOWN_CELLS = 8  # cells from which a triangle shown is left to the overlays (one cell, it is done here)
 
 
@@ -56,7 +60,30 @@ def remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
     gives each one's index into `owners`), as in the module docstring: (hidden, alone, V, n).
     hidden: per triangle, True where the pieces leave no more than `area_eps` of it; alone:
     the triangles (indices into `owners`) of which one convex cell is left, and those cells,
-    padded (V, n). The others are shown in more than one cell, or not decided."""
+    padded (V, n). The others are shown in more than one cell, or not decided. The triangles
+    are taken in blocks of about PIECES_AT_ONCE pieces (bounds memory)."""
+    O = len(owners)
+    if len(owner) <= PIECES_AT_ONCE:
+        return _remainder(tri, owners, rings, owner, area_eps)
+    xy, k, area, whole = rings
+    corner = np.repeat(np.arange(len(k)), k)
+    block = (np.cumsum(np.bincount(owner, minlength=O)) - 1) // PIECES_AT_ONCE  # (per triangle)
+    hidden = np.zeros(O, dtype=bool)
+    got: list[tuple[Floats, Ints, Ints]] = []
+    for b in np.unique(block).tolist():
+        mine = np.flatnonzero(block == b)
+        sel = block[owner] == b
+        h, alone, V, n = _remainder(tri, owners[mine], (xy[sel[corner]], k[sel], area[sel], whole[sel]),
+                                    np.searchsorted(mine, owner[sel]), area_eps)
+        hidden[mine] = h
+        got.append((V, n, mine[alone]))
+    V, n, alone = _gather([g[0] for g in got], [g[1] for g in got], [g[2] for g in got])
+    return hidden, alone, V, n
+
+
+def _remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
+               area_eps: float) -> tuple[Bools, Ints, Floats, Ints]:
+    """remainder for one block of triangles."""
     O = len(owners)
     hidden = np.zeros(O, dtype=bool)
     none = (hidden, np.zeros(0, dtype=np.int64), np.zeros((0, 3, 2)), np.zeros(0, dtype=np.int64))
