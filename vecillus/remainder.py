@@ -34,6 +34,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import shapely
 
+from vecillus.clip import polygon_area
 from vecillus.tolerances import GRID
 
 if TYPE_CHECKING:
@@ -106,7 +107,7 @@ def _remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
     pstart = np.cumsum(pcount) - pcount
     cs = np.cumsum(parea)
     end = pstart + pcount
-    lo_p, hi_p = _boxes(PV)
+    lo_p, hi_p = _range(PV, 1)  # (boxes: the padding repeats the first corner)
     tiny = area_eps / (4 * CELLS)
 
     V = tri[owners].astype(np.float64, copy=True)
@@ -128,7 +129,7 @@ def _remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
             break
         # the first of the next WINDOW pieces whose box meets the cell's
         # (most cells meet their next piece: the window is walked for those that do not)
-        lo_c, hi_c = _boxes(V)
+        lo_c, hi_c = _range(V, 1)
         w = np.minimum(end[cown] - ptr, WINDOW)
         p = np.full(len(cown), -1)
         look = np.arange(len(cown))
@@ -197,9 +198,9 @@ def _remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
 
 
 def _areas(V: Floats) -> Floats:
-    """Areas of padded polygons padded with their first corner (0 for fewer than 3)."""
-    x, y = V[..., 0], V[..., 1]
-    return np.abs(0.5 * (x * np.roll(y, -1, axis=1) - np.roll(x, -1, axis=1) * y).sum(axis=1))
+    """Areas of padded polygons padded with their first corner (0 for fewer than 3): every
+    slot counts as a corner, the padding's edges having no length."""
+    return np.abs(polygon_area(V, np.full(len(V), V.shape[1])))
 
 
 def padded_rings(V: Floats, n: Ints, area: Floats) -> Rings:
@@ -270,11 +271,6 @@ def _piece_edges(rings: Rings) -> tuple[Floats, Ints, Floats, Floats, Bools]:
     bent = turn < -STRAIGHT * np.hypot(d[:, 0], d[:, 1]) * np.hypot(dn[:, 0], dn[:, 1])
     convex = whole & (k >= 3) & (orient != 0) & (np.bincount(row, weights=bent, minlength=P) == 0)
     return PV, k, L, area, convex
-
-
-def _boxes(V: Floats) -> tuple[Floats, Floats]:
-    """Boxes of padded polygons padded with their first corner."""
-    return _range(V, 1)
 
 
 def _range(a: Floats, axis: int) -> tuple[Floats, Floats]:
