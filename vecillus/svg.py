@@ -40,43 +40,118 @@ def _rounded(xy, precision):
     return (np.round(xy, precision) + 0.0).ravel().tolist()  # + 0.0: no "-0.00"
 
 
+BIGGEST = 1e15  # |value| * 10**precision up to which coordinates are written from integers
+
+
+def _ring_text(xy, k, ring_geom, G, precision, close=True):
+    """The path data of G geometries from their rings: ring r is the k[r] points that follow
+    in xy (N, 2) (no closing point), and belongs to geometry ring_geom[r] (non-decreasing).
+    Each ring is written 'Mx,y x,y ...' (+ 'Z' if `close`), a geometry's rings one after
+    another; a geometry with no rings is ''. Same text as '%.{precision}f' of each value
+    rounded to `precision` decimals (no '-0'), written by numpy from the values as integers
+    of 10**-precision: formatting a float in Python costs ~0.5 µs, and a 1M-face figure has
+    ~3M of them. Values too large for that go the %-formatting way (_ring_text_by_format)."""
+    scaled = np.rint(np.asarray(xy, dtype=np.float64).reshape(-1, 2) * 10.0 ** precision)
+    if (len(scaled) and not (np.abs(scaled) < BIGGEST).all()) or (k < 1).any():
+        return _ring_text_by_format(xy, k, ring_geom, G, precision, close)
+    value = scaled.astype(np.int64).ravel()
+    neg = value < 0
+    mag = np.abs(value)
+    digits = np.ones(len(mag), dtype=np.int64)  # digits of the magnitude (0 has one)
+    power = 10
+    while True:
+        more = mag >= power
+        if not more.any():
+            break
+        digits += more
+        power *= 10
+    width = np.maximum(digits, precision + 1)  # at least one digit before the point
+    length = neg + width + (precision > 0)
+    # per point: a separator, x, ',' and y; a ring's first point is preceded by M (and by
+    # one \x00 per geometry begun), its last followed by Z
+    first = np.cumsum(k) - k
+    gap = np.diff(np.concatenate([[0], ring_geom]))
+    pre = np.ones(len(xy) if len(k) else 0, dtype=np.int64)
+    pre[first] += gap
+    post = np.zeros(len(pre), dtype=np.int64)
+    if close:
+        post[first + k - 1] = 1
+    lx, ly = length[0::2], length[1::2]
+    end = np.cumsum(pre + lx + 1 + ly + post)
+    tail = G - 1 - (int(ring_geom[-1]) if len(ring_geom) else 0)
+    buf = np.zeros(int(end[-1]) + tail if len(end) else tail, dtype=np.uint8)
+    start = end - (pre + lx + 1 + ly + post)
+    buf[start + pre - 1] = ord(" ")
+    buf[start[first] + gap] = ord("M")  # (the gap's bytes are \x00 already)
+    x_end = start + pre + lx
+    buf[x_end] = ord(",")
+    y_end = x_end + 1 + ly
+    if close:
+        buf[y_end[first + k - 1]] = ord("Z")
+    at = np.empty(len(value), dtype=np.int64)
+    at[0::2], at[1::2] = x_end, y_end  # one past each number's last byte
+    # the digits from the last: j of them written, q = mag // 10**j (in 32 bits where the
+    # values fit: numpy divides those four times as fast)
+    q = mag.astype(np.uint32) if len(mag) and mag.max() < 2 ** 32 else mag
+    for j in range(int(width.max()) if len(width) else 0):
+        next_q = q // 10
+        digit = (q - next_q * 10).astype(np.uint8) + ord("0")
+        q = next_q
+        pos = at - 1 - j - (precision > 0 and j >= precision)
+        if j <= precision:  # (every number has these)
+            buf[pos] = digit
+        else:
+            has = width > j
+            buf[pos[has]] = digit[has]
+    if precision > 0:
+        buf[at - 1 - precision] = ord(".")
+    buf[(at - length)[neg]] = ord("-")
+    return buf.tobytes().decode("ascii").split("\x00")
+
+
+def _ring_text_by_format(xy, k, ring_geom, G, precision, close=True):
+    """_ring_text by %-formatting every value (any magnitude)."""
+    pair = f"%.{precision}f,%.{precision}f"
+    gaps = np.diff(np.concatenate([[0], ring_geom])).tolist()
+    cache, tpl = {}, []
+    for n, gap in zip(np.asarray(k).tolist(), gaps):
+        t = cache.get((n, gap))
+        if t is None:
+            t = cache[(n, gap)] = "\x00" * gap + "M" + " ".join([pair] * n) + "Z" * close
+        tpl.append(t)
+    tail = G - 1 - (int(ring_geom[-1]) if len(ring_geom) else 0)
+    return (("".join(tpl) + "\x00" * tail) % tuple(_rounded(xy, precision))).split("\x00")
+
+
 def path_strings(geoms, precision):
     """SVG path data for an array of (Multi)Polygons: every ring 'Mx,y x,y ... Z'.
 
-    All coordinates are formatted by one %-operation over one template. Polygons and
-    MultiPolygons are read by to_ragged_array (no shapely object per part or ring);
-    anything else (collections that overlays leave) by _path_strings_by_parts."""
+    The rings are read by shapely's array functions: a polygon without holes is its
+    coordinates, and only polygons with holes and MultiPolygons are taken apart into rings
+    (no shapely object per part or ring for the rest); anything else (collections that
+    overlays leave) goes by _path_strings_by_parts."""
     geoms = np.asarray(geoms, dtype=object)
     G = len(geoms)
     if G == 0:
         return []
-    try:
-        typ, coords, offsets = shapely.to_ragged_array(geoms)
-    except ValueError:
+    typ = shapely.get_type_id(geoms)
+    if not np.isin(typ, (3, 6)).all():  # Polygon, MultiPolygon
         return _path_strings_by_parts(geoms, precision)
-    if typ == shapely.GeometryType.POLYGON:
-        ring_off, geom_off = offsets
-        ring_geom = np.repeat(np.arange(G), np.diff(geom_off))
-    elif typ == shapely.GeometryType.MULTIPOLYGON:
-        ring_off, poly_off, geom_off = offsets
-        ring_geom = np.repeat(np.repeat(np.arange(G), np.diff(geom_off)), np.diff(poly_off))
-    else:
-        return _path_strings_by_parts(geoms, precision)
-    n_ring = np.diff(ring_off) - 1  # each ring's closing point is dropped
-    mask = np.ones(len(coords), dtype=bool)
-    mask[ring_off[1:] - 1] = False
-    pair = f"%.{precision}f,%.{precision}f"
-    # one template per ring, preceded by a separator for each geometry it starts
-    gaps = np.diff(np.concatenate([[0], ring_geom])).tolist()
-    cache, tpl = {}, []
-    for k, gap in zip(n_ring.tolist(), gaps):
-        t = cache.get((k, gap))
-        if t is None:
-            t = cache[(k, gap)] = "\x00" * gap + "M" + " ".join([pair] * k) + "Z"
-        tpl.append(t)
-    tail = G - 1 - (int(ring_geom[-1]) if len(ring_geom) else 0)
-    text = ("".join(tpl) + "\x00" * tail) % tuple(_rounded(coords[mask], precision))
-    return text.split("\x00")
+    count = shapely.get_num_coordinates(geoms)
+    xy = shapely.get_coordinates(geoms)
+    plain = (typ == 3) & (shapely.get_num_interior_rings(geoms) == 0)
+    own = np.flatnonzero(plain & (count > 0))
+    n_ring = count[own]
+    if not plain.all():
+        parts, pidx = shapely.get_parts(geoms[~plain], return_index=True)
+        rings, ridx = shapely.get_rings(parts, return_index=True)
+        own = np.concatenate([own, np.flatnonzero(~plain)[pidx[ridx]]])
+        n_ring = np.concatenate([n_ring, shapely.get_num_coordinates(rings)])
+        order = np.argsort(own, kind="stable")  # (a geometry's rings stay in their order)
+        own, n_ring = own[order], n_ring[order]
+    keep = np.ones(len(xy), dtype=bool)
+    keep[np.cumsum(n_ring) - 1] = False  # each ring's closing point
+    return _ring_text(xy[keep], n_ring - 1, own, G, precision)
 
 
 def _path_strings_by_parts(geoms, precision):
@@ -86,31 +161,21 @@ def _path_strings_by_parts(geoms, precision):
     keep = shapely.get_type_id(polys) == 3  # polygons only: drop zero-area overlay by-products
     polys, pidx = polys[keep], pidx[keep]
     rings, ridx = shapely.get_rings(polys, return_index=True)
-    xy, cidx = shapely.get_coordinates(rings, return_index=True)
-    n_ring = np.bincount(cidx, minlength=len(rings)) - 1  # drop each ring's closing point
-    last = np.cumsum(n_ring + 1) - 1
-    mask = np.ones(len(xy), dtype=bool)
-    mask[last] = False
-    xy = xy[mask]
-    pair = f"%.{precision}f,%.{precision}f"
-    ring_tpl = ["M" + " ".join([pair] * int(k)) + "Z" for k in n_ring.tolist()]
-    owner = pidx[ridx]
-    per_geom = [[] for _ in range(len(geoms))]
-    for g, t in zip(owner.tolist(), ring_tpl):
-        per_geom[g].append(t)
-    text = "\x00".join("".join(p) for p in per_geom) % tuple(_rounded(xy, precision))
-    return text.split("\x00")
+    n_ring = shapely.get_num_coordinates(rings)
+    keep = np.ones(int(n_ring.sum()), dtype=bool)
+    keep[np.cumsum(n_ring) - 1] = False
+    xy = shapely.get_coordinates(rings)[keep]
+    return _ring_text(xy, n_ring - 1, pidx[ridx], len(geoms), precision)
 
 
 def line_strings(lines, precision):
     """SVG path data 'Mx,y x,y ...' for LineStrings."""
     if not lines:
         return []
-    xy, idx = shapely.get_coordinates(np.asarray(lines, dtype=object), return_index=True)
-    n = np.bincount(idx, minlength=len(lines))
-    pair = f"%.{precision}f,%.{precision}f"
-    tpl = "\x00".join("M" + " ".join([pair] * int(k)) for k in n.tolist())
-    return (tpl % tuple(_rounded(xy, precision))).split("\x00")
+    lines = np.asarray(lines, dtype=object)
+    n = shapely.get_num_coordinates(lines)
+    own = np.flatnonzero(n > 0)
+    return _ring_text(shapely.get_coordinates(lines), n[own], own, len(lines), precision, close=False)
 
 
 def _gradient_ids(dr):
