@@ -415,3 +415,37 @@ def test_every_named_view_renders_cleanly_through_the_cli(tmp_path):
     for view, r in zip(views, results):
         assert_ok(r, f"--view {view}")
         assert len(fill_colours(parse_svg(tmp_path / f"{view}.svg"))) > 0, view
+
+
+def _closed_by_sets(v, f):
+    """Every directed edge once and its reverse present, by Python sets of merged corners."""
+    ids = {}
+    corner = [[ids.setdefault(tuple(np.round(v[i], 9)), len(ids)) for i in row] for row in f.tolist()]
+    edges = [(r[k], r[(k + 1) % 3]) for r in corner for k in range(3)]
+    seen = set(edges)
+    return len(seen) == len(edges) and all((b, a) in seen for a, b in edges)
+
+
+def test_closed_parts_match_a_set_count():
+    """Scene.closed per part against sets of directed edges, on shells opened, doubled,
+    flipped and closed, several parts at once (a wrong part id or a missed reverse edge in
+    the sorted comparison shows here)."""
+    from vecillus.scene import MeshParts, load_scene
+    rng = np.random.default_rng(11)
+    meshes, want = [], []
+    for k in range(24):
+        s = trimesh.creation.icosphere(subdivisions=1) if k % 2 else trimesh.creation.box()
+        v, f = s.vertices + rng.normal(size=3) * 3, s.faces.copy()
+        change = k % 4
+        if change == 1:  # a face gone: open
+            f = np.delete(f, rng.integers(len(f)), axis=0)
+        elif change == 2:  # a face flipped: its edges run the way of their neighbours'
+            j = rng.integers(len(f))
+            f[j] = f[j, ::-1]
+        elif change == 3 and k % 8 == 3:  # a face doubled
+            f = np.vstack([f, f[:1]])
+        meshes.append((v, f))
+        want.append(_closed_by_sets(v, f))
+    scene = load_scene(MeshParts(meshes=tuple(meshes), source="<test>", labels=tuple(f"p{k}" for k in range(24))))
+    assert want.count(True) >= 6 and want.count(False) >= 12
+    assert scene.closed.tolist() == want

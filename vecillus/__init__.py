@@ -87,7 +87,8 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
     if plane is not None:
         from vecillus.section import cut
         scene, the_cut = clock("section", cut, scene, plane)
-    cam = given_cam or spec.fitted_camera(scene.vertices[np.unique(scene.faces)], st.page.margin, scene.unit)
+    used = np.bincount(scene.faces.reshape(-1), minlength=len(scene.vertices)) > 0  # (the vertices faces use)
+    cam = given_cam or spec.fitted_camera(scene.vertices[used], st.page.margin, scene.unit)
     proj = clock("project", project, scene, cam)
     warnings = scene.warnings + _inside_warnings(scene, cam)
     _issue(warnings)

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from vecillus.clip import clip_halfspace, fan_triangles
-from vecillus.shading import unit
+from vecillus.shading import cross, unit
 
 if TYPE_CHECKING:
     from vecillus.geom import Bools, Floats, Ints
@@ -88,7 +88,7 @@ def project(scene: Scene, camera: Camera) -> Projected:
     view = (Vh @ camera.view.T)[:, :3]
     F = scene.faces
     tv = view[F]
-    n = unit(np.cross(tv[:, 1] - tv[:, 0], tv[:, 2] - tv[:, 0]))
+    n = unit(cross(tv[:, 1] - tv[:, 0], tv[:, 2] - tv[:, 0]))
     n[scene.flip] *= -1
     if camera.perspective:
         to_eye = unit(-tv.mean(axis=1))

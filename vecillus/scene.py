@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike
 
 from vecillus.errors import VecillusError
 from vecillus.names import printable
+from vecillus.shading import cross
 from vecillus.stlfile import read_stl, stl_problem
 from vecillus.tolerances import COORD_LIMIT, DEGENERATE, MERGE_QUANTUM, MIN_EXTENT
 
@@ -503,15 +504,17 @@ def _closed_parts(faces_m: Ints, part: Ints, n_parts: int) -> Bools:
     p = np.repeat(part, 3)
     nv = int(faces_m.max()) + 1
     key = np.sort(edge_keys(p, a, b, nv))
-    rev = edge_keys(p, b, a, nv)
+    rev = np.sort(edge_keys(p, b, a, nv))
     # every directed edge once...
     dup = np.zeros(n_parts, dtype=bool)
     repeated = np.unique(key[1:][key[1:] == key[:-1]] // (nv * nv))
     dup[repeated] = True
-    # ...and its reverse present
-    pos = np.clip(np.searchsorted(key, rev), 0, len(key) - 1)
+    # ...and its reverse present (a part's keys and reversed keys are as many, so sorted they
+    # fill the same stretch of both arrays; where its keys are distinct, they are the same
+    # set exactly when every reverse is present: compared in place, with no search; the part
+    # is a key's high digits)
     unmatched = np.zeros(n_parts, dtype=bool)
-    unmatched[np.unique(p[key[pos] != rev])] = True
+    unmatched[np.unique(key[key != rev] // (nv * nv))] = True
     return ~(dup | unmatched)
 
 
@@ -539,7 +542,7 @@ def load_scene(obj: Any, transforms: Sequence[Any] | None = None, tessellation: 
     moved = [transforms is not None and transforms[k] is not None and not np.array_equal(transforms[k], np.eye(4))
              for k in range(len(parts))]
     V, F, P = _checked_parts(parts, source, where, moved)
-    used = V[np.unique(F)]
+    used = V[np.bincount(F.reshape(-1), minlength=len(V)) > 0]  # (the vertices faces use)
     lo, hi = used.min(axis=0), used.max(axis=0)
     span = float(np.abs(hi - lo).max())
     if 0 < span < MIN_EXTENT:
@@ -582,7 +585,7 @@ def _checked_parts(parts: list[tuple[Floats, Ints]], source: str, where: Callabl
             raise VecillusError(source, where(k) + f"faces[{row}] refers to vertex {index}, but there are "
                                 f"only {len(v)} vertices (0 to {len(v) - 1})" if len(v) else
                                 where(k) + f"faces[{row}] refers to vertex {index}, but there are no vertices")
-        used = v[f]
+        used = v[np.bincount(f.reshape(-1), minlength=len(v)) > 0]  # (the vertices its faces use)
         after = " after its transform" if moved[k] else ""
         if not np.isfinite(used).all():
             raise VecillusError(source, where(k) + f"mesh has NaN or infinite vertex coordinates{after}")
@@ -606,7 +609,8 @@ def _good_faces(V: Floats, F: Ints, P: Ints, diag: float, source: str, labels: t
     A mesh with no good face is an error."""
     warnings = []
     tri = V[F]
-    area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    n = cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area2 = np.sqrt(n[:, 0] * n[:, 0] + n[:, 1] * n[:, 1] + n[:, 2] * n[:, 2])
     repeated = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 0] == F[:, 2])
     good = ~repeated & (area2 > 2 * DEGENERATE * diag * diag)
     if diag == 0 or not good.any():
@@ -627,7 +631,7 @@ def _flipped(V: Floats, F: Ints, P: Ints, closed: Bools, lo: Floats, n_parts: in
     flip = np.zeros(len(F), dtype=bool)
     if closed.any():
         c = V[F]
-        vol = np.einsum("ij,ij->i", c[:, 0] - lo, np.cross(c[:, 1] - lo, c[:, 2] - lo))
+        vol = np.einsum("ij,ij->i", c[:, 0] - lo, cross(c[:, 1] - lo, c[:, 2] - lo))
         pv = np.bincount(P, weights=vol, minlength=n_parts)
         flip = (closed & (pv < 0))[P]
     return flip

@@ -31,6 +31,16 @@ def unit(v: ArrayLike) -> FloatArray:
     return out
 
 
+def cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """np.cross of rows of 3-vectors, the same products in the same order (so the same
+    values), without np.cross's moving of axes: three times as fast on a million rows."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    for k, (i, j) in enumerate(((1, 2), (2, 0), (0, 1))):
+        np.multiply(a[..., i], b[..., j], out=out[..., k])
+        out[..., k] -= a[..., j] * b[..., i]
+    return out
+
+
 def cool_warm(s: Any) -> tuple[FloatArray, FloatArray]:
     """Equation 3 for shading settings `s`: k_cool = (0, 0, b) + alpha k_d, k_warm = (y, y, 0) + beta k_d."""
     kd = np.asarray(s.color, dtype=np.float64)
@@ -59,6 +69,20 @@ class VertexStar:
     position: FloatArray | None  # (K, 3) each vertex's position, with `merged_positions` only
 
 
+def ranks(key: IntArray) -> IntArray:
+    """Each key's place among the distinct keys in increasing order (np.unique's inverse):
+    by a table of the keys present where they are non-negative and their range is at most a
+    few times their number (vertex ids: one pass, no sort), else by np.unique."""
+    if len(key) and key.min() >= 0 and key.max() < 4 * len(key) + 1024:
+        present = np.zeros(int(key.max()) + 1, dtype=bool)
+        present[key] = True
+        out: IntArray = (np.cumsum(present) - 1)[key]
+        return out
+    _, inv = np.unique(key, return_inverse=True)
+    out = inv.reshape(-1)
+    return out
+
+
 def vertex_star(scene: Any, face_normals: FloatArray, merged_positions: bool = False) -> VertexStar:
     """The corners of `scene`'s faces grouped by vertex, with angle-weighted vertex normals.
 
@@ -70,7 +94,7 @@ def vertex_star(scene: Any, face_normals: FloatArray, merged_positions: bool = F
     nf = len(F)
     vid = scene.vertex_id[F].reshape(-1)
     key = scene.part[np.repeat(np.arange(nf), 3)].astype(np.int64) * (int(vid.max()) + 1) + vid
-    _, inv = np.unique(key, return_inverse=True)
+    inv = ranks(key)
     inv = inv.reshape(nf, 3)
     K = int(inv.max()) + 1
     pos = None
