@@ -195,3 +195,33 @@ def test_paint_looks_the_model_up_in_the_registry(monkeypatch):
     over = {"shading.model": "constant", "lines.enabled": False, "highlight.enabled": False}
     ill = vecillus.render(trimesh.creation.box(), size="100x100", overrides=over)
     assert calls and (ill.fragments.color == [1.0, 0, 0]).all()
+
+
+def _thin_one(stops, tol):
+    """thin_stops for one gradient, stop by stop: the greedy rule written out."""
+    n = len(stops)
+    offs = np.linspace(0.0, 1.0, n)
+    keep, last = [0], 0
+    for k in range(1, n - 1):
+        u = (offs[last + 1:k + 1] - offs[last]) / (offs[k + 1] - offs[last])
+        interp = stops[last] + u[:, None] * (stops[k + 1] - stops[last])
+        if np.abs(interp - stops[last + 1:k + 1]).max() > tol:
+            keep.append(k)
+            last = k
+    return keep + [n - 1]
+
+
+def test_thin_stops_keeps_what_the_greedy_rule_keeps():
+    """The vectorised thinning of highlight gradients against the rule applied to one
+    gradient at a time: smooth ramps, noise of every size, and narrow bumps."""
+    from vecillus.compose import thin_stops
+    rng = np.random.default_rng(5)
+    m = 3000
+    t = np.linspace(0, 1, 12)[None, :, None]
+    stops = (rng.random((m, 1, 3)) + rng.normal(size=(m, 1, 3)) * 0.1 * t
+             + rng.normal(size=(m, 12, 3)) * 10 ** rng.uniform(-5, -1, (m, 1, 1))
+             + (rng.random((m, 1, 1)) < 0.3) * np.exp(-((t - rng.random((m, 1, 1))) / 0.1) ** 2) * 0.3)
+    keep = thin_stops(stops, 0.5 / 255)
+    got = [np.flatnonzero(row).tolist() for row in keep]
+    assert got == [_thin_one(s, 0.5 / 255) for s in stops]
+    assert 2 < np.mean([len(g) for g in got]) < 11  # (both easy and hard gradients are in)

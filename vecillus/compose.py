@@ -514,7 +514,8 @@ def thin_stops(stops: Arr, tol: float) -> Arr:
     """Which of the evenly spaced stops (m, n, 3) to keep: greedily drop an interior stop
     while linear interpolation from the last kept stop to the next one reproduces every
     stop in between within `tol` (both ends kept). Most highlight gradients need only a
-    few. Vectorised over the m gradients; the loop runs over the n stops."""
+    few. Vectorised over the m gradients; the loop runs over the n stops, and step k looks
+    only at stops 1..k (those that may lie between)."""
     m, n, _ = stops.shape
     offs = np.linspace(0.0, 1.0, n)
     keep = np.zeros((m, n), dtype=bool)
@@ -524,10 +525,11 @@ def thin_stops(stops: Arr, tol: float) -> Arr:
     j = np.arange(n)
     for k in range(1, n - 1):
         # can the span from the last kept stop to k + 1 skip every stop in between?
-        u = (offs[None, :] - offs[last][:, None]) / (offs[k + 1] - offs[last])[:, None]
-        interp = stops[rows, last][:, None, :] + u[..., None] * (stops[:, k + 1] - stops[rows, last])[:, None, :]
-        between = (j[None, :] > last[:, None]) & (j[None, :] <= k)
-        err = np.where(between[..., None], np.abs(interp - stops), 0.0).max(axis=(1, 2))
+        base = stops[rows, last]
+        u = (offs[None, 1:k + 1] - offs[last][:, None]) / (offs[k + 1] - offs[last])[:, None]
+        interp = base[:, None, :] + u[..., None] * (stops[:, k + 1] - base)[:, None, :]
+        between = j[None, 1:k + 1] > last[:, None]
+        err = np.where(between[..., None], np.abs(interp - stops[:, 1:k + 1]), 0.0).max(axis=(1, 2))
         need = err > tol
         keep[need, k] = True
         last[need] = k
