@@ -60,7 +60,7 @@ def part_looks(style: Style, materials: Sequence[Material | None] | None, n_part
 
 def scene_tolerance(scene: Scene) -> float:
     """COINCIDE times the diagonal of the scene's bounding box (world units)."""
-    used = scene.vertices[scene.faces.reshape(-1)]
+    used = scene.vertices[np.bincount(scene.faces.reshape(-1), minlength=len(scene.vertices)) > 0]
     return COINCIDE * float(np.linalg.norm(used.max(axis=0) - used.min(axis=0))) if len(used) else 0.0
 
 
@@ -284,11 +284,15 @@ def _group_half_edges(ha: Ints, hb: Ints, nv: int) -> tuple[Ints, Ints, Ints, In
     position in that order)."""
     lo, hi = np.minimum(ha, hb), np.maximum(ha, hb)
     key = edge_keys(np.zeros(len(lo), dtype=np.int64), lo, hi, nv)
-    _, inv, counts = np.unique(key, return_inverse=True, return_counts=True)
-    inv = inv.reshape(-1)
-    order = np.argsort(inv, kind="stable")
-    first = np.zeros(len(counts), dtype=np.int64)
-    first[1:] = np.cumsum(counts)[:-1]
+    # (one stable sort of the keys: the half-edges in edge order, each edge's in their own)
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    new = np.ones(len(ks), dtype=bool)
+    new[1:] = ks[1:] != ks[:-1]
+    first = np.flatnonzero(new)
+    counts = np.diff(np.append(first, len(ks)))
+    inv = np.empty(len(ks), dtype=np.int64)
+    inv[order] = np.cumsum(new) - 1
     return lo, hi, inv, counts, order, first
 
 
