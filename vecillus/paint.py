@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from vecillus.geom import rows_norm
 from vecillus.models import Part, Ramp, builder
 from vecillus.shading import FloatArray, unit, vertex_star
 from vecillus.style import Highlight, style_for
@@ -32,10 +33,10 @@ def corner_normals(scene: Any, face_normals: FloatArray, angle_deg: float) -> Fl
     nf = len(scene.faces)
     star = vertex_star(scene, face_normals)
     inv, ang, nc, mean = star.corner_vertex.reshape(-1), star.angle, star.face_normal, star.normal
-    dev = np.einsum("ij,ij->i", nc, mean[inv])
+    out = mean[inv]  # (a new array: the corners' normals start as their vertex's mean)
+    dev = np.einsum("ij,ij->i", nc, out)
     worst = np.ones(inv.max() + 1)
     np.minimum.at(worst, inv, dev)
-    out = mean[inv].copy()
     crease = worst[inv] < np.cos(np.radians(angle_deg) / 2)
     if crease.any():
         cidx = np.nonzero(crease)[0]
@@ -63,7 +64,7 @@ def corner_normals(scene: Any, face_normals: FloatArray, angle_deg: float) -> Fl
         ok = np.einsum("ij,ij->i", cn[c], cn[d]) >= np.cos(np.radians(angle_deg)) - COS_SLACK
         sel = np.stack([np.bincount(c, weights=ok * cs[d, ax], minlength=len(k)) for ax in range(3)], axis=1)
         out[cidx] = unit(sel)[cls]
-    bad = np.linalg.norm(out, axis=1) < 0.5
+    bad = rows_norm(out) < 0.5
     out[bad] = nc[bad]
     return out.reshape(nf, 3, 3)
 

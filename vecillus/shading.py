@@ -19,6 +19,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from vecillus.geom import rows_norm
+
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
@@ -26,7 +28,7 @@ IntArray = NDArray[np.int64]
 def unit(v: ArrayLike) -> FloatArray:
     """`v` (..., 3) scaled to unit length along its last axis; zero vectors stay zero."""
     v = np.asarray(v)
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    n = rows_norm(v)[..., None] if v.ndim and v.shape[-1] <= 4 else np.linalg.norm(v, axis=-1, keepdims=True)
     out: FloatArray = v / np.where(n > 0, n, 1.0)
     return out
 
