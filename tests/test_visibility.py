@@ -122,3 +122,20 @@ def test_random_stacks_match_shapely(seed):
         nearer = [polys[m] for m in range(n) if depth[m] < depth[k]]
         want = polys[k].difference(shapely.union_all(nearer)) if nearer else polys[k]
         assert _same(out.get(k), want), k
+
+
+def test_polygon_parts_match_get_parts():
+    """geom.polygon_parts (Polygons passed through uncopied) gives get_parts' parts and
+    indices, in its order, for Polygons, MultiPolygons, collections, empties and None."""
+    from vecillus.geom import polygon_parts
+    box = shapely.box
+    geoms = np.array([box(0, 0, 1, 1), shapely.MultiPolygon([box(2, 2, 3, 3), box(4, 4, 5, 5)]), shapely.Polygon(),
+                      shapely.GeometryCollection([box(0, 0, 2, 2), shapely.Point(1, 1)]), None, box(1, 1, 3, 3),
+                      shapely.MultiPolygon()], dtype=object)
+    want, want_src = shapely.get_parts(geoms, return_index=True)
+    got, src = polygon_parts(geoms)
+    assert src.tolist() == want_src.tolist()
+    assert [g.wkt for g in got] == [g.wkt for g in want]
+    plain = geoms[[0, 5]]
+    got, src = polygon_parts(plain)
+    assert src.tolist() == [0, 1] and got[0] is plain[0]

@@ -158,6 +158,19 @@ def _coverage_union(pad: Geoms, repair: Literal["collect", "union"] = "collect")
     return u
 
 
+def polygon_parts(geoms: Geoms) -> tuple[Geoms, Ints]:
+    """shapely.get_parts(geoms, return_index=True), with the Polygons (most of them) passed
+    through as they are: get_parts copies every geometry, a third of a second at 1M."""
+    one = shapely.get_type_id(geoms) == 3
+    if one.all():
+        return geoms, np.arange(len(geoms))
+    parts, src = shapely.get_parts(geoms[~one], return_index=True)
+    src = np.concatenate([np.flatnonzero(one), np.flatnonzero(~one)[src]])
+    order = np.argsort(src, kind="stable")
+    out: Geoms = np.concatenate([geoms[one], parts])[order]
+    return out, src[order]
+
+
 def polygonal(geom: Any) -> Any:
     """Only the polygons of a geometry (overlays can leave zero-area lines and points)."""
     parts = shapely.get_parts(geom)

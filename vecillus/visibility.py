@@ -47,8 +47,8 @@ import shapely
 
 from vecillus.clip import clip_halfspace, edge_halfplanes, polygon_area
 from vecillus.cull import depth_complexity, fine_for_sheets, hidden_by_cells, shared_edges
-from vecillus.geom import (expanded_ranges, grouped_union, polygons_from_padded, rows_max, rows_min, snap,
-                           triangle_polygons)
+from vecillus.geom import (expanded_ranges, grouped_union, polygon_parts, polygons_from_padded, rows_max, rows_min,
+                           snap, triangle_polygons)
 from vecillus.layers import Layering, layered_visible
 from vecillus.cover import hidden_under, panel_candidates
 from vecillus.remainder import join_rings, padded_rings, remainder, shapely_rings
@@ -328,7 +328,7 @@ def _general(idx: Ints, tri: Floats, depth: Floats, rank: Ints, area: Floats, pl
 def _fragments(polys: Geoms, planes: Floats, idx: Ints, pairs: Pairs,
                area_eps: float) -> tuple[Geoms, Ints, Floats, Pairs]:
     """visible_fragments' answer from each render triangle's visible polygon."""
-    parts, src = shapely.get_parts(polys, return_index=True)
+    parts, src = polygon_parts(polys)
     keep = shapely.area(parts) > area_eps
     parts, src = parts[keep], src[keep]
     # representative depth, for painting order only
@@ -659,7 +659,7 @@ def _tile_pieces(tri: Floats, planes: Floats, tiles: Tiles, i: Ints, k: Ints, ep
         return np.empty(0, dtype=object), np.zeros(0, dtype=np.int64), np.zeros(0)
     half = shapely.convex_hull(polygons_from_padded(V[ok], n[ok]))
     cut = shapely.intersection(half, tiles.geometry[k[ok]])
-    parts, src = shapely.get_parts(cut, return_index=True)
+    parts, src = polygon_parts(cut)
     poly = shapely.get_type_id(parts) == 3
     parts, src = parts[poly], src[poly]
     a = shapely.area(parts)
