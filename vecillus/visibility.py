@@ -168,15 +168,17 @@ class _SeparatingAxes:
     """Separating-axis test on the page: pairs are apart where an edge line of one triangle
     has the whole other triangle on its outside (within SEPARATION_PX: pieces that
     thin are dropped anyway). Most candidate pairs are neighbours that only touch, so this cheap test saves
-    most of the clipping. The coordinates and line coefficients are kept as separate
-    contiguous arrays, and the second direction is tested only on the pairs the first leaves
-    (a neighbour across an edge is always caught by the first)."""
+    most of the clipping. Each triangle's corners are one row (x0 x1 x2 y0 y1 y2) and its
+    lines another (A0..2 B0..2 C0..2 and the three tolerances), so a pair takes two row
+    gathers, not one per coefficient (a third faster); the second direction is tested only
+    on the pairs the first leaves (a neighbour across an edge is always caught by the
+    first)."""
 
     def __init__(self, tri: Floats, lines: Floats) -> None:
         """Page corners `tri` (T, 3, 2) and inside-positive edge lines `lines` (T, 3, 3)."""
-        self.x, self.y = np.ascontiguousarray(tri[..., 0]), np.ascontiguousarray(tri[..., 1])
-        self.A, self.B, self.C = (np.ascontiguousarray(lines[..., k]) for k in range(3))
-        self.tol = SEPARATION_PX * np.hypot(self.A, self.B)
+        tol = SEPARATION_PX * np.hypot(lines[..., 0], lines[..., 1])
+        self.corners = np.ascontiguousarray(np.concatenate([tri[..., 0], tri[..., 1]], axis=1))
+        self.lines = np.ascontiguousarray(np.concatenate([lines[..., 0], lines[..., 1], lines[..., 2], tol], axis=1))
 
     def overlapping(self, i: Ints, j: Ints) -> Bools:
         """Per candidate pair (i[k], j[k]): False where an edge line of either triangle
@@ -184,13 +186,12 @@ class _SeparatingAxes:
         keep = np.ones(len(i), dtype=bool)
         for a, b in ((i, j), (j, i)):
             at = np.nonzero(keep)[0]
-            a, b = a[at], b[at]
-            x, y = self.x[a], self.y[a]  # (M, 3): the corners of one triangle
-            A, B, C, tol = self.A[b], self.B[b], self.C[b], self.tol[b]  # (M, 3): the other's lines
+            P, L = self.corners[a[at]], self.lines[b[at]]
+            x, y = P[:, :3], P[:, 3:]  # (M, 3): the corners of one triangle
             apart = np.zeros(len(at), dtype=bool)
-            for k in range(3):
-                f = x * A[:, k, None] + y * B[:, k, None] + C[:, k, None]
-                apart |= rows_max(f) <= tol[:, k]
+            for k in range(3):  # the other's line k: A, B, C, tolerance
+                f = x * L[:, k, None] + y * L[:, 3 + k, None] + L[:, 6 + k, None]
+                apart |= rows_max(f) <= L[:, 9 + k]
             keep[at[apart]] = False
         return keep
 
