@@ -246,6 +246,26 @@ def _cpu_seconds(pid):
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def test_a_signal_while_trimesh_runs_is_not_swallowed():
+    """trimesh catches BaseException around its optional imports and in its readers: a
+    SIGTERM that arrives there must still stop the run once trimesh returns (it used to be
+    swallowed now and then, and the render ran to the end with exit 0)."""
+    from vecillus.interrupt import Interrupted, handle_signals
+    from vecillus.scene import quiet_trimesh
+    reached = []
+    with pytest.raises(Interrupted):
+        with handle_signals():
+            with quiet_trimesh():
+                try:  # as trimesh does
+                    os.kill(os.getpid(), signal.SIGTERM)
+                    time.sleep(0.05)  # (the handler runs here, in the main thread)
+                except BaseException:
+                    pass
+                reached.append("after the signal, inside trimesh")
+            reached.append("after trimesh returned")
+    assert reached == ["after the signal, inside trimesh"]
+
+
 @pytest.mark.cli
 def test_sigterm_during_a_render_exits_143_cleanly(tmp_path):
     ball_ply(tmp_path, "big.ply", subdivisions=7)  # 330k faces: several seconds of work, on any machine

@@ -219,8 +219,9 @@ def is_hidden(view: View, p: Sequence[float]) -> bool:
 
 def nearest_part(view: View, p: Sequence[float]) -> int:
     """The part whose surface is nearest scene point p (the lowest face index on a tie)."""
-    from trimesh import triangles
-    closest_point: Any = triangles.closest_point  # untyped
+    from vecillus.scene import import_trimesh
+    trimesh = import_trimesh()
+    closest_point: Any = trimesh.triangles.closest_point  # untyped
     tri = view.vertices[view.faces]
     pts = np.broadcast_to(np.asarray(p, dtype=np.float64), (len(tri), 3))
     d = np.linalg.norm(closest_point(tri, pts) - pts, axis=1)

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from vecillus.errors import VecillusError
+from vecillus.interrupt import deferred
 from vecillus.names import printable
 from vecillus.shading import cross
 from vecillus.stlfile import read_stl, stl_problem
@@ -69,7 +70,11 @@ def quiet_trimesh() -> Iterator[None]:
     """trimesh's records below ERROR dropped while vecillus loads a mesh with it, and its
     logger's level restored afterwards. trimesh logs a warning for every quirk of a file it
     works around, and vecillus reports what matters in its own words; outside these calls the
-    logger is the user's to configure (nothing is changed at import)."""
+    logger is the user's to configure (nothing is changed at import).
+
+    Signals are held back meanwhile (interrupt.deferred) and acted upon when trimesh returns:
+    trimesh catches BaseException around its optional imports and in its readers, so the
+    Interrupted that a SIGTERM raises there would be swallowed, and the run go on to the end."""
     global _quiet_depth, _quiet_saved
     log = logging.getLogger("trimesh")
     with _QUIET_LOCK:
@@ -79,7 +84,8 @@ def quiet_trimesh() -> Iterator[None]:
             log.addHandler(_NULL)  # with no handler anywhere, Python's last resort prints to stderr
         _quiet_depth += 1
     try:
-        yield
+        with deferred():
+            yield
     finally:
         with _QUIET_LOCK:
             _quiet_depth -= 1
