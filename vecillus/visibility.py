@@ -332,8 +332,13 @@ def _fragments(polys: Geoms, planes: Floats, idx: Ints, pairs: Pairs,
     parts, src = polygon_parts(polys)
     keep = shapely.area(parts) > area_eps
     parts, src = parts[keep], src[keep]
-    # representative depth, for painting order only
-    pt = shapely.get_coordinates(shapely.point_on_surface(parts))
+    # representative depth, for painting order only: at a point inside each fragment (a
+    # triangle's centroid; GEOS's point on the surface for the others)
+    pt = np.empty((len(parts), 2))
+    tri3 = shapely.get_num_coordinates(parts) == 4
+    c = shapely.get_coordinates(parts[tri3]).reshape(-1, 4, 2)
+    pt[tri3] = (c[:, 0] + c[:, 1] + c[:, 2]) / 3
+    pt[~tri3] = shapely.get_coordinates(shapely.point_on_surface(parts[~tri3]))
     pl = planes[src]
     dep = pl[:, 0] * pt[:, 0] + pl[:, 1] * pt[:, 1] + pl[:, 2]
     return parts, idx[src], dep, pairs
