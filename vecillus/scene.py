@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from vecillus.errors import VecillusError
+from vecillus.geom import rows_norm
 from vecillus.interrupt import deferred
 from vecillus.names import printable
 from vecillus.shading import cross
@@ -615,8 +616,7 @@ def _good_faces(V: Floats, F: Ints, P: Ints, diag: float, source: str, labels: t
     A mesh with no good face is an error."""
     warnings = []
     tri = V[F]
-    n = cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    area2 = np.sqrt(n[:, 0] * n[:, 0] + n[:, 1] * n[:, 1] + n[:, 2] * n[:, 2])
+    area2 = rows_norm(cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]))
     repeated = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 0] == F[:, 2])
     good = ~repeated & (area2 > 2 * DEGENERATE * diag * diag)
     if diag == 0 or not good.any():
