@@ -22,6 +22,7 @@ This stage owns every decision about what the page shows, so a writer only forma
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -43,8 +44,6 @@ if TYPE_CHECKING:
     from vecillus.style import Highlight, Style
 
 Arr = npt.NDArray[Any]
-# one highlight piece before numbering: (geometry, start, end, stops (samples, 3) RGB)
-Piece = tuple[Any, Arr, Arr, Arr]
 
 HIGHLIGHT_SAMPLES = 12  # evenly spaced stops of a highlight piece's gradient, before thinning
 PIECE_DEPTH = 2  # a highlighted face is subdivided at most this many times
@@ -177,19 +176,16 @@ def shaded_fills(fragments: Fragments, f: Arr, color: Arr, paint: Paint, face_pa
     alone_n = member >= 0
     grad_n = np.zeros(N, dtype=bool)
     grad_n[alone_n] = face.grad[member[alone_n]]
-    grad_n[list(pieces)] = False
+    grad_n[pieces.fill] = False
     color = ukeys & 0xFFFFFF if part is not None else ukeys.copy()
     color[alone_n] = rgb24(face.flat_color[member[alone_n]])
     gn = np.nonzero(grad_n)[0]
     two_stop, many_stop = face.fill_gradients(gn, member[gn])
-    flat_pieces = [(n, k, p) for n in sorted(pieces) for k, p in enumerate(pieces[n])]
-    gradients, rank = _numbered([two_stop, many_stop, _piece_gradients(flat_pieces)])
+    gradients, rank = _numbered([two_stop, many_stop, _piece_gradients(pieces)])
     gradient = np.full(N, -1, dtype=np.int64)
     gradient[two_stop[0]] = rank[:len(two_stop[0])]
     gradient[many_stop[0]] = rank[len(two_stop[0]):len(gn)]
-    piece_set = Pieces(fill=np.array([n for n, _, _ in flat_pieces], dtype=np.int64),
-                       geometry=_objects([p[0] for _, _, p in flat_pieces]),
-                       gradient=np.asarray(rank[len(gn):], dtype=np.int64))
+    piece_set = Pieces(fill=pieces.fill, geometry=pieces.geometry, gradient=np.asarray(rank[len(gn):], dtype=np.int64))
     return Fills(geometry=geoms, color=color, gradient=gradient), gradients, piece_set, fill_part
 
 
@@ -227,12 +223,6 @@ def _alone_member(ukeys: Arr, face_of_key: dict[int, int]) -> Arr:
         hit = ak[pos] == ukeys
         member[hit] = np.array([face_of_key[k] for k in ak.tolist()])[pos[hit]]
     return member
-
-
-def _objects(items: list[Any]) -> Arr:
-    out = np.empty(len(items), dtype=object)
-    out[:] = items
-    return out
 
 
 class _FaceGradients:
@@ -393,40 +383,54 @@ def soft_highlights(paint: Paint, f: Arr, face_whole: Arr) -> tuple[Arr, Arr, Ar
     return use, w, exps, strength
 
 
+@dataclass(frozen=True)
+class _HighlightPieces:
+    """The highlight pieces of the highlighted fills, fill by fill (each fill's in order):
+    fill n, piece k among its fill's, geometry, gradient end points a and b, and the evenly
+    spaced stops (m, samples, 3)."""
+    fill: Arr
+    k: Arr
+    geometry: Arr
+    a: Arr
+    b: Arr
+    stops: Arr
+
+
 def _pieces_by_fill(paint: Paint, face_page: Arr, f: Arr, hi_n: list[int], member: Arr, geoms: Arr,
-                    w: Arr, exps: Arr, strength: Arr, tol: float) -> dict[int, list[Piece]]:
-    """{fill n: its highlight pieces, in order} for the highlighted fills hi_n, per ramp."""
-    pieces: dict[int, list[Piece]] = {}
-    if not hi_n:
-        return pieces
-    idx = member[hi_n]
+                    w: Arr, exps: Arr, strength: Arr, tol: float) -> _HighlightPieces:
+    """The highlight pieces of the highlighted fills hi_n, made per ramp, then ordered by fill
+    (each fill's in the order they were made)."""
+    got = [(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=object), np.zeros((0, 2)), np.zeros((0, 2)),
+            np.zeros((0, HIGHLIGHT_SAMPLES, 3)))]
+    hi = np.asarray(hi_n, dtype=np.int64)
+    idx = member[hi]
     rid = paint.ramp[f[idx]]
     for r in np.unique(rid):
         sel = np.nonzero(rid == r)[0]
         ii = idx[sel]
-        for k, g, a, b, stops in highlighted_pieces(
-                paint.ramps[r], face_page[f[ii]], paint.scalar[f[ii]], w[ii],
-                geoms[np.array(hi_n)[sel]], exps[ii], strength[ii], tol):
-            pieces.setdefault(hi_n[sel[k]], []).append((g, a, b, stops))
-    return pieces
+        k, g, a, b, stops = highlighted_pieces(paint.ramps[r], face_page[f[ii]], paint.scalar[f[ii]], w[ii],
+                                               geoms[hi[sel]], exps[ii], strength[ii], tol)
+        got.append((hi[sel[k]], g, a, b, stops))
+    fill, g, a, b, stops = (np.concatenate(x) for x in zip(*got))
+    order = np.argsort(fill, kind="stable")
+    fill = fill[order]
+    return _HighlightPieces(fill=fill, k=np.arange(len(fill)) - np.searchsorted(fill, fill), geometry=g[order],
+                            a=a[order], b=b[order], stops=stops[order])
 
 
-def _piece_gradients(flat_pieces: list[tuple[int, int, Piece]]) -> _Rows:
-    """Gradient rows of the highlight pieces [(fill n, piece k, piece)]: their evenly
-    spaced stops, thinned by thin_stops."""
-    m = len(flat_pieces)
+def _piece_gradients(pieces: _HighlightPieces) -> _Rows:
+    """Gradient rows of the highlight pieces: their evenly spaced stops, thinned by
+    thin_stops."""
+    m = len(pieces.fill)
     if m == 0:
         z = np.zeros(0, dtype=np.int64)
         return z, z, np.zeros((0, 2)), np.zeros((0, 2)), z, np.zeros(0), z
-    st = np.stack([p[3] for _, _, p in flat_pieces])  # (m, samples, 3)
+    st = pieces.stops  # (m, samples, 3)
     keep = thin_stops(st, STOP_TOLERANCE)
     rows, cols = np.nonzero(keep)  # per piece, in offset order
     offsets = np.linspace(0, 1, st.shape[1])[cols]
-    return (np.array([n for n, _, _ in flat_pieces], dtype=np.int64),
-            np.array([k for _, k, _ in flat_pieces], dtype=np.int64),
-            np.array([p[1] for _, _, p in flat_pieces], dtype=float).reshape(m, 2),
-            np.array([p[2] for _, _, p in flat_pieces], dtype=float).reshape(m, 2),
-            keep.sum(axis=1), offsets, rgb24(st[rows, cols]))
+    return (pieces.fill, pieces.k, pieces.a.astype(float), pieces.b.astype(float), keep.sum(axis=1), offsets,
+            rgb24(st[rows, cols]))
 
 
 def _affine_grads(tri: Arr, values: Arr) -> tuple[Arr, Arr]:
@@ -549,19 +553,20 @@ def split4(tri: Arr, S: Arr, W: Arr) -> tuple[Arr, Arr, Arr]:
 
 
 def highlighted_pieces(ramp: Ramp, tri: Arr, S: Arr, W: Arr, geoms: Arr, exponent: Arr,
-                       strength: Arr, tol: float, depth: int = PIECE_DEPTH) -> list[tuple[int, Any, Arr, Arr, Arr]]:
-    """For n faces: [(face k, geometry, a, b, stops)] covering each face's geometry, its
-    triangle split (vectorised, level by level) while the approximation error exceeds `tol`,
-    at most `depth` times."""
+                       strength: Arr, tol: float, depth: int = PIECE_DEPTH) -> tuple[Arr, Arr, Arr, Arr, Arr]:
+    """For n faces: pieces covering each face's geometry, its triangle split (vectorised,
+    level by level) while the approximation error exceeds `tol`, at most `depth` times, as
+    arrays (face k, geometry, a, b, stops), level by level."""
     owner = np.arange(len(tri))
-    out: list[tuple[int, Any, Arr, Arr, Arr]] = []
+    out: list[tuple[Arr, Arr, Arr, Arr, Arr]] = [(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=object),
+                                                  np.zeros((0, 2)), np.zeros((0, 2)),
+                                                  np.zeros((0, HIGHLIGHT_SAMPLES, 3)))]
     for level in range(depth + 1):
         if len(tri) == 0:
             break
         a, b, stops, err = highlighted_gradients(ramp, tri, S, W, exponent, strength)
         done = (err <= tol) | (level == depth)
-        out += [(int(o), g, a[k], b[k], stops[k]) for k, (o, g) in
-                enumerate(zip(owner, geoms)) if done[k]]
+        out.append((owner[done], np.asarray(geoms, dtype=object)[done], a[done], b[done], stops[done]))
         split = ~done
         if not split.any():
             break
@@ -572,7 +577,8 @@ def highlighted_pieces(ramp: Ramp, tri: Arr, S: Arr, W: Arr, geoms: Arr, exponen
         geoms = shapely.intersection(parent, triangle_polygons(tri), grid_size=GRID)
         keep = shapely.area(geoms) > MIN_PIECE_PX2
         tri, S, W, owner, exponent, strength, geoms = (x[keep] for x in (tri, S, W, owner, exponent, strength, geoms))
-    return out
+    k, g, a, b, stops = (np.concatenate(x) for x in zip(*out))
+    return k, g, a, b, stops
 
 
 # ------------------------------------------------------------------ crisp highlights
