@@ -18,7 +18,7 @@ from vecillus.errors import VecillusError, VecillusWarning, issuing_warnings
 from vecillus.illustration import Illustration
 from vecillus.lines import feature_lines, part_looks
 from vecillus.projection import project
-from vecillus.scene import load_scene, tessellation_of
+from vecillus.scene import load_scene, tessellation_of, used_vertices
 from vecillus.paint import paint_faces
 from vecillus.style import apply_overrides, load_style
 from vecillus.spec import RenderSpec
@@ -87,8 +87,7 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
     if plane is not None:
         from vecillus.section import cut
         scene, the_cut = clock("section", cut, scene, plane)
-    used = np.bincount(scene.faces.reshape(-1), minlength=len(scene.vertices)) > 0  # (the vertices faces use)
-    cam = given_cam or spec.fitted_camera(scene.vertices[used], st.page.margin, scene.unit)
+    cam = given_cam or spec.fitted_camera(used_vertices(scene.vertices, scene.faces), st.page.margin, scene.unit)
     proj = clock("project", project, scene, cam)
     warnings = scene.warnings + _inside_warnings(scene, cam)
     _issue(warnings)

@@ -24,21 +24,23 @@ Geoms: TypeAlias = NDArray[np.object_]  # shapely geometries (Polygons, ..., or 
 UNION_BATCH = 1_000_000  # geometries unioned per GEOS call in grouped_union
 
 
-def rows_max(a: NDArray[Any]) -> NDArray[Any]:
-    """a.max(axis=1) for an array whose axis 1 is short (a triangle's 3 corners): numpy's
-    reduction along a short axis costs some 25 times an elementwise maximum of its columns,
+def rows_max(a: NDArray[Any], axis: int = 1) -> NDArray[Any]:
+    """a.max(axis) for an array whose `axis` is short (a triangle's 3 corners): numpy's
+    reduction along a short axis costs some 25 times an elementwise maximum of its slices,
     and the result is the same (max is exact; a NaN spreads alike)."""
-    out = a[:, 0]
-    for k in range(1, a.shape[1]):
-        out = np.maximum(out, a[:, k])
+    at = (slice(None),) * axis  # (slices of `a` are views: nothing is copied)
+    out = a[at + (0,)]
+    for k in range(1, a.shape[axis]):
+        out = np.maximum(out, a[at + (k,)])
     return out
 
 
-def rows_min(a: NDArray[Any]) -> NDArray[Any]:
-    """a.min(axis=1) for an array whose axis 1 is short; see rows_max."""
-    out = a[:, 0]
-    for k in range(1, a.shape[1]):
-        out = np.minimum(out, a[:, k])
+def rows_min(a: NDArray[Any], axis: int = 1) -> NDArray[Any]:
+    """a.min(axis) for an array whose `axis` is short; see rows_max."""
+    at = (slice(None),) * axis
+    out = a[at + (0,)]
+    for k in range(1, a.shape[axis]):
+        out = np.minimum(out, a[at + (k,)])
     return out
 
 

@@ -21,7 +21,7 @@ import shapely
 
 from vecillus.clip import edge_halfplanes, polygon_area
 from vecillus.geom import rows_max, rows_min, rows_norm
-from vecillus.scene import edge_keys
+from vecillus.scene import edge_keys, used_vertices
 from vecillus.projection import clip_planes, depth_of, page_xy
 from vecillus.tolerances import COINCIDE, GRID, MIN_HIDDEN_PX, MIN_LINE_PX, SWEEP_END, SWEEP_WIDEN, TINY, UNTOUCHED_T
 from vecillus.shading import unit
@@ -60,7 +60,7 @@ def part_looks(style: Style, materials: Sequence[Material | None] | None, n_part
 
 def scene_tolerance(scene: Scene) -> float:
     """COINCIDE times the diagonal of the scene's bounding box (world units)."""
-    used = scene.vertices[np.bincount(scene.faces.reshape(-1), minlength=len(scene.vertices)) > 0]
+    used = used_vertices(scene.vertices, scene.faces)
     return COINCIDE * float(np.linalg.norm(used.max(axis=0) - used.min(axis=0))) if len(used) else 0.0
 
 

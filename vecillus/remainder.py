@@ -35,6 +35,7 @@ import numpy as np
 import shapely
 
 from vecillus.clip import polygon_area
+from vecillus.geom import rows_max, rows_min
 from vecillus.tolerances import GRID
 
 if TYPE_CHECKING:
@@ -107,7 +108,7 @@ def _remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
     pstart = np.cumsum(pcount) - pcount
     cs = np.cumsum(parea)
     end = pstart + pcount
-    lo_p, hi_p = _range(PV, 1)  # (boxes: the padding repeats the first corner)
+    lo_p, hi_p = rows_min(PV), rows_max(PV)  # (boxes: the padding repeats the first corner)
     tiny = area_eps / (4 * CELLS)
 
     V = tri[owners].astype(np.float64, copy=True)
@@ -129,7 +130,7 @@ def _remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
             break
         # the first of the next WINDOW pieces whose box meets the cell's
         # (most cells meet their next piece: the window is walked for those that do not)
-        lo_c, hi_c = _range(V, 1)
+        lo_c, hi_c = rows_min(V), rows_max(V)
         w = np.minimum(end[cown] - ptr, WINDOW)
         p = np.full(len(cown), -1)
         look = np.arange(len(cown))
@@ -150,7 +151,7 @@ def _remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
         # cell cut it (an edge the cell lies inside of leaves nothing outside)
         E = L[p, :max(int(pk[p].max()), 3) if len(p) else 3]
         F = (V[:, None, :, 0] * E[:, :, None, 0] + V[:, None, :, 1] * E[:, :, None, 1] + E[:, :, None, 2])
-        fmin, fmax = _range(F, 2)
+        fmin, fmax = rows_min(F, 2), rows_max(F, 2)
         apart: Bools = np.any(fmax <= 0, axis=1)
         keepV.append(V[apart])
         keepn.append(n[apart])
@@ -271,17 +272,6 @@ def _piece_edges(rings: Rings) -> tuple[Floats, Ints, Floats, Floats, Bools]:
     bent = turn < -STRAIGHT * np.hypot(d[:, 0], d[:, 1]) * np.hypot(dn[:, 0], dn[:, 1])
     convex = whole & (k >= 3) & (orient != 0) & (np.bincount(row, weights=bent, minlength=P) == 0)
     return PV, k, L, area, convex
-
-
-def _range(a: Floats, axis: int) -> tuple[Floats, Floats]:
-    """Least and greatest along a short `axis`, slice by slice (numpy's reductions over a
-    short, strided axis are some five times slower)."""
-    lo: Floats = np.take(a, 0, axis=axis)
-    hi: Floats = lo
-    for k in range(1, a.shape[axis]):
-        s: Floats = np.take(a, k, axis=axis)
-        lo, hi = np.minimum(lo, s), np.maximum(hi, s)
-    return lo, hi
 
 
 def _trim(V: Floats, n: Ints) -> tuple[Floats, Ints]:

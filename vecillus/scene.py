@@ -493,6 +493,13 @@ def merge_vertices(vertices: Floats, scale: float) -> Ints:
     return inverse
 
 
+def used_vertices(vertices: Floats, faces: Ints) -> Floats:
+    """The rows of `vertices` that `faces` use, in order (a bincount of the face corners: no
+    sort of the 3F ids)."""
+    out: Floats = vertices[np.bincount(np.asarray(faces).reshape(-1), minlength=len(vertices)) > 0]
+    return out
+
+
 def edge_keys(part: Ints, a: Ints, b: Ints, n_vertices: int) -> Ints:
     """One int64 key per (part, a, b), ordered like the rows (fast 1D unique and sort)."""
     nv = np.int64(max(int(n_vertices), 1))
@@ -549,7 +556,7 @@ def load_scene(obj: Any, transforms: Sequence[Any] | None = None, tessellation: 
     moved = [transforms is not None and transforms[k] is not None and not np.array_equal(transforms[k], np.eye(4))
              for k in range(len(parts))]
     V, F, P = _checked_parts(parts, source, where, moved)
-    used = V[np.bincount(F.reshape(-1), minlength=len(V)) > 0]  # (the vertices faces use)
+    used = used_vertices(V, F)
     lo, hi = used.min(axis=0), used.max(axis=0)
     span = float(np.abs(hi - lo).max())
     if 0 < span < MIN_EXTENT:
@@ -592,7 +599,7 @@ def _checked_parts(parts: list[tuple[Floats, Ints]], source: str, where: Callabl
             raise VecillusError(source, where(k) + f"faces[{row}] refers to vertex {index}, but there are "
                                 f"only {len(v)} vertices (0 to {len(v) - 1})" if len(v) else
                                 where(k) + f"faces[{row}] refers to vertex {index}, but there are no vertices")
-        used = v[np.bincount(f.reshape(-1), minlength=len(v)) > 0]  # (the vertices its faces use)
+        used = used_vertices(v, f)
         after = " after its transform" if moved[k] else ""
         if not np.isfinite(used).all():
             raise VecillusError(source, where(k) + f"mesh has NaN or infinite vertex coordinates{after}")
