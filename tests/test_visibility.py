@@ -139,3 +139,29 @@ def test_polygon_parts_match_get_parts():
     plain = geoms[[0, 5]]
     got, src = polygon_parts(plain)
     assert src.tolist() == [0, 1] and got[0] is plain[0]
+
+
+def test_coverage_union_keeps_invalid_rows_as_their_polygon_parts():
+    """grouped_union(coverage=True): a group whose pieces are no coverage (they overlap, or
+    their edges do not match) is kept as the MultiPolygon of its members' polygon parts, in
+    order (lines and points of a collection dropped); the valid groups are dissolved. Checked
+    against the rule applied group by group."""
+    from vecillus.geom import grouped_union
+    box = shapely.box
+    geoms = np.array([
+        box(0, 0, 1, 1), box(1, 0, 2, 1),  # group 0: a coverage, dissolved
+        box(0, 0, 2, 2), box(1, 1, 3, 3),  # group 1: overlapping
+        box(5, 5, 6, 6),  # group 2: alone
+        shapely.GeometryCollection([box(0, 0, 1, 1), shapely.LineString([(0, 0), (4, 4)])]),
+        box(0.5, 0.5, 2, 2), shapely.MultiPolygon([box(3, 3, 4, 4), box(6, 6, 7, 7)]),  # group 3
+        box(0, 0, 1, 1), box(0.5, 0, 1.5, 1), box(2, 0, 3, 1),  # group 4: overlapping
+    ], dtype=object)
+    groups = np.array([0, 0, 1, 1, 2, 3, 3, 3, 4, 4, 4])
+    ids, out = grouped_union(geoms, groups, grid_size=None, coverage=True)
+    assert ids.tolist() == [0, 1, 2, 3, 4]
+    assert shapely.equals(out[0], box(0, 0, 2, 1)) and shapely.is_valid(out[0])
+    assert out[2] is geoms[4]
+    for g in (1, 3, 4):
+        parts = shapely.get_parts(geoms[groups == g])
+        want = shapely.MultiPolygon(list(parts[shapely.get_type_id(parts) == 3]))
+        assert out[g].wkt == want.wkt, g

@@ -153,10 +153,14 @@ def _coverage_union(pad: Geoms, repair: Literal["collect", "union"] = "collect")
         if bad.any():
             u[bad] = shapely.union_all(pad[bad], grid_size=None, axis=1)
         return u
-    for r in np.nonzero(bad)[0]:
-        row = pad[r][~shapely.is_missing(pad[r])]
-        parts = shapely.get_parts(row)
-        u[r] = shapely.multipolygons(parts[shapely.get_type_id(parts) == 3])
+    rows = np.nonzero(bad)[0]
+    if len(rows):  # every invalid row's polygon parts, in order, as one MultiPolygon each
+        r, c = np.nonzero(~shapely.is_missing(pad[rows]))
+        parts, src = polygon_parts(pad[rows[r], c])
+        poly = shapely.get_type_id(parts) == 3
+        out = np.full(len(rows), shapely.MultiPolygon(), dtype=object)
+        shapely.multipolygons(parts[poly], indices=r[src[poly]], out=out)
+        u[rows] = out
     return u
 
 
