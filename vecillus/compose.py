@@ -30,7 +30,7 @@ import numpy.typing as npt
 import shapely
 
 from vecillus.camera import Page
-from vecillus.drawing import (WHITE, Canvas, Drawing, Fills, Gradients, LineLayer, Pieces,
+from vecillus.drawing import (WHITE, Canvas, Drawing, Fills, Gradients, LineLayer, Pieces, place_in_fill,
                               no_gradients, no_pieces, rgb24)
 from vecillus.geom import grouped_union, polygonal, rows_max, rows_min, triangle_polygons
 from vecillus.tolerances import (DIFF_STEP, FLAT_SPAN, GRID, INVISIBLE_INTENSITY, MIN_PIECE_PX2, SOLVE_DET,
@@ -386,10 +386,8 @@ def soft_highlights(paint: Paint, f: Arr, face_whole: Arr) -> tuple[Arr, Arr, Ar
 @dataclass(frozen=True)
 class _HighlightPieces:
     """The highlight pieces of the highlighted fills, fill by fill (each fill's in order):
-    fill n, piece k among its fill's, geometry, gradient end points a and b, and the evenly
-    spaced stops (m, samples, 3)."""
+    fill n, geometry, gradient end points a and b, and the evenly spaced stops (m, samples, 3)."""
     fill: Arr
-    k: Arr
     geometry: Arr
     a: Arr
     b: Arr
@@ -400,8 +398,7 @@ def _pieces_by_fill(paint: Paint, face_page: Arr, f: Arr, hi_n: list[int], membe
                     w: Arr, exps: Arr, strength: Arr, tol: float) -> _HighlightPieces:
     """The highlight pieces of the highlighted fills hi_n, made per ramp, then ordered by fill
     (each fill's in the order they were made)."""
-    got = [(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=object), np.zeros((0, 2)), np.zeros((0, 2)),
-            np.zeros((0, HIGHLIGHT_SAMPLES, 3)))]
+    got = [_empty_piece_arrays()]
     hi = np.asarray(hi_n, dtype=np.int64)
     idx = member[hi]
     rid = paint.ramp[f[idx]]
@@ -414,8 +411,13 @@ def _pieces_by_fill(paint: Paint, face_page: Arr, f: Arr, hi_n: list[int], membe
     fill, g, a, b, stops = (np.concatenate(x) for x in zip(*got))
     order = np.argsort(fill, kind="stable")
     fill = fill[order]
-    return _HighlightPieces(fill=fill, k=np.arange(len(fill)) - np.searchsorted(fill, fill), geometry=g[order],
-                            a=a[order], b=b[order], stops=stops[order])
+    return _HighlightPieces(fill=fill, geometry=g[order], a=a[order], b=b[order], stops=stops[order])
+
+
+def _empty_piece_arrays() -> tuple[Arr, Arr, Arr, Arr, Arr]:
+    """No highlight pieces, as the arrays (owner, geometry, a, b, stops) that hold them."""
+    return (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=object), np.zeros((0, 2)), np.zeros((0, 2)),
+            np.zeros((0, HIGHLIGHT_SAMPLES, 3)))
 
 
 def _piece_gradients(pieces: _HighlightPieces) -> _Rows:
@@ -429,7 +431,7 @@ def _piece_gradients(pieces: _HighlightPieces) -> _Rows:
     keep = thin_stops(st, STOP_TOLERANCE)
     rows, cols = np.nonzero(keep)  # per piece, in offset order
     offsets = np.linspace(0, 1, st.shape[1])[cols]
-    return (pieces.fill, pieces.k, pieces.a.astype(float), pieces.b.astype(float), keep.sum(axis=1), offsets,
+    return (pieces.fill, place_in_fill(pieces.fill), pieces.a.astype(float), pieces.b.astype(float), keep.sum(axis=1), offsets,
             rgb24(st[rows, cols]))
 
 
@@ -558,9 +560,7 @@ def highlighted_pieces(ramp: Ramp, tri: Arr, S: Arr, W: Arr, geoms: Arr, exponen
     level by level) while the approximation error exceeds `tol`, at most `depth` times, as
     arrays (face k, geometry, a, b, stops), level by level."""
     owner = np.arange(len(tri))
-    out: list[tuple[Arr, Arr, Arr, Arr, Arr]] = [(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=object),
-                                                  np.zeros((0, 2)), np.zeros((0, 2)),
-                                                  np.zeros((0, HIGHLIGHT_SAMPLES, 3)))]
+    out: list[tuple[Arr, Arr, Arr, Arr, Arr]] = [_empty_piece_arrays()]
     for level in range(depth + 1):
         if len(tri) == 0:
             break

@@ -86,6 +86,16 @@ class Pieces:
     def __len__(self) -> int:
         return len(self.fill)
 
+    def place(self) -> Ints:
+        """Each piece's place among its fill's pieces (0 for the first)."""
+        return place_in_fill(self.fill)
+
+
+def place_in_fill(fill: Ints) -> Ints:
+    """For pieces ordered by fill (`fill` non-decreasing): each one's place among its fill's."""
+    out: Ints = np.arange(len(fill)) - np.searchsorted(fill, fill)
+    return out
+
 
 @dataclass(frozen=True)
 class LineLayer:

@@ -184,9 +184,8 @@ def _gradient_ids(dr):
     ids = np.empty(len(dr.gradients), dtype=object)
     own = np.nonzero(dr.fills.gradient >= 0)[0]
     ids[dr.fills.gradient[own]] = [str(n) for n in own.tolist()]
-    pf = dr.pieces.fill
-    k = np.arange(len(pf)) - np.searchsorted(pf, pf)  # each piece's place among its fill's
-    ids[dr.pieces.gradient] = [f"{n}-{j}" if j else f"{n}" for n, j in zip(pf.tolist(), k.tolist())]
+    ids[dr.pieces.gradient] = [f"{n}-{j}" if j else f"{n}" for n, j in
+                               zip(dr.pieces.fill.tolist(), dr.pieces.place().tolist())]
     return ids
 
 
