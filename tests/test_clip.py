@@ -47,3 +47,17 @@ def test_clip_lines_through_a_shared_corner_keep_every_vertex():
     want = shapely.intersection(shapely.Polygon(a), shapely.Polygon(b)).area
     assert abs(abs(polygon_area(V, n)[0]) - want) < 1e-9
     assert abs(want - 0.0798507) < 1e-6
+
+
+def test_row_gathers_match_numpy():
+    # take_rows and kept_first stand in for take_along_axis and the stable argsort in the
+    # clipping hot paths: the same values and the same order, down to the padding slots
+    from vecillus.geom import kept_first, take_rows
+    rng = np.random.default_rng(11)
+    for M, K, L in ((0, 3, 6), (1, 1, 1), (500, 7, 14), (300, 5, 70)):  # (L = 70: wide keys)
+        A = rng.normal(size=(M, K, 2))
+        idx = rng.integers(0, K, size=(M, 9))
+        assert np.array_equal(take_rows(A, idx), np.take_along_axis(A, idx[:, :, None], axis=1))
+        assert np.array_equal(take_rows(A[..., 0], idx), np.take_along_axis(A[..., 0], idx, axis=1))
+        keep = rng.random((M, L)) < rng.choice([0.0, 0.4, 1.0], size=(M, 1))
+        assert np.array_equal(kept_first(keep), np.argsort(~keep, axis=1, kind="stable"))

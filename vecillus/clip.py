@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 import numpy as np
 
+from vecillus.geom import kept_first, take_rows
 from vecillus.tolerances import REPEAT
 
 if TYPE_CHECKING:
@@ -27,8 +28,8 @@ def clip_halfspace(V: Floats, n: Ints, f: Floats) -> tuple[Floats, Ints]:
     idx = np.arange(K)
     valid = idx[None, :] < n[:, None]
     nxt = np.where(idx[None, :] + 1 < n[:, None], idx[None, :] + 1, 0)
-    Vn = np.take_along_axis(V, nxt[:, :, None], axis=1)
-    fn = np.take_along_axis(f, nxt, axis=1)
+    Vn = take_rows(V, nxt)
+    fn = take_rows(f, nxt)
     inside = f >= 0
     cross = valid & (inside != (fn >= 0))
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -42,8 +43,7 @@ def clip_halfspace(V: Floats, n: Ints, f: Floats) -> tuple[Floats, Ints]:
     if len(over):
         keep[over] = _without_repeats(cand[over], keep[over])
         count[over] = keep[over].sum(axis=1)
-    order = np.argsort(~keep, axis=1, kind="stable")[:, : K + 1]
-    out = np.take_along_axis(cand, order[:, :, None], axis=1)
+    out = take_rows(cand, kept_first(keep)[:, : K + 1])
     # A convex polygon crosses a line at most twice, so K + 1 slots hold the result; more
     # happens only where rounding repeats a vertex (a clip line through a corner makes
     # crossings within 1e-13 of it): those repeats are dropped above, and what is still
@@ -56,12 +56,12 @@ def _without_repeats(cand: Floats, keep: Bools) -> Bools:
     """`keep` (M, L) less each kept point that repeats the kept point before it (cyclically),
     to REPEAT of the coordinates' size: the crossings that rounding adds beside a corner."""
     M, L = keep.shape
-    order = np.argsort(~keep, axis=1, kind="stable")
-    pts = np.take_along_axis(cand, order[:, :, None], axis=1)
+    order = kept_first(keep)
+    pts = take_rows(cand, order)
     count = keep.sum(axis=1)
     idx = np.arange(L)
     prev = np.where(idx[None, :] > 0, idx[None, :] - 1, count[:, None] - 1)
-    before = np.take_along_axis(pts, prev[:, :, None], axis=1)
+    before = take_rows(pts, prev)
     size = np.abs(pts).max(axis=2) + np.abs(before).max(axis=2)
     same = (np.abs(pts - before).max(axis=2) <= REPEAT * size) & (idx[None, :] < count[:, None])
     same &= count[:, None] > 3
@@ -78,8 +78,8 @@ def polygon_area(V: Floats, n: Ints) -> Floats:
     nxt = np.where(idx[None, :] + 1 < n[:, None], idx[None, :] + 1, 0)
     valid = idx[None, :] < n[:, None]
     x, y = V[..., 0], V[..., 1]
-    xn = np.take_along_axis(x, nxt, axis=1)
-    yn = np.take_along_axis(y, nxt, axis=1)
+    xn = take_rows(x, nxt)
+    yn = take_rows(y, nxt)
     area: Floats = 0.5 * np.where(valid, x * yn - xn * y, 0.0).sum(axis=1)
     return area
 

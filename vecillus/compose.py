@@ -32,7 +32,7 @@ import shapely
 from vecillus.camera import Page
 from vecillus.drawing import (WHITE, Canvas, Drawing, Fills, Gradients, LineLayer, Pieces, place_in_fill,
                               no_gradients, no_pieces, rgb24)
-from vecillus.geom import grouped_union, polygonal, rows_max, rows_min, triangle_polygons
+from vecillus.geom import grouped_union, polygonal, rows_max, rows_min, take_rows, triangle_polygons
 from vecillus.tolerances import (DIFF_STEP, FLAT_SPAN, GRID, INVISIBLE_INTENSITY, MIN_PIECE_PX2, SOLVE_DET,
                                  STOP_TOLERANCE, TINY, WEAK_GRADIENT)
 from vecillus.lines import KINDS
@@ -510,8 +510,8 @@ def highlighted_gradients(ramp: Ramp, tri: Arr, S: Arr, Wc: Arr, exponent: Arr, 
     pos = off * (samples - 1)
     lo = np.minimum(pos.astype(int), samples - 2)
     fr = (pos - lo)[..., None]
-    s0 = np.take_along_axis(stops, lo[..., None], axis=1)
-    s1 = np.take_along_axis(stops, lo[..., None] + 1, axis=1)
+    s0 = take_rows(stops, lo)
+    s1 = take_rows(stops, lo + 1)
     err = np.abs(exact - (s0 + fr * (s1 - s0))).max(axis=(1, 2))
     return a, b, stops, err
 

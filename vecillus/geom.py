@@ -44,6 +44,29 @@ def rows_min(a: NDArray[Any], axis: int = 1) -> NDArray[Any]:
     return out
 
 
+def take_rows(a: NDArray[Any], idx: Ints) -> NDArray[Any]:
+    """np.take_along_axis(a, idx, axis=1) for `a` (M, K, ...) and `idx` (M, J) in [0, K): the
+    same values, gathered as one flat take over a's rows (numpy's take_along_axis broadcasts a
+    full index per element of the trailing axes, some eight times slower on (M, K, 2))."""
+    M, K = a.shape[:2]
+    flat = (idx + (np.arange(M) * K)[:, None]).reshape(-1)
+    out: NDArray[Any] = a.reshape((M * K,) + a.shape[2:]).take(flat, axis=0)
+    return out.reshape(idx.shape + a.shape[2:])
+
+
+def kept_first(keep: Bools) -> Ints:
+    """np.argsort(~keep, axis=1, kind="stable") for a mask (M, L): per row the kept columns in
+    order, then the others in order. Each column gets a key unique in its row (the others
+    after all kept ones), so a plain sort of the small keys gives the order, in about half the
+    time of the stable argsort."""
+    L = keep.shape[1]
+    dt = np.int8 if 2 * L <= 127 else np.int32
+    key = (~keep).astype(dt) * dt(L) + np.arange(L, dtype=dt)
+    key.sort(axis=1)
+    order: Ints = (key % dt(L)).astype(np.int64)
+    return order
+
+
 def rows_norm(a: NDArray[Any]) -> NDArray[Any]:
     """np.linalg.norm(a, axis=-1) for (..., k) vectors with k small, the same bits (the sum
     of squares in the order numpy's reduction takes for so few terms), without its slow

@@ -36,7 +36,7 @@ import shapely
 
 from vecillus.cull import panels
 from vecillus.clip import clip_halfspace, edge_halfplanes, polygon_area
-from vecillus.geom import grouped_union, polygons_from_padded, rows_max, rows_min
+from vecillus.geom import grouped_union, polygons_from_padded, rows_max, rows_min, take_rows
 from vecillus.tolerances import FLAT, OVERLAP_AREA_PX2, OVERLAP_TOL, PLANE_BIN, STRAIGHT_TURN
 
 if TYPE_CHECKING:
@@ -311,8 +311,8 @@ def _ring_vertices(rings: Geoms) -> tuple[Floats, Ints, Bools]:
     nxt = np.where(idx + 1 < count[:, None], idx + 1, 0)
     nn = np.where(idx + 2 < count[:, None], idx + 2, idx + 2 - count[:, None])
     a = V
-    b = np.take_along_axis(V, nxt[:, :, None], axis=1)
-    c = np.take_along_axis(V, np.clip(nn, 0, max(K - 1, 0))[:, :, None], axis=1)
+    b = take_rows(V, nxt)
+    c = take_rows(V, np.clip(nn, 0, max(K - 1, 0)))
     cross = (b[..., 0] - a[..., 0]) * (c[..., 1] - b[..., 1]) - (b[..., 1] - a[..., 1]) * (c[..., 0] - b[..., 0])
     scale = np.abs(V).max(axis=(1, 2))[:, None] ** 2 if K else np.zeros((len(rings), 1))
     tol = STRAIGHT_TURN * scale

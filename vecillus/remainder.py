@@ -35,7 +35,7 @@ import numpy as np
 import shapely
 
 from vecillus.clip import polygon_area
-from vecillus.geom import rows_max, rows_min
+from vecillus.geom import kept_first, rows_max, rows_min, take_rows
 from vecillus.tolerances import GRID
 
 if TYPE_CHECKING:
@@ -161,8 +161,7 @@ def _remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
         rows = cut.any(axis=1)  # (the other cells lie inside the piece: taken away whole)
         W, c, o, E, cut, p = V[rows], n[rows], cown[rows], E[rows], cut[rows], p[rows]
         # the crossing edges of each cell first, in order
-        by = np.argsort(~cut, axis=1, kind="stable")
-        E = np.take_along_axis(E, by[:, :, None], axis=1)
+        E = take_rows(E, kept_first(cut))
         ncut = cut.sum(axis=1)
         for a in range(int(ncut.max()) if len(ncut) else 0):
             go = ncut > a  # (the others are now inside the piece: taken away)
@@ -302,8 +301,7 @@ def split(V: Floats, n: Ints, f: Floats) -> tuple[Floats, Ints, Floats, Ints]:
     idx = np.arange(K)
     valid = idx[None, :] < n[:, None]
     nxt = np.where(idx[None, :] + 1 < n[:, None], idx[None, :] + 1, 0)
-    rows = np.arange(M)[:, None]
-    Vn, fn = V[rows, nxt], f[rows, nxt]
+    Vn, fn = take_rows(V, nxt), take_rows(f, nxt)
     cross = valid & (((f > 0) & (fn < 0)) | ((f < 0) & (fn > 0)))
     with np.errstate(divide="ignore", invalid="ignore"):
         t = np.where(cross, f / (f - fn), 0.0)
