@@ -168,17 +168,18 @@ class _SeparatingAxes:
     """Separating-axis test on the page: pairs are apart where an edge line of one triangle
     has the whole other triangle on its outside (within SEPARATION_PX: pieces that
     thin are dropped anyway). Most candidate pairs are neighbours that only touch, so this cheap test saves
-    most of the clipping. Each triangle's corners are one row (x0 x1 x2 y0 y1 y2) and its
-    lines another (A0..2 B0..2 C0..2 and the three tolerances), so a pair takes two row
-    gathers, not one per coefficient (a third faster); the second direction is tested only
-    on the pairs the first leaves (a neighbour across an edge is always caught by the
-    first)."""
+    most of the clipping. The corners are held as six rows (x0 x1 x2 y0 y1 y2) and the lines
+    as twelve (A0..2 B0..2 C0..2 and the three tolerances), one column per triangle: a pair
+    takes one column gather of each, and the arithmetic runs over long rows, not over rows of
+    three (numpy's loops over a short axis cost several times as much). The second direction
+    is tested only on the pairs the first leaves (a neighbour across an edge is always caught
+    by the first)."""
 
     def __init__(self, tri: Floats, lines: Floats) -> None:
         """Page corners `tri` (T, 3, 2) and inside-positive edge lines `lines` (T, 3, 3)."""
         tol = SEPARATION_PX * np.hypot(lines[..., 0], lines[..., 1])
-        self.corners = np.ascontiguousarray(np.concatenate([tri[..., 0], tri[..., 1]], axis=1))
-        self.lines = np.ascontiguousarray(np.concatenate([lines[..., 0], lines[..., 1], lines[..., 2], tol], axis=1))
+        self.corners = np.ascontiguousarray(np.concatenate([tri[..., 0], tri[..., 1]], axis=1).T)
+        self.lines = np.ascontiguousarray(np.concatenate([lines[..., 0], lines[..., 1], lines[..., 2], tol], axis=1).T)
 
     def overlapping(self, i: Ints, j: Ints) -> Bools:
         """Per candidate pair (i[k], j[k]): False where an edge line of either triangle
@@ -186,12 +187,14 @@ class _SeparatingAxes:
         keep = np.ones(len(i), dtype=bool)
         for a, b in ((i, j), (j, i)):
             at = np.nonzero(keep)[0]
-            P, L = self.corners[a[at]], self.lines[b[at]]
-            x, y = P[:, :3], P[:, 3:]  # (M, 3): the corners of one triangle
+            P, L = self.corners.take(a[at], axis=1), self.lines.take(b[at], axis=1)
             apart = np.zeros(len(at), dtype=bool)
-            for k in range(3):  # the other's line k: A, B, C, tolerance
-                f = x * L[:, k, None] + y * L[:, 3 + k, None] + L[:, 6 + k, None]
-                apart |= rows_max(f) <= L[:, 9 + k]
+            for k in range(3):  # the other's line k (A, B, C, tolerance) at the three corners
+                A, B, C = L[k], L[3 + k], L[6 + k]
+                f = P[0] * A + P[3] * B + C
+                for c in (1, 2):
+                    f = np.maximum(f, P[c] * A + P[3 + c] * B + C)
+                apart |= f <= L[9 + k]
             keep[at[apart]] = False
         return keep
 
