@@ -46,7 +46,7 @@ more than its outlines).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -103,13 +103,16 @@ class _Grid:
         ok = (rr < cy) & (cc < cx)
         return k[ok], rr[ok] * cx + cc[ok]
 
-    def pool(self, l: int, values: Floats, reduce: Callable[..., Floats], pad: float) -> Floats:
-        """Per cell of level l + 1, `reduce` over its four children's values at level l (cells
-        beyond the grid's edge count as `pad`)."""
+    def pool(self, l: int, values: Floats, pick: np.ufunc, pad: float) -> Floats:
+        """Per cell of level l + 1, `pick` (np.maximum or np.minimum) over its four children's
+        values at level l (cells beyond the grid's edge count as `pad`): elementwise over the
+        four children's slices, where a reduction over the two short axes cost several times
+        as much."""
         nx, ny = self.nx[l], self.ny[l]
         a = np.full((2 * self.ny[l + 1], 2 * self.nx[l + 1]), pad)
         a[:ny, :nx] = values.reshape(ny, nx)
-        return reduce(a.reshape(self.ny[l + 1], 2, self.nx[l + 1], 2), axis=(1, 3)).reshape(-1)
+        out: Floats = pick(pick(a[0::2, 0::2], a[0::2, 1::2]), pick(a[1::2, 0::2], a[1::2, 1::2]))
+        return out.reshape(-1)
 
     def spread(self, l: int, values: Floats) -> Floats:
         """Per cell of level l - 1, the value of its parent at level l."""
@@ -133,16 +136,43 @@ class _Grid:
         return item, row * self.nx[l] + col
 
 
-def _tri_touches(tri: Floats, lines: Floats, x0: Floats, y0: Floats, x1: Floats, y1: Floats) -> Bools:
-    """Closed triangle meets closed box (within CELL_DELTA): no separating axis among the box's two
-    and the triangle's three edge normals."""
-    lo, hi = rows_min(tri), rows_max(tri)
-    ok: Bools = ((lo[:, 0] <= x1 + CELL_DELTA) & (hi[:, 0] >= x0 - CELL_DELTA)
-                             & (lo[:, 1] <= y1 + CELL_DELTA) & (hi[:, 1] >= y0 - CELL_DELTA))
+class _Rows:
+    """What the pyramid reads of each triangle, one contiguous row per quantity and a column per
+    triangle (box, edge lines, the lines' touch tolerance, depth plane): a (triangle, cell)
+    pair gathers each by `take`, and the arithmetic runs over long rows (numpy's loops over
+    the short axes of (T, 3, 3) arrays, and its gathers of their rows, cost several times as
+    much). The values are those of the (T, ...) arrays, so every test is the same."""
+
+    def __init__(self, tri: Floats, lines: Floats, planes: Floats) -> None:
+        lo, hi = rows_min(tri), rows_max(tri)
+        self.box = np.ascontiguousarray(np.stack([lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]]))
+        self.A = np.ascontiguousarray(lines[:, :, 0].T)  # (3, T): line k's A per triangle
+        self.B = np.ascontiguousarray(lines[:, :, 1].T)
+        self.C = np.ascontiguousarray(lines[:, :, 2].T)
+        self.tol = -CELL_DELTA * np.hypot(self.A, self.B)
+        self.plane = np.ascontiguousarray(planes.T)  # (3, T)
+
+    def lines(self, t: Ints) -> tuple[Floats, Floats, Floats]:
+        """A, B, C (3, M) of the triangles t's edge lines."""
+        return self.A.take(t, axis=1), self.B.take(t, axis=1), self.C.take(t, axis=1)
+
+    def lo_hi(self, t: Ints) -> tuple[Floats, Floats]:
+        """The boxes of triangles t: lo (M, 2), hi (M, 2)."""
+        b = self.box.take(t, axis=1)
+        return b[:2].T, b[2:].T
+
+
+def _tri_touches(R: _Rows, t: Ints, x0: Floats, y0: Floats, x1: Floats, y1: Floats) -> Bools:
+    """Closed triangle t meets closed box (within CELL_DELTA): no separating axis among the
+    box's two and the triangle's three edge normals."""
+    b = R.box.take(t, axis=1)
+    ok: Bools = ((b[0] <= x1 + CELL_DELTA) & (b[2] >= x0 - CELL_DELTA)
+                 & (b[1] <= y1 + CELL_DELTA) & (b[3] >= y0 - CELL_DELTA))
+    A, B, C = R.lines(t)
+    tol = R.tol.take(t, axis=1)
     for k in range(3):
-        A, B, C = lines[:, k, 0], lines[:, k, 1], lines[:, k, 2]
-        best = A * np.where(A > 0, x1, x0) + B * np.where(B > 0, y1, y0) + C
-        ok &= best >= -CELL_DELTA * np.hypot(A, B)
+        best = A[k] * np.where(A[k] > 0, x1, x0) + B[k] * np.where(B[k] > 0, y1, y0) + C[k]
+        ok &= best >= tol[k]
     return ok
 
 
@@ -161,8 +191,9 @@ def _seg_touches(p0: Floats, p1: Floats, x0: Floats, y0: Floats, x1: Floats, y1:
 
 
 def _plane_range(planes: Floats, x0: Floats, y0: Floats, x1: Floats, y1: Floats) -> tuple[Floats, Floats]:
-    """Least and greatest value of each plane over its box (the corners its slopes pick)."""
-    a, b, c = planes[:, 0], planes[:, 1], planes[:, 2]
+    """Least and greatest value of each plane over its box (the corners its slopes pick);
+    `planes` (3, M): a row per coefficient."""
+    a, b, c = planes
     lo = a * np.where(a > 0, x0, x1) + b * np.where(b > 0, y0, y1) + c
     hi = a * np.where(a > 0, x1, x0) + b * np.where(b > 0, y1, y0) + c
     return lo, hi
@@ -275,17 +306,17 @@ def hidden_by_cells(tri: Floats, planes: Floats, lines: Floats, eps: float, widt
     shared = shared_edges(tri) if shared is None else shared
     pid, ref, slack = panels(tri, planes, width, height, drange, shared)
     good = pid >= 0
-    lo, hi = rows_min(tri), rows_max(tri)
-    t_level = g.start_level((hi - lo).max(axis=1))
+    R = _Rows(tri, lines, planes)
+    t_level = g.start_level(np.maximum(R.box[2] - R.box[0], R.box[3] - R.box[1]))
     sheet_far = None
     if sheets is not None:
-        sheet_far = _sheet_far(g, tri, lines, planes, t_level, shared, sheets[1])
+        sheet_far = _sheet_far(g, tri, R, t_level, shared, sheets[1])
         # a panel of one small triangle covers no more than its sheet does, or (if it covers
         # nothing wholly in front) than what matters: leaving it out proves less, never wrong
         alone = np.bincount(pid[good], minlength=len(ref))[np.maximum(pid, 0)] == 1
         pid = np.where(alone & good & (t_level <= SHEET_LEVEL), -1, pid)
-    far, least = _build(g, tri, lines, planes, pid, ref, slack, t_level, eps, shared, sheet_far)
-    hidden = _test(g, tri, lines, planes, t_level, far, least, eps, width, height,
+    far, least = _build(g, tri, R, pid, ref, slack, t_level, eps, shared, sheet_far)
+    hidden = _test(g, tri, R, t_level, far, least, eps, width, height,
                    None if sheets is None else sheets[0])
     return hidden & good
 
@@ -301,8 +332,8 @@ def fine_for_sheets(tri: Floats, width: float, height: float) -> bool:
     return bool(np.median(g.start_level(extent)) <= SHEET_LEVEL - 1)
 
 
-def _sheet_far(g: _Grid, tri: Floats, lines: Floats, planes: Floats, t_level: Ints,
-               shared: tuple[Ints, Ints], cover: Bools) -> Floats:
+def _sheet_far(g: _Grid, tri: Floats, R: _Rows, t_level: Ints, shared: tuple[Ints, Ints],
+               cover: Bools) -> Floats:
     """The far depths of the cells of level 0 that *sheets* cover (inf elsewhere). A sheet is
     a set of small triangles (starting at most at SHEET_LEVEL, and among `cover`, those that
     may cover something) joined across shared edges: a piece of a smooth surface that does
@@ -314,7 +345,7 @@ def _sheet_far(g: _Grid, tri: Floats, lines: Floats, planes: Floats, t_level: In
     member that meets it. Panels prove nothing on a fine mesh, where each triangle is its own
     panel and smaller than a cell; sheets do."""
     T = len(tri)
-    finite = np.logical_and.reduce(np.isfinite(planes), axis=1)
+    finite = np.logical_and.reduce(np.isfinite(R.plane), axis=0)
     lev = 0  # (the cells of level 0: one px each on an ordinary page)
     small = (t_level <= SHEET_LEVEL) & finite & cover
     h0, h1 = shared
@@ -330,21 +361,24 @@ def _sheet_far(g: _Grid, tri: Floats, lines: Floats, planes: Floats, t_level: In
     ei, ec = _segment_cells(g, lev, p, q, np.minimum(p, q), np.maximum(p, q))
     crossed = np.unique(sheet[np.nonzero(bnd)[0] // 3][ei] * n + ec)
     members = np.nonzero(small)[0]
-    it, c = g.bbox_cells(lev, rows_min(tri[members]), rows_max(tri[members]))
+    it, c = g.bbox_cells(lev, *R.lo_hi(members))
     t = members[it]
     S = g.side[lev]
     x0 = (c % g.nx[lev]).astype(float) * S
     y0 = (c // g.nx[lev]).astype(float) * S
     # touch (no separating axis among the triangle's edge normals: the boxes meet already)
     # and centre inside, from each edge line's value at the cell's centre
-    L = lines[t]
-    A, B, C0 = L[:, :, 0], L[:, :, 1], L[:, :, 2]
-    at_centre = A * (x0 + 0.5 * S)[:, None] + B * (y0 + 0.5 * S)[:, None] + C0
-    reach = 0.5 * S * (np.abs(A) + np.abs(B))
-    touch = np.asarray((at_centre + reach >= -CELL_DELTA * np.hypot(A, B)).all(axis=1))
-    centre_in = np.asarray((at_centre >= 0).all(axis=1))  # (closed: a centre on a shared edge counts)
+    A, B, C0 = R.lines(t)
+    tol = R.tol.take(t, axis=1)
+    xc, yc = x0 + 0.5 * S, y0 + 0.5 * S
+    touch = np.ones(len(t), dtype=bool)
+    centre_in = np.ones(len(t), dtype=bool)  # (closed: a centre on a shared edge counts)
+    for k in range(3):
+        at_centre = A[k] * xc + B[k] * yc + C0[k]
+        touch &= at_centre + 0.5 * S * (np.abs(A[k]) + np.abs(B[k])) >= tol[k]
+        centre_in &= at_centre >= 0
     t, c, x0, y0, centre_in = t[touch], c[touch], x0[touch], y0[touch], centre_in[touch]
-    _, top = _plane_range(planes[t], x0, y0, x0 + S, y0 + S)
+    _, top = _plane_range(R.plane.take(t, axis=1), x0, y0, x0 + S, y0 + S)
     key = sheet[t] * n + c
     order = np.argsort(key, kind="stable")
     ks = key[order]
@@ -358,7 +392,7 @@ def _sheet_far(g: _Grid, tri: Floats, lines: Floats, planes: Floats, t_level: In
     return far
 
 
-def _build(g: _Grid, tri: Floats, lines: Floats, planes: Floats, pid: Ints, ref: Floats, slack: Floats,
+def _build(g: _Grid, tri: Floats, R: _Rows, pid: Ints, ref: Floats, slack: Floats,
            t_level: Ints, eps: float, shared: tuple[Ints, Ints],
            sheet_far: Floats | None) -> tuple[list[Floats], list[Floats]]:
     """The far depth of every cell of every level (inf where nothing is proved), top-down:
@@ -376,20 +410,20 @@ def _build(g: _Grid, tri: Floats, lines: Floats, planes: Floats, pid: Ints, ref:
             anc[l] = np.minimum(anc[l], g.spread(l + 1, anc[l + 1]))
         # member pairs at this level: the triangles that start here, and those split from above
         new = members[t_level[members] == l]
-        it, ic = g.bbox_cells(l, rows_min(tri[new]), rows_max(tri[new]))
+        it, ic = g.bbox_cells(l, *R.lo_hi(new))
         t = np.concatenate([new[it], carry_t])
         c = np.concatenate([ic, carry_c])
         x0, y0, x1, y1 = g.box(l, c)
-        keep = _tri_touches(tri[t], lines[t], x0, y0, x1, y1)
+        keep = _tri_touches(R, t, x0, y0, x1, y1)
         t, c, x0, y0, x1, y1 = t[keep], c[keep], x0[keep], y0[keep], x1[keep], y1[keep]
         if len(t) == 0:
             carry_t, carry_c = t, c
             continue
-        covered = _cover_cells(g, l, t, c, x0, y0, x1, y1, lines, pid, ref, slack, edges, anc[l])
+        covered = _cover_cells(g, l, t, c, x0, y0, x1, y1, R, pid, ref, slack, edges, anc[l])
         if l == 0:
             break
         # split what is not covered, unless it is already deeper than a proved far depth
-        zlo, _ = _plane_range(planes[t], x0, y0, x1, y1)
+        zlo, _ = _plane_range(R.plane.take(t, axis=1), x0, y0, x1, y1)
         split = ~covered & ~(zlo > anc[l][c] + 2.0 * eps)
         k, child = g.children(l, c[split])
         carry_t, carry_c = t[split][k], child
@@ -432,7 +466,7 @@ def _thick_panels(g: _Grid, tri: Floats, pid: Ints, ref: Floats, t_level: Ints,
     return members, (bnd_p, bnd_q, e_lo, e_hi, e_pid, e_top)
 
 
-def _cover_cells(g: _Grid, l: int, t: Ints, c: Ints, x0: Floats, y0: Floats, x1: Floats, y1: Floats, lines: Floats,
+def _cover_cells(g: _Grid, l: int, t: Ints, c: Ints, x0: Floats, y0: Floats, x1: Floats, y1: Floats, R: _Rows,
                  pid: Ints, ref: Floats, slack: Floats, edges: tuple[Floats, Floats, Floats, Floats, Ints, Ints],
                  anc_l: Floats) -> Bools:
     """For the (triangle t, cell c) pairs of level l: which pairs' (panel, cell) keys cover
@@ -450,8 +484,10 @@ def _cover_cells(g: _Grid, l: int, t: Ints, c: Ints, x0: Floats, y0: Floats, x1:
         ei, ec = _segment_cells(g, l, bnd_p[sel], bnd_q[sel], e_lo[sel], e_hi[sel])
         crossed = np.unique(e_pid[sel][ei] * n + ec)
     cxm, cym = (x0 + x1) * 0.5, (y0 + y1) * 0.5
-    L = lines[t]
-    centre_in = ((L[:, :, 0] * cxm[:, None] + L[:, :, 1] * cym[:, None] + L[:, :, 2]) > 0).all(axis=1)
+    A, B, C = R.lines(t)
+    centre_in = np.ones(len(t), dtype=bool)
+    for k in range(3):
+        centre_in &= A[k] * cxm + B[k] * cym + C[k] > 0
     ukey, inv = np.unique(key, return_inverse=True)
     inv = inv.reshape(-1)
     has_centre = np.zeros(len(ukey), dtype=bool)
@@ -464,7 +500,7 @@ def _cover_cells(g: _Grid, l: int, t: Ints, c: Ints, x0: Floats, y0: Floats, x1:
     cov = has_centre & ~hit
     upid, ucell = ukey // n, ukey % n
     bx0, by0, bx1, by1 = g.box(l, ucell)
-    _, top = _plane_range(ref[upid], bx0, by0, bx1, by1)
+    _, top = _plane_range(ref.take(upid, axis=0).T, bx0, by0, bx1, by1)
     bound = top + slack[upid]
     np.minimum.at(anc_l, ucell[cov], bound[cov])
     covered: Bools = cov[inv]
@@ -479,10 +515,10 @@ def _far_and_least(g: _Grid, anc: list[Floats]) -> tuple[list[Floats], list[Floa
     Returns (far, least), one array per level."""
     far = [anc[0]]
     for l in range(1, g.top + 1):
-        far.append(np.minimum(anc[l], g.pool(l - 1, far[l - 1], np.max, np.inf)))
+        far.append(np.minimum(anc[l], g.pool(l - 1, far[l - 1], np.maximum, np.inf)))
     least = [far[0]]
     for l in range(1, g.top + 1):
-        least.append(np.minimum(far[l], g.pool(l - 1, least[l - 1], np.min, np.inf)))
+        least.append(np.minimum(far[l], g.pool(l - 1, least[l - 1], np.minimum, np.inf)))
     return far, least
 
 
@@ -507,28 +543,28 @@ def _segment_cells(g: _Grid, l: int, p0: Floats, p1: Floats, lo: Floats, hi: Flo
     return seg[it][ok], ic[ok]
 
 
-def _test(g: _Grid, tri: Floats, lines: Floats, planes: Floats, t_level: Ints, far: list[Floats],
+def _test(g: _Grid, tri: Floats, R: _Rows, t_level: Ints, far: list[Floats],
           least: list[Floats], eps: float, width: float, height: float, among: Bools | None = None) -> Bools:
     """Per triangle (`among` these, if given): every cell its footprint meets is, at some
     level, behind a far depth."""
     inside_page = ((tri[:, :, 0] >= 0).all(axis=1) & (tri[:, :, 0] <= width).all(axis=1)
                    & (tri[:, :, 1] >= 0).all(axis=1) & (tri[:, :, 1] <= height).all(axis=1))
-    alive: Bools = inside_page & np.logical_and.reduce(np.isfinite(planes), axis=1)
+    alive: Bools = inside_page & np.logical_and.reduce(np.isfinite(R.plane), axis=0)
     if among is not None:
         alive &= among
     carry_t = np.zeros(0, np.int64)
     carry_c = np.zeros(0, np.int64)
     for l in range(g.top, -1, -1):
         new = np.nonzero(alive & (t_level == l))[0]
-        it, ic = g.bbox_cells(l, rows_min(tri[new]), rows_max(tri[new]))
+        it, ic = g.bbox_cells(l, *R.lo_hi(new))
         t = np.concatenate([new[it], carry_t])
         c = np.concatenate([ic, carry_c])
         keep = alive[t]
         t, c = t[keep], c[keep]
         x0, y0, x1, y1 = g.box(l, c)
-        touch = _tri_touches(tri[t], lines[t], x0, y0, x1, y1)
+        touch = _tri_touches(R, t, x0, y0, x1, y1)
         t, c, x0, y0, x1, y1 = t[touch], c[touch], x0[touch], y0[touch], x1[touch], y1[touch]
-        zlo, zhi = _plane_range(planes[t], x0, y0, x1, y1)
+        zlo, zhi = _plane_range(R.plane.take(t, axis=1), x0, y0, x1, y1)
         fail = ~(zlo > far[l][c] + 2.0 * eps)
         # hopeless: not behind even the least far depth inside the cell
         alive[t[fail & ~(zhi > least[l][c] + 2.0 * eps)]] = False
