@@ -54,6 +54,22 @@ def take_rows(a: NDArray[Any], idx: Ints) -> NDArray[Any]:
     return out.reshape(idx.shape + a.shape[2:])
 
 
+def as_points(a: Floats) -> NDArray[np.complex128]:
+    """Page points (..., 2) as one complex number each (x + iy), a view where `a` is
+    contiguous: numpy gathers, scatters and selects 16-byte scalars along one axis several
+    times faster than rows of two floats. Only moves the bits (from_points undoes it)."""
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    z: NDArray[np.complex128] = a.view(np.complex128)[..., 0]
+    return z
+
+
+def from_points(z: NDArray[np.complex128]) -> Floats:
+    """as_points undone: (...) complex to (..., 2) floats, the same bits."""
+    z = np.ascontiguousarray(z)
+    out: Floats = z.view(np.float64).reshape(z.shape + (2,))
+    return out
+
+
 def kept_first(keep: Bools) -> Ints:
     """np.argsort(~keep, axis=1, kind="stable") for a mask (M, L): per row the kept columns in
     order, then the others in order. Each column gets a key unique in its row (the others

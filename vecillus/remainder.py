@@ -35,7 +35,7 @@ import numpy as np
 import shapely
 
 from vecillus.clip import polygon_area
-from vecillus.geom import kept_first, rows_max, rows_min, take_rows
+from vecillus.geom import as_points, from_points, kept_first, rows_max, rows_min, take_rows
 from vecillus.tolerances import GRID
 
 if TYPE_CHECKING:
@@ -317,9 +317,9 @@ def _kept(cand: Floats, keep: Bools) -> tuple[Floats, Ints]:
     as the longest."""
     r, c = np.nonzero(keep)
     count = keep.sum(axis=1)
-    W = np.zeros((len(cand), max(int(count.max()) if len(cand) else 0, 3), 2))
-    W[r, np.arange(len(r)) - np.repeat(np.cumsum(count) - count, count)] = cand[r, c]
-    return _pad_with_first(W, count), count
+    W = np.zeros((len(cand), max(int(count.max()) if len(cand) else 0, 3)), dtype=np.complex128)
+    W[r, np.arange(len(r)) - np.repeat(np.cumsum(count) - count, count)] = as_points(cand)[r, c]
+    return _pad_with_first(from_points(W), count), count
 
 
 def _pad_with_first(V: Floats, n: Ints) -> Floats:
@@ -327,4 +327,5 @@ def _pad_with_first(V: Floats, n: Ints) -> Floats:
     an affine function and areas then need no mask (an edge from a corner to itself adds
     nothing)."""
     pad = np.arange(V.shape[1])[None, :] >= n[:, None]
-    return np.where(pad[..., None], V[:, :1], V)
+    z = as_points(V)
+    return from_points(np.where(pad, z[:, :1], z))
