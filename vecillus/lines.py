@@ -398,11 +398,14 @@ def _inside_triangle(lines: Floats, t: Ints, q0: Floats, q1: Floats, lo: Floats,
     inside triangles t (whose edge lines are lines[t]). With `ties` (lines from
     shared_edge_halfplanes), a segment lying exactly on an edge line counts as inside the one
     of the edge's two triangles whose line is the canonical one."""
+    x0, y0, x1, y1 = q0[:, 0], q0[:, 1], q1[:, 0], q1[:, 1]
     for e in range(3):
-        L = lines[t, e]
-        h0 = L[:, 0] * q0[:, 0] + L[:, 1] * q0[:, 1] + L[:, 2]
-        h1 = L[:, 0] * q1[:, 0] + L[:, 1] * q1[:, 1] + L[:, 2]
-        closed = ((L[:, 1] > 0) | ((L[:, 1] == 0) & (L[:, 0] < 0))) if ties else False
+        # (each coefficient gathered as its own column: numpy's gathers of short rows, and its
+        # arithmetic over their strided columns, cost several times as much)
+        A, B, C = lines[:, e, 0].take(t), lines[:, e, 1].take(t), lines[:, e, 2].take(t)
+        h0 = A * x0 + B * y0 + C
+        h1 = A * x1 + B * y1 + C
+        closed = ((B > 0) | ((B == 0) & (A < 0))) if ties else False
         a, b = _interval(h0, h1, closed)
         lo, hi = np.maximum(lo, a), np.minimum(hi, b)
     return lo, hi
@@ -857,9 +860,9 @@ def _hidden_line_removal(scene: Scene, projected: Projected, planes: Floats, lin
     H_lo, H_hi, H_seg = [np.zeros(0)], [np.zeros(0)], [np.zeros(0, dtype=np.int64)]
     for s in range(0, len(si), CHUNK):
         ii, jj = si[s:s + CHUNK], tj[s:s + CHUNK]
-        q0, q1 = p0[ii], p1[ii]
+        q0, q1 = p0.take(ii, axis=0), p1.take(ii, axis=0)
         lo, hi = _inside_triangle(lines, jj, q0, q1, np.zeros(len(ii)), np.ones(len(ii)), ties=True)
-        P = planes[jj]
+        P = planes.take(jj, axis=0)
         g0 = z0[ii] - (P[:, 0] * q0[:, 0] + P[:, 1] * q0[:, 1] + P[:, 2]) - eps
         g1 = z1[ii] - (P[:, 0] * q1[:, 0] + P[:, 1] * q1[:, 1] + P[:, 2]) - eps
         a_, b_ = _interval(g0, g1)
