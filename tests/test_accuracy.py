@@ -207,6 +207,9 @@ CASES = {
     # layers, resolved front to back by halving (layers.py)
     "stacked_plates_layered": ("stacked_plates", dict(view="top")),
     "stacked_triangles_layered": ("stacked_triangles", dict(view="top")),
+    # seen at a slant, the depth ranges overlap and there is no cut; the pairs' depth order
+    # makes occlusion layers (layers.py), resolved front to back by halving as well
+    "stacked_triangles_slant": ("stacked_triangles", dict(azimuth=30, elevation=25)),
 }
 CAD_FILES = {"featuretype", "counter.unitsmm"}
 

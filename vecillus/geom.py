@@ -216,6 +216,23 @@ def polygon_parts(geoms: Geoms) -> tuple[Geoms, Ints]:
     return out, src[order]
 
 
+def only_polygons(geoms: Geoms) -> Geoms:
+    """`geoms` with each row that is not polygonal (an overlay's collection of polygons, lines
+    and points) replaced by the MultiPolygon of its polygons, for an overlay that takes no
+    mixed dimensions. Returns a new array where any row changes."""
+    kind = shapely.get_type_id(geoms)
+    rows = np.flatnonzero((kind != 3) & (kind != 6) & (kind >= 0))
+    if len(rows) == 0:
+        return geoms
+    parts, src = shapely.get_parts(geoms[rows], return_index=True)
+    poly = shapely.get_type_id(parts) == 3
+    out = np.full(len(rows), shapely.MultiPolygon(), dtype=object)
+    shapely.multipolygons(parts[poly], indices=src[poly], out=out)
+    geoms = geoms.copy()
+    geoms[rows] = out
+    return geoms
+
+
 def polygonal(geom: Any) -> Any:
     """Only the polygons of a geometry (overlays can leave zero-area lines and points)."""
     parts = shapely.get_parts(geom)

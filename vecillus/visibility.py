@@ -115,8 +115,12 @@ def depth_eps(depth: Floats) -> float:
     return DEPTH_EPS * max(drange, float(np.abs(depth).max()))
 
 
+class TooManyPairs(Exception):
+    """overlapping_pairs found more pairs than its `limit`."""
+
+
 def overlapping_pairs(tri: Floats, lines: Floats, polys: Geoms | None = None, among: Bools | None = None,
-                      reach: tuple[Floats, Floats, float] | None = None) -> Pairs:
+                      reach: tuple[Floats, Floats, float] | None = None, limit: int | None = None) -> Pairs:
     """Unordered pairs (i < j) of triangles whose interiors may overlap on the page: boxes
     from an STRtree, then the separating-axis test. Visibility and intersection lines both
     start from these, so they are found once per render. `polys`, the triangles as shapely
@@ -125,7 +129,8 @@ def overlapping_pairs(tri: Floats, lines: Floats, polys: Geoms | None = None, am
     least one triangle among these; each such pair comes as (i, j) with j among them, and
     i < j where both are. `reach` (dmin, dmax, eps): pairs (i, j) with i not among them are
     kept only where j reaches in front of i's deepest point (no other use is made of them:
-    such an i hides nothing, and two faces apart in depth cannot cross)."""
+    such an i hides nothing, and two faces apart in depth cannot cross). `limit`: TooManyPairs is raised
+    as soon as more pairs than that are found."""
     if polys is None:
         lo, hi = rows_min(tri), rows_max(tri)
         polys = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
@@ -133,6 +138,7 @@ def overlapping_pairs(tri: Floats, lines: Floats, polys: Geoms | None = None, am
     tree = shapely.STRtree(polys[sub])
     sat = _SeparatingAxes(tri, lines)
     out_i, out_j = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
+    found = 0
     # the tree is queried a block of triangles at a time, so the box pairs (most of them
     # touching neighbours) never all exist at once; the pairs come out in the same order
     for s in range(0, len(polys), QUERY_CHUNK):
@@ -149,6 +155,9 @@ def overlapping_pairs(tri: Floats, lines: Floats, polys: Geoms | None = None, am
             keep[t:t + SAT_CHUNK] = sat.overlapping(i[t:t + SAT_CHUNK], j[t:t + SAT_CHUNK])
         out_i.append(i[keep])
         out_j.append(j[keep])
+        found += int(keep.sum())
+        if limit is not None and found > limit:
+            raise TooManyPairs(found)
     return np.concatenate(out_i), np.concatenate(out_j)
 
 
@@ -255,7 +264,7 @@ def _visible(tri: Floats, depth: Floats, area_eps: float, rank: Ints, piece_eps:
         layered = layered_visible(tri, planes, lines, area, rank, depth, eps, area_eps, piece_eps)
         if layered is not None:
             polys, ui, uj, lay = layered
-            return _fragments(polys, planes, idx, (idx[ui], idx[uj]), area_eps) + ((idx, lay),)
+            return _fragments(polys, planes, idx, (idx[ui], idx[uj]), area_eps) + (None if lay is None else (idx, lay),)
         kept = ~hidden_by_cells(tri, planes, lines, eps, page[0], page[1], drange)
         idx, rank = idx[kept], rank[kept]
         tri, depth, area, planes, lines = tri[kept], depth[kept], area[kept], planes[kept], lines[kept]
@@ -685,6 +694,10 @@ def clashing_owners(i: Ints, j: Ints, ui: Ints, uj: Ints, T: int) -> Bools:
     occ[j] = True
     both = occ[ui] & occ[uj]
     a, b = ui[both], uj[both]
+    # (each pair is expanded from the occluder with fewer owners: the test is symmetric, and
+    # on an open scan at 300k faces that halves the probes)
+    owned = np.bincount(j, minlength=T)
+    a, b = np.where(owned[a] <= owned[b], a, b), np.where(owned[a] <= owned[b], b, a)
     order = np.argsort(j, kind="stable")
     js, owners = j[order], i[order]
     lo, hi = np.searchsorted(js, a, "left"), np.searchsorted(js, a, "right")

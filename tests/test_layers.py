@@ -1,0 +1,156 @@
+"""Occlusion layers (layers.py): a deep scene with no depth-range cut, ordered pair by pair.
+
+The order is checked directly, not through a render: for every overlapping pair in different
+layers, points sampled inside the two triangles' overlap on the page must lie nearer on the
+earlier layer's triangle. Pairs that cross in depth must share a layer, and a cycle of
+overlaps (three triangles each over the next) has no order at all. The renders that take
+this path are compared with the reference z-buffer in test_accuracy.py
+("stacked_triangles_slant"); here, a slanted stack with a cycle in it is, too.
+"""
+
+import numpy as np
+import pytest
+import shapely
+
+import vecillus
+from benchmarks import models as M
+from tests.support import compare
+from tests.support import reference as R
+from vecillus.clip import edge_halfplanes
+from vecillus.geom import rows_max, rows_min
+from vecillus.layers import layers_of, occlusion_layers
+from vecillus.visibility import depth_eps, depth_planes
+
+
+def _layers(tris, depths):
+    tri = np.asarray(tris, dtype=float)
+    depth = np.asarray(depths, dtype=float)
+    planes, lines = depth_planes(tri, depth), edge_halfplanes(tri)
+    got = occlusion_layers(tri, planes, lines, rows_min(depth), rows_max(depth), depth_eps(depth))
+    return tri, planes, got
+
+
+def _slanted_stack(n=40, seed=3):
+    """A stack of tilted open triangles seen from the side at a slant: each one's depth range
+    overlaps many others', so no depth-range cut exists."""
+    rng = np.random.default_rng(seed)
+    base = np.array([[0.0, 0.0], [10.0, 1.0], [3.0, 9.0]])
+    tri = base[None] + rng.uniform(-0.5, 0.5, (n, 3, 2)) + np.arange(n)[:, None, None] * np.array([0.15, 0.1])
+    # depth: all tilted alike (so no two cross), the stack's spacing far less than the tilt
+    tilt = np.array([0.15, -0.1]) + rng.uniform(-0.002, 0.002, (n, 2))
+    depth = np.arange(n)[:, None] * 0.05 + (tri * tilt[:, None, :]).sum(axis=2)
+    return tri, depth
+
+
+def test_slanted_stack_layers_put_every_front_triangle_first():
+    tri, depth = _slanted_stack()
+    assert layers_of(rows_min(depth), rows_max(depth), depth_eps(depth)) is None  # (no cut)
+    tri, planes, got = _layers(tri, depth)
+    assert got is not None
+    layer = got[0]
+    polys = shapely.polygons(tri)
+    a, b = np.triu_indices(len(tri), 1)
+    apart = layer[a] != layer[b]
+    a, b = a[apart], b[apart]
+    overlap = shapely.intersection(polys[a], polys[b])
+    big = shapely.area(overlap) > 1e-6
+    assert big.sum() > 100  # (the stack is deep)
+    rng = np.random.default_rng(0)
+    for i, j, o in zip(a[big], b[big], overlap[big]):
+        first, second = (i, j) if layer[i] < layer[j] else (j, i)
+        x0, y0, x1, y1 = o.bounds
+        pts = rng.uniform((x0, y0), (x1, y1), (64, 2))
+        inside = shapely.contains_xy(o, pts[:, 0], pts[:, 1])
+        p = pts[inside]
+        z1 = planes[first, 0] * p[:, 0] + planes[first, 1] * p[:, 1] + planes[first, 2]
+        z2 = planes[second, 0] * p[:, 0] + planes[second, 1] * p[:, 1] + planes[second, 2]
+        assert (z1 < z2).all(), f"triangle {first} is in an earlier layer than {second} but not in front"
+
+
+def test_triangles_that_cross_in_depth_share_a_layer():
+    tri, depth = _slanted_stack(20)
+    # the last triangle tilted through three others: nearer than them at one end, deeper at the other
+    depth = depth.copy()
+    depth[-1] = [0.0, 2.0, 0.2]
+    tri, planes, got = _layers(tri, depth)
+    assert got is not None
+    layer = got[0]
+    polys = shapely.polygons(tri)
+    crossing = []
+    for k in range(len(tri) - 1):
+        o = polys[k].intersection(polys[-1])
+        if o.area < 1e-3:
+            continue
+        xy = np.asarray(o.exterior.coords)
+        d = (planes[k, 0] - planes[-1, 0]) * xy[:, 0] + (planes[k, 1] - planes[-1, 1]) * xy[:, 1] + planes[k, 2] - planes[-1, 2]
+        if d.min() < 0 < d.max():
+            crossing.append(k)
+    assert crossing, "the test case has no crossing pair"
+    assert all(layer[k] == layer[-1] for k in crossing)
+
+
+def _cycle():
+    """Three sticks along an equilateral triangle's sides, each from a wide base to a tip and
+    reaching past the corners: at each corner one stick's base (near) lies over the other's
+    tip (deep), so each lies over the next and under the one before."""
+    P = np.array([[0.0, 0.0], [10.0, 0.0], [5.0, 8.66]])
+    tris = []
+    for k in range(3):
+        s, e = P[k], P[(k + 1) % 3]
+        d = (e - s) / np.linalg.norm(e - s)
+        n = np.array([-d[1], d[0]])
+        s2, e2 = s - 1.5 * d, e + 1.5 * d
+        tris.append([s2 - 0.8 * n, s2 + 0.8 * n, e2])
+    return np.array(tris), np.array([[0.0, 0.0, 1.0]] * 3)
+
+
+def test_a_cycle_of_overlaps_has_no_order():
+    tri, depth = _cycle()
+    polys = shapely.polygons(tri)
+    assert all(polys[a].intersection(polys[b]).area > 0.1 for a, b in ((0, 1), (1, 2), (0, 2)))
+    _, _, got = _layers(tri, depth)
+    assert got is None
+    # broken (the third stick lifted clear of the others), the order is back
+    depth[2] += 5.0
+    _, _, got = _layers(tri, depth)
+    assert got is not None and len(set(got[0].tolist())) == 3
+
+
+def _view_basis(az_deg, el_deg):
+    """(right, up, toward the camera) of camera.py's azimuth/elevation, Z up."""
+    az, el = np.radians(az_deg), np.radians(el_deg)
+    d = np.array([np.sin(az) * np.cos(el), -np.cos(az) * np.cos(el), np.sin(el)])
+    r = np.array([np.cos(az), np.sin(az), 0.0])
+    u = np.cross(d, r)
+    return r, u / np.linalg.norm(u), d
+
+
+@pytest.mark.slow
+def test_slanted_stack_with_a_cycle_matches_the_reference(monkeypatch):
+    # 120 stacked open triangles seen at a slant and, in front of them, the three sticks of
+    # _cycle facing the camera: the occlusion layers give up (a cycle) and the general path
+    # draws it; without the sticks, the layers draw it. Both against the reference z-buffer.
+    import vecillus.layers as L
+    used = []
+    real = L.occlusion_layers
+    monkeypatch.setattr(L, "occlusion_layers", lambda *a: used.append(real(*a)) or used[-1])
+    v, f = M.stacked_triangles(120, seed=4)
+    r, u, d = _view_basis(30, 25)
+    t2, dep = _cycle()
+    scale = 0.08  # (the sticks' 10-unit triangle to about the stack's size)
+    front = v @ d
+    pts = (t2.reshape(-1, 2) - [5.0, 2.9]) * scale
+    z = front.max() + 0.05 + 0.1 * (1.0 - dep.reshape(-1))  # (nearer = larger along d)
+    cyc = pts[:, :1] * r + pts[:, 1:] * u + z[:, None] * d
+    for with_cycle in (False, True):
+        vv = np.concatenate([v, cyc]) if with_cycle else v
+        ff = np.concatenate([f, len(v) + np.arange(9).reshape(3, 3)]) if with_cycle else f
+        used.clear()
+        ill = vecillus.render((vv, ff), azimuth=30, elevation=25, size="300x300", face_ids=True)
+        assert len(used) == 1 and ((used[0] is None) == with_cycle)
+        ours = compare.decode_face_ids(compare.svg_to_rgba(ill.to_svg(), 300, 300))
+        ref, _ = R.zbuffer(vv, ff, ill.mvp, 300, 300, two_sided=True)
+        frac, n_wrong, n_cov, _ = compare.id_disagreement(ours, ref)
+        assert n_cov > 10_000 and frac < 0.005, (with_cycle, frac, n_wrong, n_cov)
+        if with_cycle:  # (the sticks show, each over the next)
+            assert all((ours == len(f) + k).sum() > 50 for k in range(3))
