@@ -76,10 +76,10 @@ def kept_first(keep: Bools) -> Ints:
     after all kept ones), so a plain sort of the small keys gives the order, in about half the
     time of the stable argsort."""
     L = keep.shape[1]
-    dt = np.int8 if 2 * L <= 127 else np.int32
-    key = (~keep).astype(dt) * dt(L) + np.arange(L, dtype=dt)
+    dt = np.dtype(np.int8) if 2 * L <= 127 else np.dtype(np.int32)
+    key: NDArray[Any] = (~keep).astype(dt) * np.asarray(L, dtype=dt) + np.arange(L, dtype=dt)
     key.sort(axis=1)
-    order: Ints = (key % dt(L)).astype(np.int64)
+    order: Ints = (key % np.asarray(L, dtype=dt)).astype(np.int64)
     return order
 
 
