@@ -46,7 +46,7 @@ import shapely
 
 from vecillus.cull import components
 from vecillus.geom import grouped_union, only_polygons, rows_max, rows_min, triangle_polygons
-from vecillus.tolerances import GRID
+from vecillus.tolerances import CLIP_SLACK_PX, GRID
 
 if TYPE_CHECKING:
     from vecillus.geom import Floats, Geoms, Ints
@@ -54,7 +54,6 @@ if TYPE_CHECKING:
 MAX_LAYER = 32  # triangles at most in one layer (all its pairs are tried)
 MAX_PAIRS = 4_000_000  # occlusion layers: overlapping pairs at most
 MAX_ROUNDS = 20_000  # occlusion layers: steps of the longest chain of groups, at most
-CLIP_SLACK_PX = 1e-6  # how far (px) a clipped overlap's corner may stray: a depth margin per unit slope
 
 
 @dataclass(frozen=True)

@@ -36,6 +36,12 @@ DEPTH_EPS: Final = 1e-11
 # within this much times the line's scale; pieces that thin are dropped anyway.
 SEPARATION_PX: Final = 1e-9
 
+# px: how far a corner of a clipped overlap may stray from the true overlap's (the clipping
+# rounds at ~1e-13 px on pages of thousands of px): occlusion layers (layers.py) order two
+# faces only where one is in front by more than 2 eps plus this times the slope of their
+# depth difference, so no point of the true overlap can be on the wrong side.
+CLIP_SLACK_PX: Final = 1e-6
+
 # --- occlusion culling and flat panels (cull.py, panels.py) -----------------------------
 
 # px: the z-pyramid's touch tests are widened by this much, so rounding never loses a cell.
