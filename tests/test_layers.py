@@ -26,7 +26,7 @@ def _layers(tris, depths):
     tri = np.asarray(tris, dtype=float)
     depth = np.asarray(depths, dtype=float)
     planes, lines = depth_planes(tri, depth), edge_halfplanes(tri)
-    got = occlusion_layers(tri, planes, lines, rows_min(depth), rows_max(depth), depth_eps(depth))
+    got = occlusion_layers(tri, planes, lines, depth_eps(depth))
     return tri, planes, got
 
 

@@ -49,7 +49,7 @@ from vecillus.geom import grouped_union, only_polygons, rows_max, rows_min, tria
 from vecillus.tolerances import CLIP_SLACK_PX, GRID
 
 if TYPE_CHECKING:
-    from vecillus.geom import Floats, Geoms, Ints
+    from vecillus.geom import Bools, Floats, Geoms, Ints
 
 MAX_LAYER = 32  # triangles at most in one layer (all its pairs are tried)
 MAX_PAIRS = 4_000_000  # occlusion layers: overlapping pairs at most
@@ -90,28 +90,22 @@ def layers_of(dmin: Floats, dmax: Floats, eps: float) -> tuple[Ints, Ints, Ints]
     return layer, order, pos_layer
 
 
-def occlusion_layers(tri: Floats, planes: Floats, lines: Floats, dmin: Floats, dmax: Floats,
+def occlusion_layers(tri: Floats, planes: Floats, lines: Floats,
                      eps: float) -> tuple[Ints, Ints, Ints, Ints, Ints] | None:
     """Layer per triangle in the occlusion order (module docstring), the overlapping pairs
     (ui, uj) inside layers, and all the overlapping pairs; None where the scene has no such
     order."""
-    from vecillus.visibility import TooManyPairs, overlap_pieces, overlapping_pairs  # (visibility imports this module)
+    from vecillus.visibility import CHUNK, TooManyPairs, overlapping_pairs  # (visibility imports this module)
 
     T = len(tri)
     try:
         ui, uj = overlapping_pairs(tri, lines, limit=MAX_PAIRS)
     except TooManyPairs:
         return None
-    V, n = overlap_pieces(tri, lines, ui, uj)
-    D = planes[ui] - planes[uj]  # depth_i - depth_j, affine on the page
-    d = V[..., 0] * D[:, None, 0] + V[..., 1] * D[:, None, 1] + D[:, None, 2]
-    valid = np.arange(V.shape[1])[None, :] < n[:, None]
-    with np.errstate(invalid="ignore"):
-        lo = np.where(valid, d, np.inf).min(axis=1)
-        hi = np.where(valid, d, -np.inf).max(axis=1)
-        margin = 2.0 * eps + (np.abs(D[:, 0]) + np.abs(D[:, 1])) * CLIP_SLACK_PX
-        j_front = (n >= 3) & (lo > margin)  # (NaN and inf compare False: such pairs join)
-        i_front = (n >= 3) & (hi < -margin)
+    j_front = np.zeros(len(ui), dtype=bool)
+    i_front = np.zeros(len(ui), dtype=bool)
+    for s in range(0, len(ui), CHUNK):
+        j_front[s:s + CHUNK], i_front[s:s + CHUNK] = _in_front(tri, planes, lines, ui[s:s + CHUNK], uj[s:s + CHUNK], eps)
     join = ~(j_front | i_front)
     root = components(T, ui[join], uj[join])
     _, group = np.unique(root, return_inverse=True)
@@ -131,6 +125,26 @@ def occlusion_layers(tri: Floats, planes: Floats, lines: Floats, dmin: Floats, d
         return None
     inside = group[ui] == group[uj]
     return rank[group], ui[inside], uj[inside], ui, uj
+
+
+def _in_front(tri: Floats, planes: Floats, lines: Floats, i: Ints, j: Ints, eps: float) -> tuple[Bools, Bools]:
+    """Per overlapping pair: (j in front of i, i in front of j) by more than 2 eps over the whole
+    overlap, from the depth difference (affine) at the corners of the convex overlap, with
+    CLIP_SLACK_PX of margin per unit of its slope for the clipping's rounding. Both False where
+    the two cross, tie, or the overlap clips to nothing."""
+    from vecillus.visibility import overlap_pieces  # (visibility imports this module)
+
+    V, n = overlap_pieces(tri, lines, i, j)
+    D = planes[i] - planes[j]  # depth_i - depth_j, affine on the page
+    d = V[..., 0] * D[:, None, 0] + V[..., 1] * D[:, None, 1] + D[:, None, 2]
+    valid = np.arange(V.shape[1])[None, :] < n[:, None]
+    with np.errstate(invalid="ignore"):
+        lo = np.where(valid, d, np.inf).min(axis=1)
+        hi = np.where(valid, d, -np.inf).max(axis=1)
+        margin = 2.0 * eps + (np.abs(D[:, 0]) + np.abs(D[:, 1])) * CLIP_SLACK_PX
+        j_front: Bools = (n >= 3) & (lo > margin)  # (NaN and inf compare False: such pairs join)
+        i_front: Bools = (n >= 3) & (hi < -margin)
+    return j_front, i_front
 
 
 def _topological_rank(G: int, src: Ints, dst: Ints) -> Ints | None:
@@ -188,7 +202,7 @@ def layered_visible(tri: Floats, planes: Floats, lines: Floats, area: Floats, ra
             keep = _SeparatingAxes(tri, lines).overlapping(ui, uj)
             ui, uj = ui[keep], uj[keep]
     else:
-        occluded = occlusion_layers(tri, planes, lines, dmin, dmax, eps)
+        occluded = occlusion_layers(tri, planes, lines, eps)
         if occluded is None:
             return None
         layer, ui, uj, all_i, all_j = occluded

@@ -697,7 +697,8 @@ def clashing_owners(i: Ints, j: Ints, ui: Ints, uj: Ints, T: int) -> Bools:
     # (each pair is expanded from the occluder with fewer owners: the test is symmetric, and
     # on an open scan at 300k faces that halves the probes)
     owned = np.bincount(j, minlength=T)
-    a, b = np.where(owned[a] <= owned[b], a, b), np.where(owned[a] <= owned[b], b, a)
+    swap = owned[a] > owned[b]
+    a, b = np.where(swap, b, a), np.where(swap, a, b)
     order = np.argsort(j, kind="stable")
     js, owners = j[order], i[order]
     lo, hi = np.searchsorted(js, a, "left"), np.searchsorted(js, a, "right")
