@@ -19,6 +19,7 @@ from tests.support import reference as R
 from vecillus.clip import edge_halfplanes
 from vecillus.geom import rows_max, rows_min
 from vecillus.layers import layers_of, occlusion_layers
+from vecillus.lines import _outside_covers
 from vecillus.visibility import depth_eps, depth_planes
 
 
@@ -154,3 +155,50 @@ def test_slanted_stack_with_a_cycle_matches_the_reference(monkeypatch):
         assert n_cov > 10_000 and frac < 0.005, (with_cycle, frac, n_wrong, n_cov)
         if with_cycle:  # (the sticks show, each over the next)
             assert all((ours == len(f) + k).sum() > 50 for k in range(3))
+
+
+def _cover_cases():
+    """Covers with holes, several parts and shared vertices, and segments through their
+    vertices, along their edges, touching them, wholly inside and wholly outside."""
+    rng = np.random.default_rng(7)
+    ring = shapely.Polygon([(0, 0), (10, 0), (10, 10), (0, 10)]).difference(shapely.box(3, 3, 7, 7))
+    two = shapely.union(shapely.box(20, 0, 24, 4), shapely.box(24, 4, 28, 8))  # meet at a corner
+    blob = shapely.union_all([shapely.Polygon(rng.uniform(30, 40, (3, 2))) for _ in range(12)])
+    covers = np.array([ring, two, blob, shapely.Polygon()], dtype=object)
+    segs = [((-1, 5), (11, 5), 0), ((0, -1), (0, 11), 0), ((3, 3), (7, 7), 0), ((3, 5), (7, 5), 0),
+            ((-2, -2), (12, 12), 0), ((1, 1), (2, 2), 0), ((11, 0), (12, 5), 0), ((5, 0), (5, 10), 0),
+            ((18, 4), (30, 4), 1), ((20, 0), (28, 8), 1), ((24, -1), (24, 9), 1), ((19, 8), (29, -2), 1),
+            ((0, 0), (10, 10), 3)]
+    verts = shapely.get_coordinates(blob)
+    for _ in range(40):  # through the blob's vertices and at random
+        p, q = verts[rng.integers(len(verts), size=2)]
+        segs.append((tuple(p + 2 * (p - q)), tuple(q), 2))
+        segs.append((tuple(rng.uniform(28, 42, 2)), tuple(rng.uniform(28, 42, 2)), 2))
+    a = np.array([s[0] for s in segs], float)
+    b = np.array([s[1] for s in segs], float)
+    return covers, np.array([s[2] for s in segs]), a, b
+
+
+def test_pieces_outside_a_cover_match_shapelys_difference():
+    # the lines behind a layer's cover are cut in numpy (lines._outside_covers); GEOS's
+    # difference of each segment with its cover is the reference
+    covers, which, a, b = _cover_cases()
+    seg, u0, u1 = _outside_covers(covers, which, a, b)
+    assert np.all(u1 > u0) and np.all((u0 >= 0) & (u1 <= 1))
+    assert np.all(np.diff(seg) >= 0)
+    for s in range(len(a)):
+        k = seg == s
+        ends = a[s] + np.stack([u0[k], u1[k]], axis=1)[..., None] * (b[s] - a[s])
+        got = shapely.union_all(shapely.linestrings(ends)) if k.any() else shapely.LineString()
+        want = shapely.difference(shapely.LineString([a[s], b[s]]), covers[which[s]])
+        want = shapely.union_all([g for g in shapely.get_parts(want) if g.geom_type == "LineString"])
+        # the same pieces, but where the segment runs along the cover's edge (within 1e-9:
+        # which side of the edge such a stretch lies on is rounding, for GEOS as for us)
+        edge = covers[which[s]].boundary.buffer(1e-9) if not covers[which[s]].is_empty else shapely.Polygon()
+        for x, y in ((got, want), (want, got)):
+            assert shapely.difference(x, shapely.union(y.buffer(1e-9), edge)).length < 1e-9, s
+        # the ends of a segment outside its cover are kept exactly
+        if not covers[which[s]].intersects(shapely.Point(a[s])):
+            assert u0[k][0] == 0.0, s
+        if not covers[which[s]].intersects(shapely.Point(b[s])):
+            assert u1[k][-1] == 1.0, s

@@ -23,12 +23,13 @@ from vecillus.clip import edge_halfplanes, polygon_area
 from vecillus.geom import rows_max, rows_min, rows_norm
 from vecillus.scene import edge_keys, used_vertices
 from vecillus.projection import clip_planes, depth_of, page_xy
-from vecillus.tolerances import COINCIDE, GRID, MIN_HIDDEN_PX, MIN_LINE_PX, SWEEP_END, SWEEP_WIDEN, TINY, UNTOUCHED_T
+from vecillus.tolerances import (ALONG_SINE, COINCIDE, COVER_PAD_PX, CUT_SLACK, GRID, MIN_HIDDEN_PX, MIN_LINE_PX, SWEEP_END,
+                                 SWEEP_WIDEN, TINY)
 from vecillus.shading import unit
 from vecillus.visibility import depth_eps, depth_planes
 
 if TYPE_CHECKING:
-    from vecillus.geom import Bools, Floats, Ints
+    from vecillus.geom import Bools, Floats, Geoms, Ints
     from vecillus.layers import Layering
     from vecillus.projection import Projected
     from vecillus.scene import Scene
@@ -818,22 +819,11 @@ def _behind_layers(layering: Layering, seg_layer: Ints, p0: Floats, p1: Floats, 
         s = seg[m]
         a = p0[s] + lo[m, None] * (p1 - p0)[s]
         b = p0[s] + hi[m, None] * (p1 - p0)[s]
-        cut = shapely.difference(shapely.linestrings(np.stack([a, b], axis=1)), layering.steps[k][fronts[k][m]])
-        parts, src = shapely.get_parts(cut, return_index=True)
-        # (points where a cover only touches, and empty remainders, are dropped)
-        line = (shapely.get_type_id(parts) == 1) & ~shapely.is_empty(parts)
-        parts, src = parts[line], src[line]
-        xy, which = shapely.get_coordinates(parts, return_index=True)
-        d = (p1 - p0)[s[src]]
-        dd = np.maximum(np.einsum("ij,ij->i", d, d), TINY)
-        t = np.einsum("ij,ij->i", xy - p0[s[src]][which], d[which]) / dd[which]
-        t_lo = np.full(len(parts), np.inf)
-        t_hi = np.full(len(parts), -np.inf)
-        np.minimum.at(t_lo, which, t)
-        np.maximum.at(t_hi, which, t)
+        src, u0, u1 = _outside_covers(layering.steps[k], fronts[k][m], a, b)
         # pieces the cover did not touch keep their exact ends
-        t_lo = np.where(np.abs(t_lo - lo[m][src]) < UNTOUCHED_T, lo[m][src], t_lo)
-        t_hi = np.where(np.abs(t_hi - hi[m][src]) < UNTOUCHED_T, hi[m][src], t_hi)
+        span = (hi - lo)[m][src]
+        t_lo = np.where(u0 == 0.0, lo[m][src], lo[m][src] + u0 * span)
+        t_hi = np.where(u1 == 1.0, hi[m][src], lo[m][src] + u1 * span)
         keep = np.ones(len(seg), dtype=bool)
         keep[m] = False
         seg = np.concatenate([seg[keep], s[src]])
@@ -842,6 +832,60 @@ def _behind_layers(layering: Layering, seg_layer: Ints, p0: Floats, p1: Floats, 
         fronts = [f if j <= k else np.concatenate([f[keep], f[m][src]]) for j, f in enumerate(fronts)]
     o = np.lexsort((lo, seg))
     return seg[o], lo[o], hi[o]
+
+
+def _outside_covers(covers: Geoms, which: Ints, a: Floats, b: Floats) -> tuple[Ints, Floats, Floats]:
+    """The pieces of page segments a -> b outside polygons covers[which] (closed: what runs
+    along a cover's edge is inside), as (segment, u0, u1) with u along a -> b, in order. The
+    segment's crossings with its cover's edges cut it (the (segment, edge) pairs by an STRtree
+    over boxes, every cover moved apart from the others along x, so a segment meets only its
+    own cover's edges), and each piece between cuts is kept if its midpoint lies outside."""
+    used, local = np.unique(which, return_inverse=True)
+    polys = covers[used]
+    shapely.prepare(polys)
+    parts, part_of = shapely.get_parts(polys, return_index=True)
+    rings, ring_of = shapely.get_rings(parts, return_index=True)
+    xy, at = shapely.get_coordinates(rings, return_index=True)
+    edge = np.nonzero(at[:-1] == at[1:])[0]
+    e0, e1, e_cov = xy[edge], xy[edge + 1], part_of[ring_of[at[edge]]]
+    # boxes of edges and segments, cover c moved by c * shift along x
+    lo = np.minimum(np.minimum(a, b).min(axis=0, initial=np.inf), xy.min(axis=0, initial=np.inf))
+    hi = np.maximum(np.maximum(a, b).max(axis=0, initial=-np.inf), xy.max(axis=0, initial=-np.inf))
+    pad = COVER_PAD_PX
+    shift = float(hi[0] - lo[0]) + 4.0 * pad + 1.0
+    ex = np.minimum(e0[:, 0], e1[:, 0]) + e_cov * shift
+    sx = np.minimum(a[:, 0], b[:, 0]) + local * shift
+    tree = shapely.STRtree(shapely.box(ex - pad, np.minimum(e0[:, 1], e1[:, 1]) - pad,
+                                       ex + np.abs(e1[:, 0] - e0[:, 0]) + pad, np.maximum(e0[:, 1], e1[:, 1]) + pad))
+    s, e = tree.query(shapely.box(sx - pad, np.minimum(a[:, 1], b[:, 1]) - pad,
+                                  sx + np.abs(b[:, 0] - a[:, 0]) + pad, np.maximum(a[:, 1], b[:, 1]) + pad))
+    # where segment s crosses edge e: a + t (b - a) = e0 + v (e1 - e0)
+    d, f, w = (b - a)[s], (e1 - e0)[e], (e0[e] - a[s])
+    den = d[:, 0] * f[:, 1] - d[:, 1] * f[:, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (w[:, 0] * f[:, 1] - w[:, 1] * f[:, 0]) / den
+        v = (w[:, 0] * d[:, 1] - w[:, 1] * d[:, 0]) / den
+    cross = np.isfinite(t) & (v >= -CUT_SLACK) & (v <= 1.0 + CUT_SLACK) & (t > 0.0) & (t < 1.0)
+    # (an edge along the segment: its ends cut it; extra cuts only split a piece in two)
+    dd = np.maximum(np.einsum("ij,ij->i", d, d), TINY)
+    t0 = np.einsum("ij,ij->i", w, d) / dd
+    t1 = np.einsum("ij,ij->i", e1[e] - a[s], d) / dd
+    along = ~cross & (np.abs(den) <= ALONG_SINE * np.sqrt(dd * np.maximum(np.einsum("ij,ij->i", f, f), TINY)))
+    n = len(a)
+    cut_s = np.concatenate([np.arange(n), np.arange(n), s[cross], s[along], s[along]])
+    cut_t = np.clip(np.concatenate([np.zeros(n), np.ones(n), t[cross], t0[along], t1[along]]), 0.0, 1.0)
+    o = np.lexsort((cut_t, cut_s))
+    cut_s, cut_t = cut_s[o], cut_t[o]
+    piece = np.nonzero((cut_s[1:] == cut_s[:-1]) & (cut_t[1:] > cut_t[:-1]))[0]
+    ps, u0, u1 = cut_s[piece], cut_t[piece], cut_t[piece + 1]
+    mid = a[ps] + (0.5 * (u0 + u1))[:, None] * (b - a)[ps]
+    out = ~shapely.intersects_xy(polys[local[ps]], mid[:, 0], mid[:, 1])
+    ps, u0, u1 = ps[out], u0[out], u1[out]
+    # pieces that meet end to end (cut where the cover only touched) joined again
+    start = np.concatenate([[True], (ps[1:] != ps[:-1]) | (u0[1:] != u1[:-1])]) if len(ps) else np.zeros(0, dtype=bool)
+    first = np.nonzero(start)[0]
+    last = np.append(first[1:], len(ps)) - 1
+    return ps[first], u0[first], u1[last]
 
 
 def _hidden_line_removal(scene: Scene, projected: Projected, planes: Floats, lines: Floats, eps: float, p0: Floats,

@@ -90,9 +90,18 @@ MIN_LINE_PX: Final = 1e-6
 # the interval ends, not real occlusion).
 MIN_HIDDEN_PX: Final = 1e-9
 
-# Segment parameter: a piece end this near its interval's end was not cut by a layer's cover,
-# and keeps the exact end (so chains still join bit-exactly).
-UNTOUCHED_T: Final = 1e-12
+# px: the boxes of segments and of a layer cover's edges are widened by this when the pairs
+# that may cross are sought, so a crossing on a box's side is still found.
+COVER_PAD_PX: Final = 1e-6
+
+# Edge parameter: a crossing this far past an edge's end still cuts a segment behind a
+# layer's cover. Segment pieces are kept or dropped by their midpoints, so a cut too many only
+# splits a piece in two (joined again after), and one too few could keep a hidden piece.
+CUT_SLACK: Final = 1e-9
+
+# Sine of the angle: a cover's edge this near the direction of a segment cuts it at both its
+# ends' projections (an edge along the segment), for the same reason as CUT_SLACK.
+ALONG_SINE: Final = 1e-6
 
 # --- loading meshes (scene.py) ----------------------------------------------------------
 
