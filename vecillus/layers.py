@@ -11,10 +11,13 @@ tie rule (it is behind by more than eps everywhere), so
     visible(t) = visible within its own layer(t) - union of the earlier layers' triangles.
 
 Within a layer (the faces of one plate, say) the exact stage runs on that layer's pairs only.
-Across layers the unions are merged front to back by halving: at each step a block of layers
-takes away the union of the block in front of it, and the two unions join, so every triangle
-meets log2(layers) differences and every union is built once per step. The answer is the
-exact stage's answer; only the order of the work changes.
+Across layers the unions are merged by halving: block b of step k holds layers b 2^k ..
+(b + 1) 2^k - 1, and its union is the union of two blocks of step k - 1, so every union is
+built once per step; a triangle takes away the union of each block in front of its own
+block, one per step (at most log2(layers) differences), the largest first. Deep in a stack
+most faces lie wholly inside that first block, which a prepared containment test tells at a
+fraction of a difference's cost, and the smaller blocks then meet only what still shows.
+The answer is the exact stage's answer; only the order of the work changes.
 
 Seen at a slant, a stack has no such cut: each plate's depth range overlaps its neighbours'.
 It still has a depth order, pair by pair: where two triangles overlap on the page, one lies in
@@ -209,27 +212,35 @@ def layered_visible(tri: Floats, planes: Floats, lines: Floats, area: Floats, ra
     whole = triangle_polygons(tri)
     polys = only_polygons(resolve(tri, planes, lines, whole.copy(), area, rank, dmin, dmax, eps, ui, uj,
                                   area_eps=area_eps, piece_eps=piece_eps))
-    # front to back by halving: blocks of w layers; block 2m is in front of block 2m + 1
+    # front to back by halving: blocks of 2^k layers at step k; block 2m is in front of 2m + 1
     ids, cover = grouped_union(whole, layer, grid_size=None)
     n = len(ids)  # (the layers are 0 .. n-1)
-    blk = layer.copy()  # each triangle's block at this step; block 2m lies in front of 2m + 1
-    steps = []  # the unions of every step's blocks, for the lines (Layering)
-    cut = np.zeros(len(polys), dtype=bool)  # the triangles some block in front was taken from
+    steps = []  # the unions of every step's blocks (also for the lines: Layering)
     while n > 1:
         steps.append(cover)
-        t = np.nonzero((blk % 2 == 1) & ~shapely.is_empty(polys))[0]
-        if len(t):
-            front = cover[blk[t] - 1]
-            hit = shapely.intersects(shapely.envelope(polys[t]), shapely.envelope(front))
-            t, front = t[hit], front[hit]
-            polys[t] = only_polygons(_take_away(polys[t], front))
-            cut[t] = True
         m = (n + 1) // 2
         first = np.arange(m) * 2
         pair = first + 1 < n
         joined = cover[first].copy()
         joined[pair] = shapely.union(cover[first[pair]], cover[first[pair] + 1])
-        cover, n, blk = joined, m, blk // 2
+        cover, n = joined, m
+    # each triangle less its blocks in front, the largest first: deep in a stack most faces
+    # lie wholly inside it, which a prepared test tells at a fraction of a difference's cost,
+    # and the smaller blocks then meet only what still shows
+    cut = np.zeros(len(polys), dtype=bool)  # the triangles some block in front was taken from
+    for k in range(len(steps) - 1, -1, -1):
+        blk = layer >> k  # each triangle's block at step k
+        t = np.nonzero((blk % 2 == 1) & ~shapely.is_empty(polys))[0]
+        if len(t):
+            front = steps[k][blk[t] - 1]
+            hit = shapely.intersects(shapely.envelope(polys[t]), shapely.envelope(front))
+            t, front = t[hit], front[hit]
+            shapely.prepare(front)
+            gone = shapely.contains(front, polys[t])
+            polys[t[gone]] = shapely.Polygon()
+            t, front = t[~gone], front[~gone]
+            polys[t] = only_polygons(_take_away(polys[t], front))
+            cut[t] = True
     # snapped once, at the end: a face cut by log2(layers) snapped overlays would have its
     # edges along the faces in front rounded as often, and each rounding leaves slivers
     # under the front faces' own edges

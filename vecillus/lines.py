@@ -812,7 +812,7 @@ def _behind_layers(layering: Layering, seg_layer: Ints, p0: Floats, p1: Floats, 
     each halving step, the union of the block in front (Layering.in_front); the segments of
     no layer as they are."""
     fronts = layering.in_front(seg_layer[seg])
-    for k in range(len(fronts)):
+    for k in range(len(fronts) - 1, -1, -1):  # the largest block first (layers.py)
         m = np.nonzero(fronts[k] >= 0)[0]
         if len(m) == 0:
             continue
@@ -829,7 +829,7 @@ def _behind_layers(layering: Layering, seg_layer: Ints, p0: Floats, p1: Floats, 
         seg = np.concatenate([seg[keep], s[src]])
         lo = np.concatenate([lo[keep], np.clip(t_lo, 0.0, 1.0)])
         hi = np.concatenate([hi[keep], np.clip(t_hi, 0.0, 1.0)])
-        fronts = [f if j <= k else np.concatenate([f[keep], f[m][src]]) for j, f in enumerate(fronts)]
+        fronts = [f if j >= k else np.concatenate([f[keep], f[m][src]]) for j, f in enumerate(fronts)]
     o = np.lexsort((lo, seg))
     return seg[o], lo[o], hi[o]
 
