@@ -14,9 +14,11 @@ Within a layer (the faces of one plate, say) the exact stage runs on that layer'
 Across layers the unions are merged by halving: block b of step k holds layers b 2^k ..
 (b + 1) 2^k - 1, and its union is the union of two blocks of step k - 1, so every union is
 built once per step; a triangle takes away the union of each block in front of its own
-block, one per step (at most log2(layers) differences), the largest first. Deep in a stack
-most faces lie wholly inside that first block, which a prepared containment test tells at a
-fraction of a difference's cost, and the smaller blocks then meet only what still shows.
+block, one per step (at most log2(layers) differences). Deep in a stack most faces lie
+wholly inside one of those blocks, which a prepared containment test tells at a fraction of
+a difference's cost, so those faces meet no difference at all; the others take the blocks
+away the smallest first (seen at a slant, the nearest layers hide most of a face, and
+what is left of it then meets only a corner of the larger blocks).
 The answer is the exact stage's answer; only the order of the work changes.
 
 Seen at a slant, a stack has no such cut: each plate's depth range overlaps its neighbours'.
@@ -224,21 +226,25 @@ def layered_visible(tri: Floats, planes: Floats, lines: Floats, area: Floats, ra
         joined = cover[first].copy()
         joined[pair] = shapely.union(cover[first[pair]], cover[first[pair] + 1])
         cover, n = joined, m
-    # each triangle less its blocks in front, the largest first: deep in a stack most faces
-    # lie wholly inside it, which a prepared test tells at a fraction of a difference's cost,
-    # and the smaller blocks then meet only what still shows
+    # a triangle wholly inside one of its blocks in front is hidden (deep in a stack, most
+    # are): a prepared containment test per block tells it at a fraction of a difference's
+    # cost; the others take their blocks away, the smallest first
     cut = np.zeros(len(polys), dtype=bool)  # the triangles some block in front was taken from
-    for k in range(len(steps) - 1, -1, -1):
+    fronts = []
+    for k in range(len(steps)):
         blk = layer >> k  # each triangle's block at step k
         t = np.nonzero((blk % 2 == 1) & ~shapely.is_empty(polys))[0]
+        front = steps[k][blk[t] - 1]
+        hit = shapely.intersects(shapely.envelope(polys[t]), shapely.envelope(front))
+        t, front = t[hit], front[hit]
+        shapely.prepare(front)
+        gone = shapely.contains(front, polys[t])
+        polys[t[gone]] = shapely.Polygon()
+        fronts.append((t[~gone], front[~gone]))
+    for t, front in fronts:
+        live = ~shapely.is_empty(polys[t])
+        t, front = t[live], front[live]
         if len(t):
-            front = steps[k][blk[t] - 1]
-            hit = shapely.intersects(shapely.envelope(polys[t]), shapely.envelope(front))
-            t, front = t[hit], front[hit]
-            shapely.prepare(front)
-            gone = shapely.contains(front, polys[t])
-            polys[t[gone]] = shapely.Polygon()
-            t, front = t[~gone], front[~gone]
             polys[t] = only_polygons(_take_away(polys[t], front))
             cut[t] = True
     # snapped once, at the end: a face cut by log2(layers) snapped overlays would have its

@@ -812,7 +812,7 @@ def _behind_layers(layering: Layering, seg_layer: Ints, p0: Floats, p1: Floats, 
     each halving step, the union of the block in front (Layering.in_front); the segments of
     no layer as they are."""
     fronts = layering.in_front(seg_layer[seg])
-    for k in range(len(fronts) - 1, -1, -1):  # the largest block first (layers.py)
+    for k in range(len(fronts) - 1, -1, -1):  # the largest block first: it leaves the least to cut
         m = np.nonzero(fronts[k] >= 0)[0]
         if len(m) == 0:
             continue
