@@ -1,10 +1,12 @@
-"""Triangles seen through a flat panel's convex holes (panels.seen_through_holes), against
-shapely's exact intersection and difference."""
+"""Triangles seen through a flat panel's convex holes (panels.seen_through_holes), and the
+pieces a convex tile cuts from a triangle (panels.clip_by_rings), against shapely's exact
+intersection and difference."""
 
 import numpy as np
 import shapely
 
-from vecillus.panels import _clip_by_holes, _ring_vertices
+from vecillus.geom import polygons_from_padded
+from vecillus.panels import _clip_by_holes, _ring_vertices, clip_by_rings, convex_tiles
 
 
 def _round_hole(cx, cy, r, sides):
@@ -48,3 +50,52 @@ def test_a_ring_that_turns_both_ways_is_not_convex():
     star = shapely.Polygon([(0, 0), (4, 0), (4, 4), (2, 1), (0, 4)])
     _, _, convex = _ring_vertices(shapely.get_exterior_ring(np.array([star, shapely.box(0, 0, 1, 1)], dtype=object)))
     assert list(convex) == [False, True]
+
+
+def test_tiles_that_are_convex_are_told_apart():
+    ring = shapely.box(0, 0, 10, 10).difference(shapely.box(4, 4, 6, 6))
+    notch = shapely.Polygon([(0, 0), (4, 0), (4, 4), (2, 1), (0, 4)])
+    both = shapely.union(shapely.box(0, 0, 1, 1), shapely.box(2, 2, 3, 3))
+    straight = shapely.Polygon([(0, 0), (1, 0), (2, 0), (2, 2), (0, 2), (0, 1)])  # corners on edges
+    tiles = np.array([shapely.box(0, 0, 1, 1), ring, notch, both, straight, _round_hole(0, 0, 5, 40).reverse()],
+                     dtype=object)
+    _, _, convex = convex_tiles(tiles)
+    assert list(convex) == [True, False, False, False, True, True]
+
+
+def test_triangles_clipped_by_convex_tiles_match_shapely():
+    # tiles of either orientation, with corners on their edges and repeated corners, against
+    # random triangles, slivers, triangles wholly inside or outside, and ones sharing an edge
+    rng = np.random.default_rng(11)
+    tiles = [shapely.box(0, 0, 32, 32), shapely.box(32, 0, 64, 32).reverse(), _round_hole(100, 16, 16, 29),
+             shapely.Polygon([(0, 40), (16, 40), (32, 40), (32, 40), (32, 72), (0, 72)])]
+    tiles = np.array(tiles, dtype=object)
+    V, n, convex = convex_tiles(tiles)
+    assert convex.all()
+    tri, h = [], []
+    for k in range(600):
+        t = k % len(tiles)
+        x0, y0, x1, y1 = shapely.bounds(tiles[t])
+        c = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
+        if k % 5 == 0:  # a sliver across the tile
+            a = c + rng.normal(scale=30, size=2)
+            p = np.stack([a, 2 * c - a, 2 * c - a + rng.normal(scale=0.05, size=2)])
+        elif k % 5 == 1:  # along the tile's first edge
+            q = shapely.get_coordinates(tiles[t])[:2]
+            p = np.stack([q[0], q[1], (q[0] + q[1]) / 2 + rng.normal(scale=10, size=2)])
+        else:
+            p = c + rng.normal(scale=20, size=(3, 2))
+        tri.append(p)
+        h.append(t)
+    tri, h = np.array(tri), np.array(h)
+    W, c = clip_by_rings(tri, np.full(len(tri), 3), V, n, h)
+    mine = np.full(len(tri), shapely.Polygon(), dtype=object)
+    mine[c >= 3] = polygons_from_padded(W[c >= 3], c[c >= 3])
+    polys = shapely.polygons(np.concatenate([tri, tri[:, :1]], axis=1))
+    want = shapely.intersection(polys, tiles[h])
+    big = shapely.area(want).max()
+    assert np.abs(shapely.area(mine) - shapely.area(want)).max() < 1e-9 * big
+    # the same region, not only the same area
+    assert shapely.area(shapely.symmetric_difference(mine, want)).max() < 1e-9 * big
+    want = shapely.area(want)
+    assert (want == 0).sum() > 10 and ((want > 0) & (want < shapely.area(polys) - 1e-6)).sum() > 300

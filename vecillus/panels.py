@@ -295,6 +295,41 @@ def _clip_by_holes(T: Floats, V: Floats, n: Ints, h: Ints, o: Ints) -> tuple[Int
     return grouped_union(polygons_from_padded(W[ok], c[ok]), o[ok], coverage=True)
 
 
+def convex_tiles(tiles: Geoms) -> tuple[Floats, Ints, Bools]:
+    """The tiles' outer rings as padded vertices (K, R, 2) with their counts, and whether each
+    tile is convex (a Polygon with no holes whose ring turns one way only: it is then the
+    intersection of its edges' half-planes)."""
+    simple = (shapely.get_type_id(tiles) == 3) & (shapely.get_num_interior_rings(tiles) == 0)
+    V, n, convex = _ring_vertices(shapely.get_exterior_ring(tiles))
+    return V, n, convex & simple
+
+
+def clip_by_rings(W: Floats, c: Ints, V: Floats, n: Ints, h: Ints) -> tuple[Floats, Ints]:
+    """Convex polygons W (M, K, 2), counts c, each clipped by every edge of the convex ring
+    h of (V, n) (padded vertices, either orientation), in rounds over the edges. Returns
+    (W', c')."""
+    sign = np.sign(polygon_area(V, n))
+    nxt = np.roll(V, -1, axis=1)
+    nxt = np.where((np.arange(V.shape[1])[None, :] == n[:, None] - 1)[..., None], V[:, :1], nxt)
+    A, B = (V[..., 1] - nxt[..., 1]) * sign[:, None], (nxt[..., 0] - V[..., 0]) * sign[:, None]
+    C = -(A * V[..., 0] + B * V[..., 1])
+    R = int(n[h].max()) if len(h) else 0
+    W = np.concatenate([W, np.zeros((len(W), R, 2))], axis=1)
+    c = c.copy()
+    width = W.shape[1] - R  # (slots in use: a clip adds at most one)
+    for r in range(R):
+        act = np.nonzero((n[h] > r) & (c >= 3))[0]
+        if len(act) == 0:
+            break
+        k = h[act]
+        Wa = W[act, :width]
+        Wc, cc = clip_halfspace(Wa, c[act], A[k, r, None] * Wa[..., 0] + B[k, r, None] * Wa[..., 1] + C[k, r, None])
+        W[act, :width + 1] = Wc
+        c[act] = cc
+        width += 1
+    return W[:, :max(int(c.max()) if len(c) else 0, 1)], c
+
+
 def _ring_vertices(rings: Geoms) -> tuple[Floats, Ints, Bools]:
     """Closed rings as padded vertices (R, K, 2) without the closing repeat, their counts, and
     whether each is convex (every turn the same way, or straight)."""

@@ -52,7 +52,7 @@ from vecillus.geom import (expanded_ranges, grouped_union, polygon_parts, polygo
 from vecillus.layers import Layering, layered_visible
 from vecillus.cover import hidden_under, panel_candidates
 from vecillus.remainder import join_rings, padded_rings, remainder, shapely_rings
-from vecillus.panels import Tiles, flat_tiles, may_share_planes, seen_through_holes, tile_pairs
+from vecillus.panels import Tiles, clip_by_rings, convex_tiles, flat_tiles, may_share_planes, seen_through_holes, tile_pairs
 from vecillus.tolerances import DEPTH_EPS, GRID, SEPARATION_PX, TINY
 
 if TYPE_CHECKING:
@@ -675,14 +675,26 @@ def _tile_pieces(tri: Floats, planes: Floats, tiles: Tiles, i: Ints, k: Ints, ep
     ok = (n >= 3) & (np.abs(polygon_area(V, n)) > piece_eps)
     if not ok.any():
         return np.empty(0, dtype=object), np.zeros(0, dtype=np.int64), np.zeros(0)
-    half = shapely.convex_hull(polygons_from_padded(V[ok], n[ok]))
-    cut = shapely.intersection(half, tiles.geometry[k[ok]])
-    parts, src = polygon_parts(cut)
+    V, n, i, k = V[ok], n[ok], i[ok], k[ok]
+    # by a convex tile, in numpy: clipped by its edges (most tiles of a CAD face are convex);
+    # by the others, in GEOS
+    used, slot = np.unique(k, return_inverse=True)
+    RV, rn, convex = convex_tiles(tiles.geometry[used])
+    cv = convex[slot]
+    W, c = clip_by_rings(V[cv], n[cv], RV, rn, slot[cv])
+    keep = c >= 3
+    mine = shapely.convex_hull(polygons_from_padded(W[keep], c[keep]))  # (valid, as the GEOS pieces)
+    half = shapely.convex_hull(polygons_from_padded(V[~cv], n[~cv]))
+    parts, src = polygon_parts(shapely.intersection(half, tiles.geometry[k[~cv]]))
     poly = shapely.get_type_id(parts) == 3
-    parts, src = parts[poly], src[poly]
+    # in the pairs' order, as if all were cut alike
+    parts = np.concatenate([mine, parts[poly]])
+    src = np.concatenate([np.nonzero(cv)[0][keep], np.nonzero(~cv)[0][src[poly]]])
+    order = np.argsort(src, kind="stable")
+    parts, src = parts[order], src[order]
     a = shapely.area(parts)
     big = a > piece_eps
-    return parts[big], i[ok][src[big]], a[big]
+    return parts[big], i[src[big]], a[big]
 
 
 def clashing_owners(i: Ints, j: Ints, ui: Ints, uj: Ints, T: int) -> Bools:
