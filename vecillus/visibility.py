@@ -664,8 +664,8 @@ def _drop_culled(kept: Bools, idx: Ints, tri: Floats, depth: Floats, rank: Ints,
 def _tile_pieces(tri: Floats, planes: Floats, tiles: Tiles, i: Ints, k: Ints, eps: float, rank: Ints,
                  piece_eps: float) -> tuple[Geoms, Ints, Floats]:
     """Pieces tri_i ∩ tile_k ∩ {the tile in front}: the triangle clipped by the depth
-    half-plane in numpy (the tile's panel is one plane), then cut by the tile in GEOS.
-    Returns (pieces, owner, area)."""
+    half-plane in numpy (the tile's panel is one plane), then cut by the tile: by its edges
+    in numpy where the tile is convex, else in GEOS. Returns (pieces, owner, area)."""
     V, n = tri[i], np.full(len(i), 3)
     D = planes[i] - tiles.plane[k]
     tol = eps + tiles.slack[k]
