@@ -99,3 +99,15 @@ def test_triangles_clipped_by_convex_tiles_match_shapely():
     assert shapely.area(shapely.symmetric_difference(mine, want)).max() < 1e-9 * big
     want = shapely.area(want)
     assert (want == 0).sum() > 10 and ((want > 0) & (want < shapely.area(polys) - 1e-6)).sum() > 300
+
+
+def test_a_tile_that_is_not_one_polygon_leaves_the_next_tiles_edges_in_place():
+    # a MultiPolygon tile has no outer ring (its count is -1): the tiles after it keep theirs
+    multi = shapely.union(shapely.box(0, 0, 1, 1), shapely.box(2, 2, 3, 3))
+    tiles = np.array([multi, shapely.box(20, 5, 30, 10), shapely.box(0, 0, 10, 10)], dtype=object)
+    V, n, convex = convex_tiles(tiles)
+    assert list(convex) == [False, True, True]
+    tri = np.array([[[-10.0, -10.0], [40.0, -10.0], [-10.0, 40.0]]])  # holds the last tile whole
+    W, c = clip_by_rings(tri, np.array([3]), V, n, np.array([2]))
+    want = shapely.intersection(shapely.Polygon(tri[0]), tiles[2])
+    assert shapely.area(shapely.symmetric_difference(polygons_from_padded(W, c)[0], want)) < 1e-9

@@ -254,15 +254,7 @@ def _clip_by_holes(T: Floats, V: Floats, n: Ints, h: Ints, o: Ints) -> tuple[Int
     meets a few of a round hole's hundreds. The edges come from an STRtree of their boxes and
     a separating-axis test, the clips in rounds over the pairs that still have an edge.
     Returns (the distinct `o` with a part, one (Multi)Polygon each: holes are apart)."""
-    K = V.shape[1]
-    valid = np.arange(K)[None, :] < n[:, None]
-    nxt = np.roll(V, -1, axis=1)
-    nxt = np.where((np.arange(K)[None, :] == n[:, None] - 1)[..., None], V[:, :1], nxt)
-    sign = np.sign(polygon_area(V, n))
-    hole, col = np.nonzero(valid)
-    a, b = V[hole, col], nxt[hole, col]
-    A, B = (a[:, 1] - b[:, 1]) * sign[hole], (b[:, 0] - a[:, 0]) * sign[hole]
-    C = -(A * a[:, 0] + B * a[:, 1])
+    hole, a, b, A, B, C, _ = _ring_edges(V, n)
     lo, hi = np.minimum(a, b), np.maximum(a, b)
     pair, e = shapely.STRtree(shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])).query(
         shapely.box(*rows_min(T).T, *rows_max(T).T))
@@ -280,17 +272,7 @@ def _clip_by_holes(T: Floats, V: Floats, n: Ints, h: Ints, o: Ints) -> tuple[Int
     order = np.argsort(pair, kind="stable")
     pair, e = pair[order], e[order]
     count = np.bincount(pair, minlength=len(T))
-    first = np.cumsum(count) - count
-    R = int(count.max()) if len(count) else 0
-    W = np.concatenate([T, np.zeros((len(T), R, 2))], axis=1)
-    c = np.full(len(T), 3)
-    for r in range(R):
-        act = np.nonzero(count > r)[0]
-        k = e[first[act] + r]
-        Wa = W[act, :3 + r]
-        Wc, cc = clip_halfspace(Wa, c[act], A[k, None] * Wa[..., 0] + B[k, None] * Wa[..., 1] + C[k, None])
-        W[act, :4 + r] = Wc
-        c[act] = cc
+    W, c = _clip_in_rounds(T, np.full(len(T), 3), e, np.cumsum(count) - count, count, A, B, C)
     ok = (c >= 3) & (np.abs(polygon_area(W, c)) > 0)
     return grouped_union(polygons_from_padded(W[ok], c[ok]), o[ok], coverage=True)
 
@@ -306,28 +288,48 @@ def convex_tiles(tiles: Geoms) -> tuple[Floats, Ints, Bools]:
 
 def clip_by_rings(W: Floats, c: Ints, V: Floats, n: Ints, h: Ints) -> tuple[Floats, Ints]:
     """Convex polygons W (M, K, 2), counts c, each clipped by every edge of the convex ring
-    h of (V, n) (padded vertices, either orientation), in rounds over the edges. Returns
-    (W', c')."""
-    sign = np.sign(polygon_area(V, n))
+    h of (V, n) (padded vertices, either orientation). Returns (W', c')."""
+    _, _, _, A, B, C, start = _ring_edges(V, n)
+    return _clip_in_rounds(W, c, np.arange(len(A)), start[h], n[h], A, B, C)
+
+
+def _ring_edges(V: Floats, n: Ints) -> tuple[Ints, Floats, Floats, Floats, Floats, Floats, Ints]:
+    """The edges of padded rings (V, n), ring by ring: each one's ring, its ends a and b
+    (E, 2), its line A x + B y + C >= 0 on the ring's inner side (either orientation), and
+    each ring's first edge."""
+    K = V.shape[1]
+    valid = np.arange(K)[None, :] < n[:, None]
     nxt = np.roll(V, -1, axis=1)
-    nxt = np.where((np.arange(V.shape[1])[None, :] == n[:, None] - 1)[..., None], V[:, :1], nxt)
-    A, B = (V[..., 1] - nxt[..., 1]) * sign[:, None], (nxt[..., 0] - V[..., 0]) * sign[:, None]
-    C = -(A * V[..., 0] + B * V[..., 1])
-    R = int(n[h].max()) if len(h) else 0
+    nxt = np.where((np.arange(K)[None, :] == n[:, None] - 1)[..., None], V[:, :1], nxt)
+    sign = np.sign(polygon_area(V, n))
+    ring, col = np.nonzero(valid)
+    a, b = V[ring, col], nxt[ring, col]
+    A, B = (a[:, 1] - b[:, 1]) * sign[ring], (b[:, 0] - a[:, 0]) * sign[ring]
+    C = -(A * a[:, 0] + B * a[:, 1])
+    count = valid.sum(axis=1)  # (an empty ring's count n is -1)
+    return ring, a, b, A, B, C, np.cumsum(count) - count
+
+
+def _clip_in_rounds(W: Floats, c: Ints, edge: Ints, first: Ints, count: Ints, A: Floats, B: Floats,
+                    C: Floats) -> tuple[Floats, Ints]:
+    """Convex polygons W (M, K, 2), counts c, polygon p clipped by the half-planes of lines
+    edge[first[p]], ..., edge[first[p] + count[p] - 1] (of A, B, C), a round per line: round r
+    clips every polygon that has an r-th line and still three corners. Returns (W', c')."""
+    R = int(count.max()) if len(count) else 0
+    width = W.shape[1]  # (slots in use: a clip adds at most one)
     W = np.concatenate([W, np.zeros((len(W), R, 2))], axis=1)
     c = c.copy()
-    width = W.shape[1] - R  # (slots in use: a clip adds at most one)
     for r in range(R):
-        act = np.nonzero((n[h] > r) & (c >= 3))[0]
+        act = np.nonzero((count > r) & (c >= 3))[0]
         if len(act) == 0:
             break
-        k = h[act]
+        k = edge[first[act] + r]
         Wa = W[act, :width]
-        Wc, cc = clip_halfspace(Wa, c[act], A[k, r, None] * Wa[..., 0] + B[k, r, None] * Wa[..., 1] + C[k, r, None])
+        Wc, cc = clip_halfspace(Wa, c[act], A[k, None] * Wa[..., 0] + B[k, None] * Wa[..., 1] + C[k, None])
         W[act, :width + 1] = Wc
         c[act] = cc
         width += 1
-    return W[:, :max(int(c.max()) if len(c) else 0, 1)], c
+    return W, c
 
 
 def _ring_vertices(rings: Geoms) -> tuple[Floats, Ints, Bools]:
