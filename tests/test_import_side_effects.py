@@ -21,7 +21,7 @@ before = (log.level, list(log.handlers))
 import vecillus
 after_import = (log.level, list(log.handlers))
 import vecillus.scene as scene
-scene.load_scene(sys.argv[1])  # a PLY: read by trimesh
+scene.load_scene(sys.argv[1])  # an OBJ: read by trimesh
 after_load = (log.level, list(log.handlers))
 inside = []
 with scene.quiet_trimesh():
@@ -30,19 +30,21 @@ with scene.quiet_trimesh():
     inside.append(log.level)
 print(json.dumps({"before": before[0], "import": after_import[0], "load": after_load[0],
                   "handlers": [len(before[1]), len(after_import[1]), len(after_load[1])],
-                  "inside": inside, "final": log.level}))
+                  "inside": inside, "final": log.level, "trimesh": "trimesh" in sys.modules}))
 """
 
 
 @pytest.mark.cli
-def test_importing_and_loading_leave_the_trimesh_logger_as_it_was():
+def test_importing_and_loading_leave_the_trimesh_logger_as_it_was(tmp_path):
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    demo = ROOT / "vecillus" / "data" / "demo.ply"
-    out = subprocess.run([sys.executable, "-c", PROBE, str(demo)], capture_output=True, text=True, env=env,
+    obj = tmp_path / "tetra.obj"  # (STL and plain PLY are read without trimesh)
+    obj.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n")
+    out = subprocess.run([sys.executable, "-c", PROBE, str(obj)], capture_output=True, text=True, env=env,
                          check=True, cwd=ROOT)
     got = json.loads(out.stdout)
     assert got["before"] == got["import"] == got["load"] == got["final"] == 20  # logging.INFO
     assert got["handlers"] == [0, 0, 0]
+    assert got["trimesh"]  # (the file was read by trimesh)
     assert got["inside"] == [40, 40]  # logging.ERROR while quiet, nested too
     assert out.stderr == ""
 

@@ -62,7 +62,7 @@ def _assert_same_as_trimesh(path):
 
 def _via_trimesh(monkeypatch):
     """Make load_scene read STL files through trimesh, as before the fast reader."""
-    monkeypatch.setattr(vecillus.scene, "read_stl", lambda path: None)
+    monkeypatch.setitem(vecillus.scene.NATIVE_READERS, "stl", lambda data: None)
 
 
 def test_cad_models_are_there():

@@ -27,6 +27,7 @@ from vecillus.geom import rows_norm
 from vecillus.interrupt import deferred
 from vecillus.names import printable
 from vecillus.shading import cross
+from vecillus.plyfile import read_ply
 from vecillus.stlfile import read_stl, stl_problem
 from vecillus.tolerances import COORD_LIMIT, DEGENERATE, MERGE_QUANTUM, MIN_EXTENT
 
@@ -115,6 +116,8 @@ class MeshParts:
 # ------------------------------------------------------------------ reading files
 
 ARCHIVES = ("zip", "bz2", "tar.bz2", "tar.gz")  # read here, with their size capped
+# formats read in numpy for the plain files (None: the file is trimesh's to read)
+NATIVE_READERS: dict[str, Callable[[bytes], tuple[Floats, Ints] | None]] = {"stl": read_stl, "ply": read_ply}
 MAX_DECOMPRESSED_ENV = "VECILLUS_MAX_DECOMPRESSED"
 MIN_DECOMPRESSED = 64 * 2 ** 20  # a compressed mesh may always expand to 64 MiB ...
 DECOMPRESSED_RATIO = 20  # ... or to 20 times its own size, whichever is more
@@ -321,8 +324,8 @@ def _load_one(data: bytes, kind: str, path: str | os.PathLike[str], resolver: An
     tessellated by `tessellation` (default: Tessellation()); an assembly's parts come as
     trimesh's scene graph places them (each instance of a product at its world placement),
     named after their nodes."""
-    if kind == "stl":  # read here (vecillus.stlfile), so a render need not import trimesh
-        arrays = read_stl(data)
+    if kind in NATIVE_READERS:  # read here, so a render need not import trimesh
+        arrays = NATIVE_READERS[kind](data)
         if arrays is not None:
             if names is not None:
                 names.append(None)
@@ -382,7 +385,7 @@ def read_named_mesh(path: str | os.PathLike[str],
     names: list[str | None] = []
     st = _stat_file(path)
     kind = mesh_format(path.name)
-    if kind != "stl":  # STL is read here (vecillus.stlfile), so a render need not import trimesh
+    if kind not in NATIVE_READERS:  # (those are read here, so a render need not import trimesh)
         formats = set(import_trimesh().available_formats())
         if kind not in formats:
             missing = _missing_reader(kind)
@@ -399,7 +402,7 @@ def read_named_mesh(path: str | os.PathLike[str],
         raise VecillusError(path, _os_problem(e, path)) from None
     if kind not in ARCHIVES:
         resolver = None
-        if kind != "stl":  # files a mesh refers to (OBJ materials, glTF buffers) beside it
+        if kind not in NATIVE_READERS:  # files a mesh refers to (OBJ materials, glTF buffers) beside it
             resolver = import_trimesh().resolvers.FilePathResolver(str(path))
             resolver.file_name = printable(resolver.file_name)  # trimesh names parts after it, in UTF-8
         parts = _load_one(data, kind, path, resolver, names=names, tessellation=tessellation)
