@@ -132,16 +132,15 @@ def _remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
         # (most cells meet their next piece: the window is walked for those that do not)
         lo_c, hi_c = rows_min(V), rows_max(V)
         w = np.minimum(end[cown] - ptr, WINDOW)
-        p = np.full(len(cown), -1)
-        look = np.arange(len(cown))
-        for j in range(WINDOW):
-            look = look[w[look] > j]
-            q = ptr[look] + j
-            hit = (lo_c[look] <= hi_p[q]).all(axis=1) & (lo_p[q] <= hi_c[look]).all(axis=1)
-            p[look[hit]] = q[hit]
-            look = look[~hit]
-            if len(look) == 0:
-                break
+        p = np.where((lo_c <= hi_p[ptr]).all(axis=1) & (lo_p[ptr] <= hi_c).all(axis=1), ptr, -1)
+        look = np.flatnonzero((p < 0) & (w > 1))
+        if len(look):  # (the rest of the window at once: few cells)
+            j = np.arange(1, WINDOW)
+            ok = j[None, :] < w[look, None]
+            q = np.where(ok, ptr[look, None] + j[None, :], 0)
+            hit = ok & (lo_c[look, None] <= hi_p[q]).all(axis=2) & (lo_p[q] <= hi_c[look, None]).all(axis=2)
+            got = hit.any(axis=1)
+            p[look[got]] = q[got, hit[got].argmax(axis=1)]
         meets = p >= 0
         skip = ~meets
         keepV, keepn, keepo, keepp = [V[skip]], [n[skip]], [cown[skip]], [ptr[skip] + w[skip]]
@@ -307,9 +306,10 @@ def split(V: Floats, n: Ints, f: Floats) -> tuple[Floats, Ints, Floats, Ints]:
         t = np.where(cross, f / (f - fn), 0.0)
     X = V + t[..., None] * (Vn - V)
     cand = np.stack([V, X], axis=2).reshape(M, 2 * K, 2)
-    W_in, n_in = _kept(cand, np.stack([valid & (f >= 0), cross], axis=2).reshape(M, 2 * K))
-    W_out, n_out = _kept(cand, np.stack([valid & (f <= 0), cross], axis=2).reshape(M, 2 * K))
-    return W_in, n_in, W_out, n_out
+    # (both parts in one pass: the inside rows first, then the outside ones)
+    keep = np.stack([valid & (f >= 0), cross, valid & (f <= 0), cross], axis=1).reshape(M, 2, 2, K)
+    W, count = _kept(np.concatenate([cand, cand]), keep.transpose(1, 0, 3, 2).reshape(2 * M, 2 * K))
+    return W[:M], count[:M], W[M:], count[M:]
 
 
 def _kept(cand: Floats, keep: Bools) -> tuple[Floats, Ints]:
