@@ -1,9 +1,9 @@
 """Start-up overhead of `vecillus render` (issue 9): what each figure of a batch pays.
 
-    python benchmarks/startup.py [--runs 15] [--format svg] [--importtime]
+    python benchmarks/startup.py [--runs 15] [--format svg] [--input stl] [--importtime]
 
-Writes a one-triangle binary STL to a temporary folder, then times, alternately, `--runs`
-runs of `python -c pass` and of `python -m vecillus render one.stl -o x.svg` (the same
+Writes a one-triangle binary STL (or PLY, `--input ply`) to a temporary folder, then times,
+alternately, `--runs` runs of `python -c pass` and of `python -m vecillus render one.stl -o x.svg` (the same
 interpreter as this script; `--script` runs the `vecillus` found on PATH instead) and
 prints both medians and their difference, the start-up overhead. With `--importtime` it
 also lists the slowest top-level imports of one render (`python -X importtime`).
@@ -28,6 +28,13 @@ from pathlib import Path
 def one_triangle_stl(path):
     tri = struct.pack("<12f", 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 0)
     Path(path).write_bytes(b"\0" * 80 + struct.pack("<I", 1) + tri + b"\0\0")
+
+
+def one_triangle_ply(path):
+    head = ("ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+            "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n")
+    body = struct.pack("<9f", 0, 0, 0, 1, 0, 0, 0, 1, 0) + struct.pack("<B3i", 3, 0, 1, 2)
+    Path(path).write_bytes(head.encode() + body)
 
 
 def timed(cmd, cwd):
@@ -56,11 +63,13 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=15)
     ap.add_argument("--format", default="svg", choices=["svg", "pdf", "png"])
+    ap.add_argument("--input", default="stl", choices=["stl", "ply"], help="the one-triangle mesh's format")
     ap.add_argument("--script", action="store_true", help="time the `vecillus` on PATH, not python -m vecillus")
     ap.add_argument("--importtime", action="store_true", help="also list the slowest imports")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as d:
-        one_triangle_stl(Path(d) / "one.stl")
+        mesh = f"one.{args.input}"
+        (one_triangle_stl if args.input == "stl" else one_triangle_ply)(Path(d) / mesh)
         if args.script:
             exe = shutil.which("vecillus")
             if exe is None:
@@ -68,7 +77,7 @@ def main():
             render = [exe]
         else:
             render = [sys.executable, "-m", "vecillus"]
-        vecillus_args = ["render", "one.stl", "-o", f"x.{args.format}"]
+        vecillus_args = ["render", mesh, "-o", f"x.{args.format}"]
         render += vecillus_args
         bare = [sys.executable, "-c", "pass"]
         timed(render, d)  # warm the file cache
@@ -84,6 +93,9 @@ def main():
                               (" ".join([os.path.basename(render[0]), *render[1:]]), r)):
             print(f"  {label:48s} {w:6.3f}s {c:6.3f}s")
         print(f"  {'start-up overhead (difference)':48s} {r[0] - b[0]:6.3f}s {r[1] - b[1]:6.3f}s")
+        if os.environ.get("PYTHONDONTWRITEBYTECODE"):
+            print("  (PYTHONDONTWRITEBYTECODE is set: modules without a cached .pyc are compiled on every\n"
+                  "   run, about 0.1 s more than an installed package, whose .pyc pip writes)")
         if args.importtime:
             print("slowest top-level imports of one render (cumulative):")
             for s, name in slowest_imports(vecillus_args, d):
