@@ -50,7 +50,9 @@ def _render(case):
         if kind == "scene":
             cmd = [sys.executable, "-m", "vecillus", "render", str(REPO / "samples" / "assembly" / "scene.yaml"),
                    "--style", style, "-o", str(out), "-q"]
-            subprocess.run(cmd, check=True, env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+            # (run in the temporary folder: `-m` puts the working folder first on the path, and a
+            # checkout there would shadow the vecillus this script measures)
+            subprocess.run(cmd, check=True, cwd=tmp, env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
         else:
             ill = vecillus.render(_mesh(mesh), style=style, face_ids=(kind == "ids"))
             ill.save(out)
