@@ -16,7 +16,7 @@ import vecillus
 import vecillus.scene
 from vecillus.plyfile import read_ply
 from tests.support.helpers import ROOT
-from tests.test_stl_reader import _imported_by_cli
+from tests.test_stl_reader import _assert_same_as_trimesh, _imported_by_cli
 
 DEMO = ROOT / "vecillus" / "data" / "demo.ply"
 
@@ -56,11 +56,6 @@ def _ply(fmt="ascii", vprops=(("float", "x"), ("float", "y"), ("float", "z")), v
     return ("\n".join(head) + "\n").encode() + body
 
 
-def _trimesh_arrays(path):
-    m = trimesh.load(path, force="mesh", process=False)
-    return np.asarray(m.vertices), np.asarray(m.faces)
-
-
 COLOURS = {"red": np.array([255, 0, 10, 20]), "green": np.array([1, 2, 3, 4]), "blue": np.array([9, 9, 9, 9])}
 NORMALS = {"nx": np.zeros(4), "ny": np.zeros(4), "nz": np.ones(4)}
 PLAIN = {
@@ -87,14 +82,9 @@ PLAIN = {
 def test_plain_ply_same_as_trimesh(case, tmp_path):
     p = tmp_path / f"{case}.ply"
     p.write_bytes(_ply(**PLAIN[case]))
-    got = read_ply(p)
-    assert got is not None, f"{case}: the reader left a plain PLY file to trimesh"
-    v, f = got
-    tv, tf = _trimesh_arrays(p)
-    assert v.dtype == np.float64 and v.shape == tv.shape and np.array_equal(v, tv), case
-    assert f.dtype == np.int64 and np.array_equal(f, tf), case
+    _assert_same_as_trimesh(p, read_ply)
     double = "double" in case
-    assert np.array_equal(v, V) == double  # float properties are rounded to float32, as trimesh does
+    assert np.array_equal(read_ply(p)[0], V) == double  # float properties are rounded to float32, as trimesh does
 
 
 def test_demo_and_a_scan_same_as_trimesh(tmp_path):
@@ -103,9 +93,7 @@ def test_demo_and_a_scan_same_as_trimesh(tmp_path):
     for enc in ("binary", "ascii"):
         (tmp_path / f"scan_{enc}.ply").write_bytes(trimesh.exchange.ply.export_ply(scan, encoding=enc))
     for p in [DEMO, tmp_path / "scan_binary.ply", tmp_path / "scan_ascii.ply"]:
-        v, f = read_ply(p)
-        tv, tf = _trimesh_arrays(p)
-        assert np.array_equal(v, tv) and np.array_equal(f, tf), p
+        _assert_same_as_trimesh(p, read_ply)
 
 
 LEFT = {

@@ -51,9 +51,10 @@ def _trimesh_arrays(path):
     return np.asarray(m.vertices), np.asarray(m.faces)
 
 
-def _assert_same_as_trimesh(path):
-    got = read_stl(path)
-    assert got is not None, f"{path}: the reader left a plain STL file to trimesh"
+def _assert_same_as_trimesh(path, reader=read_stl):
+    """`reader` (read_stl, or plyfile.read_ply) answers for `path` with trimesh's arrays."""
+    got = reader(path)
+    assert got is not None, f"{path}: the reader left a plain file to trimesh"
     v, f = got
     tv, tf = _trimesh_arrays(path)
     assert v.dtype == np.float64 and v.shape == tv.shape and np.array_equal(v, tv), path
