@@ -107,6 +107,9 @@ LEFT = {
     "index-out-of-range": {"faces": np.array([[0, 1, 4]])},
     "negative-index": {"fmt": "binary_little_endian", "faces": np.array([[0, 1, -1]])},
     "no-faces": {"faces": np.zeros((0, 3), dtype=int)},
+    "a face property twice": {"fmt": "binary_little_endian", "fextra": (("uchar", "red", 1), ("uchar", "red", 2))},
+    "ascii-integer-coordinates": {"vprops": (("int", "x"), ("int", "y"), ("int", "z")), "verts": np.eye(3) * 300,
+                                  "faces": np.array([[0, 1, 2]])},
 }
 
 

@@ -92,7 +92,7 @@ def _header(data: bytes) -> tuple[str, Element, Element, int] | None:
             or _TEXTURE & set(names) or len(set(names)) != len(names)):
         return None
     lists = [(name, t, str(count)) for name, t, count in face[1] if count is not None]
-    if (len(lists) != 1 or lists[0][0] not in _INDICES or lists[0][1][0] not in "iu" or lists[0][2][0] not in "iu"
+    if (len({p[0] for p in face[1]}) != len(face[1]) or len(lists) != 1 or lists[0][0] not in _INDICES or lists[0][1][0] not in "iu" or lists[0][2][0] not in "iu"
             or _TEXTURE & {p[0] for p in face[1]}):  # (one list: integer indices, an integer count)
         return None
     return fmt[1], vertex, face, end + len(_END)
@@ -131,6 +131,8 @@ def _ascii(data: bytes, start: int, vertex: Element, face: Element) -> tuple[Flo
     (its count, three indices) and the face's other properties. x, y, z and the indices are
     cast to their declared types, as trimesh casts them."""
     nv, nf = vertex[0], face[0]
+    if any(t[0] != "f" for name, t, _ in vertex[1] if name in ("x", "y", "z")):
+        return None  # (integer coordinates: a cast out of range is the platform's, not ours to copy)
     try:
         lines = data[start:].decode("utf-8").splitlines()
     except UnicodeDecodeError:
