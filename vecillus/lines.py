@@ -151,7 +151,9 @@ def _sweep(key: Ints, lo: Floats, hi: Floats, seg: Ints, n: int) -> tuple[Ints, 
     i = np.repeat(np.arange(len(pos)), cnt)
     j = np.repeat(start - np.cumsum(cnt) + cnt, cnt) + np.arange(cnt.sum())
     a, b = seg[i], seg[j]
-    pair = np.unique(np.minimum(a, b) * np.int64(n) + np.maximum(a, b))
+    # (distinct by a sort: np.unique's hashing is several times slower on these keys)
+    pair = np.sort(np.minimum(a, b) * np.int64(n) + np.maximum(a, b))
+    pair = pair[np.concatenate([[True], pair[1:] != pair[:-1]])]
     a, b = pair // n, pair % n
     keep = a != b
     return a[keep], b[keep]
@@ -173,17 +175,20 @@ def _split_along(scene: Scene, tol: float, lone: Bools, face: Ints, corner: Ints
     P, Q = X[ha[L]], X[hb[L]]
     diag = tol / COINCIDE
     a, b = _collinear_pairs(P, Q, tol, diag)
-    # each end of one segment of a pair that lies strictly inside the other
+    # each end of one segment of a pair that lies strictly inside the other (not one of its
+    # ends): the ends E against the segments S -> T, from the pairs' points gathered once
     k = np.concatenate([a, a, b, b])
-    vj = np.concatenate([ha[L][b], hb[L][b], ha[L][a], hb[L][a]])
-    keep = (vj != ha[L][k]) & (vj != hb[L][k])
-    k, vj = k[keep], vj[keep]
-    d = Q[k] - P[k]
+    ha_, hb_ = ha[L], hb[L]
+    vj = np.concatenate([ha_[b], hb_[b], ha_[a], hb_[a]])
+    Pa, Qa, Pb, Qb = P[a], Q[a], P[b], Q[b]
+    E, S, T = np.concatenate([Pb, Qb, Pa, Qa]), np.concatenate([Pa, Pa, Pb, Pb]), np.concatenate([Qa, Qa, Qb, Qb])
+    d = T - S
     dd = np.einsum("ij,ij->i", d, d)
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.einsum("ij,ij->i", X[vj] - P[k], d) / dd
-    off = X[vj] - (P[k] + t[:, None] * d)
+        t = np.einsum("ij,ij->i", E - S, d) / dd
+    off = E - (S + t[:, None] * d)
     on = (t > 0) & (t < 1) & (np.einsum("ij,ij->i", off, off) <= tol * tol)
+    on &= (vj != ha_[k]) & (vj != hb_[k])
     k, vj, t = k[on], vj[on], t[on]
     if len(k) == 0:
         return None
