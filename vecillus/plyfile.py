@@ -43,8 +43,9 @@ def read_ply(source: bytes | bytearray | memoryview | str | os.PathLike[str]) ->
     header = _header(data)
     if header is None:
         return None
-    form, vertex, face, start = header
-    got = _binary(data, start, form, vertex, face) if form != "ascii" else _ascii(data, start, vertex, face)
+    form, vertex, face, col, start = header
+    got = (_binary(data, start, form, vertex, face, col) if form != "ascii"
+           else _ascii(data, start, vertex, face, col))
     if got is None:
         return None
     v, f = got
@@ -56,8 +57,9 @@ def read_ply(source: bytes | bytearray | memoryview | str | os.PathLike[str]) ->
 Element = tuple[int, list[tuple[str, str, str | None]]]  # (count, [(name, type, list count type)])
 
 
-def _header(data: bytes) -> tuple[str, Element, Element, int] | None:
-    """(format, vertex element, face element, offset of the data) of a plain PLY header."""
+def _header(data: bytes) -> tuple[str, Element, Element, int, int] | None:
+    """(format, vertex element, face element, the face's index list (its place among the
+    face's properties), offset of the data) of a plain PLY header."""
     end = data.find(_END)
     if not data.startswith(b"ply\n") or end < 0:
         return None
@@ -91,11 +93,14 @@ def _header(data: bytes) -> tuple[str, Element, Element, int] | None:
     if (any(p[2] is not None for p in vertex[1]) or not {"x", "y", "z"} <= set(names)
             or _TEXTURE & set(names) or len(set(names)) != len(names)):
         return None
-    lists = [(name, t, str(count)) for name, t, count in face[1] if count is not None]
-    if (len({p[0] for p in face[1]}) != len(face[1]) or len(lists) != 1 or lists[0][0] not in _INDICES or lists[0][1][0] not in "iu" or lists[0][2][0] not in "iu"
-            or _TEXTURE & {p[0] for p in face[1]}):  # (one list: integer indices, an integer count)
+    names = [p[0] for p in face[1]]
+    lists = [k for k, p in enumerate(face[1]) if p[2] is not None]
+    if len(lists) != 1 or len(set(names)) != len(names) or _TEXTURE & set(names):
         return None
-    return fmt[1], vertex, face, end + len(_END)
+    name, t, count = face[1][lists[0]]
+    if name not in _INDICES or t[0] not in "iu" or str(count)[0] not in "iu":
+        return None  # (one list: integer indices, an integer count)
+    return fmt[1], vertex, face, lists[0], end + len(_END)
 
 
 def _xyz(table: Any) -> Floats:
@@ -103,7 +108,8 @@ def _xyz(table: Any) -> Floats:
     return np.stack([table[c] for c in "xyz"], axis=1).astype(np.float64)
 
 
-def _binary(data: bytes, start: int, form: str, vertex: Element, face: Element) -> tuple[Floats, Ints] | None:
+def _binary(data: bytes, start: int, form: str, vertex: Element, face: Element,
+            col: int) -> tuple[Floats, Ints] | None:
     """Both elements of a binary file, every face a list of three: the file's size must be
     exactly what the header declares then (trimesh reads no file of another size)."""
     order = "<" if form == "binary_little_endian" else ">"
@@ -121,11 +127,10 @@ def _binary(data: bytes, start: int, form: str, vertex: Element, face: Element) 
     f = np.frombuffer(data, dtype=ft, count=face[0], offset=start + vertex[0] * vt.itemsize)
     if (f["(count)"] != 3).any():
         return None
-    index = next(p[0] for p in face[1] if p[2] is not None)
-    return _xyz(v), f[index].astype(np.int64)
+    return _xyz(v), f[face[1][col][0]].astype(np.int64)
 
 
-def _ascii(data: bytes, start: int, vertex: Element, face: Element) -> tuple[Floats, Ints] | None:
+def _ascii(data: bytes, start: int, vertex: Element, face: Element, col: int) -> tuple[Floats, Ints] | None:
     """Both elements of an ASCII file, a row per line (trimesh parses a line as a row): each
     vertex line as many numbers as the vertex has properties, each face line a list of three
     (its count, three indices) and the face's other properties. x, y, z and the indices are
@@ -156,8 +161,7 @@ def _ascii(data: bytes, start: int, vertex: Element, face: Element) -> tuple[Flo
     with np.errstate(over="ignore"):  # (a coordinate beyond float32 is inf, as trimesh reads it)
         table = {name: rows[:, k].astype(t) for k, (name, t, _) in enumerate(vertex[1]) if name in ("x", "y", "z")}
     rows = values[nv * len(vertex[1]):].reshape(nf, -1)
-    col = next(k for k, p in enumerate(face[1]) if p[2] is not None)  # (scalars before the list)
-    t = next(p[1] for p in face[1] if p[2] is not None)
+    t = face[1][col][1]  # (the list's columns follow the scalars before it, one each)
     index = rows[:, col + 1: col + 4]
     if (rows[:, col] != 3).any() or index.min() < 0 or index.max() > np.iinfo(t).max:
         return None  # (out of the type's range the cast would wrap, as trimesh's does: not ours)
