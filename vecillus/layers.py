@@ -228,10 +228,11 @@ def layered_visible(tri: Floats, planes: Floats, lines: Floats, area: Floats, ra
         cover, n = joined, m
     # a triangle wholly inside one of its blocks in front is hidden (deep in a stack, most
     # are): a prepared containment test per block tells it at a fraction of a difference's
-    # cost; the others take their blocks away, the smallest first
+    # cost, the largest block first (it holds the most, and a face found hidden meets no
+    # smaller block); the others take their blocks away, the smallest first
     cut = np.zeros(len(polys), dtype=bool)  # the triangles some block in front was taken from
     fronts = []
-    for k in range(len(steps)):
+    for k in range(len(steps) - 1, -1, -1):
         blk = layer >> k  # each triangle's block at step k
         t = np.nonzero((blk % 2 == 1) & ~shapely.is_empty(polys))[0]
         front = steps[k][blk[t] - 1]
@@ -241,7 +242,7 @@ def layered_visible(tri: Floats, planes: Floats, lines: Floats, area: Floats, ra
         gone = shapely.contains(front, polys[t])
         polys[t[gone]] = shapely.Polygon()
         fronts.append((t[~gone], front[~gone]))
-    for t, front in fronts:
+    for t, front in reversed(fronts):
         live = ~shapely.is_empty(polys[t])
         t, front = t[live], front[live]
         if len(t):
