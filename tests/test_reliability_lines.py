@@ -127,6 +127,54 @@ def test_t_junction_on_a_fold_is_a_crease():
     assert near(ill.lines["boundary"], p + (q - p) * 0.01, q - (q - p) * 0.01) < 1.0
 
 
+def _along_by_brute_force(P, Q, tol):
+    """Every pair (a, b), a < b, where both ends of one segment lie within tol of the other's
+    line and the two overlap along it: what _collinear_pairs must find."""
+    found = set()
+    for a in range(len(P)):
+        u = (Q[a] - P[a]) / np.linalg.norm(Q[a] - P[a])
+        for b in range(len(P)):
+            if a == b:
+                continue
+            off = [np.linalg.norm((X - P[a]) - np.dot(X - P[a], u) * u) for X in (P[b], Q[b])]
+            t = sorted(np.dot(X - P[a], u) for X in (P[b], Q[b]))
+            if max(off) <= tol and t[0] < np.dot(Q[a] - P[a], u) and t[1] > 0.0:
+                found.add((min(a, b), max(a, b)))
+    return found
+
+
+@pytest.mark.parametrize("short", [False, True])
+def test_edges_along_one_another_are_found_among_a_stack_of_near_parallel_ones(short):
+    """The binning of _collinear_pairs finds every pair of edges lying along one another (checked
+    pair by pair): in a stack of long, nearly parallel edges, where its cells follow the largest
+    margin and are fine, and with one short edge among them, which keeps the coarse cells."""
+    from vecillus.lines import _collinear_pairs
+    rng = np.random.default_rng(3)
+    n, tol = 150, 1e-4
+    turn = rng.uniform(-0.03, 0.03, n)
+    P = np.c_[rng.uniform(-0.02, 0.02, (n, 2)), np.arange(n) * 0.02]
+    Q = P + np.c_[np.cos(turn), np.sin(turn), np.zeros(n)] * 1.7
+    # a hundred edges lie along others: moved along them, one end off their line by nearly tol to
+    # one side and the other to the other side (turned as far as tol allows)
+    m = 100
+    src = rng.choice(n, m, replace=False)
+    d = (Q[src] - P[src]) / 1.7
+    side = np.cross(d, [0.0, 0.0, 1.0]) * rng.choice([-0.95, 0.95], (m, 1)) * tol
+    P2 = P[src] + rng.uniform(0.2, 0.8, (m, 1)) * 1.7 * d + side
+    Q2 = P2 - side + rng.uniform(1.0, 2.0, (m, 1)) * d - side
+    P, Q = np.r_[P, P2], np.r_[Q, Q2]
+    if short:
+        # 1.5 times the shortest the coarse cells are sure to bin, along the first edge
+        u = (Q[0] - P[0]) / 1.7
+        P = np.r_[P, [P[0] + 0.5 * u]]
+        Q = np.r_[Q, [P[0] + (0.5 + 6 * tol * 64) * u]]
+    diag = float(np.linalg.norm(np.r_[P, Q].max(axis=0) - np.r_[P, Q].min(axis=0)))
+    want = _along_by_brute_force(P, Q, tol)
+    assert len(want) >= m + short
+    a, b = _collinear_pairs(P, Q, tol, diag)
+    assert want <= set(zip(a.tolist(), b.tolist()))
+
+
 def test_t_junctions_in_a_closed_box_change_nothing():
     """A box whose top face is cut with T-junctions draws what the plain box draws."""
     plain = trimesh.creation.box(extents=[2, 1, 0.5])

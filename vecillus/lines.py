@@ -41,6 +41,7 @@ KINDS = ("crease", "material", "intersection", "boundary", "silhouette")
 OWN_SLOTS = 4  # faces per segment laid out in a row by _own_face (more: a sorted lookup)
 CHUNK = 1_000_000
 BETA = 1 / 64  # cell of line directions in which edges are sought that lie along one another
+CELLS = 8192  # finest cells: a direction of 1 / CELLS, a foot of diag / CELLS (4 CELLS a side: 60 bits a key)
 # page segments: (p0 (S, 2), p1 (S, 2), depth at p0 (S,), at p1 (S,), kind index (S,), and the
 # (segment, face) pairs of the faces each segment belongs to, which never hide it)
 Segments = tuple["Floats", "Floats", "Floats", "Floats", "Ints", "Ints", "Ints"]
@@ -77,7 +78,7 @@ def _collinear_pairs(P: Floats, Q: Floats, tol: float, diag: float) -> tuple[Int
     idx, U, cells, ent = _line_cells(P, Q, tol, diag)
     key = cells[:, 0]
     for c in range(1, 4):
-        key = key * 2048 + cells[:, c]
+        key = key * (4 * CELLS) + cells[:, c]
     # bins holding one segment pair nothing
     o = np.argsort(key, kind="stable")
     key, ent = key[o], ent[o]
@@ -99,7 +100,7 @@ def _line_cells(P: Floats, Q: Floats, tol: float, diag: float) -> tuple[Ints, Fl
     """_collinear_pairs' binning: per entry (a segment, or a second one for a segment nearly
     across the fixed axis, binned with its direction reversed too), the segment `idx`, its unit
     direction U (E, 3), and every cell (C, 4) its margin reaches with the entry `ent` (C,) it
-    holds; coordinates are offset by 1024 so that they are non-negative."""
+    holds; coordinates are offset by CELLS + 1 so that they are non-negative."""
     n = len(P)
     d = Q - P
     length = np.maximum(rows_norm(d), TINY)
@@ -118,14 +119,18 @@ def _line_cells(P: Floats, Q: Floats, tol: float, diag: float) -> tuple[Ints, Fl
     centre = (P.min(axis=0) + P.max(axis=0)) / 2 if n else np.zeros(3)
     A = P[idx] - centre
     foot = A - np.einsum("ij,ij->i", A, U)[:, None] * U  # seen along w: nearer lines stay nearer
-    cell = 2 * BETA * diag
-    coords = np.concatenate([np.stack([U @ e1, U @ e2], axis=1) / BETA,
-                             np.stack([foot @ e1, foot @ e2], axis=1) / cell], axis=1)
-    dm = turn / BETA
-    fm = (tol + 2 * rows_norm(A) * turn) / cell
-    margin = np.minimum(np.stack([dm, dm, fm, fm], axis=1), 0.5)
-    first = np.floor(coords - margin).astype(np.int64) + 1024  # |coords| <= 1 / BETA + 1 / (2 BETA)
-    need = np.floor(coords + margin).astype(np.int64) + 1024 > first
+    far = tol + 2 * rows_norm(A) * turn  # how far the foot may be off the line's
+    # cells of BETA in direction and 2 BETA diag in foot, or 32 times the largest margin where
+    # that is finer (long edges only, as in a stack of parts): no margin is then capped (they
+    # are at most 1 / 32 of a cell, so most entries take one cell), the same pairs share a
+    # bin, and far fewer that cannot lie along one another
+    dcell = max(min(BETA, 32 * float(turn.max(initial=0.0))), 1 / CELLS)
+    fcell = max(min(2 * BETA * diag, 32 * float(far.max(initial=0.0))), diag / CELLS)
+    coords = np.concatenate([np.stack([U @ e1, U @ e2], axis=1) / dcell,
+                             np.stack([foot @ e1, foot @ e2], axis=1) / fcell], axis=1)
+    margin = np.minimum(np.stack([turn / dcell, turn / dcell, far / fcell, far / fcell], axis=1), 0.5)
+    first = np.floor(coords - margin).astype(np.int64) + CELLS + 1  # |coords| <= CELLS, margin <= 1 / 2
+    need = np.floor(coords + margin).astype(np.int64) + CELLS + 1 > first
     # one cell for most segments; for those near a cell's side, every combination of the two
     many = np.nonzero(need.any(axis=1))[0]
     bits = (np.arange(16)[:, None] >> np.arange(4)[None, :]) & 1
