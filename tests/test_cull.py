@@ -10,7 +10,7 @@ over every other triangle.
 import numpy as np
 import shapely
 
-from vecillus.cull import hidden_by_cells
+from vecillus.cull import depth_complexity, hidden_by_cells
 from vecillus.clip import edge_halfplanes
 from vecillus.visibility import DEPTH_EPS, depth_planes, visible_fragments
 
@@ -407,3 +407,25 @@ def test_faces_culled_behind_a_sheet_still_give_their_pairs_to_the_lines():
     assert not np.isin([0, 1], idx).any(), "both faces are hidden"
     pair = {(int(x), int(y)) for x, y in zip(pi, pj)}
     assert (0, 1) in pair or (1, 0) in pair
+
+
+def test_depth_complexity_counts_the_cells_a_direct_point_test_finds_covered():
+    """The deep-scene test's mean depth: the triangles' total area over the area of the coarse
+    cells that they cover (a cell whose centre lies in a triangle, or that holds a corner),
+    those cells found here by shapely's point test at every cell centre."""
+    rng = np.random.default_rng(5)
+    for W, H, spread in [(800.0, 600.0, 200.0), (640.0, 640.0, 30.0), (300.0, 900.0, 5.0)]:
+        T = 300
+        tri = rng.uniform(-0.1, 1.1, (T, 1, 2)) * [W, H] + rng.normal(0.0, spread, (T, 3, 2))
+        area = np.abs(np.cross(np.c_[tri[:, 1] - tri[:, 0], np.zeros(T)],
+                               np.c_[tri[:, 2] - tri[:, 0], np.zeros(T)])[:, 2]) / 2
+        step = max(W, H) / 50.0
+        nx, ny = int(np.ceil(W / step)), int(np.ceil(H / step))
+        cx, cy = np.meshgrid((np.arange(nx) + 0.5) * step, (np.arange(ny) + 0.5) * step)
+        cover = shapely.union_all(shapely.polygons(tri))
+        seen = shapely.intersects_xy(cover, cx.ravel(), cy.ravel())
+        corner = (np.clip(np.floor(tri[..., 1] / step), 0, ny - 1) * nx
+                  + np.clip(np.floor(tri[..., 0] / step), 0, nx - 1)).astype(int)
+        seen[corner.ravel()] = True
+        want = area.sum() / (seen.sum() * step * step)
+        assert abs(depth_complexity(tri, W, H, area) - want) <= 1e-12 * want

@@ -603,11 +603,13 @@ def depth_complexity(tri: Floats, width: float, height: float, area: Floats) -> 
     hi = np.where(on, xs, -np.inf).max(axis=1)
     c0 = np.clip(np.ceil(lo), 0, nx).astype(np.int64)
     c1 = np.clip(np.floor(hi), -1, nx - 1).astype(np.int64)
-    m = np.maximum(c1 - c0 + 1, 0)
-    cells = np.repeat(row * nx + c0, m) + (np.arange(m.sum()) - np.repeat(np.cumsum(m) - m, m))
+    # the cells c0 .. c1 of each row span, marked by a count that steps up at c0 and down
+    # after c1 (each row has a spare column for the step down)
+    span = c1 >= c0
+    start = np.bincount(row[span] * (nx + 1) + c0[span], minlength=ny * (nx + 1))
+    stop = np.bincount(row[span] * (nx + 1) + c1[span] + 1, minlength=ny * (nx + 1))
+    seen = (np.cumsum((start - stop).reshape(ny, nx + 1), axis=1)[:, :nx] > 0).reshape(-1)
     cx = np.clip(np.floor(tri[:, :, 0] / step), 0, nx - 1).astype(np.int64)
     cy = np.clip(np.floor(tri[:, :, 1] / step), 0, ny - 1).astype(np.int64)
-    seen = np.zeros(nx * ny, dtype=bool)
-    seen[cells] = True
     seen[(cy * nx + cx).reshape(-1)] = True
     return float(np.sum(area) / (seen.sum() * step * step))
