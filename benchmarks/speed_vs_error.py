@@ -31,7 +31,9 @@ jobs), in two sets:
 Camera: azimuth 30, elevation 25 (the stacks: the top view, azimuth 0, elevation 90, looking
 down -Z), orthographic, page 800x600 px.
 
-Renderers (each job in its own forked process with a time limit, default 300 s):
+Renderers (each job in its own forked process with a time limit, default 300 s; a job whose
+first run is under 2 s is run 5 times, the renderers of a mesh in turn, and the median run
+is reported: --repeat, --repeat-under):
   vecillus MODE  every entry of MODES: exact, the only visibility mode (fast mode, a depth
                  sort, was removed: issue 9); a mode whose keyword `render` rejects with
                  TypeError (an older vecillus) is skipped with a note.
@@ -601,6 +603,32 @@ class Row:
     size: int = 0  # the size asked of the family's generator (its own unit)
     view: tuple = (AZIMUTH, ELEVATION)
     timed_out: bool = False
+    runs: int = 1  # runs timed (the median shown)
+
+
+def _repeat_short(short, runs):
+    """Runs every short job (rows, zygotes and jobs of one mesh, each with its first result) until
+    it has `runs` runs, the renderers in turn (A B A B ...), so that a drift of the machine's
+    speed falls on both alike; then gives each row the total of its median run (and that run's
+    stages), and the largest peak memory. One run of a job of some 50 ms is at the mercy of the
+    machine's noise (on a shared 2-core machine single runs of one job were seen 2x apart); the
+    outputs, and so the error columns, are the same bytes every run. A run that fails ends that
+    job's repeats."""
+    done = [[res] for _, _, _, res in short]
+    for _ in range(runs - 1):
+        for (row, zygote, job, _), got in zip(short, done):
+            if got[-1] is None:
+                continue
+            res = zygote.run(job)
+            reply = res.pop("_reply")
+            ok = not reply["timed_out"] and reply["exit"] == 0 and "total" in res
+            got.append(res if ok else None)
+    for (row, _, _, _), got in zip(short, done):
+        got = [r for r in got if r is not None]
+        med = sorted(got, key=lambda r: r["total"])[(len(got) - 1) // 2]
+        row.total, row.rss_mb, row.runs = med["total"], max(r["rss_mb"] for r in got), len(got)
+        if row.stages:
+            row.stages = med["stages"]
 
 
 def _available(renderer):
@@ -894,6 +922,9 @@ def main(argv=None):
     ap.add_argument("--competitors-up-to", type=int, default=100_000,
                     help="run matplotlib and polyhedral only up to this many faces")
     ap.add_argument("--timeout", type=float, default=300.0, help="seconds per job")
+    ap.add_argument("--repeat", type=int, default=5,
+                    help="runs of a job whose first run is shorter than --repeat-under; the median is shown")
+    ap.add_argument("--repeat-under", type=float, default=2.0, help="seconds (default 2)")
     ap.add_argument("--out", default=str(RESULTS))
     ap.add_argument("--note", default="", help="a line added to the report (e.g. the commit measured)")
     ap.add_argument("--zygote", help=argparse.SUPPRESS)
@@ -966,6 +997,7 @@ def main(argv=None):
         mvp = bench_mvp(v, fam.view)
         print(f"[{time.perf_counter() - started:7.1f} s] {model}: {len(f)} faces", flush=True)
         plan = [("vecillus", m) for m in modes] + [(c, None) for c in competitors if c in zygotes]
+        short = []  # (row, zygote, job, first result) of the jobs to run again
         for renderer, mode in plan:
             name = renderer if mode is None else f"{renderer} {mode}"
             row = Row(model, len(f), name, set=fam.set, size=n, view=tuple(fam.view))
@@ -1003,6 +1035,8 @@ def main(argv=None):
                 print(f"    {name}: {row.note}", flush=True)
                 continue
             row.stages, row.total, row.rss_mb, row.bytes = res["stages"], res["total"], res["rss_mb"], res["bytes"]
+            if res["total"] < args.repeat_under:
+                short.append((row, zygotes[renderer], job, res))
             if renderer == "vecillus":
                 ill_mvp = np.asarray(res["mvp"])
                 row.face_err, row.mask_err = measures.face_ids(key, v, f, ill_mvp, (jd / "ids.svg").read_bytes())
@@ -1035,6 +1069,10 @@ def main(argv=None):
             print(f"    {name}: {row.total:.2f} s, {row.rss_mb:.0f} MB, face-id err {_pct(row.face_err)} "
                   f"(fragments {_pct(row.frag_err)}), lines P {_fmt(row.line_p, '.4f')} "
                   f"R {_fmt(row.line_r, '.4f')} R* {_fmt(row.line_r2, '.4f')}", flush=True)
+        if short and args.repeat > 1:
+            _repeat_short(short, args.repeat)
+            print("    median run: " + ", ".join(f"{r.renderer} {r.total:.2f} s (of {r.runs})" for r, _, _, _ in short),
+                  flush=True)
     for z in zygotes.values():
         z.close()
 
@@ -1063,6 +1101,9 @@ def main(argv=None):
         f"Time limit {args.timeout:g} s per job. Stage columns are vecillus's `ill.stats['seconds']` "
         "plus `svg` = `ill.save(out.svg)`; *total* is wall time from the call to the written file "
         "(matplotlib: figure + `savefig(svg)`; polyhedral: `Solid.from_polyhedron` + `render`). "
+        f"A job whose first run took under {args.repeat_under:g} s is run {args.repeat} times in all, "
+        "each in a new forked process, the renderers of one mesh in turn, and the run of median "
+        "total is shown. "
         "Peak MB is the job process's ru_maxrss after the timed part (imports included). "
         "Errors against tests/support/reference.py (a point-sampled z-buffer): *face-id err* = wrong "
         "fraction of covered pixels of the face-id SVG rasterised by cairosvg, under the "

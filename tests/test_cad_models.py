@@ -126,6 +126,32 @@ def test_benchmark_sets():
     assert set(B.SETS["all"]) == set(B.SETS["smooth"]) | set(B.SETS["cad"])
 
 
+def test_short_jobs_report_their_median_run_taken_in_turn():
+    B = bench.load("speed_vs_error")
+    calls = []
+
+    class Fake:
+        def __init__(self, name, totals, fail_at=None):
+            self.name, self.totals, self.fail_at, self.n = name, list(totals), fail_at, 0
+
+        def run(self, job):
+            calls.append(self.name)
+            self.n += 1
+            if self.n == self.fail_at:
+                return {"_reply": {"timed_out": False, "exit": 1}, "error": "boom"}
+            t = self.totals.pop(0)
+            return {"_reply": {"timed_out": False, "exit": 0}, "total": t, "stages": {"t": t}, "rss_mb": 100 + t}
+
+    a = B.Row("m", 1, "vecillus exact", stages={"t": 0.3})
+    b = B.Row("m", 1, "matplotlib")
+    first = {"total": 0.3, "stages": {"t": 0.3}, "rss_mb": 100.3}
+    B._repeat_short([(a, Fake("a", [0.1, 0.5, 0.2, 0.4]), {}, first),
+                     (b, Fake("b", [0.1, 0.5, 0.2], fail_at=4), {}, dict(first, stages={}))], 5)
+    assert calls == ["a", "b"] * 4  # in turn, four rounds; b's last run failed
+    assert (a.total, a.stages, a.rss_mb, a.runs) == (0.3, {"t": 0.3}, 100.5, 5)
+    assert (b.total, b.stages, b.runs) == (0.2, {}, 4)  # of 0.3 0.1 0.5 0.2, the lower middle
+
+
 def test_sample_fragments_nearest_shows():
     import shapely
     B = bench.load("speed_vs_error")
