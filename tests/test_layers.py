@@ -202,3 +202,35 @@ def test_pieces_outside_a_cover_match_shapelys_difference():
             assert u0[k][0] == 0.0, s
         if not covers[which[s]].intersects(shapely.Point(b[s])):
             assert u1[k][-1] == 1.0, s
+
+
+@pytest.mark.parametrize("make,least", [(lambda: M.stacked_triangles(300, seed=4), 150),
+                                        (lambda: M.stacked_plates(60, seed=5), 20)])
+def test_edges_of_buried_faces_are_left_out_as_the_covers_would_leave_them(make, least, monkeypatch):
+    """Edges of faces found whole inside a block of layers in front are dropped before the
+    lines are cut against the blocks; cutting them all the same leaves the same lines."""
+    import dataclasses
+    import vecillus as V
+    from vecillus import visibility
+    v, f = make()
+    seen = []
+    real = visibility.compute_fragments
+
+    def spy(*args, **kw):
+        fr = real(*args, **kw)
+        seen.append(int(fr.layering.buried.sum()))
+        return fr
+
+    def unburied(*args, **kw):
+        fr = real(*args, **kw)
+        lay = dataclasses.replace(fr.layering, buried=np.zeros_like(fr.layering.buried))
+        return dataclasses.replace(fr, layering=lay)
+
+    monkeypatch.setattr(V, "compute_fragments", spy)
+    got = vecillus.render((v, f), view="top")
+    monkeypatch.setattr(V, "compute_fragments", unburied)
+    want = vecillus.render((v, f), view="top")
+    assert seen[0] >= least  # (the shortcut is taken)
+    assert sorted(got.lines) == sorted(want.lines)
+    for kind in want.lines:
+        assert [g.wkb for g in got.lines[kind]] == [g.wkb for g in want.lines[kind]], kind

@@ -66,9 +66,12 @@ class Layering:
     """A scene's depth layers: `layer` per render triangle (-1: not in any, as the culled or
     too small), and per halving step the union of each block's triangles (block b of a step
     holds layers b * 2^step .. (b + 1) * 2^step - 1), so that whatever lies in a layer can take
-    away everything in front of it in log2(layers) differences (lines.py does so for edges)."""
+    away everything in front of it in log2(layers) differences (lines.py does so for edges);
+    `buried`, the render triangles that lie whole inside one block in front of their layer
+    (their edges too: lines.py need not cut those against the blocks)."""
     layer: np.ndarray
     steps: list[Geoms]
+    buried: np.ndarray
 
     def in_front(self, layer: Ints) -> list[Ints]:
         """Per step, the index of the block in front of `layer`'s block to take away (-1: none)."""
@@ -231,6 +234,11 @@ def layered_visible(tri: Floats, planes: Floats, lines: Floats, area: Floats, ra
     # cost, the largest block first (it holds the most, and a face found hidden meets no
     # smaller block); the others take their blocks away, the smallest first
     cut = np.zeros(len(polys), dtype=bool)  # the triangles some block in front was taken from
+    # a triangle found inside a block is buried if it is whole there (it has no pair inside its
+    # layer), or if the whole of it lies inside the block as well
+    paired = np.zeros(len(polys), dtype=bool)
+    paired[ui] = paired[uj] = True
+    buried = np.zeros(len(polys), dtype=bool)
     fronts = []
     for k in range(len(steps) - 1, -1, -1):
         blk = layer >> k  # each triangle's block at step k
@@ -241,6 +249,9 @@ def layered_visible(tri: Floats, planes: Floats, lines: Floats, area: Floats, ra
         shapely.prepare(front)
         gone = shapely.contains(front, polys[t])
         polys[t[gone]] = shapely.Polygon()
+        g = t[gone]
+        buried[g] = ~paired[g]
+        buried[g[paired[g]]] = shapely.contains(front[gone][paired[g]], whole[g[paired[g]]])
         fronts.append((t[~gone], front[~gone]))
     for t, front in reversed(fronts):
         live = ~shapely.is_empty(polys[t])
@@ -254,7 +265,7 @@ def layered_visible(tri: Floats, planes: Floats, lines: Floats, area: Floats, ra
     polys[cut] = only_polygons(shapely.set_precision(polys[cut], GRID))
     if got is None:
         return polys, all_i, all_j, None
-    return polys, ui, uj, Layering(layer=layer, steps=steps)
+    return polys, ui, uj, Layering(layer=layer, steps=steps, buried=buried)
 
 
 def _take_away(geoms: Geoms, cover: Geoms) -> Geoms:

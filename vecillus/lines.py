@@ -731,7 +731,17 @@ def _visible_pieces(scene: Scene, projected: Projected, planes: Floats, eps: flo
     vis_seg, vis_lo, vis_hi = _hidden_line_removal(scene, projected, planes, shared_edge_halfplanes(projected.tri),
                                                    eps, p0, p1, z0, z1, inc_e, inc_f, layering, seg_layer)
     if layering is not None and seg_layer is not None:  # (both or neither)
-        vis_seg, vis_lo, vis_hi = _behind_layers(layering, seg_layer, p0, p1, vis_seg, vis_lo, vis_hi)
+        # a segment on a face of its own layer whose triangles are all buried (each inside a
+        # block of layers in front) lies inside those blocks: all of it would be cut away
+        tri_ok = layering.layer >= 0
+        f = projected.tri_face
+        face_buried = np.zeros(len(scene.faces), dtype=bool)
+        face_buried[f[tri_ok]] = True
+        np.logical_and.at(face_buried, f, layering.buried & (layering.layer == face_layer[f]))
+        buried = np.zeros(len(p0), dtype=bool)
+        buried[inc_e[face_buried[inc_f] & (face_layer[inc_f] == seg_layer[inc_e])]] = True
+        keep = ~buried[vis_seg]
+        vis_seg, vis_lo, vis_hi = _behind_layers(layering, seg_layer, p0, p1, vis_seg[keep], vis_lo[keep], vis_hi[keep])
     return vis_seg, vis_lo, vis_hi
 
 

@@ -777,6 +777,8 @@ def compute_fragments(projected: Projected, area_eps: float, piece_eps: float | 
         idx, resolved = lay
         layer = np.full(len(projected.tri), -1, dtype=np.int64)
         layer[keep[idx]] = resolved.layer
-        layering = dataclasses.replace(resolved, layer=layer)
+        buried = np.zeros(len(projected.tri), dtype=bool)
+        buried[keep[idx]] = resolved.buried
+        layering = dataclasses.replace(resolved, layer=layer, buried=buried)
     return Fragments(geometry=polys, ordinal=projected.tri_face[keep[t]], depth=dep, pairs=(keep[pi], keep[pj]),
                      layering=layering)
