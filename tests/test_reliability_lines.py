@@ -129,18 +129,20 @@ def test_t_junction_on_a_fold_is_a_crease():
 
 def _along_by_brute_force(P, Q, tol):
     """Every pair (a, b), a < b, where both ends of one segment lie within tol of the other's
-    line and the two overlap along it: what _collinear_pairs must find."""
-    found = set()
-    for a in range(len(P)):
-        u = (Q[a] - P[a]) / np.linalg.norm(Q[a] - P[a])
-        for b in range(len(P)):
-            if a == b:
-                continue
-            off = [np.linalg.norm((X - P[a]) - np.dot(X - P[a], u) * u) for X in (P[b], Q[b])]
-            t = sorted(np.dot(X - P[a], u) for X in (P[b], Q[b]))
-            if max(off) <= tol and t[0] < np.dot(Q[a] - P[a], u) and t[1] > 0.0:
-                found.add((min(a, b), max(a, b)))
-    return found
+    line and the two overlap along it: what _collinear_pairs must find (every ordered pair
+    tested, as arrays)."""
+    L = np.linalg.norm(Q - P, axis=1)
+    u = (Q - P) / L[:, None]
+    off, t = [], []
+    for X in (P, Q):  # b's ends against a's line: [a, b]
+        w = X[None, :, :] - P[:, None, :]
+        along = np.einsum("abk,ak->ab", w, u)
+        off.append(np.linalg.norm(w - along[..., None] * u[:, None, :], axis=2))
+        t.append(along)
+    near = (np.maximum(off[0], off[1]) <= tol) & (np.minimum(t[0], t[1]) < L[:, None]) & (np.maximum(t[0], t[1]) > 0)
+    np.fill_diagonal(near, False)
+    a, b = np.nonzero(near | near.T)
+    return {(int(x), int(y)) for x, y in zip(a, b) if x < y}
 
 
 @pytest.mark.parametrize("short", [False, True])
