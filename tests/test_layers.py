@@ -8,6 +8,8 @@ this path are compared with the reference z-buffer in test_accuracy.py
 ("stacked_triangles_slant"); here, a slanted stack with a cycle in it is, too.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 import shapely
@@ -16,6 +18,7 @@ import vecillus
 from benchmarks import models as M
 from tests.support import compare
 from tests.support import reference as R
+from vecillus import visibility
 from vecillus.clip import edge_halfplanes
 from vecillus.geom import rows_max, rows_min
 from vecillus.layers import layers_of, occlusion_layers
@@ -209,9 +212,6 @@ def test_pieces_outside_a_cover_match_shapelys_difference():
 def test_edges_of_buried_faces_are_left_out_as_the_covers_would_leave_them(make, least, monkeypatch):
     """Edges of faces found whole inside a block of layers in front are dropped before the
     lines are cut against the blocks; cutting them all the same leaves the same lines."""
-    import dataclasses
-    import vecillus as V
-    from vecillus import visibility
     v, f = make()
     seen = []
     real = visibility.compute_fragments
@@ -226,9 +226,9 @@ def test_edges_of_buried_faces_are_left_out_as_the_covers_would_leave_them(make,
         lay = dataclasses.replace(fr.layering, buried=np.zeros_like(fr.layering.buried))
         return dataclasses.replace(fr, layering=lay)
 
-    monkeypatch.setattr(V, "compute_fragments", spy)
+    monkeypatch.setattr(vecillus, "compute_fragments", spy)
     got = vecillus.render((v, f), view="top")
-    monkeypatch.setattr(V, "compute_fragments", unburied)
+    monkeypatch.setattr(vecillus, "compute_fragments", unburied)
     want = vecillus.render((v, f), view="top")
     assert seen[0] >= least  # (the shortcut is taken)
     assert sorted(got.lines) == sorted(want.lines)
