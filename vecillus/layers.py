@@ -249,9 +249,10 @@ def layered_visible(tri: Floats, planes: Floats, lines: Floats, area: Floats, ra
         shapely.prepare(front)
         gone = shapely.contains(front, polys[t])
         polys[t[gone]] = shapely.Polygon()
-        g = t[gone]
-        buried[g] = ~paired[g]
-        buried[g[paired[g]]] = shapely.contains(front[gone][paired[g]], whole[g[paired[g]]])
+        g, gf = t[gone], front[gone]
+        pg = paired[g]
+        buried[g[~pg]] = True
+        buried[g[pg]] = shapely.contains(gf[pg], whole[g[pg]])
         fronts.append((t[~gone], front[~gone]))
     for t, front in reversed(fronts):
         live = ~shapely.is_empty(polys[t])

@@ -19,9 +19,9 @@ from typing import TYPE_CHECKING, Any
 import os
 from pathlib import Path
 
-import warnings
-
 import numpy as np
+
+from vecillus.stlfile import numbers_of
 
 if TYPE_CHECKING:
     from vecillus.geom import Floats, Ints
@@ -148,14 +148,8 @@ def _ascii(data: bytes, start: int, vertex: Element, face: Element, col: int) ->
     width = [len(vertex[1])] * nv + [len(face[1]) + 3] * nf
     if [len(line.split()) for line in lines] != width:
         return None
-    try:
-        # (as stlfile: text that is not a number raises in numpy 2, warns in numpy 1.x)
-        with warnings.catch_warnings():
-            warnings.simplefilter("error", DeprecationWarning)
-            values = np.fromstring(" ".join(lines), sep=" ", dtype=np.float64)
-    except (ValueError, DeprecationWarning):
-        return None
-    if len(values) != sum(width) or not np.isfinite(values).all():
+    values = numbers_of(" ".join(lines))
+    if values is None or len(values) != sum(width) or not np.isfinite(values).all():
         return None
     rows = values[: nv * len(vertex[1])].reshape(nv, -1)
     with np.errstate(over="ignore"):  # (a coordinate beyond float32 is inf, as trimesh reads it)

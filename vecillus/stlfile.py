@@ -49,6 +49,19 @@ def _binary(data: bytes | bytearray | memoryview, count: int) -> tuple[Floats, I
     return vertices, np.arange(3 * count, dtype=np.int64).reshape(-1, 3)
 
 
+def numbers_of(text: str) -> Floats | None:
+    """The whitespace-separated numbers of `text` as float64, or None where some text is not a
+    number: numpy 2 raises ValueError there, numpy 1.x only warns (DeprecationWarning) after
+    reading up to it; both mean "not ours to read" (the STL and PLY readers' ASCII files)."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", DeprecationWarning)
+            numbers: Floats = np.fromstring(text, sep=" ", dtype=np.float64)
+    except (ValueError, DeprecationWarning):
+        return None
+    return numbers
+
+
 def _ascii(data: bytes | bytearray | memoryview) -> tuple[Floats, Ints] | None:
     """One solid, parsed the way trimesh.exchange.stl.load_stl_ascii parses it."""
     try:
@@ -61,16 +74,9 @@ def _ascii(data: bytes | bytearray | memoryview) -> tuple[Floats, Ints] | None:
     chunks = text[:end].split("vertex")[1:]
     if not chunks or len(chunks) % 3:
         return None
-    try:
-        # as trimesh: each vertex's numbers are the rest of its line. Text that is not a number
-        # raises ValueError in numpy 2 and only warns (DeprecationWarning) in numpy 1.x, after
-        # reading up to it: both mean "not ours to read".
-        with warnings.catch_warnings():
-            warnings.simplefilter("error", DeprecationWarning)
-            numbers = np.fromstring(" ".join(c[: c.find("\n")] for c in chunks), sep=" ", dtype=np.float64)
-    except (ValueError, DeprecationWarning):
-        return None
-    if len(numbers) != 3 * len(chunks):
+    # as trimesh: each vertex's numbers are the rest of its line
+    numbers = numbers_of(" ".join(c[: c.find("\n")] for c in chunks))
+    if numbers is None or len(numbers) != 3 * len(chunks):
         return None
     return numbers.reshape(-1, 3), np.arange(len(chunks), dtype=np.int64).reshape(-1, 3)
 
