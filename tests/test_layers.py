@@ -21,6 +21,7 @@ from tests.support import reference as R
 from vecillus import visibility
 from vecillus.clip import edge_halfplanes
 from vecillus.geom import rows_max, rows_min
+from vecillus import layers as L
 from vecillus.layers import layers_of, occlusion_layers
 from vecillus.lines import _outside_covers
 from vecillus.visibility import depth_eps, depth_planes
@@ -234,3 +235,37 @@ def test_edges_of_buried_faces_are_left_out_as_the_covers_would_leave_them(make,
     assert sorted(got.lines) == sorted(want.lines)
     for kind in want.lines:
         assert [g.wkb for g in got.lines[kind]] == [g.wkb for g in want.lines[kind]], kind
+
+
+@pytest.mark.parametrize("chunk,layers,seed", [(4, 23, 0), (8, 64, 1), (64, 40, 2)])
+def test_covers_in_front_of_each_layer_are_the_union_of_the_layers_in_front(chunk, layers, seed, monkeypatch):
+    """front_to_back against brute force: for every layer, the union of its covers is the union
+    of every triangle of the layers in front (whatever was left out of the unions as buried),
+    a face found hidden lies inside that union, and a buried one lies inside it whole. The
+    triangles sit near one spot (most are buried) with a few layers of two or three, chunks
+    small enough that the scene spans several."""
+    monkeypatch.setattr(L, "CHUNK_LAYERS", chunk)
+    rng = np.random.default_rng(seed)
+    per = rng.choice([1, 1, 1, 2, 3], size=layers)
+    layer = np.repeat(np.arange(layers), per)
+    T = len(layer)
+    a = 2 * np.pi * np.arange(3) / 3 + rng.uniform(-0.05, 0.05, (T, 1))
+    r = 100 * (1 + rng.uniform(-0.1, 0.1, (T, 1)))
+    tri = np.stack([400 + r * np.cos(a), 300 + r * np.sin(a)], axis=-1) + rng.uniform(-8, 8, (T, 1, 2))
+    perm = rng.permutation(T)  # (triangles in no particular order)
+    tri, layer = tri[perm], layer[perm]
+    whole = shapely.polygons(tri)
+    polys = whole.copy()
+    covers, fronts, buried = L.front_to_back(whole, polys, layer, np.zeros(T, dtype=bool))
+    assert buried.sum() >= T // 4  # (the shortcut is taken)
+    for ly in range(layers):
+        want = shapely.union_all(whole[layer < ly])
+        ids = fronts[ly][fronts[ly] >= 0]
+        got = shapely.union_all(covers[ids]) if len(ids) else shapely.Polygon()
+        assert shapely.symmetric_difference(got, want).area <= 1e-9 * max(want.area, 1.0), ly
+        mine = np.flatnonzero(layer == ly)
+        for t in mine[shapely.is_empty(polys[mine])]:
+            assert shapely.difference(whole[t], want).area <= 1e-9 * whole[t].area, (ly, t)
+        for t in mine[buried[mine]]:
+            assert shapely.is_empty(polys[t]), (ly, t)
+    assert not buried[layer == 0].any()

@@ -11,14 +11,20 @@ tie rule (it is behind by more than eps everywhere), so
     visible(t) = visible within its own layer(t) - union of the earlier layers' triangles.
 
 Within a layer (the faces of one plate, say) the exact stage runs on that layer's pairs only.
-Across layers the unions are merged by halving: block b of step k holds layers b 2^k ..
-(b + 1) 2^k - 1, and its union is the union of two blocks of step k - 1, so every union is
-built once per step; a triangle takes away the union of each block in front of its own
-block, one per step (at most log2(layers) differences). Deep in a stack most faces lie
-wholly inside one of those blocks, which a prepared containment test tells at a fraction of
-a difference's cost, so those faces meet no difference at all; the others take the blocks
-away the smallest first (seen at a slant, the nearest layers hide most of a face, and
-what is left of it then meets only a corner of the larger blocks).
+Across layers the unions are built front to back, in chunks of CHUNK_LAYERS layers. Before
+a chunk is resolved, its triangles meet the union of all the chunks in front, one prepared
+containment test each: deep in a stack most lie inside it. Those are hidden, and, lying inside
+what every layer behind them takes away anyway, they are left out of every union from then
+on, so a deep stack pays a union only for the few faces that show. Within the chunk the
+unions are merged by halving: block b of step k holds the chunk's layers b 2^k ..
+(b + 1) 2^k - 1, and its union is the union of two blocks of step k - 1; a layer's covers are
+the union of the chunks in front and, per step, the block in front of its own (at most
+1 + log2(CHUNK_LAYERS) of them, Layering.fronts). A triangle inside one of them is hidden;
+the others take the union of the chunks in front away first, clipped to a box just beyond
+the triangle (that union is large, and what a difference costs follows the edges it meets),
+then the blocks the smallest first, skipping the blocks that miss what is left (a prepared
+intersection test): what the chunks in front leave of a face deep in a stack is the thin part
+that shows, and most blocks do not reach it.
 The answer is the exact stage's answer; only the order of the work changes.
 
 Seen at a slant, a stack has no such cut: each plate's depth range overlaps its neighbours'.
@@ -43,7 +49,7 @@ left to the general path.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,27 +65,23 @@ if TYPE_CHECKING:
 MAX_LAYER = 32  # triangles at most in one layer (all its pairs are tried)
 MAX_PAIRS = 4_000_000  # occlusion layers: overlapping pairs at most
 MAX_ROUNDS = 20_000  # occlusion layers: steps of the longest chain of groups, at most
+CHUNK_LAYERS = 64  # layers resolved together; the chunks in front are one cover
+EMPTY = shapely.Polygon()
+CLIP_PAD_PX = 1.0  # a cover clipped this far beyond what it is taken from
 
 
 @dataclass(frozen=True)
 class Layering:
     """A scene's depth layers: `layer` per render triangle (-1: not in any, as the culled or
-    too small), and per halving step the union of each block's triangles (block b of a step
-    holds layers b * 2^step .. (b + 1) * 2^step - 1), so that whatever lies in a layer can take
-    away everything in front of it in log2(layers) differences (lines.py does so for edges);
-    `buried`, the render triangles that lie whole inside one block in front of their layer
-    (their edges too: lines.py need not cut those against the blocks)."""
+    too small); `covers`, polygons each the union of some layers' triangles, and `fronts`, per
+    layer the indices of the covers (-1 pads) that together hold every layer in front of it,
+    so that whatever lies in a layer can take away everything in front of it in a few
+    differences (lines.py does so for edges); `buried`, the render triangles that lie whole
+    inside one of their layer's covers (their edges too: lines.py need not cut those)."""
     layer: np.ndarray
-    steps: list[Geoms]
+    covers: np.ndarray
+    fronts: np.ndarray
     buried: np.ndarray
-
-    def in_front(self, layer: Ints) -> list[Ints]:
-        """Per step, the index of the block in front of `layer`'s block to take away (-1: none)."""
-        out = []
-        for k in range(len(self.steps)):
-            b = layer >> k
-            out.append(np.where((layer >= 0) & (b % 2 == 1), b - 1, -1))
-        return out
 
 
 def layers_of(dmin: Floats, dmax: Floats, eps: float) -> tuple[Ints, Ints, Ints] | None:
@@ -217,60 +219,55 @@ def layered_visible(tri: Floats, planes: Floats, lines: Floats, area: Floats, ra
     whole = triangle_polygons(tri)
     polys = only_polygons(resolve(tri, planes, lines, whole.copy(), area, rank, dmin, dmax, eps, ui, uj,
                                   area_eps=area_eps, piece_eps=piece_eps))
-    # front to back by halving: blocks of 2^k layers at step k; block 2m is in front of 2m + 1
-    ids, cover = grouped_union(whole, layer, grid_size=None)
-    n = len(ids)  # (the layers are 0 .. n-1)
-    steps = []  # the unions of every step's blocks (also for the lines: Layering)
-    while n > 1:
-        steps.append(cover)
-        m = (n + 1) // 2
-        first = np.arange(m) * 2
-        pair = first + 1 < n
-        joined = cover[first].copy()
-        joined[pair] = shapely.union(cover[first[pair]], cover[first[pair] + 1])
-        cover, n = joined, m
-    # a triangle wholly inside one of its blocks in front is hidden (deep in a stack, most
-    # are): a prepared containment test per block tells it at a fraction of a difference's
-    # cost, the largest block first (it holds the most, and a face found hidden meets no
-    # smaller block); the others take their blocks away, the smallest first
-    cut = np.zeros(len(polys), dtype=bool)  # the triangles some block in front was taken from
-    # a triangle found inside a block is buried if it is whole there (it has no pair inside its
-    # layer), or if the whole of it lies inside the block as well
     paired = np.zeros(len(polys), dtype=bool)
     paired[ui] = paired[uj] = True
-    buried = np.zeros(len(polys), dtype=bool)
-    fronts = []
-    for k in range(len(steps) - 1, -1, -1):
-        blk = layer >> k  # each triangle's block at step k
-        t = np.nonzero((blk % 2 == 1) & ~shapely.is_empty(polys))[0]
-        front = steps[k][blk[t] - 1]
-        hit = shapely.intersects(shapely.envelope(polys[t]), shapely.envelope(front))
-        t, front = t[hit], front[hit]
-        shapely.prepare(front)
-        gone = shapely.contains(front, polys[t])
-        polys[t[gone]] = shapely.Polygon()
-        g, gf = t[gone], front[gone]
-        pg = paired[g]
-        buried[g[~pg]] = True
-        buried[g[pg]] = shapely.contains(gf[pg], whole[g[pg]])
-        fronts.append((t[~gone], front[~gone]))
-    for t, front in reversed(fronts):
-        live = ~shapely.is_empty(polys[t])
-        t, front = t[live], front[live]
-        if len(t):
-            polys[t] = only_polygons(_take_away(polys[t], front))
-            cut[t] = True
+    covers, fronts, buried = front_to_back(whole, polys, layer, paired)
+    # each triangle less every cover in front of its layer: the chunks in front first (clipped
+    # near the triangle: they are large), then its chunk's own blocks, the smallest first; what
+    # the chunks in front leave is the thin part that shows, and most blocks miss it (a
+    # prepared test tells, at a fraction of a difference's cost)
+    cut = np.zeros(len(polys), dtype=bool)  # the triangles some cover in front was taken from
+    mine = fronts[np.maximum(layer, 0)]
+    mine[layer < 0] = -1
+    K = fronts.shape[1] - 1
+    for k in [K, *range(K)]:
+        t = np.flatnonzero((mine[:, k] >= 0) & ~shapely.is_empty(polys))
+        cov = covers[mine[t, k]]
+        shapely.prepare(cov)
+        meets = shapely.intersects(cov, polys[t])
+        t, cov = t[meets], cov[meets]
+        if len(t) == 0:
+            continue
+        if k == K:
+            cov = _near(cov, polys[t])
+        polys[t] = only_polygons(_take_away(polys[t], cov))
+        cut[t] = True
     # snapped once, at the end: a face cut by log2(layers) snapped overlays would have its
     # edges along the faces in front rounded as often, and each rounding leaves slivers
     # under the front faces' own edges
     polys[cut] = only_polygons(shapely.set_precision(polys[cut], GRID))
     if got is None:
         return polys, all_i, all_j, None
-    return polys, ui, uj, Layering(layer=layer, steps=steps, buried=buried)
+    return polys, ui, uj, Layering(layer=layer, covers=covers, fronts=fronts, buried=buried)
+
+
+def _near(covers: Geoms, geoms: Geoms) -> Geoms:
+    """Each cover clipped to a box CLIP_PAD_PX beyond its geometry's box: the same where the
+    geometry is, so the same difference, at the cost of the cover's edges near it only (GEOS's
+    rectangle clip is a pass over the edges, no overlay). Where the clip is not valid, the
+    whole cover."""
+    box = shapely.bounds(geoms)
+    box[:, :2] -= CLIP_PAD_PX
+    box[:, 2:] += CLIP_PAD_PX
+    out = np.empty(len(covers), dtype=object)
+    out[:] = [shapely.clip_by_rect(c, *b) for c, b in zip(covers, box.tolist())]
+    bad = ~shapely.is_valid(out)  # (the clip is GEOS's fast one, and may leave a ring crossing itself)
+    out[bad] = covers[bad]
+    return out
 
 
 def _take_away(geoms: Geoms, cover: Geoms) -> Geoms:
-    """geoms - cover, row by row, in floating point (the halving's overlays; the result is
+    """geoms - cover, row by row, in floating point (the covers' overlays; the result is
     snapped once, after the last), or snapped to GRID where floating point fails on
     near-degenerate input (GEOS's robust path)."""
     try:
@@ -278,3 +275,80 @@ def _take_away(geoms: Geoms, cover: Geoms) -> Geoms:
     except shapely.errors.GEOSException:
         out = shapely.difference(geoms, cover, grid_size=GRID)
     return out
+
+
+def front_to_back(whole: Geoms, polys: Geoms, layer: Ints, paired: Bools) -> tuple[Geoms, Ints, Bools]:
+    """The covers that take the layers in front away (module docstring), front to back in
+    chunks of CHUNK_LAYERS layers: (covers, fronts, buried). fronts[l] lists the covers that
+    together hold every layer in front of layer l (-1 pads): by halving, the blocks of l's own
+    chunk in front of it, the smallest first, then the union of all the chunks in front.
+    `polys` loses every triangle found inside one of its covers (it is hidden), and `buried`
+    marks those of them whole inside it; a triangle buried by the chunks in front adds nothing
+    to any later cover and is left out of them."""
+    T = len(whole)
+    n = int(layer.max()) + 1
+    K = int(np.ceil(np.log2(min(CHUNK_LAYERS, n))))  # halving steps inside a chunk
+    order = np.argsort(layer, kind="stable")
+    bounds = np.searchsorted(layer[order], np.arange(0, n + CHUNK_LAYERS, CHUNK_LAYERS))
+    covers: list[Any] = []
+    fronts = np.full((n, K + 1), -1, dtype=np.int64)
+    buried = np.zeros(T, dtype=bool)
+    ahead = None  # the union of the chunks so far
+    for c, c0 in enumerate(range(0, n, CHUNK_LAYERS)):
+        size = min(CHUNK_LAYERS, n - c0)
+        ts = order[bounds[c]:bounds[c + 1]]
+        if ahead is not None:
+            fronts[c0:c0 + size, K] = len(covers)
+            covers.append(ahead)
+            shapely.prepare(ahead)
+            _inside(np.full(len(ts), ahead, dtype=object), ts, polys, whole, paired, buried)
+            ts = ts[~buried[ts]]
+        # the chunk's blocks by halving: block 2j of step k lies in front of block 2j + 1
+        block = np.full(size, None, dtype=object)
+        if len(ts):
+            ids, cov = grouped_union(whole[ts], layer[ts] - c0, grid_size=None)
+            block[ids] = cov
+        rel = np.arange(size)
+        for k in range(K):
+            have = block != None  # noqa: E711 (an object array: None where a block is empty)
+            idx = np.full(len(block), -1, dtype=np.int64)
+            idx[have] = len(covers) + np.arange(int(have.sum()))
+            covers.extend(block[have])
+            b = rel >> k
+            odd = b % 2 == 1
+            fronts[c0 + rel[odd], k] = idx[b[odd] - 1]
+            front, back = block[0::2], block[1::2]
+            both = np.flatnonzero(have[0::2][:len(back)] & have[1::2])
+            joined = front.copy()
+            lone = np.flatnonzero(~have[0::2][:len(back)] & have[1::2])
+            joined[lone] = back[lone]
+            if len(both):
+                joined[both] = shapely.union(front[both], back[both])
+            block = joined
+        if block[0] is not None:
+            ahead = block[0] if ahead is None else shapely.union(ahead, block[0])
+    out = np.empty(len(covers), dtype=object)
+    out[:] = covers
+    # inside the chunks' own blocks in front: the largest first (it holds the most)
+    lay = np.maximum(layer, 0)
+    for k in range(K - 1, -1, -1):
+        t = np.flatnonzero((layer >= 0) & (fronts[lay, k] >= 0) & ~shapely.is_empty(polys))
+        if len(t):
+            g = out[fronts[lay[t], k]]
+            shapely.prepare(g)
+            _inside(g, t, polys, whole, paired, buried)
+    return out, fronts, buried
+
+
+def _inside(cover: Geoms, t: Ints, polys: Geoms, whole: Geoms, paired: Bools, buried: Bools) -> None:
+    """Triangles t whose visible polygon lies inside its cover (prepared) are hidden: emptied
+    in `polys`; buried where the whole triangle is inside (it is, where it has no pair in its
+    layer: its polygon is the triangle)."""
+    hit = shapely.intersects(shapely.envelope(polys[t]), shapely.envelope(cover))
+    gone = np.zeros(len(t), dtype=bool)
+    gone[hit] = shapely.contains(cover[hit], polys[t[hit]])
+    g = t[gone]
+    polys[g] = EMPTY
+    pg = paired[g]
+    buried[g[~pg]] = True
+    buried[g[pg]] = shapely.contains(cover[gone][pg], whole[g[pg]])

@@ -828,18 +828,20 @@ def _candidates(tri: Floats, p0: Floats, p1: Floats, layering: Layering | None,
 
 def _behind_layers(layering: Layering, seg_layer: Ints, p0: Floats, p1: Floats, seg: Ints, lo: Floats,
                    hi: Floats) -> tuple[Ints, Floats, Floats]:
-    """The visible intervals of segments in layers, less what the layers in front cover: at
-    each halving step, the union of the block in front (Layering.in_front); the segments of
-    no layer as they are."""
-    fronts = layering.in_front(seg_layer[seg])
-    for k in range(len(fronts) - 1, -1, -1):  # the largest block first: it leaves the least to cut
-        m = np.nonzero(fronts[k] >= 0)[0]
+    """The visible intervals of segments in layers, less what the layers in front cover: each
+    of the covers their layer takes away (Layering.fronts); the segments of no layer as they
+    are."""
+    cols = np.full((len(seg), layering.fronts.shape[1]), -1, dtype=np.int64)
+    mine = seg_layer[seg] >= 0
+    cols[mine] = layering.fronts[seg_layer[seg][mine]]
+    for k in range(cols.shape[1] - 1, -1, -1):  # the largest cover first: it leaves the least to cut
+        m = np.nonzero(cols[:, k] >= 0)[0]
         if len(m) == 0:
             continue
         s = seg[m]
         a = p0[s] + lo[m, None] * (p1 - p0)[s]
         b = p0[s] + hi[m, None] * (p1 - p0)[s]
-        src, u0, u1 = _outside_covers(layering.steps[k], fronts[k][m], a, b)
+        src, u0, u1 = _outside_covers(layering.covers, cols[m, k], a, b)
         # pieces the cover did not touch keep their exact ends
         span = (hi - lo)[m][src]
         t_lo = np.where(u0 == 0.0, lo[m][src], lo[m][src] + u0 * span)
@@ -849,7 +851,7 @@ def _behind_layers(layering: Layering, seg_layer: Ints, p0: Floats, p1: Floats, 
         seg = np.concatenate([seg[keep], s[src]])
         lo = np.concatenate([lo[keep], np.clip(t_lo, 0.0, 1.0)])
         hi = np.concatenate([hi[keep], np.clip(t_hi, 0.0, 1.0)])
-        fronts = [f if j >= k else np.concatenate([f[keep], f[m][src]]) for j, f in enumerate(fronts)]
+        cols = np.concatenate([cols[keep], cols[m][src]])
     o = np.lexsort((lo, seg))
     return seg[o], lo[o], hi[o]
 

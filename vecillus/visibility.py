@@ -29,7 +29,7 @@ union), and occlusion culling (cull.py: a conservative z-pyramid drops triangles
 at every point, as faces and as occluders, covered by flat panels or, on a fine mesh, by
 sheets of small triangles), where the scene is deep enough for it to pay; a
 deep scene that falls into depth layers (layers.py: stacked parts seen along the stack) is
-resolved layer by layer instead, the union of the layers in front taken away by halving.
+resolved layer by layer instead, front to back, the union of the layers in front taken away.
 
 Coplanar overlapping faces (z-fighting) are decided by index: where depths agree within eps
 the face with the lower index is in front. The two half-planes of a pair are built from the
