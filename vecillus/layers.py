@@ -310,7 +310,7 @@ def front_to_back(whole: Geoms, polys: Geoms, layer: Ints, paired: Bools) -> tup
             block[ids] = cov
         rel = np.arange(size)
         for k in range(K):
-            have = block != None  # noqa: E711 (an object array: None where a block is empty)
+            have = ~shapely.is_missing(block)  # (None where a block is empty)
             idx = np.full(len(block), -1, dtype=np.int64)
             idx[have] = len(covers) + np.arange(int(have.sum()))
             covers.extend(block[have])
