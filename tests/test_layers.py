@@ -237,13 +237,14 @@ def test_edges_of_buried_faces_are_left_out_as_the_covers_would_leave_them(make,
         assert [g.wkb for g in got.lines[kind]] == [g.wkb for g in want.lines[kind]], kind
 
 
-@pytest.mark.parametrize("chunk,layers,seed", [(4, 23, 0), (8, 64, 1), (64, 40, 2)])
-def test_covers_in_front_of_each_layer_are_the_union_of_the_layers_in_front(chunk, layers, seed, monkeypatch):
+@pytest.mark.parametrize("first,chunk,layers,seed", [(2, 4, 23, 0), (8, 8, 64, 1), (3, 16, 70, 3), (8, 64, 40, 2)])
+def test_covers_in_front_of_each_layer_are_the_union_of_the_layers_in_front(first, chunk, layers, seed, monkeypatch):
     """front_to_back against brute force: for every layer, the union of its covers is the union
     of every triangle of the layers in front (whatever was left out of the unions as buried),
     a face found hidden lies inside that union, and a buried one lies inside it whole. The
     triangles sit near one spot (most are buried) with a few layers of two or three, chunks
     small enough that the scene spans several."""
+    monkeypatch.setattr(L, "FIRST_CHUNK", first)
     monkeypatch.setattr(L, "CHUNK_LAYERS", chunk)
     rng = np.random.default_rng(seed)
     per = rng.choice([1, 1, 1, 2, 3], size=layers)

@@ -65,7 +65,8 @@ if TYPE_CHECKING:
 MAX_LAYER = 32  # triangles at most in one layer (all its pairs are tried)
 MAX_PAIRS = 4_000_000  # occlusion layers: overlapping pairs at most
 MAX_ROUNDS = 20_000  # occlusion layers: steps of the longest chain of groups, at most
-CHUNK_LAYERS = 64  # layers resolved together; the chunks in front are one cover
+CHUNK_LAYERS = 64  # layers resolved together, at most; the chunks in front are one cover
+FIRST_CHUNK = 8  # layers in the first chunk (each next one twice as many, up to CHUNK_LAYERS)
 EMPTY = shapely.Polygon()
 CLIP_PAD_PX = 1.0  # a cover clipped this far beyond what it is taken from
 
@@ -287,15 +288,16 @@ def front_to_back(whole: Geoms, polys: Geoms, layer: Ints, paired: Bools) -> tup
     to any later cover and is left out of them."""
     T = len(whole)
     n = int(layer.max()) + 1
-    K = int(np.ceil(np.log2(min(CHUNK_LAYERS, n))))  # halving steps inside a chunk
+    starts = _chunk_starts(n)
+    K = int(np.ceil(np.log2(np.diff(starts).max())))  # halving steps inside a chunk
     order = np.argsort(layer, kind="stable")
-    bounds = np.searchsorted(layer[order], np.arange(0, n + CHUNK_LAYERS, CHUNK_LAYERS))
+    bounds = np.searchsorted(layer[order], starts)
     covers: list[Any] = []
     fronts = np.full((n, K + 1), -1, dtype=np.int64)
     buried = np.zeros(T, dtype=bool)
     ahead = None  # the union of the chunks so far
-    for c, c0 in enumerate(range(0, n, CHUNK_LAYERS)):
-        size = min(CHUNK_LAYERS, n - c0)
+    for c, (c0, c1) in enumerate(zip(starts[:-1].tolist(), starts[1:].tolist())):
+        size = c1 - c0
         ts = order[bounds[c]:bounds[c + 1]]
         if ahead is not None:
             fronts[c0:c0 + size, K] = len(covers)
@@ -338,6 +340,18 @@ def front_to_back(whole: Geoms, polys: Geoms, layer: Ints, paired: Bools) -> tup
             shapely.prepare(g)
             _inside(g, t, polys, whole, paired, buried)
     return out, fronts, buried
+
+
+def _chunk_starts(n: int) -> Ints:
+    """Where the chunks of n layers start (and n): FIRST_CHUNK layers, then each chunk twice
+    the one before, up to CHUNK_LAYERS (the nearest layers are the ones that show: small
+    chunks there keep their unions small, the sooner the union in front can take over)."""
+    out, c0, size = [0], 0, FIRST_CHUNK
+    while c0 < n:
+        c0 = min(c0 + size, n)
+        out.append(c0)
+        size = min(2 * size, CHUNK_LAYERS)
+    return np.asarray(out, dtype=np.int64)
 
 
 def _inside(cover: Geoms, t: Ints, polys: Geoms, whole: Geoms, paired: Bools, buried: Bools) -> None:
