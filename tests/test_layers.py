@@ -257,16 +257,48 @@ def test_covers_in_front_of_each_layer_are_the_union_of_the_layers_in_front(firs
     tri, layer = tri[perm], layer[perm]
     whole = shapely.polygons(tri)
     polys = whole.copy()
-    covers, fronts, buried = L.front_to_back(whole, polys, layer, np.zeros(T, dtype=bool))
+    covers, fronts, buried, starts, tops = L.front_to_back(whole, polys, layer, np.zeros(T, dtype=bool))
+    line_covers, line_fronts = L.chunk_halving(covers, fronts, starts, tops)  # (what the lines may take)
     assert buried.sum() >= T // 4  # (the shortcut is taken)
     for ly in range(layers):
         want = shapely.union_all(whole[layer < ly])
-        ids = fronts[ly][fronts[ly] >= 0]
-        got = shapely.union_all(covers[ids]) if len(ids) else shapely.Polygon()
-        assert shapely.symmetric_difference(got, want).area <= 1e-9 * max(want.area, 1.0), ly
+        for cov, fr in ((covers, fronts), (line_covers, line_fronts)):
+            ids = fr[ly][fr[ly] >= 0]
+            got = shapely.union_all(cov[ids]) if len(ids) else shapely.Polygon()
+            assert shapely.symmetric_difference(got, want).area <= 1e-9 * max(want.area, 1.0), ly
         mine = np.flatnonzero(layer == ly)
         for t in mine[shapely.is_empty(polys[mine])]:
             assert shapely.difference(whole[t], want).area <= 1e-9 * whole[t].area, (ly, t)
         for t in mine[buried[mine]]:
             assert shapely.is_empty(polys[t]), (ly, t)
     assert not buried[layer == 0].any()
+
+
+def test_lines_behind_chunks_by_halving_are_the_lines_behind_their_union(monkeypatch):
+    """The lines take the chunks in front away either as one union per chunk or, where those
+    would hold too many edges (a wide, deep scene), merged by halving: the same lines."""
+    rng = np.random.default_rng(7)
+    n = 1500
+    c = rng.uniform(0, 1, (n, 1, 2))
+    a = rng.uniform(0, 2 * np.pi, (n, 1)) + 2 * np.pi * np.arange(3) / 3
+    xy = c + 0.06 * rng.uniform(0.5, 1.5, (n, 1))[..., None] * np.stack([np.cos(a), np.sin(a)], -1)
+    z = np.repeat((np.arange(n) * 0.001)[:, None], 3, 1)[..., None]
+    v, f = np.concatenate([xy, z], -1).reshape(-1, 3), np.arange(3 * n).reshape(n, 3)
+    used = []
+    real = L.chunk_halving
+    monkeypatch.setattr(L, "chunk_halving", lambda *a: used.append(1) or real(*a))
+    monkeypatch.setattr(L, "LINE_EDGES_MIN", 10**12)
+    want = vecillus.render((v, f), view="top")
+    assert not used
+    monkeypatch.setattr(L, "LINE_EDGES_MIN", 0)
+    monkeypatch.setattr(L, "LINE_EDGES_PER_FACE", 0)
+    got = vecillus.render((v, f), view="top")
+    assert used and got.stats["hidden"] > n // 4  # (layered, and deep)
+    assert sorted(got.lines) == sorted(want.lines)
+    for kind in want.lines:
+        x, y = np.asarray(got.lines[kind], dtype=object), np.asarray(want.lines[kind], dtype=object)
+        assert abs(shapely.length(x).sum() - shapely.length(y).sum()) <= 1e-6 * max(shapely.length(y).sum(), 1.0), kind
+        for p, q in ((x, y), (y, x)):  # every vertex of one on the other
+            if len(p):
+                _, d = shapely.STRtree(q).query_nearest(shapely.points(shapely.get_coordinates(p)), return_distance=True)
+                assert d.max() <= 1e-6, kind

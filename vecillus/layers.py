@@ -24,7 +24,9 @@ the others take the union of the chunks in front away first, clipped to a box ju
 the triangle (that union is large, and what a difference costs follows the edges it meets),
 then the blocks the smallest first, skipping the blocks that miss what is left (a prepared
 intersection test): what the chunks in front leave of a face deep in a stack is the thin part
-that shows, and most blocks do not reach it.
+that shows, and most blocks do not reach it. The lines take the same covers away, unless the
+unions of the chunks in front (a new polygon per chunk) would hold too many edges, as on a
+wide, deep scene, where they take the chunks' own unions merged by halving instead.
 The answer is the exact stage's answer; only the order of the work changes.
 
 Seen at a slant, a stack has no such cut: each plate's depth range overlaps its neighbours'.
@@ -69,6 +71,9 @@ CHUNK_LAYERS = 64  # layers resolved together, at most; the chunks in front are 
 FIRST_CHUNK = 8  # layers in the first chunk (each next one twice as many, up to CHUNK_LAYERS)
 EMPTY = shapely.Polygon()
 CLIP_PAD_PX = 1.0  # a cover clipped this far beyond what it is taken from
+# the lines take the chunks in front away by halving (chunk_halving) where the unions of the
+# chunks in front would hold more edges than this many per face, and this many more
+LINE_EDGES_PER_FACE, LINE_EDGES_MIN = 20, 20_000
 
 
 @dataclass(frozen=True)
@@ -222,7 +227,7 @@ def layered_visible(tri: Floats, planes: Floats, lines: Floats, area: Floats, ra
                                   area_eps=area_eps, piece_eps=piece_eps))
     paired = np.zeros(len(polys), dtype=bool)
     paired[ui] = paired[uj] = True
-    covers, fronts, buried = front_to_back(whole, polys, layer, paired)
+    covers, fronts, buried, starts, tops = front_to_back(whole, polys, layer, paired)
     # each triangle less every cover in front of its layer: the chunks in front first (clipped
     # near the triangle: they are large), then its chunk's own blocks, the smallest first; what
     # the chunks in front leave is the thin part that shows, and most blocks miss it (a
@@ -249,6 +254,9 @@ def layered_visible(tri: Floats, planes: Floats, lines: Floats, area: Floats, ra
     polys[cut] = only_polygons(shapely.set_precision(polys[cut], GRID))
     if got is None:
         return polys, all_i, all_j, None
+    ahead = np.unique(fronts[:, -1][fronts[:, -1] >= 0])
+    if int(shapely.get_num_coordinates(covers[ahead]).sum()) > LINE_EDGES_PER_FACE * len(tri) + LINE_EDGES_MIN:
+        covers, fronts = chunk_halving(covers, fronts, starts, tops)
     return polys, ui, uj, Layering(layer=layer, covers=covers, fronts=fronts, buried=buried)
 
 
@@ -296,6 +304,7 @@ def front_to_back(whole: Geoms, polys: Geoms, layer: Ints, paired: Bools) -> tup
     fronts = np.full((n, K + 1), -1, dtype=np.int64)
     buried = np.zeros(T, dtype=bool)
     ahead = None  # the union of the chunks so far
+    tops: list[Any] = []  # each chunk's union (None: empty)
     for c, (c0, c1) in enumerate(zip(starts[:-1].tolist(), starts[1:].tolist())):
         size = c1 - c0
         ts = order[bounds[c]:bounds[c + 1]]
@@ -327,6 +336,7 @@ def front_to_back(whole: Geoms, polys: Geoms, layer: Ints, paired: Bools) -> tup
             if len(both):
                 joined[both] = shapely.union(front[both], back[both])
             block = joined
+        tops.append(block[0])
         if block[0] is not None:
             ahead = block[0] if ahead is None else shapely.union(ahead, block[0])
     out = np.empty(len(covers), dtype=object)
@@ -339,7 +349,43 @@ def front_to_back(whole: Geoms, polys: Geoms, layer: Ints, paired: Bools) -> tup
             g = out[fronts[lay[t], k]]
             shapely.prepare(g)
             _inside(g, t, polys, whole, paired, buried)
-    return out, fronts, buried
+    return out, fronts, buried, np.asarray(starts), tops
+
+
+def chunk_halving(covers: Geoms, fronts: Ints, starts: Ints, tops: list[Any]) -> tuple[Geoms, Ints]:
+    """(covers, fronts) as front_to_back gives them, with the union of the chunks in front of
+    a layer (its last column) replaced by the chunks' own unions merged by halving, one column
+    per step: more differences for an edge, but each cover is built once, where the union
+    of the chunks in front is a new polygon for every chunk (and on a wide, deep scene, with
+    its edges all over the page, the lines would meet every one of them)."""
+    C = len(tops)
+    J = max(1, int(np.ceil(np.log2(max(C, 2)))))
+    extra: list[Any] = []
+    cols = np.full((fronts.shape[0], J), -1, dtype=np.int64)
+    chunk = np.searchsorted(starts, np.arange(fronts.shape[0]), side="right") - 1  # each layer's
+    block = np.empty(C, dtype=object)
+    block[:] = tops
+    for j in range(J):
+        have = ~shapely.is_missing(block)
+        idx = np.full(len(block), -1, dtype=np.int64)
+        idx[have] = len(covers) + len(extra) + np.arange(int(have.sum()))
+        extra.extend(block[have])
+        b = chunk >> j
+        odd = b % 2 == 1
+        cols[odd, j] = idx[b[odd] - 1]
+        front, back = block[0::2], block[1::2]
+        hf, hb = have[0::2][:len(back)], have[1::2]
+        joined = front.copy()
+        lone = np.flatnonzero(~hf & hb)
+        joined[lone] = back[lone]
+        both = np.flatnonzero(hf & hb)
+        if len(both):
+            joined[both] = shapely.union(front[both], back[both])
+        block = joined
+    out = np.empty(len(covers) + len(extra), dtype=object)
+    out[:len(covers)] = covers
+    out[len(covers):] = extra
+    return out, np.concatenate([fronts[:, :-1], cols], axis=1)
 
 
 def _chunk_starts(n: int) -> Ints:
