@@ -286,9 +286,11 @@ def _take_away(geoms: Geoms, cover: Geoms) -> Geoms:
     return out
 
 
-def front_to_back(whole: Geoms, polys: Geoms, layer: Ints, paired: Bools) -> tuple[Geoms, Ints, Bools]:
+def front_to_back(whole: Geoms, polys: Geoms, layer: Ints, paired: Bools
+                  ) -> tuple[Geoms, Ints, Bools, Ints, list[Any]]:
     """The covers that take the layers in front away (module docstring), front to back in
-    chunks of CHUNK_LAYERS layers: (covers, fronts, buried). fronts[l] lists the covers that
+    chunks (_chunk_starts): (covers, fronts, buried, the chunks' starts, each chunk's union or
+    None, for chunk_halving). fronts[l] lists the covers that
     together hold every layer in front of layer l (-1 pads): by halving, the blocks of l's own
     chunk in front of it, the smallest first, then the union of all the chunks in front.
     `polys` loses every triangle found inside one of its covers (it is hidden), and `buried`
