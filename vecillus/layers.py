@@ -11,9 +11,10 @@ tie rule (it is behind by more than eps everywhere), so
     visible(t) = visible within its own layer(t) - union of the earlier layers' triangles.
 
 Within a layer (the faces of one plate, say) the exact stage runs on that layer's pairs only.
-Across layers the unions are built front to back, in chunks of CHUNK_LAYERS layers. Before
-a chunk is resolved, its triangles meet the union of all the chunks in front, one prepared
-containment test each: deep in a stack most lie inside it. Those are hidden, and, lying inside
+Across layers the unions are built front to back, in chunks of layers (FIRST_CHUNK, then
+each twice the one before, up to CHUNK_LAYERS). Before a chunk is resolved, its triangles
+meet the union of all the chunks in front, one prepared containment test each: deep in a
+stack most lie inside it. Those are hidden, and, lying inside
 what every layer behind them takes away anyway, they are left out of every union from then
 on, so a deep stack pays a union only for the few faces that show. Within the chunk the
 unions are merged by halving: block b of step k holds the chunk's layers b 2^k ..
@@ -290,9 +291,9 @@ def front_to_back(whole: Geoms, polys: Geoms, layer: Ints, paired: Bools
                   ) -> tuple[Geoms, Ints, Bools, Ints, list[Any]]:
     """The covers that take the layers in front away (module docstring), front to back in
     chunks (_chunk_starts): (covers, fronts, buried, the chunks' starts, each chunk's union or
-    None, for chunk_halving). fronts[l] lists the covers that
-    together hold every layer in front of layer l (-1 pads): by halving, the blocks of l's own
-    chunk in front of it, the smallest first, then the union of all the chunks in front.
+    None; the last two for chunk_halving). fronts[l] lists the covers that together hold
+    every layer in front of layer l (-1 pads): by halving, the blocks of l's own chunk in
+    front of it, the smallest first, then the union of all the chunks in front.
     `polys` loses every triangle found inside one of its covers (it is hidden), and `buried`
     marks those of them whole inside it; a triangle buried by the chunks in front adds nothing
     to any later cover and is left out of them."""
@@ -311,7 +312,7 @@ def front_to_back(whole: Geoms, polys: Geoms, layer: Ints, paired: Bools
         size = c1 - c0
         ts = order[bounds[c]:bounds[c + 1]]
         if ahead is not None:
-            fronts[c0:c0 + size, K] = len(covers)
+            fronts[c0:c1, K] = len(covers)
             covers.append(ahead)
             shapely.prepare(ahead)
             _inside(np.full(len(ts), ahead, dtype=object), ts, polys, whole, paired, buried)
@@ -323,21 +324,10 @@ def front_to_back(whole: Geoms, polys: Geoms, layer: Ints, paired: Bools
             block[ids] = cov
         rel = np.arange(size)
         for k in range(K):
-            have = ~shapely.is_missing(block)  # (None where a block is empty)
-            idx = np.full(len(block), -1, dtype=np.int64)
-            idx[have] = len(covers) + np.arange(int(have.sum()))
-            covers.extend(block[have])
+            idx, block = _halving_step(block, covers)
             b = rel >> k
             odd = b % 2 == 1
             fronts[c0 + rel[odd], k] = idx[b[odd] - 1]
-            front, back = block[0::2], block[1::2]
-            both = np.flatnonzero(have[0::2][:len(back)] & have[1::2])
-            joined = front.copy()
-            lone = np.flatnonzero(~have[0::2][:len(back)] & have[1::2])
-            joined[lone] = back[lone]
-            if len(both):
-                joined[both] = shapely.union(front[both], back[both])
-            block = joined
         tops.append(block[0])
         if block[0] is not None:
             ahead = block[0] if ahead is None else shapely.union(ahead, block[0])
@@ -351,7 +341,7 @@ def front_to_back(whole: Geoms, polys: Geoms, layer: Ints, paired: Bools
             g = out[fronts[lay[t], k]]
             shapely.prepare(g)
             _inside(g, t, polys, whole, paired, buried)
-    return out, fronts, buried, np.asarray(starts), tops
+    return out, fronts, buried, starts, tops
 
 
 def chunk_halving(covers: Geoms, fronts: Ints, starts: Ints, tops: list[Any]) -> tuple[Geoms, Ints]:
@@ -362,32 +352,38 @@ def chunk_halving(covers: Geoms, fronts: Ints, starts: Ints, tops: list[Any]) ->
     its edges all over the page, the lines would meet every one of them)."""
     C = len(tops)
     J = max(1, int(np.ceil(np.log2(max(C, 2)))))
-    extra: list[Any] = []
+    every = list(covers)
     cols = np.full((fronts.shape[0], J), -1, dtype=np.int64)
     chunk = np.searchsorted(starts, np.arange(fronts.shape[0]), side="right") - 1  # each layer's
     block = np.empty(C, dtype=object)
     block[:] = tops
     for j in range(J):
-        have = ~shapely.is_missing(block)
-        idx = np.full(len(block), -1, dtype=np.int64)
-        idx[have] = len(covers) + len(extra) + np.arange(int(have.sum()))
-        extra.extend(block[have])
+        idx, block = _halving_step(block, every)
         b = chunk >> j
         odd = b % 2 == 1
         cols[odd, j] = idx[b[odd] - 1]
-        front, back = block[0::2], block[1::2]
-        hf, hb = have[0::2][:len(back)], have[1::2]
-        joined = front.copy()
-        lone = np.flatnonzero(~hf & hb)
-        joined[lone] = back[lone]
-        both = np.flatnonzero(hf & hb)
-        if len(both):
-            joined[both] = shapely.union(front[both], back[both])
-        block = joined
-    out = np.empty(len(covers) + len(extra), dtype=object)
-    out[:len(covers)] = covers
-    out[len(covers):] = extra
+    out = np.empty(len(every), dtype=object)
+    out[:] = every
     return out, np.concatenate([fronts[:, :-1], cols], axis=1)
+
+
+def _halving_step(block: Geoms, covers: list[Any]) -> tuple[Ints, Geoms]:
+    """One step of halving over blocks in order (None where a block is empty): the blocks
+    there are appended to `covers`; returns each block's index there (-1: empty) and the next
+    step's blocks, block j the union of blocks 2j and 2j + 1."""
+    have = ~shapely.is_missing(block)
+    idx = np.full(len(block), -1, dtype=np.int64)
+    idx[have] = len(covers) + np.arange(int(have.sum()))
+    covers.extend(block[have])
+    front, back = block[0::2], block[1::2]
+    hf, hb = have[0::2][:len(back)], have[1::2]
+    joined = front.copy()
+    lone = np.flatnonzero(~hf & hb)
+    joined[lone] = back[lone]
+    both = np.flatnonzero(hf & hb)
+    if len(both):
+        joined[both] = shapely.union(front[both], back[both])
+    return idx, joined
 
 
 def _chunk_starts(n: int) -> Ints:
