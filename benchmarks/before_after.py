@@ -70,6 +70,10 @@ def cell(which, mesh, before):
 def main(argv):
     if argv[:1] == ["--job"]:
         return job(argv[1], argv[2])
+    if not argv or not (Path(argv[0]) / "vecillus" / "__init__.py").is_file():
+        # (else "before" would import whatever vecillus is installed, and compare it with itself)
+        sys.exit(f"usage: {Path(__file__).name} CHECKOUT [--no-million]: CHECKOUT is a checkout of "
+                 "vecillus to compare against (git worktree add /tmp/before REV)")
     before = str(Path(argv[0]).resolve())
     meshes = MESHES + ([] if "--no-million" in argv else MILLION)
     print("| mesh | faces | before | after | matplotlib | mpl ÷ before | mpl ÷ after |")
