@@ -70,7 +70,6 @@ MAX_PAIRS = 4_000_000  # occlusion layers: overlapping pairs at most
 MAX_ROUNDS = 20_000  # occlusion layers: steps of the longest chain of groups, at most
 CHUNK_LAYERS = 64  # layers resolved together, at most; the chunks in front are one cover
 FIRST_CHUNK = 8  # layers in the first chunk (each next one twice as many, up to CHUNK_LAYERS)
-EMPTY = shapely.Polygon()
 CLIP_PAD_PX = 1.0  # a cover clipped this far beyond what it is taken from
 # the lines take the chunks in front away by halving (chunk_halving) where the unions of the
 # chunks in front would hold more edges than this many per face, and this many more
@@ -406,7 +405,7 @@ def _inside(cover: Geoms, t: Ints, polys: Geoms, whole: Geoms, paired: Bools, bu
     gone = np.zeros(len(t), dtype=bool)
     gone[hit] = shapely.contains(cover[hit], polys[t[hit]])
     g = t[gone]
-    polys[g] = EMPTY
+    polys[g] = shapely.Polygon()
     pg = paired[g]
     buried[g[~pg]] = True
     buried[g[pg]] = shapely.contains(cover[gone][pg], whole[g[pg]])
