@@ -322,8 +322,15 @@ def test_vecillus_error_is_a_value_error_and_pickles():
     assert (e.source, e.problem, str(e)) == ("src", "problem", "src: problem")
 
 
+class _Opaque:
+    """A value of no type the camera knows, with a repr that is the same in every process (the
+    test ids must be, for pytest-xdist's workers to agree on them)."""
+    def __repr__(self):
+        return "<opaque>"
+
+
 @pytest.mark.parametrize("kw", [dict(azimuth="abc"), dict(elevation=[1]), dict(view=[1]), dict(view=3),
-                                dict(perspective="wide"), dict(perspective=30, distance=object()),
+                                dict(perspective="wide"), dict(perspective=30, distance=_Opaque()),
                                 dict(azimuth=1j), dict(up=["z"]), dict(azimuth=True)], ids=str)
 def test_api_wrong_typed_camera_arguments(kw):
     with pytest.raises(VecillusError):
