@@ -268,8 +268,8 @@ def _near(covers: Geoms, geoms: Geoms) -> Geoms:
     box = shapely.bounds(geoms)
     box[:, :2] -= CLIP_PAD_PX
     box[:, 2:] += CLIP_PAD_PX
-    out = np.empty(len(covers), dtype=object)
-    out[:] = [shapely.clip_by_rect(c, *b) for c, b in zip(covers, box.tolist())]
+    # (row by row: shapely's clip_by_rect takes one box per call)
+    out = np.asarray([shapely.clip_by_rect(c, *b) for c, b in zip(covers, box.tolist())], dtype=object)
     bad = ~shapely.is_valid(out)  # (the clip is GEOS's fast one, and may leave a ring crossing itself)
     out[bad] = covers[bad]
     return out
@@ -330,8 +330,7 @@ def front_to_back(whole: Geoms, polys: Geoms, layer: Ints, paired: Bools
         tops.append(block[0])
         if block[0] is not None:
             ahead = block[0] if ahead is None else shapely.union(ahead, block[0])
-    out = np.empty(len(covers), dtype=object)
-    out[:] = covers
+    out = np.asarray(covers, dtype=object)
     # inside the chunks' own blocks in front: the largest first (it holds the most)
     lay = np.maximum(layer, 0)
     for k in range(K - 1, -1, -1):
@@ -361,9 +360,7 @@ def chunk_halving(covers: Geoms, fronts: Ints, starts: Ints, tops: list[Any]) ->
         b = chunk >> j
         odd = b % 2 == 1
         cols[odd, j] = idx[b[odd] - 1]
-    out = np.empty(len(every), dtype=object)
-    out[:] = every
-    return out, np.concatenate([fronts[:, :-1], cols], axis=1)
+    return np.asarray(every, dtype=object), np.concatenate([fronts[:, :-1], cols], axis=1)
 
 
 def _halving_step(block: Geoms, covers: list[Any]) -> tuple[Ints, Geoms]:
