@@ -107,6 +107,27 @@ def test_clashing_owners_is_per_owner():
     assert clash.tolist() == [True, False, False, False, False]
 
 
+@pytest.mark.parametrize("seed", range(12))
+def test_clashing_owners_matches_every_pair_of_occluders(seed):
+    # against the definition, owner by owner: two of its occluders form an overlapping pair.
+    # Crowded owners (a clash in the first rounds), sparse ones (found after the rounds, or
+    # none) and occluders with many fellows all occur
+    rng = np.random.default_rng(seed)
+    T = int(rng.integers(5, 80))
+    cand = rng.integers(0, T, size=(int(rng.integers(0, 4 * T * (1 + seed % 3))), 2))
+    cand = np.unique(np.sort(cand[cand[:, 0] != cand[:, 1]], axis=1), axis=0)
+    ui, uj = cand[:, 0], cand[:, 1]
+    side = rng.integers(0, 3, len(ui))  # j hides i, i hides j, or both may
+    i = np.concatenate([ui[side != 1], uj[side != 0]])
+    j = np.concatenate([uj[side != 1], ui[side != 0]])
+    over = set(zip(ui.tolist(), uj.tolist())) | set(zip(uj.tolist(), ui.tolist()))
+    occluders = {t: set() for t in range(T)}
+    for o, c in zip(i.tolist(), j.tolist()):
+        occluders[o].add(c)
+    want = [any((p, q) in over for p in occ for q in occ if p < q) for occ in occluders.values()]
+    assert clashing_owners(i, j, ui, uj, T).tolist() == want
+
+
 @pytest.mark.parametrize("seed", range(20))
 def test_random_stacks_match_shapely(seed):
     # random triangles at distinct constant depths: visible(k) = tri_k - union(nearer ones)

@@ -68,6 +68,7 @@ if TYPE_CHECKING:
 CHUNK = 400_000  # triangle pairs clipped per numpy pass (bounds peak memory)
 FEW = 32  # occluders up to which a triangle is first tested for being hidden whole by area
 EXPAND = 4_000_000  # (owner, occluder) pairs probed at a time in clashing_owners
+CLASH_ROUNDS = 4  # clashing_owners' rounds of one probe per (owner, occluder) pair
 QUERY_CHUNK = 20_000  # triangles whose box pairs are found and tested at a time (bounds memory)
 SAT_CHUNK = 50_000  # candidate pairs per separating-axis pass (small enough to stay in cache)
 DEEP = 2.0  # mean triangles over a covered point from which a scene is culled before any pair
@@ -701,30 +702,58 @@ def clashing_owners(i: Ints, j: Ints, ui: Ints, uj: Ints, T: int) -> Bools:
     """Per render triangle: True where two of the triangles that may hide part of it (the
     ordered pairs (i, j): j may hide i) overlap each other on the page, by the overlapping
     pairs (ui, uj). Where no two occluders of a triangle overlap, the parts of it they hide
-    are interior-disjoint, and the occluders themselves form a coverage."""
+    are interior-disjoint, and the occluders themselves form a coverage.
+
+    First in CLASH_ROUNDS rounds: round r probes, for every (owner, occluder) pair whose owner
+    has no clash yet, the occluder's r-th overlapping fellow occluder. Where occluders crowd
+    (the wrinkles along a fine open scan's silhouette, where tens of slivers overlap one
+    another and each hides the others' owners) a round or two find a clash for nearly every
+    owner, where probing every fellow of every occluder for every owner grows with the cube
+    of the crowd. Then, for the owners left, every pair of overlapping occluders is expanded
+    from the one with fewer of those owners (on CAD parts a large face overlaps hundreds of
+    slivers and hides few of their owners)."""
+    clash = np.zeros(T, dtype=bool)
+    if len(i) == 0:
+        return clash
+    keys = np.sort(i.astype(np.int64) * T + j)  # the ordered pairs are distinct
+
+    def probe(owner: Ints, other: Ints) -> None:
+        """Mark the owners for which `other` is an occluder as well."""
+        key = owner.astype(np.int64) * T + other
+        pos = np.minimum(np.searchsorted(keys, key), len(keys) - 1)
+        clash[owner[keys[pos] == key]] = True
+
     occ = np.zeros(T, dtype=bool)
     occ[j] = True
     both = occ[ui] & occ[uj]
     a, b = ui[both], uj[both]
-    # (each pair is expanded from the occluder with fewer owners: the test is symmetric, and
-    # on an open scan at 300k faces that halves the probes)
-    owned = np.bincount(j, minlength=T)
+    ends = np.concatenate([a, b])
+    order = np.argsort(ends, kind="stable")
+    fellow = np.concatenate([b, a])[order]  # each occluder's overlapping fellows, in one run per occluder
+    deg = np.bincount(ends, minlength=T)
+    first = np.cumsum(deg) - deg
+    live = deg[j] > 0
+    owner, occl = i[live], j[live]
+    for r in range(CLASH_ROUNDS):
+        if len(owner) == 0:
+            return clash
+        probe(owner, fellow[first[occl] + r])
+        keep = ~clash[owner] & (deg[occl] > r + 1)
+        owner, occl = owner[keep], occl[keep]
+    if len(owner) == 0:
+        return clash
+    # the owners left: each pair of their occluders that overlap, from the side with fewer owners
+    owned = np.bincount(occl, minlength=T)
+    both = (owned[a] > 0) & (owned[b] > 0)
+    a, b = a[both], b[both]
     swap = owned[a] > owned[b]
     a, b = np.where(swap, b, a), np.where(swap, a, b)
-    order = np.argsort(j, kind="stable")
-    js, owners = j[order], i[order]
-    lo, hi = np.searchsorted(js, a, "left"), np.searchsorted(js, a, "right")
-    count = hi - lo
-    keys = np.sort(i.astype(np.int64) * T + j)  # the ordered pairs are distinct
-    clash = np.zeros(T, dtype=bool)
-    if len(keys) == 0:
-        return clash
-    # every owner of a, with a's partner b: in blocks of about EXPAND entries (bounds memory)
-    for s, e, start in expanded_ranges(lo, count, EXPAND):
-        owner, other = owners[start], np.repeat(b[s:e], count[s:e])
-        probe = owner.astype(np.int64) * T + other
-        pos = np.minimum(np.searchsorted(keys, probe), len(keys) - 1)
-        clash[owner[keys[pos] == probe]] = True
+    order = np.argsort(occl, kind="stable")
+    js, owners = occl[order], owner[order]
+    lo = np.searchsorted(js, a, "left")
+    count = np.searchsorted(js, a, "right") - lo
+    for s, e, at in expanded_ranges(lo, count, EXPAND):
+        probe(owners[at], np.repeat(b[s:e], count[s:e]))
     return clash
 
 
