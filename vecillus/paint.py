@@ -18,7 +18,7 @@ import numpy as np
 
 from vecillus.geom import rows_norm
 from vecillus.models import Part, Ramp, builder
-from vecillus.shading import FloatArray, unit, vertex_star
+from vecillus.shading import FloatArray, IntArray, unit, vertex_star
 from vecillus.style import Highlight, style_for
 from vecillus.tolerances import COS_SLACK, NORMAL_CLASS
 
@@ -46,7 +46,7 @@ def corner_normals(scene: Any, face_normals: FloatArray, angle_deg: float) -> Fl
         # angle-weighted normals; only the crease test uses its first normal
         vert, n3 = inv[cidx], nc[cidx]
         q = np.round(n3 / NORMAL_CLASS).astype(np.int64)
-        order = np.lexsort((q[:, 2], q[:, 1], q[:, 0], vert))
+        order = _by_vertex_then_normal(vert, q)
         vs, qs = vert[order], q[order]
         first = np.concatenate([[True], (vs[1:] != vs[:-1]) | (qs[1:] != qs[:-1]).any(axis=1)])
         cls = np.empty(len(order), dtype=np.int64)
@@ -56,17 +56,43 @@ def corner_normals(scene: Any, face_normals: FloatArray, angle_deg: float) -> Fl
                       axis=1)
         starts = np.flatnonzero(np.concatenate([[True], k[1:] != k[:-1]]))
         counts = np.diff(np.concatenate([starts, [len(k)]]))
-        # all ordered pairs (c, d) of classes at the same crease vertex
-        gsize = np.repeat(counts, counts)
-        gstart = np.repeat(starts, counts)
-        c = np.repeat(np.arange(len(k)), gsize)
-        d = np.repeat(gstart, gsize) + (np.arange(len(c)) - np.repeat(np.cumsum(gsize) - gsize, gsize))
-        ok = np.einsum("ij,ij->i", cn[c], cn[d]) >= np.cos(np.radians(angle_deg)) - COS_SLACK
-        sel = np.stack([np.bincount(c, weights=ok * cs[d, ax], minlength=len(k)) for ax in range(3)], axis=1)
+        # each class c adds up the classes d at its vertex within the angle of it, d in order:
+        # the vertices with m classes at a time, as (vertices, m, m) blocks (a fine noisy mesh
+        # has half its corners on "creases", each its own class: millions of pairs)
+        cos_max = np.cos(np.radians(angle_deg)) - COS_SLACK
+        sel = np.empty((len(k), 3))
+        for m in np.unique(counts).tolist():
+            cl = starts[counts == m][:, None] + np.arange(m)  # (vertices, m) their classes
+            c = cn[cl]
+            near = (c[:, :, None, 0] * c[:, None, :, 0] + c[:, :, None, 1] * c[:, None, :, 1]
+                    + c[:, :, None, 2] * c[:, None, :, 2]) >= cos_max
+            cs_v = cs[cl]
+            acc = np.zeros(cs_v.shape)
+            for d in range(m):
+                acc += near[:, :, d, None] * cs_v[:, None, d]
+            sel[cl] = acc
         out[cidx] = unit(sel)[cls]
     bad = rows_norm(out) < 0.5
     out[bad] = nc[bad]
     return out.reshape(nf, 3, 3)
+
+
+def _by_vertex_then_normal(vert: IntArray, q: IntArray) -> IntArray:
+    """The order np.lexsort((q[:, 2], q[:, 1], q[:, 0], vert)) gives (stable: ties keep their
+    order), as a sort by vertex, then each vertex's few rows sorted by q among themselves (the
+    vertices with m rows at a time): a four-key sort of millions of rows costs several times
+    as much."""
+    by_v = np.argsort(vert, kind="stable")
+    vs = vert[by_v]
+    starts = np.flatnonzero(np.concatenate([[True], vs[1:] != vs[:-1]])) if len(vs) else np.zeros(0, np.int64)
+    counts = np.diff(np.concatenate([starts, [len(vs)]]))
+    order = np.empty_like(by_v)
+    for m in np.unique(counts).tolist():
+        at = starts[counts == m][:, None] + np.arange(m)  # (vertices, m) positions in by_v
+        rows = by_v[at]
+        qq = q[rows]
+        order[at] = np.take_along_axis(rows, np.lexsort((qq[..., 2], qq[..., 1], qq[..., 0]), axis=-1), axis=1)
+    return order
 
 
 @dataclass(frozen=True)
