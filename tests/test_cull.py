@@ -363,6 +363,39 @@ def test_every_triangle_sheets_cull_in_an_open_scan_is_hidden_at_every_sample():
     _assert_hidden_at_samples(tri, depth, culled, rng, 12)
 
 
+def test_a_sheet_wrinkled_into_a_narrow_z_fold_still_culls_what_lies_behind_it():
+    # one column of squares runs backwards on the page, 0.3 px wide: the surface goes forward
+    # to x = 50.7, back to 50.4, forward again. Both fold lines cross the pixels of column
+    # 50, so no piece of surface that does not fold covers those pixels whole; the winding
+    # number is 1 there (forward, back, forward), so the sheet does, the face behind is culled,
+    # and the exact stage agrees it is hidden
+    front, fd = _sheet(40, _bumps, box=(10.7, 10.0, 90.7, 90.0))  # columns 2 px apart, one at 50.7
+    x = front[:, :, 0]
+    front[:, :, 0] = np.where(x <= 50.7, x, x - 2.3)
+    d1, d2 = front[:, 1] - front[:, 0], front[:, 2] - front[:, 0]
+    assert (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0] < 0).sum() == 2 * 40, "one column runs backwards"
+    tri, depth = _scene(front, fd)
+    culled = _culled_by_sheets(tri, depth)
+    assert culled[0]
+    assert not _fragments(tri, depth).get(0)
+    _assert_hidden_at_samples(tri, depth, culled, np.random.default_rng(5), 12)
+
+
+def test_a_sheet_folded_back_over_itself_proves_nothing_where_it_ends():
+    # folded over once and ending inside the page: beyond the fold's reach the face behind
+    # shows, and nothing culled shows anywhere
+    front, fd = _sheet(30, _bumps, box=(10.0, 10.0, 70.0, 90.0))
+    x = front[:, :, 0]
+    front[:, :, 0] = np.where(x < 50.0, x, 50.0 - (x - 50.0))  # back over [30, 50], to x = 30
+    tri, depth = _scene(front, fd)
+    culled = _culled_by_sheets(tri, depth)
+    assert not culled[0]
+    _assert_hidden_at_samples(tri, depth, culled, np.random.default_rng(6), 12)
+    want = shapely.Polygon(BACK).difference(shapely.union_all(shapely.polygons(front)))
+    assert want.area > 100.0
+    assert _same(_fragments(tri, depth).get(0), want, tol=1e-6)
+
+
 def test_a_face_seen_through_a_sub_pixel_slit_between_two_sheets_is_not_culled():
     # two bumpy sheets 0.2 px apart (their facing edges are outline): every pixel along the
     # slit has its centre in one of them, but an edge of an outline meets it, so it proves

@@ -18,16 +18,18 @@ depth has the largest of theirs.
 
 Sheets. On a fine smooth mesh every triangle is its own panel and smaller than a cell, so no
 panel covers anything; there (an open scan, whose far side lies behind its near side) cells of
-level 0 are covered by *sheets* as well: small triangles joined across shared edges (a piece
-of surface that does not fold over on the page). A sheet covers a cell where a member holds
-the cell's centre and no boundary edge of the sheet meets the cell, and over it the sheet
-lies no deeper than the greatest depth over the cell of any member that meets it
-(_sheet_far). Only the triangles with an occluder wholly in front are tested then, and only
-those occluders form sheets.
+level 0 are covered by *sheets* as well: small triangles joined across the edges they share as
+faces of one consistently oriented surface (a piece of surface, which may fold over on the
+page). A sheet covers a cell where its winding number (the members over a point, each counted
+by its orientation on the page) is not zero at the cell's centre and no boundary edge of the
+sheet meets the cell, and over it the sheet lies no deeper than the greatest depth over the
+cell of any member that meets it (_sheet_far says why). Only the triangles with an occluder
+wholly in front are tested then, and only those occluders form sheets.
 
 Testing. A triangle is hidden whole if every cell its closed footprint meets has, at some
-level, a far depth that its own plane's least value over that cell exceeds by more than 2 eps.
-It is tested from the level where it spans a few cells, and only cells that fail are split.
+level, a far depth that its own least depth over that cell (its plane's least value there, or
+its nearest corner's depth where that is deeper) exceeds by more than 2 eps. It is tested from
+the level where it spans a few cells, and only cells that fail are split.
 
 Why this is exact, not an approximation: every point of such a triangle has a panel triangle
 in front of it by more than 2 eps, so the exact stage would find it hidden too (it hides at a
@@ -51,7 +53,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from vecillus.geom import rows_max, rows_min
-from vecillus.tolerances import CELL_DELTA, HUGE, PLANE_TOL
+from vecillus.tolerances import CELL_DELTA, HUGE, PLANE_TOL, SHEET_SINE
 
 if TYPE_CHECKING:
     from vecillus.geom import Bools, Floats, Ints
@@ -199,10 +201,14 @@ def _plane_range(planes: Floats, x0: Floats, y0: Floats, x1: Floats, y1: Floats)
     return lo, hi
 
 
-def shared_edges(tri: Floats) -> tuple[Ints, Ints]:
-    """Edges that two triangles share from opposite sides on the page: pairs (h0, h1) of
-    half-edge indices (triangle * 3 + corner; the edge runs from that corner to the next), where
-    the two triangles' corners agree bit for bit and their third corners lie on either side."""
+def edge_pairs(tri: Floats) -> tuple[Ints, Ints, Bools, Bools]:
+    """Edges that two triangles share on the page: pairs (h0, h1) of half-edge indices
+    (triangle * 3 + corner; the edge runs from that corner to the next), where exactly two
+    half-edges of two triangles have the same corners bit for bit, and neither triangle's third
+    corner lies on the edge's line; with, per pair, `across` (the third corners lie on either
+    side: the surface goes on across the edge; else it folds over there) and `consistent` (the
+    two run the edge in opposite directions, as the faces of one consistently oriented
+    surface do)."""
     p = tri.reshape(-1, 2)
     q = np.roll(tri, -1, axis=1).reshape(-1, 2)
     third = np.roll(tri, -2, axis=1).reshape(-1, 2)
@@ -225,9 +231,24 @@ def shared_edges(tri: Floats) -> tuple[Ints, Ints]:
         s: Floats = np.sign(d[:, 0] * (v[:, 1] - a[h0, 1]) - d[:, 1] * (v[:, 0] - a[h0, 0]))
         return s
 
-    opposite = side(third[h0]) * side(third[h1]) < 0
-    opposite &= (h0 // 3) != (h1 // 3)
-    return h0[opposite], h1[opposite]
+    sides = side(third[h0]) * side(third[h1])
+    keep = (sides != 0) & ((h0 // 3) != (h1 // 3))
+    return h0[keep], h1[keep], sides[keep] < 0, (swap[h0] != swap[h1])[keep]
+
+
+def shared_edges(tri: Floats) -> tuple[Ints, Ints]:
+    """Edges that two triangles share from opposite sides on the page (edge_pairs, across):
+    pairs (h0, h1) of half-edge indices."""
+    h0, h1, across, _ = edge_pairs(tri)
+    return h0[across], h1[across]
+
+
+def sheet_edges(tri: Floats) -> tuple[Ints, Ints]:
+    """The edges sheets join across (_sheet_far): those two triangles share running it in
+    opposite directions (edge_pairs, consistent), whether the surface goes on across it or
+    folds over there."""
+    h0, h1, _, consistent = edge_pairs(tri)
+    return h0[consistent], h1[consistent]
 
 
 def components(n: int, a: Ints, b: Ints) -> Ints:
@@ -292,17 +313,23 @@ def boundary_edges(pid: Ints, shared: tuple[Ints, Ints]) -> Bools:
 
 def hidden_by_cells(tri: Floats, planes: Floats, lines: Floats, eps: float, width: float, height: float,
                     drange: float, shared: tuple[Ints, Ints] | None = None,
-                    sheets: tuple[Bools, Bools] | None = None) -> Bools:
+                    sheets: tuple[Bools, Bools] | None = None,
+                    joined: tuple[Ints, Ints] | None = None) -> Bools:
     """Boolean per render triangle: proved hidden by the z-pyramid (module docstring). `tri`
     (T, 3, 2) page corners, `planes` (T, 3) depth planes, `lines` (T, 3, 3) inside-positive edge
     lines, `eps` the depth tolerance, `drange` the depth range (for the panel key); `shared`,
     the triangles' shared_edges if the caller has them; `sheets`, (the triangles that may be
     hidden, those that may cover them) where sheets of small triangles are to cover cells as
-    well (_sheet_far): only the first are tested."""
+    well (_sheet_far): only the first are tested; `joined`, the edges sheets join across
+    (sheet_edges), if the caller has them."""
     T = len(tri)
     if T < 2:
         return np.zeros(T, dtype=bool)
     g = _Grid(width, height)
+    if sheets is not None and joined is None:  # (one pass for both kinds of edges)
+        h0, h1, across, consistent = edge_pairs(tri)
+        joined = (h0[consistent], h1[consistent])
+        shared = (h0[across], h1[across]) if shared is None else shared
     shared = shared_edges(tri) if shared is None else shared
     pid, ref, slack = panels(tri, planes, width, height, drange, shared)
     good = pid >= 0
@@ -310,7 +337,7 @@ def hidden_by_cells(tri: Floats, planes: Floats, lines: Floats, eps: float, widt
     t_level = g.start_level(np.maximum(R.box[2] - R.box[0], R.box[3] - R.box[1]))
     sheet_far = None
     if sheets is not None:
-        sheet_far = _sheet_far(g, tri, R, t_level, shared, sheets[1])
+        sheet_far = _sheet_far(g, tri, R, t_level, sheet_edges(tri) if joined is None else joined, sheets[1])
         # a panel of one small triangle covers no more than its sheet does, or (if it covers
         # nothing wholly in front) than what matters: leaving it out proves less, never wrong
         alone = np.bincount(pid[good], minlength=len(ref))[np.maximum(pid, 0)] == 1
@@ -332,23 +359,35 @@ def fine_for_sheets(tri: Floats, width: float, height: float) -> bool:
     return bool(np.median(g.start_level(extent)) <= SHEET_LEVEL - 1)
 
 
-def _sheet_far(g: _Grid, tri: Floats, R: _Rows, t_level: Ints, shared: tuple[Ints, Ints],
+def _sheet_far(g: _Grid, tri: Floats, R: _Rows, t_level: Ints, joined: tuple[Ints, Ints],
                cover: Bools) -> Floats:
     """The far depths of the cells of level 0 that *sheets* cover (inf elsewhere). A sheet is
-    a set of small triangles (starting at most at SHEET_LEVEL, and among `cover`, those that
-    may cover something) joined across shared edges: a piece of a smooth surface that does
-    not fold over on the page. It covers a cell where a member
-    holds the cell's centre and no boundary edge of the sheet (an edge without a member on its
-    other side) meets the cell: across every edge that meets the cell the surface goes on, on
-    the other side, so the part of the cell it covers is open as well as closed, hence all of
-    it. Over the cell the sheet lies no deeper than the greatest depth, over the cell, of any
-    member that meets it. Panels prove nothing on a fine mesh, where each triangle is its own
-    panel and smaller than a cell; sheets do."""
+    a set of small triangles (starting at most at SHEET_LEVEL, among `cover`, those that may
+    cover something, and not so thin that the sign of their area is in doubt) joined across
+    the edges `joined` (sheet_edges): a piece of one consistently oriented surface, which may
+    fold over on the page. Its *winding number* at a point is the sum, over the members that
+    hold the point, of each one's orientation on the page (+1 or -1). Across an edge two
+    members share it does not change: where the surface goes on across the edge, the point
+    leaves one member and enters the other, of the same orientation; where it folds over, it
+    leaves or enters both, of opposite orientations. So over a cell that no boundary edge of
+    the sheet (an edge without a joined member on its other side) meets, the winding number is
+    one value almost everywhere, its value at the cell's centre; where that is not zero, a
+    member holds almost every point of the cell, hence (the members are closed) every point.
+    Which members hold the centre is decided so that two sharing an edge agree about its
+    side (_holds_centre), and a centre within CELL_DELTA of two edges proves nothing. Over the
+    cell the sheet then lies no deeper than the greatest depth, over the cell, of any member
+    that meets it; and no member lies deeper than its own deepest corner. Panels prove nothing
+    on a fine mesh, where each triangle is its own panel and smaller than a cell; sheets do,
+    and since folds do not cut them, also along the wrinkles a scan's noise folds into its
+    surface near the outline."""
     T = len(tri)
     finite = np.logical_and.reduce(np.isfinite(R.plane), axis=0)
     lev = 0  # (the cells of level 0: one px each on an ordinary page)
-    small = (t_level <= SHEET_LEVEL) & finite & cover
-    h0, h1 = shared
+    d1, d2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    cross = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    sure = np.abs(cross) > SHEET_SINE * np.hypot(d1[:, 0], d1[:, 1]) * np.hypot(d2[:, 0], d2[:, 1])
+    small = (t_level <= SHEET_LEVEL) & finite & cover & sure
+    h0, h1 = joined
     inner = small[h0 // 3] & small[h1 // 3]
     h0, h1 = h0[inner], h1[inner]
     sheet = components(T, h0 // 3, h1 // 3)
@@ -366,30 +405,87 @@ def _sheet_far(g: _Grid, tri: Floats, R: _Rows, t_level: Ints, shared: tuple[Int
     S = g.side[lev]
     x0 = (c % g.nx[lev]).astype(float) * S
     y0 = (c // g.nx[lev]).astype(float) * S
-    # touch (no separating axis among the triangle's edge normals: the boxes meet already)
-    # and centre inside, from each edge line's value at the cell's centre
+    # touch (no separating axis among the triangle's edge normals: the boxes meet already),
+    # and the centre inside, from each edge line's value there: decided where it is CELL_DELTA
+    # clear of every line, else by _holds_centre
     A, B, C0 = R.lines(t)
-    tol = R.tol.take(t, axis=1)
+    tol = R.tol.take(t, axis=1)  # (-CELL_DELTA times each line's scale)
     xc, yc = x0 + 0.5 * S, y0 + 0.5 * S
     touch = np.ones(len(t), dtype=bool)
-    centre_in = np.ones(len(t), dtype=bool)  # (closed: a centre on a shared edge counts)
+    inside = np.ones(len(t), dtype=bool)
+    unsure = np.zeros(len(t), dtype=bool)
     for k in range(3):
         at_centre = A[k] * xc + B[k] * yc + C0[k]
         touch &= at_centre + 0.5 * S * (np.abs(A[k]) + np.abs(B[k])) >= tol[k]
-        centre_in &= at_centre >= 0
-    t, c, x0, y0, centre_in = t[touch], c[touch], x0[touch], y0[touch], centre_in[touch]
+        inside &= at_centre > -tol[k]
+        unsure |= np.abs(at_centre) <= -tol[k]
+    t, c, x0, y0, inside, unsure = t[touch], c[touch], x0[touch], y0[touch], inside[touch], unsure[touch]
+    u = np.flatnonzero(unsure)
+    inside[u], (near_at, near_edge) = _holds_centre(tri, np.sign(cross), t[u], x0[u] + 0.5 * S, y0[u] + 0.5 * S,
+                                                    h0, h1)
     _, top = _plane_range(R.plane.take(t, axis=1), x0, y0, x0 + S, y0 + S)
+    top = np.minimum(top, _corner_depths(R, tri, t)[1])
     key = sheet[t] * n + c
     order = np.argsort(key, kind="stable")
     ks = key[order]
     start = np.flatnonzero(np.concatenate([[True], ks[1:] != ks[:-1]]))
     ukey = ks[start]
-    has_centre: Bools = np.logical_or.reduceat(centre_in[order], start) if len(start) else np.zeros(0, bool)
+    turn = np.where(inside, np.sign(cross[t]), 0.0)[order]
+    winding: Floats = np.add.reduceat(turn, start) if len(start) else np.zeros(0)
     bound: Floats = np.maximum.reduceat(top[order], start) if len(start) else np.zeros(0)
-    cov = has_centre & ~np.isin(ukey, crossed, assume_unique=True)
+    # a centre near two edges' lines (a corner, or two members crossing) proves nothing
+    ek = np.unique(np.stack([key[u[near_at]], near_edge], axis=1), axis=0)
+    kk, per = np.unique(ek[:, 0], return_counts=True)
+    doubt = np.isin(ukey, kk[per > 1], assume_unique=True)
+    cov = (winding != 0) & ~doubt & ~np.isin(ukey, crossed, assume_unique=True)
     far = np.full(n, np.inf)
     np.minimum.at(far, ukey[cov] % n, bound[cov])
     return far
+
+
+def _corner_depths(R: _Rows, tri: Floats, t: Ints) -> tuple[Floats, Floats]:
+    """The least and greatest depth of triangles t over themselves: their planes at their
+    corners."""
+    a, b, c = R.plane.take(t, axis=1)
+    z = a[:, None] * tri[t, :, 0] + b[:, None] * tri[t, :, 1] + c[:, None]
+    return z.min(axis=1), z.max(axis=1)
+
+
+def _holds_centre(tri: Floats, orient: Floats, t: Ints, xc: Floats, yc: Floats, h0: Ints,
+                  h1: Ints) -> tuple[Bools, tuple[Ints, Ints]]:
+    """Per (member t, cell centre (xc, yc)): whether the member holds the centre, decided for
+    the sheets' winding count so that two members sharing an edge never disagree about which
+    side of it the centre lies on. Each edge's side test runs on the edge's corners in one
+    order (the lesser corner first), the same floats for both members, and a centre exactly on
+    the line goes to the side the edge's left normal points to; so across a shared edge the
+    centre is in exactly one of two members the surface goes on into, and in both or neither
+    of two it folds over at. With `orient` each triangle's orientation on the page, and
+    (h0, h1) the joined half-edges. Also (entry, edge) for every edge that passes within
+    CELL_DELTA of the centre: where there are two such edges, rounding could put the centre on
+    sides of them that no one point has. (Near an edge's line but beyond its ends, the centre
+    is clear of the member by another of its edges, or near that one too.)"""
+    p = tri.reshape(-1, 2)
+    q = np.roll(tri, -1, axis=1).reshape(-1, 2)
+    swap = (p[:, 0] > q[:, 0]) | ((p[:, 0] == q[:, 0]) & (p[:, 1] > q[:, 1]))
+    lo = np.where(swap[:, None], q, p)
+    d = np.where(swap[:, None], p - q, q - p)
+    edge = np.arange(len(p))
+    edge[np.maximum(h0, h1)] = np.minimum(h0, h1)  # (one id per joined edge)
+    inside = np.ones(len(t), dtype=bool)
+    near_at, near_id = [], []
+    for k in range(3):
+        h = 3 * t + k
+        dx, dy = d[h, 0], d[h, 1]
+        side = dx * (yc - lo[h, 1]) - dy * (xc - lo[h, 0])  # > 0: left of the lesser -> greater corner
+        inner = orient[t] * np.where(swap[h], -1.0, 1.0)  # +1: the member lies to that edge's left
+        inside &= (inner * side > 0) | ((side == 0) & (inner > 0))
+        size = np.hypot(dx, dy)
+        along = dx * (xc - lo[h, 0]) + dy * (yc - lo[h, 1])  # the centre's place along the edge, times size
+        close = ((np.abs(side) <= CELL_DELTA * size) & (along >= -CELL_DELTA * size)
+                 & (along <= size * (size + CELL_DELTA)))
+        near_at.append(np.flatnonzero(close))
+        near_id.append(edge[h[close]])
+    return inside, (np.concatenate(near_at), np.concatenate(near_id))
 
 
 def _build(g: _Grid, tri: Floats, R: _Rows, pid: Ints, ref: Floats, slack: Floats,
@@ -552,6 +648,7 @@ def _test(g: _Grid, tri: Floats, R: _Rows, t_level: Ints, far: list[Floats],
     alive: Bools = inside_page & np.logical_and.reduce(np.isfinite(R.plane), axis=0)
     if among is not None:
         alive &= among
+    least_t = _corner_depths(R, tri, np.arange(len(tri)))[0]
     carry_t = np.zeros(0, np.int64)
     carry_c = np.zeros(0, np.int64)
     for l in range(g.top, -1, -1):
@@ -565,6 +662,7 @@ def _test(g: _Grid, tri: Floats, R: _Rows, t_level: Ints, far: list[Floats],
         touch = _tri_touches(R, t, x0, y0, x1, y1)
         t, c, x0, y0, x1, y1 = t[touch], c[touch], x0[touch], y0[touch], x1[touch], y1[touch]
         zlo, zhi = _plane_range(R.plane.take(t, axis=1), x0, y0, x1, y1)
+        zlo = np.maximum(zlo, least_t[t])  # (no point of the triangle is nearer than its nearest corner)
         fail = ~(zlo > far[l][c] + 2.0 * eps)
         # hopeless: not behind even the least far depth inside the cell
         alive[t[fail & ~(zhi > least[l][c] + 2.0 * eps)]] = False

@@ -47,6 +47,12 @@ CLIP_SLACK_PX: Final = 1e-6
 # px: the z-pyramid's touch tests are widened by this much, so rounding never loses a cell.
 CELL_DELTA: Final = 1e-7
 
+# Relative: a sheet member's orientation on the page (the sign of its area, which the sheets'
+# winding counts add up) is trusted where twice its area exceeds this times the product of two
+# of its edges (float64 rounds that cross product at ~1e-16 of it); thinner triangles are left
+# out of sheets.
+SHEET_SINE: Final = 1e-9
+
 # Relative to the depth range over the page: neighbours join one panel where their planes
 # agree to this (a planar CAD face cut into slivers is one panel; float32 rounding of its
 # corners, ~1e-7 relative, gives disagreements of 1e-12 to 1e-10).

@@ -46,7 +46,7 @@ import numpy as np
 import shapely
 
 from vecillus.clip import clip_halfspace, edge_halfplanes, polygon_area
-from vecillus.cull import depth_complexity, fine_for_sheets, hidden_by_cells, shared_edges
+from vecillus.cull import depth_complexity, edge_pairs, fine_for_sheets, hidden_by_cells
 from vecillus.geom import (expanded_ranges, grouped_union, polygon_parts, polygons_from_padded, rows_max, rows_min,
                            snap, triangle_polygons)
 from vecillus.layers import Layering, layered_visible
@@ -311,9 +311,10 @@ def _general(idx: Ints, tri: Floats, depth: Floats, rank: Ints, area: Floats, pl
     polys = triangle_polygons(tri)
     dmin, dmax = rows_min(depth), rows_max(depth)
     # (the shared edges serve both the panels and the culling that may follow)
-    shared = None
+    shared = joined = None
     if page is not None and not culled and len(tri) >= CULL_MIN and may_share_planes(planes, page[0], page[1], drange):
-        shared = shared_edges(tri)
+        h0, h1, across, consistent = edge_pairs(tri)
+        shared, joined = (h0[across], h1[across]), (h0[consistent], h1[consistent])
     tiles = flat_tiles(tri, planes, polys, area, rank, eps, page[0], page[1], drange, shared) if page is not None else None
     occluder = None if tiles is None else ~tiles.member
     ui, uj = overlapping_pairs(tri, lines, polys, occluder, None if occluder is None else (dmin, dmax, eps))
@@ -329,7 +330,7 @@ def _general(idx: Ints, tri: Floats, depth: Floats, rank: Ints, area: Floats, pl
     if page is not None and not culled and not pays and fine_for_sheets(tri, page[0], page[1]):
         sheet = _sheet_pays(dmin, dmax, eps, ui, uj, occluder)
     if page is not None and (pays or sheet is not None):
-        kept = ~hidden_by_cells(tri, planes, lines, eps, page[0], page[1], drange, shared, sheet)
+        kept = ~hidden_by_cells(tri, planes, lines, eps, page[0], page[1], drange, shared, sheet, joined)
         (idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax,
          occluder, ui, uj, ti, tk, tiles, behind) = _drop_culled(kept, idx, tri, depth, rank, area, planes, lines,
                                                                 polys, dmin, dmax, occluder, ui, uj, ti, tk, tiles,
