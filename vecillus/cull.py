@@ -209,12 +209,8 @@ def edge_pairs(tri: Floats) -> tuple[Ints, Ints, Bools, Bools]:
     side: the surface goes on across the edge; else it folds over there) and `consistent` (the
     two run the edge in opposite directions, as the faces of one consistently oriented
     surface do)."""
-    p = tri.reshape(-1, 2)
-    q = np.roll(tri, -1, axis=1).reshape(-1, 2)
     third = np.roll(tri, -2, axis=1).reshape(-1, 2)
-    swap = (p[:, 0] > q[:, 0]) | ((p[:, 0] == q[:, 0]) & (p[:, 1] > q[:, 1]))
-    a = np.where(swap[:, None], q, p)
-    b = np.where(swap[:, None], p, q)
+    swap, a, b = _half_edges(tri)
     key = np.stack([a[:, 0], a[:, 1], b[:, 0], b[:, 1]], axis=1)
     order = np.lexsort(key.T[::-1])
     ks = key[order]
@@ -236,19 +232,21 @@ def edge_pairs(tri: Floats) -> tuple[Ints, Ints, Bools, Bools]:
     return h0[keep], h1[keep], sides[keep] < 0, (swap[h0] != swap[h1])[keep]
 
 
+def _half_edges(tri: Floats) -> tuple[Bools, Floats, Floats]:
+    """Every half-edge's corners (triangle * 3 + corner: from that corner to the next), the
+    lesser first (by x, then y): (swap: the half-edge runs from the greater, lo, hi). Both
+    triangles sharing an edge get the same two floats in the same order."""
+    p = tri.reshape(-1, 2)
+    q = np.roll(tri, -1, axis=1).reshape(-1, 2)
+    swap = (p[:, 0] > q[:, 0]) | ((p[:, 0] == q[:, 0]) & (p[:, 1] > q[:, 1]))
+    return swap, np.where(swap[:, None], q, p), np.where(swap[:, None], p, q)
+
+
 def shared_edges(tri: Floats) -> tuple[Ints, Ints]:
     """Edges that two triangles share from opposite sides on the page (edge_pairs, across):
     pairs (h0, h1) of half-edge indices."""
     h0, h1, across, _ = edge_pairs(tri)
     return h0[across], h1[across]
-
-
-def sheet_edges(tri: Floats) -> tuple[Ints, Ints]:
-    """The edges sheets join across (_sheet_far): those two triangles share running it in
-    opposite directions (edge_pairs, consistent), whether the surface goes on across it or
-    folds over there."""
-    h0, h1, _, consistent = edge_pairs(tri)
-    return h0[consistent], h1[consistent]
 
 
 def components(n: int, a: Ints, b: Ints) -> Ints:
@@ -321,23 +319,24 @@ def hidden_by_cells(tri: Floats, planes: Floats, lines: Floats, eps: float, widt
     the triangles' shared_edges if the caller has them; `sheets`, (the triangles that may be
     hidden, those that may cover them) where sheets of small triangles are to cover cells as
     well (_sheet_far): only the first are tested; `joined`, the edges sheets join across
-    (sheet_edges), if the caller has them."""
+    (edge_pairs, consistent), if the caller has them."""
     T = len(tri)
     if T < 2:
         return np.zeros(T, dtype=bool)
     g = _Grid(width, height)
-    if sheets is not None and joined is None:  # (one pass for both kinds of edges)
-        h0, h1, across, consistent = edge_pairs(tri)
-        joined = (h0[consistent], h1[consistent])
-        shared = (h0[across], h1[across]) if shared is None else shared
-    shared = shared_edges(tri) if shared is None else shared
-    pid, ref, slack = panels(tri, planes, width, height, drange, shared)
-    good = pid >= 0
     R = _Rows(tri, lines, planes)
     t_level = g.start_level(np.maximum(R.box[2] - R.box[0], R.box[3] - R.box[1]))
     sheet_far = None
     if sheets is not None:
-        sheet_far = _sheet_far(g, tri, R, t_level, sheet_edges(tri) if joined is None else joined, sheets[1])
+        if joined is None:  # (one pass for both kinds of edges)
+            h0, h1, across, consistent = edge_pairs(tri)
+            joined = (h0[consistent], h1[consistent])
+            shared = (h0[across], h1[across]) if shared is None else shared
+        sheet_far = _sheet_far(g, tri, R, t_level, joined, sheets[1])
+    shared = shared_edges(tri) if shared is None else shared
+    pid, ref, slack = panels(tri, planes, width, height, drange, shared)
+    good = pid >= 0
+    if sheets is not None:
         # a panel of one small triangle covers no more than its sheet does, or (if it covers
         # nothing wholly in front) than what matters: leaving it out proves less, never wrong
         alone = np.bincount(pid[good], minlength=len(ref))[np.maximum(pid, 0)] == 1
@@ -364,8 +363,8 @@ def _sheet_far(g: _Grid, tri: Floats, R: _Rows, t_level: Ints, joined: tuple[Int
     """The far depths of the cells of level 0 that *sheets* cover (inf elsewhere). A sheet is
     a set of small triangles (starting at most at SHEET_LEVEL, among `cover`, those that may
     cover something, and not so thin that the sign of their area is in doubt) joined across
-    the edges `joined` (sheet_edges): a piece of one consistently oriented surface, which may
-    fold over on the page. Its *winding number* at a point is the sum, over the members that
+    the edges `joined` (edge_pairs, consistent): a piece of one consistently oriented
+    surface, which may fold over on the page. Its *winding number* at a point is the sum, over the members that
     hold the point, of each one's orientation on the page (+1 or -1). Across an edge two
     members share it does not change: where the surface goes on across the edge, the point
     leaves one member and enters the other, of the same orientation; where it folds over, it
@@ -464,12 +463,9 @@ def _holds_centre(tri: Floats, orient: Floats, t: Ints, xc: Floats, yc: Floats, 
     CELL_DELTA of the centre: where there are two such edges, rounding could put the centre on
     sides of them that no one point has. (Near an edge's line but beyond its ends, the centre
     is clear of the member by another of its edges, or near that one too.)"""
-    p = tri.reshape(-1, 2)
-    q = np.roll(tri, -1, axis=1).reshape(-1, 2)
-    swap = (p[:, 0] > q[:, 0]) | ((p[:, 0] == q[:, 0]) & (p[:, 1] > q[:, 1]))
-    lo = np.where(swap[:, None], q, p)
-    d = np.where(swap[:, None], p - q, q - p)
-    edge = np.arange(len(p))
+    swap, lo, hi = _half_edges(tri)
+    d = hi - lo
+    edge = np.arange(len(lo))
     edge[np.maximum(h0, h1)] = np.minimum(h0, h1)  # (one id per joined edge)
     inside = np.ones(len(t), dtype=bool)
     near_at, near_id = [], []

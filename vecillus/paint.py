@@ -12,7 +12,7 @@ gradient with a stop at every knot is exact. Paint also holds the flat colour of
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Iterator
 
 import numpy as np
 
@@ -54,15 +54,12 @@ def corner_normals(scene: Any, face_normals: FloatArray, angle_deg: float) -> Fl
         k, cn = vs[first], n3[order[first]]  # (k sorted: each vertex's classes in one run)
         cs = np.stack([np.bincount(cls, weights=ang[cidx] * n3[:, ax], minlength=len(k)) for ax in range(3)],
                       axis=1)
-        starts = np.flatnonzero(np.concatenate([[True], k[1:] != k[:-1]]))
-        counts = np.diff(np.concatenate([starts, [len(k)]]))
         # each class c adds up the classes d at its vertex within the angle of it, d in order:
         # the vertices with m classes at a time, as (vertices, m, m) blocks (a fine noisy mesh
         # has half its corners on "creases", each its own class: millions of pairs)
         cos_max = np.cos(np.radians(angle_deg)) - COS_SLACK
         sel = np.empty((len(k), 3))
-        for m in np.unique(counts).tolist():
-            cl = starts[counts == m][:, None] + np.arange(m)  # (vertices, m) their classes
+        for m, cl in _runs_by_length(k):  # cl: (vertices, m) their classes
             c = cn[cl]
             near = (c[:, :, None, 0] * c[:, None, :, 0] + c[:, :, None, 1] * c[:, None, :, 1]
                     + c[:, :, None, 2] * c[:, None, :, 2]) >= cos_max
@@ -83,16 +80,21 @@ def _by_vertex_then_normal(vert: IntArray, q: IntArray) -> IntArray:
     vertices with m rows at a time): a four-key sort of millions of rows costs several times
     as much."""
     by_v = np.argsort(vert, kind="stable")
-    vs = vert[by_v]
-    starts = np.flatnonzero(np.concatenate([[True], vs[1:] != vs[:-1]])) if len(vs) else np.zeros(0, np.int64)
-    counts = np.diff(np.concatenate([starts, [len(vs)]]))
     order = np.empty_like(by_v)
-    for m in np.unique(counts).tolist():
-        at = starts[counts == m][:, None] + np.arange(m)  # (vertices, m) positions in by_v
+    for _, at in _runs_by_length(vert[by_v]):  # at: (vertices, m) positions in by_v
         rows = by_v[at]
         qq = q[rows]
         order[at] = np.take_along_axis(rows, np.lexsort((qq[..., 2], qq[..., 1], qq[..., 0]), axis=-1), axis=1)
     return order
+
+
+def _runs_by_length(keys: IntArray) -> Iterator[tuple[int, IntArray]]:
+    """The runs of equal values in sorted `keys`, those of one length m at a time: (m, the
+    runs' positions as a (runs, m) array)."""
+    starts = np.flatnonzero(np.concatenate([[True], keys[1:] != keys[:-1]])) if len(keys) else np.zeros(0, np.int64)
+    counts = np.diff(np.concatenate([starts, [len(keys)]]))
+    for m in np.unique(counts).tolist():
+        yield m, starts[counts == m][:, None] + np.arange(m)
 
 
 @dataclass(frozen=True)

@@ -714,8 +714,12 @@ def clashing_owners(i: Ints, j: Ints, ui: Ints, uj: Ints, T: int) -> Bools:
     from the one with fewer of those owners (on CAD parts a large face overlaps hundreds of
     slivers and hides few of their owners)."""
     clash = np.zeros(T, dtype=bool)
-    if len(i) == 0:
+    occ = np.zeros(T, dtype=bool)
+    occ[j] = True
+    both = occ[ui] & occ[uj]
+    if not both.any():  # (no two occluders overlap at all)
         return clash
+    a, b = ui[both], uj[both]
     keys = np.sort(i.astype(np.int64) * T + j)  # the ordered pairs are distinct
 
     def probe(owner: Ints, other: Ints) -> None:
@@ -724,10 +728,6 @@ def clashing_owners(i: Ints, j: Ints, ui: Ints, uj: Ints, T: int) -> Bools:
         pos = np.minimum(np.searchsorted(keys, key), len(keys) - 1)
         clash[owner[keys[pos] == key]] = True
 
-    occ = np.zeros(T, dtype=bool)
-    occ[j] = True
-    both = occ[ui] & occ[uj]
-    a, b = ui[both], uj[both]
     ends = np.concatenate([a, b])
     order = np.argsort(ends, kind="stable")
     fellow = np.concatenate([b, a])[order]  # each occluder's overlapping fellows, in one run per occluder
@@ -737,7 +737,7 @@ def clashing_owners(i: Ints, j: Ints, ui: Ints, uj: Ints, T: int) -> Bools:
     owner, occl = i[live], j[live]
     for r in range(CLASH_ROUNDS):
         if len(owner) == 0:
-            return clash
+            break
         probe(owner, fellow[first[occl] + r])
         keep = ~clash[owner] & (deg[occl] > r + 1)
         owner, occl = owner[keep], occl[keep]
@@ -745,8 +745,8 @@ def clashing_owners(i: Ints, j: Ints, ui: Ints, uj: Ints, T: int) -> Bools:
         return clash
     # the owners left: each pair of their occluders that overlap, from the side with fewer owners
     owned = np.bincount(occl, minlength=T)
-    both = (owned[a] > 0) & (owned[b] > 0)
-    a, b = a[both], b[both]
+    held = (owned[a] > 0) & (owned[b] > 0)
+    a, b = a[held], b[held]
     swap = owned[a] > owned[b]
     a, b = np.where(swap, b, a), np.where(swap, a, b)
     order = np.argsort(occl, kind="stable")
