@@ -61,3 +61,28 @@ def test_row_gathers_match_numpy():
         assert np.array_equal(take_rows(A[..., 0], idx), np.take_along_axis(A[..., 0], idx, axis=1))
         keep = rng.random((M, L)) < rng.choice([0.0, 0.4, 1.0], size=(M, 1))
         assert np.array_equal(kept_first(keep), np.argsort(~keep, axis=1, kind="stable"))
+
+
+def test_distinct_matches_numpy_unique():
+    # distinct stands in for np.unique (without its optional outputs) everywhere in the
+    # package: the same values, dtype and order, NaNs collapsed to one as np.unique does
+    from vecillus.geom import distinct
+    rng = np.random.default_rng(12)
+    cases = [np.zeros(0, np.int64), np.array([7]), rng.integers(0, 5, 1000), rng.integers(0, 10**12, 5000),
+             rng.integers(-3, 3, (40, 3)), rng.random(200) < 0.5, np.array([2.0, np.nan, -0.0, 0.0, np.nan, 1.5]),
+             np.array([np.nan, np.nan]), np.round(rng.normal(size=300), 1), np.zeros(0, bool)]
+    for a in cases:
+        want, got = np.unique(a), distinct(a)
+        assert got.dtype == want.dtype and got.shape == want.shape
+        assert np.array_equal(got, want, equal_nan=want.dtype.kind == "f")
+    assert distinct([3, 1, 3]).tolist() == [1, 3]
+
+
+def test_is_in_matches_numpy_isin():
+    from vecillus.geom import is_in
+    rng = np.random.default_rng(13)
+    for a, b in ((rng.integers(0, 50, (30, 4)), rng.integers(0, 50, 20)), (rng.integers(0, 9, 100), np.zeros(0, np.int64)),
+                 (np.zeros(0, np.int64), np.arange(5)), (rng.integers(-10**12, 10**12, 3000), rng.integers(-10**12, 10**12, 800)),
+                 (np.arange(10, dtype=np.int32), np.array([3, 9, 11], dtype=np.int64)), (np.array([1.0, np.nan, 2.5]), [np.nan, 2.5])):
+        got = is_in(a, b)
+        assert got.shape == np.shape(a) and np.array_equal(got, np.isin(a, b))

@@ -180,7 +180,8 @@ def test_malformed_stl_one_line_error_exit_2(tmp_path):
 HEAVY = ("trimesh", "scipy", "cairosvg", "cairocffi", "svgwrite", "dask", "distributed", "sphinx", "docutils")
 
 
-OWN = ("vecillus.build", "vecillus.sphinx")  # for `vecillus build` and Sphinx only
+OWN = ("vecillus.build", "vecillus.sphinx",  # for `vecillus build` and Sphinx only
+       "numpy.ma")  # (np.unique imports it on its first call: the package calls geom.distinct)
 
 
 def _imported_by_cli(args, cwd):

@@ -53,6 +53,7 @@ from shapely.geometry import LineString, Point, Polygon, box
 
 from vecillus.drawing import Callouts, Text
 from vecillus.errors import VecillusError, check_keys, quote
+from vecillus.geom import distinct
 from vecillus.tolerances import ANCHOR_DEPTH, GRID, SWAP_GAIN, TINY
 
 Arr = npt.NDArray[Any]
@@ -212,7 +213,7 @@ def is_hidden(view: View, p: Sequence[float]) -> bool:
     if not ok.any():
         return False
     zs = a[ok, 2] - (n[ok, 0] * (xy[0] - a[ok, 0]) + n[ok, 1] * (xy[1] - a[ok, 1])) / n[ok, 2]
-    allz = view.ndc(np.unique(view.fragment_face))[..., 2]
+    allz = view.ndc(distinct(view.fragment_face))[..., 2]
     tol = ANCHOR_DEPTH * max(float(allz.max() - allz.min()), TINY)
     return not bool((zs >= z - tol).any())
 

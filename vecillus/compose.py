@@ -32,7 +32,7 @@ import shapely
 from vecillus.camera import Page
 from vecillus.drawing import (WHITE, Canvas, Drawing, Fills, Gradients, LineLayer, Pieces, place_in_fill,
                               no_gradients, no_pieces, rgb24)
-from vecillus.geom import grouped_union, polygonal, rows_max, rows_min, take_rows, triangle_polygons
+from vecillus.geom import distinct, grouped_union, polygonal, rows_max, rows_min, take_rows, triangle_polygons
 from vecillus.tolerances import (DIFF_STEP, FLAT_SPAN, GRID, INVISIBLE_INTENSITY, MIN_PIECE_PX2, SOLVE_DET,
                                  STOP_TOLERANCE, TINY, WEAK_GRADIENT)
 from vecillus.lines import KINDS
@@ -268,7 +268,7 @@ class _FaceGradients:
         """Which of these fragments' spans [smin, smax] hold no knot of their ramp inside."""
         rid = self.paint.ramp[self.f[member]]
         out = np.zeros(len(member), dtype=bool)
-        for r in np.unique(rid):  # a loop over ramps (parts)
+        for r in distinct(rid):  # a loop over ramps (parts)
             knots = self.paint.ramps[r].knots
             sel = np.nonzero(rid == r)[0]
             i = member[sel]
@@ -280,7 +280,7 @@ class _FaceGradients:
         """Each fragment's ramp at its s (one of smin, smax): (n, 3) RGB."""
         out = np.empty((len(member), 3))
         rid = self.paint.ramp[self.f[member]]
-        for r in np.unique(rid):
+        for r in distinct(rid):
             sel = rid == r
             out[sel] = self.paint.ramps[r](s[member[sel]])
         return out
@@ -341,7 +341,7 @@ def ramp_span(paint: Paint, faces: Arr, smin: Arr, smax: Arr) -> tuple[Arr, Arr,
     hi = np.empty((len(faces), 3))
     mid = np.empty((len(faces), 3))
     rid = paint.ramp[faces]
-    for r in np.unique(rid):  # a loop over ramps (parts), each over all its faces at once
+    for r in distinct(rid):  # a loop over ramps (parts), each over all its faces at once
         m = rid == r
         ramp = paint.ramps[r]
         ends = np.stack([ramp(smin[m]), ramp(smax[m])])
@@ -402,7 +402,7 @@ def _pieces_by_fill(paint: Paint, face_page: Arr, f: Arr, hi_n: list[int], membe
     hi = np.asarray(hi_n, dtype=np.int64)
     idx = member[hi]
     rid = paint.ramp[f[idx]]
-    for r in np.unique(rid):
+    for r in distinct(rid):
         sel = np.nonzero(rid == r)[0]
         ii = idx[sel]
         k, g, a, b, stops = highlighted_pieces(paint.ramps[r], face_page[f[ii]], paint.scalar[f[ii]], w[ii],

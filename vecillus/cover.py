@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import shapely
 
-from vecillus.geom import grouped_union
+from vecillus.geom import distinct, grouped_union, is_in
 
 if TYPE_CHECKING:
     from vecillus.geom import Bools, Floats, Geoms, Ints
@@ -46,8 +46,8 @@ def hidden_under(t: Ints, g: Ints, alone: Bools, together: Bools, outline: Geoms
     if alone.any():
         a = np.nonzero(alone)[0]
         ids, inv = np.unique(g[a], return_inverse=True)
-        hit = np.unique(t[a][shapely.covers(outline[ids][inv.reshape(-1)], polys[t[a]])])
-    rest = together & ~np.isin(t, hit)
+        hit = distinct(t[a][shapely.covers(outline[ids][inv.reshape(-1)], polys[t[a]])])
+    rest = together & ~is_in(t, hit)
     if not rest.any():
         return hit
     order = np.lexsort((g[rest], t[rest]))
@@ -69,7 +69,7 @@ def hidden_under(t: Ints, g: Ints, alone: Bools, together: Bools, outline: Geoms
     inv = inv.reshape(-1)
     pos = np.arange(len(tt)) - np.repeat(first, n)
     exact = np.logical_and.reduceat(gg == gg[np.repeat(first[rep[inv]], n) + pos], first)
-    sets = np.unique(inv[exact])
+    sets = distinct(inv[exact])
     m = n[rep[sets]]
     members = np.repeat(first[rep[sets]], m) + np.arange(m.sum()) - np.repeat(np.cumsum(m) - m, m)
     ids, ginv = np.unique(gg[members], return_inverse=True)
@@ -77,7 +77,7 @@ def hidden_under(t: Ints, g: Ints, alone: Bools, together: Bools, outline: Geoms
     shapely.prepare(cover)
     which = np.searchsorted(sets, inv[exact])
     more = owner[exact][shapely.covers(cover[which], polys[owner[exact]])]
-    return np.union1d(hit, more)
+    return distinct(np.concatenate([hit, more]))
 
 
 def all_per_pair(key: Ints, ok: Bools) -> tuple[Ints, Bools]:
@@ -98,4 +98,4 @@ def panel_candidates(tiles: Tiles, dmin: Floats, eps: float, ti: Ints, tk: Ints,
     tiles was dropped as lying behind it (`behind`: (triangle, panel) arrays, tile_pairs)."""
     P = len(tiles.outline)
     key, ahead = all_per_pair(ti.astype(np.int64) * P + tiles.tile_panel[tk], tiles.dmax[tk] + eps < dmin[ti])
-    return key // P, key % P, ahead, ahead & ~np.isin(key, behind[0].astype(np.int64) * P + behind[1])
+    return key // P, key % P, ahead, ahead & ~is_in(key, behind[0].astype(np.int64) * P + behind[1])

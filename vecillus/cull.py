@@ -52,7 +52,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from vecillus.geom import rows_max, rows_min
+from vecillus.geom import distinct, is_in, rows_max, rows_min
 from vecillus.tolerances import CELL_DELTA, HUGE, PLANE_TOL, SHEET_SINE
 
 if TYPE_CHECKING:
@@ -397,7 +397,7 @@ def _sheet_far(g: _Grid, tri: Floats, R: _Rows, t_level: Ints, joined: tuple[Int
     q = np.roll(tri, -1, axis=1).reshape(-1, 2)[bnd]
     n = g.size(lev)
     ei, ec = _segment_cells(g, lev, p, q, np.minimum(p, q), np.maximum(p, q))
-    crossed = np.unique(sheet[np.nonzero(bnd)[0] // 3][ei] * n + ec)
+    crossed = distinct(sheet[np.nonzero(bnd)[0] // 3][ei] * n + ec)
     members = np.nonzero(small)[0]
     it, c = g.bbox_cells(lev, *R.lo_hi(members))
     t = members[it]
@@ -570,11 +570,11 @@ def _cover_cells(g: _Grid, l: int, t: Ints, c: Ints, x0: Floats, y0: Floats, x1:
     key = pid[t] * n + c
     # the panel's boundary edges at this level, where they reach a cell of a live key
     sel = np.nonzero((e_top >= l))[0]
-    sel = sel[np.isin(e_pid[sel], np.unique(pid[t]))]
+    sel = sel[is_in(e_pid[sel], distinct(pid[t]))]
     crossed = np.zeros(0, np.int64)
     if len(sel):
         ei, ec = _segment_cells(g, l, bnd_p[sel], bnd_q[sel], e_lo[sel], e_hi[sel])
-        crossed = np.unique(e_pid[sel][ei] * n + ec)
+        crossed = distinct(e_pid[sel][ei] * n + ec)
     cxm, cym = (x0 + x1) * 0.5, (y0 + y1) * 0.5
     A, B, C = R.lines(t)
     centre_in = np.ones(len(t), dtype=bool)

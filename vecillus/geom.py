@@ -83,6 +83,35 @@ def kept_first(keep: Bools) -> Ints:
     return order
 
 
+def distinct(a: ArrayLike) -> NDArray[Any]:
+    """np.unique(a): the sorted distinct values of `a`, flattened (NaNs, if any, as one, last).
+    numpy 2's np.unique without its optional outputs goes through a hash table, some 10 to 30
+    times slower than this sort on a million integers, and on its first call imports numpy.ma
+    (to ask whether `a` is masked), a fifth of a small render's start-up."""
+    s = np.sort(np.asarray(a).ravel())
+    if s.size == 0:
+        return s
+    keep = np.empty(s.size, dtype=bool)
+    keep[0] = True
+    np.not_equal(s[1:], s[:-1], out=keep[1:])
+    if s.dtype.kind in "fc" and np.isnan(s[-1]):
+        keep[np.flatnonzero(np.isnan(s))[1:]] = False
+    out: NDArray[Any] = s[keep]
+    return out
+
+
+def is_in(a: ArrayLike, b: ArrayLike) -> Bools:
+    """np.isin(a, b): per element of `a`, whether `b` holds it, by a binary search in
+    distinct(b) (np.isin calls np.unique on `b`; see distinct)."""
+    a = np.asarray(a)
+    u = distinct(b)
+    if u.size == 0:
+        return np.zeros(a.shape, dtype=bool)
+    at = np.minimum(np.searchsorted(u, a), u.size - 1)
+    out: Bools = u[at] == a
+    return out
+
+
 def rows_norm(a: NDArray[Any]) -> NDArray[Any]:
     """np.linalg.norm(a, axis=-1) for (..., k) vectors with k small, the same bits (the sum
     of squares in the order numpy's reduction takes for so few terms), without its slow
@@ -153,7 +182,7 @@ def grouped_union(geoms: ArrayLike, groups: ArrayLike, grid_size: float | None =
     multi = np.nonzero(~single)[0]
     if len(multi):
         bucket = np.ceil(np.log2(counts[multi])).astype(int)
-        for b in np.unique(bucket):
+        for b in distinct(bucket):
             # a bucket's rows in batches of about UNION_BATCH members: GEOS copies every
             # member into a collection per row, so this bounds the memory of the copies
             members = multi[bucket == b]
@@ -245,7 +274,7 @@ def expanded_ranges(lo: Ints, count: Ints, block: int) -> Iterator[tuple[int, in
     one index array, in blocks of about `block` indices (bounds the memory of the expansion)."""
     csum = np.cumsum(count)
     cuts = np.searchsorted(csum, np.arange(block, int(csum[-1]) if len(csum) else 0, block))
-    bounds = np.unique(np.concatenate([[0], cuts, [len(lo)]]))
+    bounds = distinct(np.concatenate([[0], cuts, [len(lo)]]))
     for s, e in zip(bounds[:-1].tolist(), bounds[1:].tolist()):
         c = count[s:e]
         yield s, e, np.repeat(lo[s:e], c) + np.arange(c.sum()) - np.repeat(np.cumsum(c) - c, c)

@@ -59,7 +59,7 @@ import numpy as np
 import shapely
 
 from vecillus.cull import components
-from vecillus.geom import grouped_union, only_polygons, rows_max, rows_min, triangle_polygons
+from vecillus.geom import distinct, grouped_union, only_polygons, rows_max, rows_min, triangle_polygons
 from vecillus.tolerances import CLIP_SLACK_PX, GRID
 
 if TYPE_CHECKING:
@@ -134,7 +134,7 @@ def occlusion_layers(tri: Floats, planes: Floats, lines: Floats,
     back = np.concatenate([ui[j_front], uj[i_front]])
     gf, gb = group[front], group[back]
     apart = gf != gb
-    key = np.unique(gf[apart] * G + gb[apart])
+    key = distinct(gf[apart] * G + gb[apart])
     src, dst = key // G, key % G
     rank = _topological_rank(G, src, dst)
     if rank is None:
@@ -179,7 +179,7 @@ def _topological_rank(G: int, src: Ints, dst: Ints) -> Ints | None:
         start, count = ptr[frontier], ptr[frontier + 1] - ptr[frontier]
         out = dst[np.repeat(start, count) + (np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count))]
         np.subtract.at(indeg, out, 1)
-        t = np.unique(out)
+        t = distinct(out)
         frontier = t[indeg[t] == 0]
     else:
         return None
@@ -254,7 +254,7 @@ def layered_visible(tri: Floats, planes: Floats, lines: Floats, area: Floats, ra
     polys[cut] = only_polygons(shapely.set_precision(polys[cut], GRID))
     if got is None:
         return polys, all_i, all_j, None
-    ahead = np.unique(fronts[:, -1][fronts[:, -1] >= 0])
+    ahead = distinct(fronts[:, -1][fronts[:, -1] >= 0])
     if int(shapely.get_num_coordinates(covers[ahead]).sum()) > LINE_EDGES_PER_FACE * len(tri) + LINE_EDGES_MIN:
         covers, fronts = chunk_halving(covers, fronts, starts, tops)
     return polys, ui, uj, Layering(layer=layer, covers=covers, fronts=fronts, buried=buried)

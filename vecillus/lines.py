@@ -20,7 +20,7 @@ import numpy as np
 import shapely
 
 from vecillus.clip import edge_halfplanes, polygon_area
-from vecillus.geom import rows_max, rows_min, rows_norm
+from vecillus.geom import distinct, is_in, rows_max, rows_min, rows_norm
 from vecillus.scene import edge_keys, used_vertices
 from vecillus.projection import clip_planes, depth_of, page_xy
 from vecillus.tolerances import (ALONG_SINE, COINCIDE, COVER_PAD_PX, CUT_SLACK, GRID, MIN_HIDDEN_PX, MIN_LINE_PX, SWEEP_END,
@@ -359,7 +359,7 @@ def _shared_kind(scene: Scene, tol: float, looks: Ints, multi: Bools, inv: Ints,
     # a look found on one side only (edges with faces on both sides)
     nl = int(looks.max()) + 1
     s = side != 0
-    u = np.unique((e[s] * 2 + (side[s] > 0)) * nl + looks[part[H[s]]])
+    u = distinct((e[s] * 2 + (side[s] > 0)) * nl + looks[part[H[s]]])
     ue, ul = u // (2 * nl), u % nl
     el = ue * nl + ul
     _, first, n_sides = np.unique(el, return_index=True, return_counts=True)
@@ -628,7 +628,7 @@ def _single_lines_by_part(kind: Ints, q0: Floats, q1: Floats, part: Ints,
     Python loop over the parts."""
     out: dict[str, list[Any]] = {k: [] for k in KINDS}
     taken = None
-    for p in np.unique(part).tolist():
+    for p in distinct(part).tolist():
         mine: dict[str, list[Any]] = {k: [] for k in KINDS}
         m = np.nonzero(part == p)[0]
         _chain(mine, kind[m], np.arange(len(m)), q0[m], q1[m])
@@ -950,8 +950,8 @@ def _own_face(n_seg: int, inc_e: Ints, inc_f: Ints, seg: Ints, face: Ints, n_fac
     count = np.bincount(inc_e, minlength=n_seg)
     width = int(count.max()) if len(count) else 0
     if width > OWN_SLOTS:
-        key = np.unique(inc_e.astype(np.int64) * (n_faces + 1) + inc_f)
-        mine: Bools = np.isin(seg.astype(np.int64) * (n_faces + 1) + face, key)
+        key = distinct(inc_e.astype(np.int64) * (n_faces + 1) + inc_f)
+        mine: Bools = is_in(seg.astype(np.int64) * (n_faces + 1) + face, key)
         return mine
     order = np.argsort(inc_e, kind="stable")
     e, f = inc_e[order], inc_f[order]
@@ -977,12 +977,19 @@ def _complement(n_seg: int, seg: Ints, lo: Floats, hi: Floats) -> tuple[Ints, Fl
     head = first & (lo > 0)
     between = ~first[1:] & (lo[1:] > hi[:-1])
     tail = last & (hi < 1)
-    untouched = np.setdiff1d(np.arange(n_seg), seg)
+    untouched = _not_in(n_seg, seg)
     out_seg = np.concatenate([seg[head], seg[1:][between], seg[tail], untouched])
     out_lo = np.concatenate([np.zeros(head.sum()), hi[:-1][between], hi[tail], np.zeros(len(untouched))])
     out_hi = np.concatenate([lo[head], lo[1:][between], np.ones(tail.sum()), np.ones(len(untouched))])
     o = np.lexsort((out_lo, out_seg))
     return out_seg[o], out_lo[o], out_hi[o]
+
+
+def _not_in(n: int, idx: Ints) -> Ints:
+    """np.setdiff1d(np.arange(n), idx), by a mask: the indices below n that idx lacks."""
+    m = np.ones(n, dtype=bool)
+    m[idx] = False
+    return np.flatnonzero(m)
 
 
 def _visible_intervals(n_seg: int, seg: Ints, lo: Floats, hi: Floats) -> tuple[Ints, Floats, Floats]:
@@ -1001,7 +1008,7 @@ def _visible_intervals(n_seg: int, seg: Ints, lo: Floats, hi: Floats) -> tuple[I
     last = np.concatenate([seg[1:] != seg[:-1], [True]]) if len(seg) else np.zeros(0, bool)
     t_seg, t_lo = seg[last], reach[last]
     tail = t_lo < 1.0
-    untouched = np.setdiff1d(np.arange(n_seg), seg)
+    untouched = _not_in(n_seg, seg)
     all_seg = np.concatenate([g_seg, t_seg[tail], untouched])
     all_lo = np.concatenate([g_lo, t_lo[tail], np.zeros(len(untouched))])
     all_hi = np.concatenate([g_hi, np.ones(tail.sum()), np.ones(len(untouched))])

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from vecillus.geom import distinct
 from vecillus.shading import FloatArray, IntArray, cool_warm, tangent_frame, unit, vertex_star
 from vecillus.tolerances import FIT_RIDGE, FLAT_CURVATURE, PARALLEL, TINY, UMBILIC
 
@@ -101,7 +102,7 @@ def clamped_ramp(knots: ArrayLike, colors: ArrayLike) -> Ramp:
             for level in (0.0, 1.0):
                 if (a - level) * (b - level) < 0:
                     extra.append(knots[k] + (level - a) / (b - a) * (knots[k + 1] - knots[k]))
-    allk = np.unique(np.concatenate([knots, extra]))
+    allk = distinct(np.concatenate([knots, extra]))
     cols = np.stack([np.interp(allk, knots, colors[:, c]) for c in range(3)], axis=-1)
     return Ramp(allk, np.clip(cols, 0.0, 1.0))
 
@@ -219,7 +220,7 @@ def metal_axis(normals: FloatArray, areas: FloatArray, given: ArrayLike | None =
         perp = np.abs(normals @ a) < np.sin(np.radians(10))
         u, v = tangent_frame(a)
         theta = np.arctan2(normals[perp] @ v, normals[perp] @ u)
-        occupied = len(np.unique(np.floor((theta + np.pi) / (2 * np.pi) * bins)))
+        occupied = len(distinct(np.floor((theta + np.pi) / (2 * np.pi) * bins)))
         sc = (occupied, round(float(areas[perp].sum()) / max(float(areas.sum()), TINY), 9))
         if sc > score:
             best, score = a, sc

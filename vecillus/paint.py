@@ -16,7 +16,7 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from vecillus.geom import rows_norm
+from vecillus.geom import distinct, rows_norm
 from vecillus.models import Part, Ramp, builder
 from vecillus.shading import FloatArray, IntArray, unit, vertex_star
 from vecillus.style import Highlight, style_for
@@ -93,7 +93,7 @@ def _runs_by_length(keys: IntArray) -> Iterator[tuple[int, IntArray]]:
     runs' positions as a (runs, m) array)."""
     starts = np.flatnonzero(np.concatenate([[True], keys[1:] != keys[:-1]])) if len(keys) else np.zeros(0, np.int64)
     counts = np.diff(np.concatenate([starts, [len(keys)]]))
-    for m in np.unique(counts).tolist():
+    for m in distinct(counts).tolist():
         yield m, starts[counts == m][:, None] + np.arange(m)
 
 

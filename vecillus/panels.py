@@ -36,7 +36,7 @@ import shapely
 
 from vecillus.cull import panels
 from vecillus.clip import clip_halfspace, edge_halfplanes, polygon_area
-from vecillus.geom import grouped_union, polygons_from_padded, rows_max, rows_min, take_rows
+from vecillus.geom import distinct, grouped_union, is_in, polygons_from_padded, rows_max, rows_min, take_rows
 from vecillus.tolerances import FLAT, OVERLAP_AREA_PX2, OVERLAP_TOL, PLANE_BIN, STRAIGHT_TURN
 
 if TYPE_CHECKING:
@@ -111,7 +111,7 @@ def _flat_unions(pid: Ints, slack: Floats, polys: Geoms, area: Floats,
     total = np.bincount(pid[mi], weights=area[mi], minlength=len(slack))[ids]
     ok = shapely.area(union) >= total * (1.0 - OVERLAP_TOL) - OVERLAP_AREA_PX2
     ids, union = ids[ok], union[ok]
-    member &= np.isin(pid, ids)
+    member &= is_in(pid, ids)
     if not member.any():
         return None
     return member, ids, union
@@ -189,7 +189,7 @@ def tile_pairs(tiles: Tiles, polys: Geoms, dmax: Floats, eps: float) -> tuple[In
     other = tiles.tile_panel[k] != tiles.panel[i]
     reach = tiles.dmin[k] < dmax[i] + eps
     P = len(tiles.outline)
-    b = np.unique(i[other & ~reach].astype(np.int64) * P + tiles.tile_panel[k[other & ~reach]])
+    b = distinct(i[other & ~reach].astype(np.int64) * P + tiles.tile_panel[k[other & ~reach]])
     i, k = i[other & reach], k[other & reach]
     # boxes that overlap, and interiors that meet (neighbours that only touch a panel along its
     # edges have no piece): they meet and do not only touch, which two prepared predicates
@@ -212,7 +212,7 @@ def seen_through_holes(tiles: Tiles, tri: Floats, polys: Geoms, owner: Ints, pan
     none = np.zeros(0, dtype=np.int64), np.empty(0, dtype=object)
     if len(owner) == 0:
         return none
-    used = np.unique(panel)
+    used = distinct(panel)
     outline = tiles.outline[used]
     rings, ring_of = shapely.get_rings(outline, return_index=True)
     first = np.concatenate([[True], ring_of[1:] != ring_of[:-1]])

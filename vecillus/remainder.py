@@ -35,7 +35,7 @@ import numpy as np
 import shapely
 
 from vecillus.clip import polygon_area
-from vecillus.geom import as_points, from_points, kept_first, rows_max, rows_min, take_rows
+from vecillus.geom import distinct, as_points, from_points, kept_first, rows_max, rows_min, take_rows
 from vecillus.tolerances import GRID
 
 if TYPE_CHECKING:
@@ -72,7 +72,7 @@ def remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
     block = (np.cumsum(np.bincount(owner, minlength=O)) - 1) // PIECES_AT_ONCE  # (per triangle)
     hidden = np.zeros(O, dtype=bool)
     got: list[tuple[Floats, Ints, Ints]] = []
-    for b in np.unique(block).tolist():
+    for b in distinct(block).tolist():
         mine = np.flatnonzero(block == b)
         sel = block[owner] == b
         h, alone, V, n = _remainder(tri, owners[mine], (xy[sel[corner]], k[sel], area[sel], whole[sel]),

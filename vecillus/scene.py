@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from vecillus.errors import VecillusError
-from vecillus.geom import rows_norm
+from vecillus.geom import distinct, rows_norm
 from vecillus.interrupt import deferred
 from vecillus.names import printable
 from vecillus.shading import cross
@@ -524,14 +524,14 @@ def _closed_parts(faces_m: Ints, part: Ints, n_parts: int) -> Bools:
     rev = np.sort(edge_keys(p, b, a, nv))
     # every directed edge once...
     dup = np.zeros(n_parts, dtype=bool)
-    repeated = np.unique(key[1:][key[1:] == key[:-1]] // (nv * nv))
+    repeated = distinct(key[1:][key[1:] == key[:-1]] // (nv * nv))
     dup[repeated] = True
     # ...and its reverse present (a part's keys and reversed keys are as many, so sorted they
     # fill the same stretch of both arrays; where its keys are distinct, they are the same
     # set exactly when every reverse is present: compared in place, with no search; the part
     # is a key's high digits)
     unmatched = np.zeros(n_parts, dtype=bool)
-    unmatched[np.unique(key[key != rev] // (nv * nv))] = True
+    unmatched[distinct(key[key != rev] // (nv * nv))] = True
     return ~(dup | unmatched)
 
 

@@ -27,7 +27,7 @@ import numpy as np
 import shapely
 
 from vecillus.errors import VecillusError, quote
-from vecillus.geom import rows_norm
+from vecillus.geom import distinct, is_in, rows_norm
 from vecillus.lines import _page_segments, _piece_ends, _visible_pieces, chain_by_part
 from vecillus.scene import Scene, _closed_parts, edge_keys, merge_vertices
 from vecillus.tolerances import DEGENERATE, MIN_LINE_PX, SECTION_SNAP
@@ -98,7 +98,7 @@ def cut(scene: Scene, plane: Plane) -> tuple[Scene, Cut]:
     split leaves a sliver. A split face keeps its input face index; cap faces get indices
     after the file's (n_loaded, n_loaded + 1, ...). Faces stay in part order."""
     V, F, P = scene.vertices, scene.faces, scene.part
-    used = V[np.unique(F)]
+    used = V[distinct(F)]
     diag = float(np.linalg.norm(used.max(axis=0) - used.min(axis=0)))
     s = plane.distance(V)
     s[np.abs(s) <= SECTION_SNAP * diag] = 0.0
@@ -158,7 +158,7 @@ def cut(scene: Scene, plane: Plane) -> tuple[Scene, Cut]:
     # closed again: every shell of the part (shells that touch may share an edge between them)
     n_shells = int(all_shell.max(initial=-1)) + 1
     shell_closed = _closed_parts(vid2[all_faces], all_shell, n_shells)
-    open_parts = np.unique(all_part[~shell_closed[all_shell]])
+    open_parts = distinct(all_part[~shell_closed[all_shell]])
     closed = scene.closed.copy()
     closed[open_parts] = False
     cut_scene = replace(scene, vertices=V2, faces=all_faces, face_index=all_index, part=all_part, closed=closed,
@@ -209,7 +209,7 @@ def _boundary_in_plane(vid: Ints, s: Floats, faces: Ints, part: Ints) -> tuple[I
     on = (s[a] == 0) & (s[b] == 0)
     key = edge_keys(p, vid[a], vid[b], len(vid))
     rev = edge_keys(p, vid[b], vid[a], len(vid))
-    alone = ~np.isin(rev, key)
+    alone = ~is_in(rev, key)
     m = on & alone
     return a[m], b[m], face[m]
 
@@ -233,7 +233,7 @@ def _caps(V: Floats, vid: Ints, s: Floats, faces: Ints, part: Ints, shell: Ints,
     n_v = len(V)
     flip_of_part = np.zeros(len(closed), dtype=bool)
     flip_of_part[P_orig[part_flip]] = True
-    for key in np.unique(bp).tolist():
+    for key in distinct(bp).tolist():
         p = int(part[face][bp == key][0])
         if not closed[p]:
             continue
@@ -404,7 +404,7 @@ def _cap_regions(frags: Any, the_cut: Cut) -> list[tuple[int, Any]]:
     part_of[the_cut.cap_faces] = the_cut.cap_part
     m = is_cap[frags.ordinal]
     out = []
-    for p in np.unique(part_of[frags.ordinal[m]]).tolist():
+    for p in distinct(part_of[frags.ordinal[m]]).tolist():
         sel = m & (part_of[frags.ordinal] == p)
         region = shapely.union_all(np.asarray(frags.geometry, dtype=object)[sel])
         if not region.is_empty and region.area > 0:

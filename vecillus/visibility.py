@@ -47,8 +47,8 @@ import shapely
 
 from vecillus.clip import clip_halfspace, edge_halfplanes, polygon_area
 from vecillus.cull import depth_complexity, edge_pairs, fine_for_sheets, hidden_by_cells
-from vecillus.geom import (expanded_ranges, grouped_union, polygon_parts, polygons_from_padded, rows_max, rows_min,
-                           snap, triangle_polygons)
+from vecillus.geom import (distinct, expanded_ranges, grouped_union, is_in, polygon_parts, polygons_from_padded,
+                           rows_max, rows_min, snap, triangle_polygons)
 from vecillus.layers import Layering, layered_visible
 from vecillus.cover import hidden_under, panel_candidates
 from vecillus.remainder import join_rings, padded_rings, remainder, shapely_rings
@@ -406,7 +406,7 @@ def resolve(tri: Floats, planes: Floats, lines: Floats, polys: Geoms, area: Floa
         return polys
     gone = hidden_by_area(area, owner, np.concatenate([a, tile_area]), clash, area_eps)
     polys[gone] = shapely.Polygon()
-    rest = ~np.isin(owner, gone)
+    rest = ~is_in(owner, gone)
     first, second = rest[:len(own)], rest[len(own):]
     V, n, own, a = V[first], n[first], own[first], a[first]
     geoms, tile_own, tile_area = geoms[second], tile_own[second], tile_area[second]
@@ -416,7 +416,7 @@ def resolve(tri: Floats, planes: Floats, lines: Floats, polys: Geoms, area: Floa
     # clips can fold a near-degenerate piece into a bow-tie, and one invalid polygon derails
     # a GEOS overlay, a face lost whole to a 1e-6 px sliver: the hulls are the same pieces,
     # valid)
-    first, second = ~np.isin(own, done), ~np.isin(tile_own, done)
+    first, second = ~is_in(own, done), ~is_in(tile_own, done)
     hull = shapely.convex_hull(polygons_from_padded(V[first], n[first]))
     ok = shapely.get_type_id(hull) == 3
     pieces = np.concatenate([hull[ok], geoms[second]])
@@ -563,7 +563,7 @@ def _in_cells(tri: Floats, polys: Geoms, rings: Rings, owner: Ints, area_eps: fl
     valid = shapely.is_valid(cells)
     shown = cand[alone[ok][valid]]
     polys[shown] = cells[valid]
-    out: Ints = np.union1d(gone, shown)
+    out: Ints = distinct(np.concatenate([gone, shown]))
     return out
 
 
@@ -771,7 +771,7 @@ def hidden_by_area(area: Floats, owner: Ints, piece_area: Floats, clash: Bools, 
 def _careful_difference(polys: Geoms, pieces: Geoms, owner: Ints) -> tuple[Ints, Geoms]:
     """The slow, sure path when an overlay fails on near-degenerate input: face by face,
     pieces made valid, snap-rounded throughout."""
-    occluded = np.unique(owner)
+    occluded = distinct(owner)
     out = np.empty(len(occluded), dtype=object)
     for k, t in enumerate(occluded):  # only reached after a GEOS failure
         mine = shapely.make_valid(pieces[owner == t])
