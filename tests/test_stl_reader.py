@@ -177,7 +177,8 @@ def test_malformed_stl_one_line_error_exit_2(tmp_path):
         assert not (tmp_path / (name + ".svg")).exists(), info
 
 
-HEAVY = ("trimesh", "scipy", "cairosvg", "cairocffi", "svgwrite", "dask", "distributed", "sphinx", "docutils")
+HEAVY = ("trimesh", "scipy", "cairosvg", "cairocffi", "svgwrite", "dask", "distributed", "sphinx", "docutils",
+         "yaml")  # (the bundled styles are read by vecillus.plainyaml)
 
 
 OWN = ("vecillus.build", "vecillus.sphinx",  # for `vecillus build` and Sphinx only

@@ -42,7 +42,6 @@ from vecillus.errors import VecillusError, check_keys, quote
 from vecillus.names import printable
 from vecillus.spec import CAMERA_KEYS, Label, RenderSpec, is_number
 from vecillus.style import parse_color as style_color
-from vecillus.yamlfile import read_yaml_mapping
 
 SCENE_SUFFIXES = (".yaml", ".yml")
 _TOP_KEYS = ("description", "parts", "camera", "camera_in", "light", "style", "page", "labels", "section",
@@ -338,6 +337,7 @@ def load_scene_file(path, allowed=None):
     """
     path = Path(path)
     check_path(path, allowed)
+    from vecillus.yamlfile import read_yaml_mapping  # (PyYAML: only where a scene file is read)
     text, data = read_yaml_mapping(path, "scene")
     src, base = path, path.resolve().parent
     _check_top(data, src)

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from vecillus.errors import VecillusError, override_source, quote
 from vecillus.models import model_names
-from vecillus.yamlfile import parse_value, read_yaml_mapping
+from vecillus.plainyaml import plain_mapping, plain_scalar
 
 
 def _num(lo, hi, doc=""):
@@ -341,13 +341,24 @@ def available_styles():
     """Names and one-line descriptions of the bundled styles, sorted by name."""
     out = []
     for p in sorted(styles_dir().glob("*.yaml")):
-        data = _read_yaml(p)
+        data = _read_bundled(p)
         out.append((p.stem, str(data.get("description", "")).strip().splitlines()[0:1]))
     return [(n, d[0] if d else "") for n, d in out]
 
 
 def _read_yaml(path):
+    from vecillus.yamlfile import read_yaml_mapping  # (PyYAML: only where a style needs it)
     return read_yaml_mapping(path, "style", empty_ok=True)[1]
+
+
+def _read_bundled(path):
+    """A bundled style file's mapping, read by plainyaml where it can (no PyYAML to import),
+    else as any style file."""
+    try:
+        data = plain_mapping(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError):
+        data = None
+    return _read_yaml(path) if data is None else data
 
 
 def _allowed(spec):
@@ -590,7 +601,7 @@ def load_style(name_or_path: Any = "gooch") -> Style:
 def _bundled(name: str, path: str, mtime_ns: int, size: int) -> Style:
     """A bundled style, read once per version of its file (a Style is immutable, so one
     object serves every render; a batch of figures reads and checks it once)."""
-    return style_from_mapping(_read_yaml(Path(path)), Path(path), name=name)
+    return style_from_mapping(_read_bundled(path), Path(path), name=name)
 
 
 def apply_overrides(style: Style, overrides: Any, check: bool = True) -> Style:
@@ -612,7 +623,12 @@ def apply_overrides(style: Style, overrides: Any, check: bool = True) -> Style:
     for dotted, value in items:
         source = override_source(dotted)
         if isinstance(value, str) and not value.strip().startswith("#"):  # "#rrggbb" is a colour
-            value = parse_value(value, source) if value.strip() else value
+            plain = plain_scalar(value)
+            if plain is not None:
+                value = plain
+            elif value.strip():
+                from vecillus.yamlfile import parse_value
+                value = parse_value(value, source)
         elif isinstance(value, str):
             value = value.strip()
         parts = str(dotted).split(".")

@@ -1,6 +1,8 @@
 """Reading YAML (style, scene and manifest files, `--set` values) with one loader and one set of limits.
 
-Every YAML the library reads goes through `Loader`, a `yaml.SafeLoader` that
+Every YAML the library reads goes through `Loader` (but for the bundled styles: written in a
+small, plain part of YAML, they are read by `vecillus.plainyaml`, which gives the same values
+without importing PyYAML), a `yaml.SafeLoader` that
 
 - refuses documents nested deeper than `MAX_DEPTH` levels, and documents whose aliases would
   expand them past `MAX_NODES` nodes or `MAX_DEPTH` levels (an "alias bomb", or an alias that
