@@ -345,7 +345,8 @@ def test_write_all_is_all_or_nothing(tmp_path, monkeypatch):
     monkeypatch.undo()
     assert a.read_bytes() == OLD and b.read_bytes() == OLD and not c.exists()
     assert temps(tmp_path) == []
-    digests = export.write_all([(a, b"new a"), (c, b"new c")])
+    assert export.write_all([(a, b"other")]) is None
+    digests = export.write_all([(a, b"new a"), (c, b"new c")], digests=True)
     assert a.read_bytes() == b"new a" and c.read_bytes() == b"new c"
     import hashlib
     assert digests == {str(a): hashlib.sha256(b"new a").hexdigest(), str(c): hashlib.sha256(b"new c").hexdigest()}

@@ -178,7 +178,8 @@ def test_malformed_stl_one_line_error_exit_2(tmp_path):
 
 
 HEAVY = ("trimesh", "scipy", "cairosvg", "cairocffi", "svgwrite", "dask", "distributed", "sphinx", "docutils",
-         "yaml")  # (the bundled styles are read by vecillus.plainyaml)
+         "yaml",  # (the bundled styles are read by vecillus.plainyaml)
+         "logging", "hashlib")  # (for trimesh's logger and a build's digests only)
 
 
 OWN = ("vecillus.build", "vecillus.sphinx",  # for `vecillus build` and Sphinx only
@@ -201,4 +202,5 @@ def test_rendering_an_stl_imports_no_heavy_module(tmp_path):
     the build, Sphinx and Dask modules."""
     (tmp_path / "one.stl").write_bytes(_triangles(1))
     assert _imported_by_cli(["render", "one.stl", "-o", "x.svg"], tmp_path) == set()
-    assert _imported_by_cli(["render", "one.stl", "-o", "x.png"], tmp_path) <= {"cairosvg", "cairocffi"}
+    assert _imported_by_cli(["render", "one.stl", "-o", "x.png"], tmp_path) <= {"cairosvg", "cairocffi", "hashlib",
+                                                                                 "logging"}  # (cairosvg's)

@@ -297,7 +297,7 @@ def build_figure(spec, replace_read_only=False):
         for out in spec["outputs"]:
             Path(out).parent.mkdir(parents=True, exist_ok=True)
         result.update(ok=True, warnings=[str(w) for w in ill.warnings],
-                      outputs=export.write_all(files, replace_read_only, hint))
+                      outputs=export.write_all(files, replace_read_only, hint, digests=True))
     except VecillusError as e:
         result["message"] = str(e)
     except MemoryError:

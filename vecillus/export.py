@@ -11,10 +11,8 @@ the same bytes.
 
 from __future__ import annotations
 
-import hashlib
 import math
 import os
-import secrets
 import stat
 from pathlib import Path
 
@@ -174,7 +172,7 @@ def _name_max(folder):
 def _temp_name(path):
     """`.NAME.XXXXXXXX.tmp` beside `path`, with NAME shortened to fit the folder's NAME_MAX."""
     folder = _folder(path)
-    tag = f".{secrets.token_hex(4)}.tmp".encode()
+    tag = f".{os.urandom(4).hex()}.tmp".encode()  # (secrets.token_hex(4) is this, and imports hashlib)
     name = os.fsencode(path.name)
     room = max(1, _name_max(folder) - len(tag) - 1)
     return folder / os.fsdecode(b"." + name[:room] + tag)
@@ -187,8 +185,9 @@ def _unlink(p):
         pass
 
 
-def write_all(items, force=False, hint=None):
-    """Write every (path, bytes) of `items` or none of them; returns {path: sha256 hex}.
+def write_all(items, force=False, hint=None, digests=False):
+    """Write every (path, bytes) of `items` or none of them; with `digests`, returns
+    {path: sha256 hex} (what a build's cache records), else None.
 
     1. every destination is checked (`check_target`); 2. each is written to its own temporary
     file in its folder; 3. the temporaries are renamed over the destinations. If anything
@@ -221,6 +220,9 @@ def write_all(items, force=False, hint=None):
     finally:
         for bak in backups.values():
             _unlink(bak)
+    if not digests:
+        return None
+    import hashlib  # (for `vecillus build` only: a render need not import it)
     return {str(path): hashlib.sha256(data).hexdigest() for path, data in items}
 
 

@@ -10,7 +10,6 @@ from __future__ import annotations
 import contextlib
 import errno
 import io
-import logging
 import os
 import stat
 import sys
@@ -63,8 +62,8 @@ class Scene:
 
 _QUIET_LOCK = threading.Lock()
 _quiet_depth = 0  # nesting depth of quiet_trimesh (threads may load at once)
-_quiet_saved = logging.NOTSET  # trimesh's level before the outermost quiet_trimesh
-_NULL = logging.NullHandler()
+_quiet_saved = 0  # trimesh's level before the outermost quiet_trimesh (0: logging.NOTSET)
+_NULL: Any = None  # a logging.NullHandler, made on first use (a render without trimesh needs no logging)
 
 
 @contextlib.contextmanager
@@ -77,9 +76,13 @@ def quiet_trimesh() -> Iterator[None]:
     Signals are held back meanwhile (interrupt.deferred) and acted upon when trimesh returns:
     trimesh catches BaseException around its optional imports and in its readers, so the
     Interrupted that a SIGTERM raises there would be swallowed, and the run go on to the end."""
-    global _quiet_depth, _quiet_saved
+    global _quiet_depth, _quiet_saved, _NULL
+    import logging
+
     log = logging.getLogger("trimesh")
     with _QUIET_LOCK:
+        if _NULL is None:
+            _NULL = logging.NullHandler()
         if _quiet_depth == 0:
             _quiet_saved = log.level
             log.setLevel(logging.ERROR)
