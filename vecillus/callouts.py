@@ -43,7 +43,7 @@ place and size on the page).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any, Sequence
 
 import numpy as np
@@ -54,6 +54,7 @@ from shapely.geometry import LineString, Point, Polygon, box
 from vecillus.drawing import Callouts, Text
 from vecillus.errors import VecillusError, check_keys, quote
 from vecillus.geom import distinct
+from vecillus.records import frozen
 from vecillus.tolerances import ANCHOR_DEPTH, GRID, SWAP_GAIN, TINY
 
 Arr = npt.NDArray[Any]
@@ -76,7 +77,7 @@ ITEM_MAX = 99999
 _KEYS = ("at", "part", "text", "item")
 
 
-@dataclass(frozen=True)
+@frozen
 class Label:
     """One label of a scene: its key for messages ("labels[2]"), its anchor (`at`, a part
     name, or both: the point, and the part whose visible point replaces it if it is hidden)
@@ -161,7 +162,7 @@ def label_size(label: Label, font_size: float, balloon_radius: float) -> tuple[f
 # ------------------------------------------------------------------ the render as the page shows it
 
 
-@dataclass(frozen=True)
+@frozen
 class View:
     """What callouts need of a render: the visible fragments (page polygons, px) with each
     one's face index and part, the scene's faces (scene coordinates, transforms applied) with
@@ -286,7 +287,7 @@ def _between_lines(view: View, region: Any, dot_radius: float) -> Any:
 # ------------------------------------------------------------------ placement
 
 
-@dataclass(frozen=True)
+@frozen
 class Placed:
     """A placed label: its box (Polygon), its leader, and where its content goes."""
     box: Any
@@ -296,8 +297,10 @@ class Placed:
     cost: float
 
 
-@dataclass(frozen=True)
+@frozen
 class _Item:
+    """One callout to place: its label, the page point it marks (px), its box's size, and
+    whether it is a balloon."""
     label: Label
     anchor: Arr  # (2,) px
     w: float
@@ -452,7 +455,7 @@ def _place_point(p: Placed, it: _Item, layout: _Layout) -> Arr:
 # ------------------------------------------------------------------ the layer
 
 
-@dataclass(frozen=True)
+@frozen
 class Result:
     """Callouts for one render: the layer, the warnings, how many labels found no place, the
     keys of hidden anchors moved to a visible point of their part, and the page's new size."""

@@ -9,12 +9,12 @@ d = (sin az cos el, -cos az cos el, sin el) from the model's centre, so azimuth 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from vecillus.errors import VecillusError
+from vecillus.records import frozen
 from vecillus.style import LENGTH_UNITS, Length
 from vecillus.tolerances import DEPTH_SPAN, NEAR_FLOOR, TINY
 
@@ -45,8 +45,9 @@ MODEL_UNITS = {"mm": _UNITS["mm"], "cm": _UNITS["cm"], "m": 100 * _UNITS["cm"], 
                "pt": _UNITS["pt"], "px": 1.0}
 
 
-@dataclass(frozen=True)
+@frozen
 class Page:
+    """The page: its width and height in SVG user units (CSS px), and the unit they were given in."""
     width: float  # SVG user units (CSS px)
     height: float
     unit: str = "px"  # the unit the size was given in, for the SVG width/height attributes
@@ -56,8 +57,10 @@ class Page:
         return f"{v:.6g}{'' if self.unit == 'px' else self.unit}"
 
 
-@dataclass(frozen=True)
+@frozen
 class Camera:
+    """A camera fitted to a page: world -> view -> clip matrices, the page size, perspective or
+    orthographic, and the eye's position in the loaded mesh's coordinates."""
     view: np.ndarray  # 4x4 world -> view (includes the up-axis change)
     proj: np.ndarray  # 4x4 view -> clip, already fitted to the page
     width: float

@@ -22,7 +22,6 @@ This stage owns every decision about what the page shows, so a writer only forma
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -33,6 +32,7 @@ from vecillus.camera import Page
 from vecillus.drawing import (WHITE, Canvas, Drawing, Fills, Gradients, LineLayer, Pieces, place_in_fill,
                               no_gradients, no_pieces, rgb24)
 from vecillus.geom import distinct, grouped_union, polygonal, rows_max, rows_min, take_rows, triangle_polygons
+from vecillus.records import frozen
 from vecillus.tolerances import (DIFF_STEP, FLAT_SPAN, GRID, INVISIBLE_INTENSITY, MIN_PIECE_PX2, SOLVE_DET,
                                  STOP_TOLERANCE, TINY, WEAK_GRADIENT)
 from vecillus.lines import KINDS
@@ -383,7 +383,7 @@ def soft_highlights(paint: Paint, f: Arr, face_whole: Arr) -> tuple[Arr, Arr, Ar
     return use, w, exps, strength
 
 
-@dataclass(frozen=True)
+@frozen
 class _HighlightPieces:
     """The highlight pieces of the highlighted fills, fill by fill (each fill's in order):
     fill n, geometry, gradient end points a and b, and the evenly spaced stops (m, samples, 3)."""

@@ -12,13 +12,13 @@ geometries are numpy object arrays of shapely objects.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from vecillus.camera import Page
+from vecillus.records import frozen
 
 Floats = npt.NDArray[np.float64]
 Ints = npt.NDArray[np.int64]
@@ -35,7 +35,7 @@ def rgb24(rgb: npt.ArrayLike) -> Ints:
     return out
 
 
-@dataclass(frozen=True)
+@frozen
 class Canvas:
     """The page: its size and the page-style settings a writer needs."""
     size: Page  # width and height in px, and the unit they were given in
@@ -46,7 +46,7 @@ class Canvas:
     precision: int  # decimals of px to which coordinates are rounded
 
 
-@dataclass(frozen=True)
+@frozen
 class Gradients:
     """Linear gradients in page coordinates, numbered in painting order: the gradients of
     fill n (its own, or its highlight pieces' in piece order) come before those of fill n + 1.
@@ -64,7 +64,7 @@ class Gradients:
         return len(self.start)
 
 
-@dataclass(frozen=True)
+@frozen
 class Fills:
     """The fill regions, painted far to near. Regions never overlap. Region n is painted
     with gradient `gradient[n]`, or flat `color[n]` where that is -1; a region that has
@@ -74,7 +74,7 @@ class Fills:
     gradient: Ints  # (N,) index into Drawing.gradients, -1: flat
 
 
-@dataclass(frozen=True)
+@frozen
 class Pieces:
     """Soft highlights: a smooth face whose blended highlight shows is drawn as pieces of
     its fill region, each with its own gradient (tone and highlight vary along different
@@ -97,7 +97,7 @@ def place_in_fill(fill: Ints) -> Ints:
     return out
 
 
-@dataclass(frozen=True)
+@frozen
 class LineLayer:
     """The visible lines of one kind, stroked with round caps and joins; or (`hidden`) the
     hidden pieces of one kind, solid with round caps, or dashed (`dash`) with butt caps, so
@@ -110,7 +110,7 @@ class LineLayer:
     part: tuple[int, ...] = ()  # page.layers parts: the part of each line (empty: not known)
 
 
-@dataclass(frozen=True)
+@frozen
 class Text:
     """One line of text: `x`, `y` (px) the point its baseline is anchored at, `anchor` which
     point of the line that is (SVG's text-anchor: start, middle or end)."""
@@ -120,7 +120,7 @@ class Text:
     anchor: str = "middle"
 
 
-@dataclass(frozen=True)
+@frozen
 class Callouts:
     """The labels layer (vecillus.callouts): leaders, anchor dots, balloons, text and the
     parts list's rules, all in one colour, painted over everything else.
@@ -142,7 +142,7 @@ class Callouts:
     table: Any = None  # the parts list's outline (a Polygon, px), or None
 
 
-@dataclass(frozen=True)
+@frozen
 class Drawing:
     """Everything on the page, in painting order (`layers`).
 

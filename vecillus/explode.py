@@ -43,7 +43,6 @@ belongs only where nothing is in front.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
 import numpy as np
@@ -51,6 +50,7 @@ import numpy.typing as npt
 import shapely
 
 from vecillus.errors import VecillusError, check_keys, quote
+from vecillus.records import frozen
 from vecillus.style import _is_number as is_number  # (spec.is_number's rule; spec imports explode)
 from vecillus.tolerances import EXPLODE_LEVEL, TINY
 
@@ -65,7 +65,7 @@ ROUNDS = 12  # at most this many refits (the scale settles in a few)
 EDGE_ON = 1e-3  # an axis whose page direction is shorter than this (x its length) points at the camera
 
 
-@dataclass(frozen=True)
+@frozen
 class Explode:
     """A checked `explode:` value. `auto`: the automatic form with `axis` ("main", "x", "y",
     "z" or a unit vector) and `gap` (px); else `offsets`: part name -> a vector (x, y, z) or

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import io
 import os
-from dataclasses import dataclass, field
+from dataclasses import field
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any, ClassVar, Collection
 
@@ -27,6 +27,7 @@ from vecillus import export
 from vecillus.camera import Camera, Page
 from vecillus.drawing import Drawing
 from vecillus.errors import VecillusError
+from vecillus.records import frozen
 from vecillus.style import Style
 
 if TYPE_CHECKING:
@@ -34,8 +35,10 @@ if TYPE_CHECKING:
     from vecillus.visibility import Fragments
 
 
-@dataclass(frozen=True)
+@frozen
 class Illustration:
+    """A rendered figure: the visible fragments and feature lines on the page, with the camera,
+    page and style that made them; `to_svg`, `encoded` and `save` write it."""
     fragments: Fragments  # with face and color filled in
     lines: dict  # kind -> list of shapely LineStrings, page units
     camera: Camera

@@ -53,13 +53,13 @@ left to the general path.
 from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
-from dataclasses import dataclass
 
 import numpy as np
 import shapely
 
 from vecillus.cull import components
 from vecillus.geom import distinct, grouped_union, only_polygons, rows_max, rows_min, triangle_polygons
+from vecillus.records import frozen
 from vecillus.tolerances import CLIP_SLACK_PX, GRID
 
 if TYPE_CHECKING:
@@ -76,7 +76,7 @@ CLIP_PAD_PX = 1.0  # a cover clipped this far beyond what it is taken from
 LINE_EDGES_PER_FACE, LINE_EDGES_MIN = 20, 20_000
 
 
-@dataclass(frozen=True)
+@frozen
 class Layering:
     """A scene's depth layers: `layer` per render triangle (-1: not in any, as the culled or
     too small); `covers`, polygons each the union of some layers' triangles, and `fronts`, per

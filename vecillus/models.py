@@ -27,18 +27,18 @@ To add a model, write its builder here under `@register("name")`: the style's
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from vecillus.geom import distinct
+from vecillus.records import frozen
 from vecillus.shading import FloatArray, IntArray, cool_warm, tangent_frame, unit, vertex_star
 from vecillus.tolerances import FIT_RIDGE, FLAT_CURVATURE, PARALLEL, TINY, UMBILIC
 
 
-@dataclass(frozen=True)
+@frozen
 class Ramp:
     """A piecewise-linear colour function of s, constant beyond its outer knots."""
 
@@ -50,7 +50,7 @@ class Ramp:
         return np.stack([np.interp(s, self.knots, self.colors[:, c]) for c in range(3)], axis=-1)
 
 
-@dataclass(frozen=True)
+@frozen
 class Part:
     """What a builder sees of one part. F faces; view space has x right, y up, toward the
     viewer +z."""

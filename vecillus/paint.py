@@ -11,13 +11,13 @@ gradient with a stop at every knot is exact. Paint also holds the flat colour of
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, Iterator
 
 import numpy as np
 
 from vecillus.geom import distinct, rows_norm
 from vecillus.models import Part, Ramp, builder
+from vecillus.records import frozen
 from vecillus.shading import FloatArray, IntArray, unit, vertex_star
 from vecillus.style import Highlight, style_for
 from vecillus.tolerances import COS_SLACK, NORMAL_CLASS
@@ -97,8 +97,10 @@ def _runs_by_length(keys: IntArray) -> Iterator[tuple[int, IntArray]]:
         yield m, starts[counts == m][:, None] + np.arange(m)
 
 
-@dataclass(frozen=True)
+@frozen
 class Paint:
+    """The paint of every face, by face ordinal: its ramp and the ramp's scalar at each corner,
+    its flat colour, whether it is painted as a gradient, and its highlight cosines."""
     scalar: np.ndarray  # (F, 3) the ramp's scalar at each corner (equal when flat)
     ramp: np.ndarray  # (F,) index into ramps
     ramps: tuple

@@ -29,7 +29,6 @@ triangle clipped by the few hole edges that meet it, in numpy, with no overlay
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
-from dataclasses import dataclass
 
 import numpy as np
 import shapely
@@ -37,6 +36,7 @@ import shapely
 from vecillus.cull import panels
 from vecillus.clip import clip_halfspace, edge_halfplanes, polygon_area
 from vecillus.geom import distinct, grouped_union, is_in, polygons_from_padded, rows_max, rows_min, take_rows
+from vecillus.records import frozen
 from vecillus.tolerances import FLAT, OVERLAP_AREA_PX2, OVERLAP_TOL, PLANE_BIN, STRAIGHT_TURN
 
 if TYPE_CHECKING:
@@ -48,8 +48,10 @@ MIN_TILE = 1.0  # px: the smallest tile
 MIN_MEMBERS = 3  # smaller panels gain nothing from merging
 
 
-@dataclass(frozen=True)
+@frozen
 class Tiles:
+    """The flat panels of a scene as convex tiles that occlude in place of their triangles,
+    with each tile's depth plane and range (module docstring)."""
     member: np.ndarray  # (T,) bool: the triangle belongs to a flat panel (its tiles occlude for it)
     panel: np.ndarray  # (T,) panel id of each triangle (-1: none)
     geometry: np.ndarray  # (K,) shapely (Multi)Polygons, page units

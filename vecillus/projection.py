@@ -10,12 +10,12 @@ are clipped in clip space before the divide.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from vecillus.clip import clip_halfspace, fan_triangles
+from vecillus.records import frozen
 from vecillus.shading import cross, unit
 
 if TYPE_CHECKING:
@@ -26,8 +26,10 @@ if TYPE_CHECKING:
 GUARD = 4.0  # clip-space guard band: |x|, |y| <= GUARD * w, i.e. 1.5 pages beyond each edge
 
 
-@dataclass(frozen=True)
+@frozen
 class Projected:
+    """A scene through a camera: clip-space vertices, view-space normals and which faces can be
+    seen, and the render triangles on the page with the depths at their corners."""
     clip: np.ndarray  # (V, 4) clip-space vertices
     normals: np.ndarray  # (F, 3) unit view-space normals, oriented by winding (and scene.flip)
     front: np.ndarray  # (F,) bool: the winding normal faces the camera

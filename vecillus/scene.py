@@ -14,7 +14,6 @@ import os
 import stat
 import sys
 import threading
-from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any, Callable, Iterator, Sequence
 
@@ -25,6 +24,7 @@ from vecillus.errors import VecillusError
 from vecillus.geom import distinct, rows_norm
 from vecillus.interrupt import deferred
 from vecillus.names import printable
+from vecillus.records import frozen
 from vecillus.shading import cross
 from vecillus.plyfile import read_ply
 from vecillus.stlfile import read_stl, stl_problem
@@ -35,8 +35,10 @@ if TYPE_CHECKING:
 
 
 
-@dataclass(frozen=True)
+@frozen
 class Scene:
+    """A loaded mesh, ready to render: its vertices, its non-degenerate faces and where each came
+    from, its parts and which of them are closed, and what loading it warned of."""
     vertices: np.ndarray  # (V, 3) float64
     faces: np.ndarray  # (F, 3) int64, non-degenerate faces only
     face_index: np.ndarray  # (F,) index of each face in the loaded mesh
@@ -106,7 +108,7 @@ def import_trimesh() -> Any:
     return trimesh
 
 
-@dataclass(frozen=True)
+@frozen
 class MeshParts:
     """Meshes read already, each with the name its errors give it (a scene file's parts):
     `load_scene(MeshParts(...))` names `source` and the part's label in every message."""
@@ -289,7 +291,7 @@ CAD_EXTRA = "pip install 'vecillus[cad]'"
 STEP_KINDS = ("step", "stp")
 
 
-@dataclass(frozen=True)
+@frozen
 class Tessellation:
     """How finely a STEP file's B-rep surfaces are cut into triangles (OpenCASCADE through
     cascadio): `linear`, the largest distance of a triangle from its surface as a fraction of

@@ -31,7 +31,6 @@ and the key, e.g. `scene.yaml: 'parts[1].rotate' must be [rx, ry, rz] in degrees
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +39,7 @@ import numpy as np
 from vecillus.confine import check_path
 from vecillus.errors import VecillusError, check_keys, quote
 from vecillus.names import printable
+from vecillus.records import frozen
 from vecillus.spec import CAMERA_KEYS, Label, RenderSpec, is_number
 from vecillus.style import parse_color as style_color
 
@@ -52,16 +52,19 @@ _PART_KEYS = ("name", "mesh", "translate", "rotate", "scale", "matrix", "materia
 _MATERIAL_KEYS = {"matte": ("type", "color"), "metal": ("type", "axis", "color")}
 
 
-@dataclass(frozen=True)
+@frozen
 class Part:
+    """One part of a scene file: its name, mesh file, placement matrix and material."""
     name: str
     mesh: Path  # absolute
     matrix: np.ndarray  # 4x4, applied to the part's vertices (column vectors)
     material: dict | None  # {"type": "matte"|"metal", "color": (r,g,b)|None, "axis": (x,y,z)|None}
 
 
-@dataclass(frozen=True)
+@frozen
 class SceneFile:
+    """A scene file, read and checked: its parts, camera, style and page settings, labels,
+    exploded view and section."""
     path: Path
     text: str
     parts: tuple

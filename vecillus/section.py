@@ -20,7 +20,7 @@ direction, then half the spacing).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -29,6 +29,7 @@ import shapely
 from vecillus.errors import VecillusError, quote
 from vecillus.geom import distinct, is_in, rows_norm
 from vecillus.lines import _page_segments, _piece_ends, _visible_pieces, chain_by_part
+from vecillus.records import frozen
 from vecillus.scene import Scene, _closed_parts, edge_keys, merge_vertices
 from vecillus.tolerances import DEGENERATE, MIN_LINE_PX, SECTION_SNAP
 from vecillus.visibility import depth_eps, depth_planes
@@ -42,7 +43,7 @@ LINE_KINDS = ("hatch", "section")
 HATCHES = ((45.0, 1.0), (135.0, 1.0), (45.0, 0.5), (135.0, 0.5), (45.0, 1.5), (135.0, 1.5))
 
 
-@dataclass(frozen=True)
+@frozen
 class Plane:
     """The plane a x + b y + c z + d = 0 (world coordinates); the kept side is <= 0."""
     a: float
@@ -78,7 +79,7 @@ def parse_plane(value: Any, source: Any, key: str = "section.plane") -> Plane:
     return Plane(*(float(v) / scale for v in value))
 
 
-@dataclass(frozen=True)
+@frozen
 class Cut:
     """What `cut` made, for `section_lines`: the cap faces (ordinals of the cut Scene) and
     the cap outline as vertex pairs with the two faces that share each (which never hide it)."""

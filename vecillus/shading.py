@@ -13,13 +13,13 @@ paper's equations in their direct form are the tests' oracle, which the ramps ar
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from vecillus.geom import rows_norm
+from vecillus.records import frozen
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -59,7 +59,7 @@ def tangent_frame(n: FloatArray) -> tuple[FloatArray, FloatArray]:
     return u, w
 
 
-@dataclass(frozen=True)
+@frozen
 class VertexStar:
     """The corners around each vertex of a part (a vertex being a merged vertex id within a
     part, so parts never share one). F faces, K vertices; corners in face order, 3 per face."""

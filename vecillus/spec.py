@@ -20,13 +20,14 @@ import dataclasses
 import math
 import numbers
 import re
-from dataclasses import dataclass, field
+from dataclasses import field
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
 from vecillus import errors
 from vecillus.camera import _UNITS, MODEL_UNITS, VIEWS, Page
 from vecillus.errors import VecillusError
+from vecillus.records import frozen
 from vecillus.style import _is_number
 
 # typed views of vecillus.errors' helpers
@@ -56,7 +57,7 @@ _FAST_REMOVED = ("fast mode was removed (exact visibility is about as fast, and 
                  "overdrew and was wrong where faces cross); exact is the only mode")
 
 
-@dataclass(frozen=True)
+@frozen
 class Field:
     """One setting of a render spec: what it is, what values it takes, and its default.
 
@@ -137,7 +138,7 @@ class Invalid(ValueError):
         self.problem = problem
 
 
-@dataclass(frozen=True)
+@frozen
 class Label:
     """Who gave the values, for messages: a front end's options, or a file and its keys.
 
@@ -253,7 +254,7 @@ def check(key: str, value: object, label: Label = OPTIONS) -> Any:
         raise label.error(key, value, e.problem) from None
 
 
-@dataclass(frozen=True)
+@frozen
 class RenderSpec:
     """One figure, checked: its input, camera, page, style, visibility mode and outputs.
 

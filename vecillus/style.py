@@ -14,12 +14,13 @@ import dataclasses
 import functools
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import field
 from pathlib import Path
 
 from vecillus.errors import VecillusError, override_source, quote
 from vecillus.models import model_names
 from vecillus.plainyaml import plain_mapping, plain_scalar
+from vecillus.records import frozen
 
 
 def _num(lo, hi, doc=""):
@@ -72,7 +73,7 @@ def _margin() -> dict[str, Any]:
     return {"kind": "length", "range": (0.0, 1e6), "fraction": (0.0, 0.45)}
 
 
-@dataclass(frozen=True)
+@frozen
 class Length:
     """A length given with its unit (page.margin "5mm"): `px` on the page, `text` as given."""
     px: float
@@ -127,8 +128,9 @@ def _f(default, spec):
     return field(default=default, metadata=spec)
 
 
-@dataclass(frozen=True)
+@frozen
 class Shading:
+    """The style's `shading:` section: the shading model and its parameters."""
     # one of the shading models registered in vecillus.models (each documented there)
     model: str = _f("gooch", _choice(*model_names()))
     # smooth: vertex normals (not across creases) interpolated across each face, drawn as
@@ -142,8 +144,9 @@ class Shading:
     ambient: float = _f(0.1, _num(0, 1))  # k_a of Equation 1
 
 
-@dataclass(frozen=True)
+@frozen
 class Highlight:
+    """The style's `highlight:` section: white Phong highlights, blended or as shapes."""
     enabled: bool = _f(True, _BOOL)
     exponent: float = _f(40.0, _num(1, 10000))
     strength: float = _f(0.8, _num(0, 1))
@@ -153,8 +156,9 @@ class Highlight:
     threshold: float = _f(0.5, _num(0, 1))
 
 
-@dataclass(frozen=True)
+@frozen
 class Metal:
+    """The style's `metal:` section: the anisotropic stripes of the metal model."""
     # Section 4.3: `stripes` bands of random intensity in [low, high] (seeded), the band
     # nearest the light white; `warm` mixes in the cool-to-warm tone (Figure 10d).
     stripes: int = _f(20, _INT(2, 1000))
@@ -168,15 +172,17 @@ class Metal:
     axis_mode: str = _f("auto", _choice("auto", "part", "vertex"))
 
 
-@dataclass(frozen=True)
+@frozen
 class Light:
+    """The style's `light:` section: the light's direction in view space."""
     # View space (x right, y up, toward the viewer +z): up and to the right, perpendicular
     # to the gaze, as Section 4.2 recommends.
     direction: tuple = _f((1.0, 1.0, 0.0), _VEC3)
 
 
-@dataclass(frozen=True)
+@frozen
 class Lines:
+    """The style's `lines:` section: which feature lines are drawn, and how."""
     enabled: bool = _f(True, _BOOL)
     crease_angle: float = _f(30.0, _num(0, 180))
     color: tuple = _f((0.0, 0.0, 0.0), _COLOR)
@@ -199,7 +205,7 @@ class Lines:
     trail_dash: tuple = _f((6.0, 3.0), _DASHES)  # dash, gap, ... lengths along the line (with units too)
 
 
-@dataclass(frozen=True)
+@frozen
 class PageStyle:
     """The page-style settings (the YAML section `page:`); the page's size is camera.Page."""
     background: tuple | None = _f(None, _COLOR_OR_NONE)
@@ -220,7 +226,7 @@ class PageStyle:
     layers: str = _f("none", _choice("none", "parts"))
 
 
-@dataclass(frozen=True)
+@frozen
 class LabelStyle:
     """The callouts' settings (the YAML section `labels:`; a scene's `labels:` places them,
     vecillus.callouts): lengths with units, kept in px, so that labels print at a fixed size."""
@@ -232,7 +238,7 @@ class LabelStyle:
     color: tuple = _f((0.0, 0.0, 0.0), _COLOR)
 
 
-@dataclass(frozen=True)
+@frozen
 class Mesh:
     """How a STEP file's curved surfaces are cut into triangles (vecillus.scene.Tessellation).
     The defaults suit an 800 px figure: a deviation of 0.001 of an edge's or face's size is
@@ -245,7 +251,7 @@ class Mesh:
     angular_tolerance: float = _f(30.0, _num(1, 90))
 
 
-@dataclass(frozen=True)
+@frozen
 class Section:
     """A section's caps (a scene's `section:`): hatching and outline. Neighbouring caps get
     the next of the hatch variants (the other 45 degree direction, then half the spacing)."""
@@ -254,8 +260,9 @@ class Section:
     outline_width: float = _f(3.0, _length(0, 100))  # the cap outline, heavier than a silhouette
 
 
-@dataclass(frozen=True)
+@frozen
 class Style:
+    """A whole style, one member per section of its YAML file (`load_style` reads one)."""
     name: str = "gooch"
     description: str = ""
     shading: Shading = Shading()
@@ -269,7 +276,7 @@ class Style:
     section: Section = Section()
 
 
-@dataclass(frozen=True)
+@frozen
 class Material:
     """Per-part material: overrides the style's shading model, colour and metal axis.
 

@@ -39,7 +39,6 @@ same coefficients with opposite signs, so each point is hidden for exactly one o
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, TypeAlias
 
 import numpy as np
@@ -51,6 +50,7 @@ from vecillus.geom import (distinct, expanded_ranges, grouped_union, is_in, poly
                            rows_max, rows_min, snap, triangle_polygons)
 from vecillus.layers import Layering, layered_visible
 from vecillus.cover import hidden_under, panel_candidates
+from vecillus.records import frozen
 from vecillus.remainder import join_rings, padded_rings, remainder, shapely_rings
 from vecillus.panels import Tiles, clip_by_rings, convex_tiles, flat_tiles, may_share_planes, seen_through_holes, tile_pairs
 from vecillus.tolerances import DEPTH_EPS, GRID, SEPARATION_PX, TINY
@@ -77,7 +77,7 @@ CULL_MIN = 10_000  # render triangles below which the z-pyramid's fixed cost (a 
 # cell of the page) outweighs what it saves, unless the scene is deep
 
 
-@dataclass(frozen=True)
+@frozen
 class Fragments:
     """The visible fragments, N of them, in no particular order: the one fragments type.
 
