@@ -462,3 +462,22 @@ def test_depth_complexity_counts_the_cells_a_direct_point_test_finds_covered():
         seen[corner.ravel()] = True
         want = area.sum() / (seen.sum() * step * step)
         assert abs(depth_complexity(tri, W, H, area) - want) <= 1e-12 * want
+
+
+def test_depth_complexity_bound_decides_as_the_count_does():
+    """With `enough`, the bounding-box bound may answer at once, but only where the count
+    itself reaches `enough` (it is a lower bound of it): the deep-scene test decides alike."""
+    rng = np.random.default_rng(6)
+    W, H = 800.0, 600.0
+    early = 0
+    for spread, centre_spread, T in [(150.0, 5.0, 250), (40.0, 300.0, 300), (300.0, 1.0, 20), (5.0, 2.0, 400)]:
+        c = rng.normal([W / 2, H / 2], centre_spread, (T, 1, 2))
+        tri = c + rng.normal(0.0, spread, (T, 3, 2))
+        area = np.abs(np.cross(np.c_[tri[:, 1] - tri[:, 0], np.zeros(T)],
+                               np.c_[tri[:, 2] - tri[:, 0], np.zeros(T)])[:, 2]) / 2
+        full = depth_complexity(tri, W, H, area)
+        for enough in (0.5, 2.0, 10.0, 100.0):
+            got = depth_complexity(tri, W, H, area, enough=enough)
+            assert (got >= enough) == (full >= enough) and got <= full * (1 + 1e-12)
+            early += got < full
+    assert early >= 4  # (the bound did answer)

@@ -671,13 +671,22 @@ def _test(g: _Grid, tri: Floats, R: _Rows, t_level: Ints, far: list[Floats],
     return alive
 
 
-def depth_complexity(tri: Floats, width: float, height: float, area: Floats) -> float:
+def depth_complexity(tri: Floats, width: float, height: float, area: Floats, enough: float | None = None) -> float:
     """How many triangles lie over a point of the drawing, on average: their total area over
     the area they cover, this counted in cells of a coarse grid (about 50 across the page): a
     cell counts if a triangle contains its centre or has a corner in it. Cheap (a few cells
-    per triangle), and enough to tell a scene of one layer from a deep one."""
+    per triangle), and enough to tell a scene of one layer from a deep one. With `enough`,
+    where the cells of the triangles' bounding box (which hold every cell counted) prove the
+    mean at least `enough`, that lower bound is returned at once (a stack of parts, whose
+    triangles span many rows of cells each)."""
     step = max(width, height) / 50.0
     nx, ny = int(np.ceil(width / step)), int(np.ceil(height / step))
+    if enough is not None and len(tri):
+        cx = np.clip(np.floor(np.array([tri[:, :, 0].min(), tri[:, :, 0].max()]) / step), 0, nx - 1)
+        cy = np.clip(np.floor(np.array([tri[:, :, 1].min(), tri[:, :, 1].max()]) / step), 0, ny - 1)
+        bound = float(np.sum(area) / ((cx[1] - cx[0] + 1) * (cy[1] - cy[0] + 1) * step * step))
+        if bound >= enough:
+            return bound
     x = tri[:, :, 0] / step - 0.5
     y = tri[:, :, 1] / step - 0.5
     r0 = np.clip(np.ceil(rows_min(y)), 0, ny).astype(np.int64)

@@ -61,9 +61,11 @@ def _hash(self: Any) -> int:
 
 def _setattr(self: Any, name: str, value: Any) -> None:
     # __init__ sets each field once; anything else is refused, as on a frozen dataclass
-    if name in self.__dict__ or name not in _names(type(self), "fields"):
+    # (__init__ calls this for every field of every record made: it is kept short)
+    d = self.__dict__
+    if name in d or name not in type(self).__frozen_names__:
         raise dataclasses.FrozenInstanceError(f"cannot assign to field {name!r}")
-    object.__setattr__(self, name, value)
+    d[name] = value
 
 
 def _delattr(self: Any, name: str) -> None:
@@ -78,7 +80,7 @@ def frozen(cls: type[T]) -> type[T]:
         own.discard("__hash__")  # (Python's implicit None beside an __eq__: dataclass adds a hash)
     out = dataclasses.dataclass(repr=False, eq=False)(cls)
     fields = dataclasses.fields(out)  # type: ignore[arg-type]
-    setattr(out, "__frozen_fields__", tuple(f.name for f in fields))
+    setattr(out, "__frozen_names__", frozenset(f.name for f in fields))
     setattr(out, "__frozen_repr__", tuple(f.name for f in fields if f.repr))
     setattr(out, "__frozen_compare__", tuple(f.name for f in fields if f.compare))
     setattr(out, "__frozen_hash__", tuple(f.name for f in fields if (f.compare if f.hash is None else f.hash)))

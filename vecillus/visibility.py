@@ -259,7 +259,7 @@ def _visible(tri: Floats, depth: Floats, area_eps: float, rank: Ints, piece_eps:
     drange = max(float(depth.max() - depth.min()), TINY)
     eps = depth_eps(depth)
     culled = False
-    if page is not None and depth_complexity(tri, page[0], page[1], area) >= DEEP:
+    if page is not None and depth_complexity(tri, page[0], page[1], area, enough=DEEP) >= DEEP:
         # a deep scene (stacked parts): in layers that lie wholly one behind another if it can
         # be cut so (layers.py), else culled before any pair is made
         layered = layered_visible(tri, planes, lines, area, rank, depth, eps, area_eps, piece_eps)
