@@ -273,3 +273,20 @@ def test_a_faces_own_edges_are_found_by_the_row_and_by_the_sorted_lookup(monkeyp
     assert (L._own_face(n_seg, inc_e, inc_f, seg, face, n_faces) == want).all()  # sorted lookup
     monkeypatch.setattr(L, "OWN_SLOTS", 8)
     assert (L._own_face(n_seg, inc_e, inc_f, seg, face, n_faces) == want).all()  # the row
+
+
+def test_visible_intervals_do_not_depend_on_the_segments_index():
+    """The complement of a segment's hidden intervals is the same bits whichever index the
+    segment has (an offset by the index, added and taken off again, rounded the ends of a
+    segment numbered in the thousands to a few 1e-13)."""
+    from vecillus.lines import _visible_intervals
+    rng = np.random.default_rng(8)
+    lo = rng.random(40)
+    hi = np.minimum(lo + rng.random(40) * 0.2, 1.0)
+    base = _visible_intervals(1, np.zeros(40, dtype=np.int64), lo, hi)
+    assert len(base[0]) > 1
+    for at in (7, 12_345, 3_000_000):
+        seg, a, b = _visible_intervals(at + 1, np.full(40, at, dtype=np.int64), lo, hi)
+        mine = seg == at
+        assert np.array_equal(a[mine], base[1]) and np.array_equal(b[mine], base[2])
+        assert (~mine).sum() == at  # every other segment whole

@@ -996,8 +996,12 @@ def _visible_intervals(n_seg: int, seg: Ints, lo: Floats, hi: Floats) -> tuple[I
     """Complement in [0, 1] of the union of hidden intervals, per segment (vectorised)."""
     order = np.lexsort((lo, seg))
     seg, lo, hi = seg[order], lo[order], hi[order]
-    # running max of hi within each segment: offset by segment so one accumulate serves all
-    reach = np.maximum.accumulate(hi + 2.0 * seg) - 2.0 * seg
+    # running max of hi within each segment, exactly: the running max of each interval's rank
+    # by (segment, hi), which a segment's first interval raises above every earlier one's
+    by_hi = np.lexsort((hi, seg))
+    rank = np.empty(len(seg), dtype=np.int64)
+    rank[by_hi] = np.arange(len(seg))
+    reach = hi[by_hi][np.maximum.accumulate(rank)] if len(seg) else hi
     prev = np.concatenate([[-1.0], reach[:-1]])
     same = np.concatenate([[False], seg[1:] == seg[:-1]])
     prev = np.where(same, prev, 0.0)
