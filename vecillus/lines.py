@@ -829,29 +829,31 @@ def _candidates(tri: Floats, p0: Floats, p1: Floats, layering: Layering | None,
 def _behind_layers(layering: Layering, seg_layer: Ints, p0: Floats, p1: Floats, seg: Ints, lo: Floats,
                    hi: Floats) -> tuple[Ints, Floats, Floats]:
     """The visible intervals of segments in layers, less what the layers in front cover: each
-    of the covers their layer takes away (Layering.fronts); the segments of no layer as they
+    of the covers their layer takes away (Layering.fronts): the largest first (the union of
+    the chunks in front: it leaves the least to cut), then the others in one pass (each piece
+    against each of them; a piece keeps what none holds); the segments of no layer as they
     are."""
     cols = np.full((len(seg), layering.fronts.shape[1]), -1, dtype=np.int64)
     mine = seg_layer[seg] >= 0
     cols[mine] = layering.fronts[seg_layer[seg][mine]]
-    for k in range(cols.shape[1] - 1, -1, -1):  # the largest cover first: it leaves the least to cut
-        m = np.nonzero(cols[:, k] >= 0)[0]
-        if len(m) == 0:
+    for first in (True, False):
+        r, k = np.nonzero(cols[:, -1:] >= 0) if first else np.nonzero(cols[:, :-1] >= 0)
+        if first:
+            k = k + cols.shape[1] - 1
+        if len(r) == 0:
             continue
-        s = seg[m]
-        a = p0[s] + lo[m, None] * (p1 - p0)[s]
-        b = p0[s] + hi[m, None] * (p1 - p0)[s]
-        src, u0, u1 = _outside_covers(layering.covers, cols[m, k], a, b)
-        # pieces the cover did not touch keep their exact ends
-        span = (hi - lo)[m][src]
-        t_lo = np.where(u0 == 0.0, lo[m][src], lo[m][src] + u0 * span)
-        t_hi = np.where(u1 == 1.0, hi[m][src], lo[m][src] + u1 * span)
-        keep = np.ones(len(seg), dtype=bool)
-        keep[m] = False
-        seg = np.concatenate([seg[keep], s[src]])
-        lo = np.concatenate([lo[keep], np.clip(t_lo, 0.0, 1.0)])
-        hi = np.concatenate([hi[keep], np.clip(t_hi, 0.0, 1.0)])
-        cols = np.concatenate([cols[keep], cols[m][src]])
+        s = seg[r]
+        a = p0[s] + lo[r, None] * (p1 - p0)[s]
+        b = p0[s] + hi[r, None] * (p1 - p0)[s]
+        src, u0, u1 = _outside_covers(layering.covers, cols[r, k], a, b)
+        # what each cover holds of its piece (the rest of [0, 1]), then what none holds
+        held, h0, h1 = _visible_intervals(len(r), src, u0, u1)
+        piece, v0, v1 = _visible_intervals(len(seg), r[held], h0, h1)
+        # pieces no cover touched keep their exact ends
+        span = (hi - lo)[piece]
+        t_lo = np.where(v0 == 0.0, lo[piece], lo[piece] + v0 * span)
+        t_hi = np.where(v1 == 1.0, hi[piece], lo[piece] + v1 * span)
+        seg, lo, hi, cols = seg[piece], np.clip(t_lo, 0.0, 1.0), np.clip(t_hi, 0.0, 1.0), cols[piece]
     o = np.lexsort((lo, seg))
     return seg[o], lo[o], hi[o]
 
