@@ -87,7 +87,7 @@ def distinct(a: ArrayLike) -> NDArray[Any]:
     """np.unique(a): the sorted distinct values of `a`, flattened (NaNs, if any, as one, last).
     numpy 2's np.unique without its optional outputs goes through a hash table, some 10 to 30
     times slower than this sort on a million integers, and on its first call imports numpy.ma
-    (to ask whether `a` is masked), a fifth of a small render's start-up."""
+    (to ask whether `a` is masked), some 25 ms of a small render's start-up here."""
     s = np.sort(np.asarray(a).ravel())
     if s.size == 0:
         return s

@@ -11,8 +11,8 @@ near-misses to that). The scalars it takes:
 
 - `true`, `false`: booleans (YAML 1.1's other spellings, `yes`, `On` and so on, are left to
   PyYAML);
-- `12`, `-3`: integers (of at most 15 digits); `0.4`, `-1.5e3`, `2e-3`: floats (as `yamlfile` reads them, YAML 1.2's
-  rule);
+- `12`, `-3`: integers (of at most 15 digits); `0.4`, `-1.5e3`, `2e-3`: floats (as
+  `yamlfile` reads them, YAML 1.2's rule);
 - `[0.5, 1, 0.5]`: a flow list of such numbers;
 - a line of ASCII letters, digits, spaces and `_.,;()=/+*&%$!?@<>|^~'-` that starts with a
   letter (no `:`, `#`, double quote, bracket or brace) and has no two spaces in a row: a

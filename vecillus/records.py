@@ -5,7 +5,7 @@ Python 3.11's dataclass compiles six small functions for a frozen class (`__init
 class on a slow machine: the package's 40-odd records took half of a one-triangle render's own
 start-up. `frozen` has dataclass compile only `__init__`, the one method that depends on the
 fields' order and defaults, and gives every class the same five functions for the rest, which
-read the class's fields from a tuple computed once. They do what dataclass's would:
+read the class's fields from tuples computed once. They do what dataclass's would:
 
 - `repr(x)`: `Name(a=1, b=2)` over the fields with `repr=True`, `...` where an object holds
   itself;
@@ -17,16 +17,24 @@ read the class's fields from a tuple computed once. They do what dataclass's wou
   `object.__setattr__`, as with a frozen dataclass);
 
 and a method the class defines itself is kept. `dataclasses.fields`, `replace`, `asdict` and
-pickling work as on any dataclass, and the class reports a frozen dataclass's parameters
-(a dataclass that derives from it must be frozen too). (Python 3.13's dataclass compiles all its methods in one
-call; there this saves less.)
+pickling work as on any dataclass, and the class reports a frozen dataclass's parameters (a
+dataclass that derives from it must be frozen too). `__init__` sets each field through the
+shared `__setattr__`: making a record takes some 1.2 times as long as a frozen dataclass's.
+(Python 3.13's dataclass compiles all its methods in one call; there this saves less.)
 """
 
 from __future__ import annotations
 
 import dataclasses
 import reprlib
-from typing import Any, TypeVar, dataclass_transform
+import sys
+from typing import Any, Callable, TypeVar
+
+if sys.version_info >= (3, 11):
+    from typing import dataclass_transform
+else:  # (Python 3.10: type checkers read the 3.11 branch; at run time it changes nothing)
+    def dataclass_transform(**kwargs: Any) -> Callable[[Any], Any]:
+        return lambda f: f
 
 T = TypeVar("T")
 
