@@ -101,12 +101,18 @@ def distinct(a: ArrayLike) -> NDArray[Any]:
 
 
 def is_in(a: ArrayLike, b: ArrayLike) -> Bools:
-    """np.isin(a, b): per element of `a`, whether `b` holds it, by a binary search in
-    distinct(b) (np.isin calls np.unique on `b`; see distinct)."""
-    a = np.asarray(a)
-    u = distinct(b)
-    if u.size == 0:
+    """np.isin(a, b): per element of `a`, whether `b` holds it. Integers within a range not
+    much wider than the arrays are long go to np.isin's table (one pass, no sort); the rest
+    to a binary search in distinct(b) (np.isin would sort them with np.unique; see distinct)."""
+    a, b = np.asarray(a), np.asarray(b)
+    if b.size == 0:
         return np.zeros(a.shape, dtype=bool)
+    if a.dtype.kind in "iu" and b.dtype.kind in "iu":
+        lo, hi = int(b.min()), int(b.max())
+        if hi - lo <= 4 * (a.size + b.size) + 4096:
+            table: Bools = np.isin(a, b, kind="table")
+            return table
+    u = distinct(b)
     at = np.minimum(np.searchsorted(u, a), u.size - 1)
     out: Bools = u[at] == a
     return out
