@@ -998,12 +998,17 @@ def _visible_intervals(n_seg: int, seg: Ints, lo: Floats, hi: Floats) -> tuple[I
     """Complement in [0, 1] of the union of hidden intervals, per segment (vectorised)."""
     order = np.lexsort((lo, seg))
     seg, lo, hi = seg[order], lo[order], hi[order]
-    # running max of hi within each segment, exactly: the running max of each interval's rank
-    # by (segment, hi), which a segment's first interval raises above every earlier one's
-    by_hi = np.lexsort((hi, seg))
-    rank = np.empty(len(seg), dtype=np.int64)
-    rank[by_hi] = np.arange(len(seg))
-    reach = hi[by_hi][np.maximum.accumulate(rank)] if len(seg) else hi
+    # running max of hi within each segment, exactly: a scan in doubling steps (after the step
+    # of width w, each interval holds the max over the w before it and itself, within its
+    # segment), as many as the most intervals a segment has take
+    reach = hi.copy()
+    w = 1
+    while w < len(seg):
+        same_w = seg[w:] == seg[:-w]
+        if not same_w.any():
+            break
+        reach[w:] = np.where(same_w, np.maximum(reach[w:], reach[:-w]), reach[w:])
+        w *= 2
     prev = np.concatenate([[-1.0], reach[:-1]])
     same = np.concatenate([[False], seg[1:] == seg[:-1]])
     prev = np.where(same, prev, 0.0)
