@@ -463,20 +463,21 @@ def _holds_centre(tri: Floats, orient: Floats, t: Ints, xc: Floats, yc: Floats, 
     CELL_DELTA of the centre: where there are two such edges, rounding could put the centre on
     sides of them that no one point has. (Near an edge's line but beyond its ends, the centre
     is clear of the member by another of its edges, or near that one too.)"""
-    swap, lo, hi = _half_edges(tri)
+    swap, lo, hi = _half_edges(tri[t])  # (the entries' members only: row 3 * entry + corner)
     d = hi - lo
-    edge = np.arange(len(lo))
+    edge = np.arange(3 * len(tri))
     edge[np.maximum(h0, h1)] = np.minimum(h0, h1)  # (one id per joined edge)
     inside = np.ones(len(t), dtype=bool)
     near_at, near_id = [], []
     for k in range(3):
-        h = 3 * t + k
-        dx, dy = d[h, 0], d[h, 1]
-        side = dx * (yc - lo[h, 1]) - dy * (xc - lo[h, 0])  # > 0: left of the lesser -> greater corner
-        inner = orient[t] * np.where(swap[h], -1.0, 1.0)  # +1: the member lies to that edge's left
+        h = 3 * t + k  # the half-edge (its id), and its row:
+        m = 3 * np.arange(len(t)) + k
+        dx, dy = d[m, 0], d[m, 1]
+        side = dx * (yc - lo[m, 1]) - dy * (xc - lo[m, 0])  # > 0: left of the lesser -> greater corner
+        inner = orient[t] * np.where(swap[m], -1.0, 1.0)  # +1: the member lies to that edge's left
         inside &= (inner * side > 0) | ((side == 0) & (inner > 0))
         size = np.hypot(dx, dy)
-        along = dx * (xc - lo[h, 0]) + dy * (yc - lo[h, 1])  # the centre's place along the edge, times size
+        along = dx * (xc - lo[m, 0]) + dy * (yc - lo[m, 1])  # the centre's place along the edge, times size
         close = ((np.abs(side) <= CELL_DELTA * size) & (along >= -CELL_DELTA * size)
                  & (along <= size * (size + CELL_DELTA)))
         near_at.append(np.flatnonzero(close))

@@ -836,10 +836,10 @@ def _behind_layers(layering: Layering, seg_layer: Ints, p0: Floats, p1: Floats, 
     cols = np.full((len(seg), layering.fronts.shape[1]), -1, dtype=np.int64)
     mine = seg_layer[seg] >= 0
     cols[mine] = layering.fronts[seg_layer[seg][mine]]
-    for first in (True, False):
-        r, k = np.nonzero(cols[:, -1:] >= 0) if first else np.nonzero(cols[:, :-1] >= 0)
-        if first:
-            k = k + cols.shape[1] - 1
+    K = cols.shape[1] - 1
+    for c0, c1 in ((K, K + 1), (0, K)):  # the largest cover, then the others
+        r, k = np.nonzero(cols[:, c0:c1] >= 0)
+        k = k + c0
         if len(r) == 0:
             continue
         s = seg[r]

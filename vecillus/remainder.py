@@ -35,7 +35,7 @@ import numpy as np
 import shapely
 
 from vecillus.clip import polygon_area
-from vecillus.geom import distinct, as_points, from_points, kept_first, rows_max, rows_min, take_rows
+from vecillus.geom import as_points, distinct, from_points, kept_first, rows_max, rows_min, take_rows
 from vecillus.tolerances import GRID
 
 if TYPE_CHECKING:
