@@ -658,22 +658,24 @@ def _mpl_over_exact(rows):
 
 
 def growth(rows, timeout):
-    """{(model, renderer): [(faces_a, faces_b, exponent, is_lower_bound, size_a, size_b)]} for
-    consecutive sizes of one family: log(t_b / t_a) / log(n_b / n_a). A job that timed out
+    """{(model, renderer): [(faces_a, faces_b, exponent, is_lower_bound, size_a, size_b,
+    output_exponent)]} for consecutive sizes of one family: log(t_b / t_a) / log(n_b / n_a),
+    and the same of the output's bytes (None where a job wrote none). A job that timed out
     counts as taking the time limit, which makes the exponent a lower bound."""
     out = {}
     for r in rows:
         out.setdefault((r.model, r.renderer), []).append(r)
     res = {}
     for key, rs in out.items():
-        pts = [(r.faces, r.total, False, r.size) for r in rs if r.total is not None]
-        pts += [(r.faces, timeout, True, r.size) for r in rs if r.timed_out]
-        pts.sort()
+        pts = [(r.faces, r.total, False, r.size, r.bytes) for r in rs if r.total is not None]
+        pts += [(r.faces, timeout, True, r.size, None) for r in rs if r.timed_out]
+        pts.sort(key=lambda p: p[:4])
         steps = []
-        for (na, ta, la, sa), (nb, tb, lb, sb) in zip(pts, pts[1:]):
+        for (na, ta, la, sa, ba), (nb, tb, lb, sb, bb) in zip(pts, pts[1:]):
             if la or nb <= na or ta <= 0:
                 break
-            steps.append((na, nb, math.log(tb / ta) / math.log(nb / na), lb, sa, sb))
+            grown = math.log(bb / ba) / math.log(nb / na) if ba and bb else None
+            steps.append((na, nb, math.log(tb / ta) / math.log(nb / na), lb, sa, sb, grown))
         if steps:
             res[key] = steps
     return res
@@ -703,14 +705,17 @@ def write_table(rows, stage_names, meta, path, timeout=300.0):
                 "Exponent k in t ~ faces^k between consecutive sizes of one family, "
                 "log(t_b / t_a) / log(n_b / n_a) (1 = linear, 2 = quadratic); '>' where the "
                 f"larger job hit the {timeout:g} s limit (taken as its time: a lower bound). "
-                "*100k → 1M* is the step between the families' 100k- and 1M-face meshes.", "",
-                "| model | renderer | k per step | 100k → 1M |", "|---|---|---|---|"]
+                "*100k → 1M* is the step between the families' 100k- and 1M-face meshes; "
+                "*output 100k → 1M* is the same exponent of the output's size (bytes) over that "
+                "step: what shows, and must be written, grows as fast as that.", "",
+                "| model | renderer | k per step | 100k → 1M | output 100k → 1M |", "|---|---|---|---|---|"]
         for (model, rend), steps in g.items():
             cells = "; ".join(f"{_short(na)} → {_short(nb)}: {'> ' if lb else ''}{k:.2f}"
-                              for na, nb, k, lb, _, _ in steps)
-            big = [f"{'> ' if lb else ''}{k:.2f}" for _, _, k, lb, sa, sb in steps
+                              for na, nb, k, lb, _, _, _ in steps)
+            big = [(f"{'> ' if lb else ''}{k:.2f}", _fmt(kb, ".2f")) for _, _, k, lb, sa, sb, kb in steps
                    if (sa, sb) == (100_000, 1_000_000)]
-            out.append(f"| {model} | {rend} | {cells} | {big[0] if big else '–'} |")
+            t_big, b_big = big[0] if big else ("–", "–")
+            out.append(f"| {model} | {rend} | {cells} | {t_big} | {b_big} |")
 
     # the CAD set beside matplotlib
     cad = [r for r in rows if r.set == "cad"]
