@@ -1,22 +1,19 @@
 """Bad input, beyond tests/test_cli_errors.py: broken files of every kind, impossible cameras
 and pages, broken styles -- and the Python API's (vertices, faces) door.
 
-Each CLI case runs `python -m vecillus render ...` in its own folder and must end the way the
-contract says: exactly one stderr line starting `vecillus: error: ` that names the file or
+Each CLI case runs `vecillus render ...` in its own folder, in a fork of the test process
+that runs the CLI's main as `python -m vecillus` does (tests/support/helpers.cli_in_fork: no
+interpreter start-up per case; tests/test_cli_errors.py runs real subprocesses), and must end
+the way the contract says: exactly one stderr line starting `vecillus: error: ` that names the file or
 setting, exit code 2, no traceback, the output file that existed before byte-for-byte
 untouched (and nothing left beside it), within 10 s of wall time and without huge memory
 (peak RSS of the child, from os.wait4, under 1 GiB; the child also runs under an 8 GiB
 address-space limit so that a runaway allocation cannot take the machine down).
-The subprocesses run two at a time from one module fixture.
+The cases run two at a time from one module fixture.
 """
 
 from __future__ import annotations
 
-import os
-import resource
-import subprocess
-import sys
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -25,7 +22,7 @@ import pytest
 import trimesh
 
 import vecillus
-from tests.support.helpers import snapshot
+from tests.support.helpers import Run, cli_in_fork, snapshot
 
 pytestmark = [pytest.mark.slow, pytest.mark.cli]
 
@@ -34,48 +31,10 @@ RSS_LIMIT_KB = 1024 * 1024  # 1 GiB
 AS_LIMIT_BYTES = 8 * 1024 ** 3
 
 
-@dataclass
-class Run:
-    returncode: int
-    stdout: str
-    stderr: str
-    seconds: float
-    maxrss_kb: int
-    timed_out: bool
-
-
-def _limit_memory():
-    resource.setrlimit(resource.RLIMIT_AS, (AS_LIMIT_BYTES, AS_LIMIT_BYTES))
-
-
 def run_cli(args, cwd, timeout=TIME_LIMIT_S):
-    """Run the CLI; wall time, peak RSS (os.wait4 of this very child) and output."""
-    env = dict(os.environ)
-    env.pop("PYTHONWARNINGS", None)
-    out, err = Path(cwd) / ".stdout", Path(cwd) / ".stderr"
-    t0 = time.perf_counter()
-    with open(out, "wb") as fo, open(err, "wb") as fe:
-        p = subprocess.Popen([sys.executable, "-m", "vecillus", *map(str, args)], cwd=cwd,
-                             stdin=subprocess.DEVNULL, stdout=fo, stderr=fe, env=env,
-                             preexec_fn=_limit_memory)
-        timed_out = False
-        while True:
-            pid, status, ru = os.wait4(p.pid, os.WNOHANG)
-            if pid:
-                break
-            if time.perf_counter() - t0 > timeout:
-                timed_out = True
-                p.kill()
-                pid, status, ru = os.wait4(p.pid, 0)
-                break
-            time.sleep(0.02)
-        p.returncode = os.waitstatus_to_exitcode(status)
-    seconds = time.perf_counter() - t0
-    r = Run(p.returncode, out.read_text(errors="replace"), err.read_text(errors="replace"),
-            seconds, int(ru.ru_maxrss), timed_out)
-    out.unlink()
-    err.unlink()
-    return r
+    """Run the CLI in a fork of this process: wall time, peak RSS (os.wait4 of the child) and
+    output, under the address-space limit."""
+    return cli_in_fork(args, cwd, timeout=timeout, address_space=AS_LIMIT_BYTES)
 
 
 # ---------------------------------------------------------------- input files

@@ -1,11 +1,15 @@
 """Every user error ends the CLI cleanly (CONTRACT.md, "Errors").
 
-Each case runs `python -m vecillus render ...` as a subprocess in its own folder, with stdin
-closed, and checks the contract: exit code 2; exactly one non-empty stderr line
-`vecillus: error: <path>: <problem>` naming the offending file or setting; no traceback; an
-output file that existed before is byte-for-byte untouched and no temporary file is left next
-to it.  The subprocesses are started concurrently by one module fixture (each python start-up
-costs ~1 s), and each case is then checked by its own parametrised test.
+Each case runs `vecillus render ...` in its own folder, with stdin closed, and checks the
+contract: exit code 2; exactly one non-empty stderr line `vecillus: error: <path>: <problem>`
+naming the offending file or setting; no traceback; an output file that existed before is
+byte-for-byte untouched and no temporary file is left next to it.  A few cases (`real=True`:
+one of each kind of input) run `python -m vecillus` as a real subprocess, so that the whole
+program, from interpreter start-up to exit, is held to the contract; the others run in a fork
+of the test process that runs the CLI's main as `python -m vecillus` does
+(tests/support/helpers.cli_in_fork), which saves the ~1 s start-up of each.  All are started
+concurrently by one module fixture, and each case is then checked by its own parametrised
+test.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from tests.support.helpers import ORIGINAL_OUTPUTS, cli, snapshot
+from tests.support.helpers import ORIGINAL_OUTPUTS, cli, cli_in_fork, snapshot
 
 pytestmark = [pytest.mark.slow, pytest.mark.cli]
 
@@ -55,6 +59,7 @@ class Case:
     any_of: tuple = ()  # tuples of alternatives: at least one of each must appear
     regex: tuple = ()  # regexes the error line must match
     drop_ok: bool = False  # a handled drop with a warning (exit 0) is also acceptable
+    real: bool = False  # run as a real `python -m vecillus` subprocess, not in a fork
     result: object = field(default=None, repr=False)
     before: dict = field(default=None, repr=False)
     dir: Path = field(default=None, repr=False)
@@ -184,8 +189,8 @@ def _visibility_fast_scene(d):  # with a scene file too (it was silently ignored
 RANGE_0_1 = r"0(\.0+)?\s*(,|\.\.|to|-|–|and|<=?|≤)\s*1(\.0+)?"
 
 CASES = [
-    Case("missing-file", _missing, names=("missing.stl",)),
-    Case("garbage-stl", _garbage, names=("garbage.stl",)),
+    Case("missing-file", _missing, names=("missing.stl",), real=True),
+    Case("garbage-stl", _garbage, names=("garbage.stl",), real=True),
     Case("truncated-stl", _truncated_whole, out="out.png", names=("trunc.stl",)),
     Case("truncated-stl-partial", _truncated_partial, names=("cut.stl",)),
     Case("unknown-extension", _unknown_ext, out="out.pdf", names=("mesh.xyz",)),
@@ -196,7 +201,7 @@ CASES = [
     Case("inf-vertex", _inf, names=("inf.obj",)),
     Case("face-index-out-of-range", _oob_only, names=("oob.obj",)),
     Case("face-index-out-of-range-mixed", _oob_mixed, names=("oobmix.obj",), drop_ok=True),
-    Case("invalid-yaml", _bad_yaml, names=("bad.yaml",)),
+    Case("invalid-yaml", _bad_yaml, names=("bad.yaml",), real=True),
     Case(
         "unknown-key-in-yaml",
         _unknown_key_yaml,
@@ -216,12 +221,13 @@ CASES = [
         _set_unknown_key,
         names=("bogus_key",),
         any_of=(("alpha", "beta", "shading.b"),),
+        real=True,
     ),
     Case("unknown-style", _unknown_style, names=("nosuch", "gooch")),  # names the bundled ones
     Case("size-zero", _size_zero, names=("0x100",), any_of=(("size", "Size", "SIZE"),)),
-    Case("size-garbage", _size_garbage, names=("abc",), any_of=(("size", "Size", "SIZE"),)),
+    Case("size-garbage", _size_garbage, names=("abc",), any_of=(("size", "Size", "SIZE"),), real=True),
     Case("unknown-view", _unknown_view, names=("sideways", "iso", "front")),
-    Case("output-dir-missing", _missing_dir, names=("nodir",)),
+    Case("output-dir-missing", _missing_dir, names=("nodir",), real=True),
     Case("visibility-fast", _visibility_fast, names=("--visibility fast", "removed", "exact")),
     Case("visibility-fast-scene", _visibility_fast_scene, out="out.png",
          names=("--visibility fast", "removed", "exact")),
@@ -231,8 +237,10 @@ CASES = [
 
 @pytest.fixture(scope="module")
 def results(run_error_cases):
-    """Every case in its own folder, all run a few at a time."""
-    return run_error_cases(CASES, cli, workers=max(2, min(4, (os.cpu_count() or 2) + 1)))
+    """Every case in its own folder, all run a few at a time: the real subprocesses, then the forks."""
+    workers = max(2, min(4, (os.cpu_count() or 2) + 1))
+    return {**run_error_cases([c for c in CASES if c.real], cli, workers),
+            **run_error_cases([c for c in CASES if not c.real], cli_in_fork, workers)}
 
 
 def _describe(case):

@@ -1,7 +1,8 @@
 """Loading meshes in every format trimesh writes, and the CLI/API surface (CONTRACT.md).
 
-Most checks run the real CLI (`python -m vecillus`) in a temporary folder; renders that are
-independent of each other run concurrently to keep the suite fast.  `--face-ids` output is
+Most checks run the CLI in a temporary folder, in a fork of the test process that runs its main
+as `python -m vecillus` does (tests/support/helpers.cli_in_fork); renders that are independent
+of each other run concurrently to keep the suite fast.  `--face-ids` output is
 read back by counting the distinct `#RRGGBB` fills in `<g id="fills">` (colour = face + 1).
 """
 
@@ -21,7 +22,7 @@ import shapely
 import trimesh
 
 import vecillus
-from tests.support.helpers import cli
+from tests.support.helpers import cli_in_fork as cli
 
 SVG_NS = "{http://www.w3.org/2000/svg}"
 ISO_TOWARD_CAMERA = np.array([1.0, -1.0, 1.0]) / np.sqrt(3.0)

@@ -26,7 +26,7 @@ import trimesh
 import vecillus
 from vecillus.errors import VecillusError, VecillusWarning
 from vecillus.scene import load_scene
-from tests.support.helpers import describe
+from tests.support.helpers import cli_in_fork, describe
 
 BAD = os.fsdecode(b"bad\xff")  # a name that is not UTF-8: Python holds the byte as '\udcff'
 ESCAPED = "bad\\xff"  # ... and messages must print it so
@@ -69,6 +69,10 @@ def _binary_triangles(count, present):
 
 
 def _run(args, cwd, env=None, python=()):
+    """`vecillus render ARGS`: in a fork of this process (tests/support/helpers.cli_in_fork),
+    or, with interpreter options such as `-W error`, in a real subprocess."""
+    if not python:
+        return cli_in_fork(["render", *args], cwd, env_extra=env, timeout=240)
     full = dict(os.environ)
     full.pop("PYTHONWARNINGS", None)
     full.update(env or {})

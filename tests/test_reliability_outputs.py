@@ -8,8 +8,9 @@ exit with 128 + the signal after a summary line; a bad Dask scheduler address fa
 with one line, and a lost scheduler gives one line per figure.
 
 Cache behaviour is checked in process (`vecillus.build.build`, inline, fast); the CLI's own
-contract (exit codes, one stderr line, signals) in subprocesses started together by a module
-fixture where they are independent.
+contract (exit codes, one stderr line, signals) in runs started together by a module fixture
+where they are independent: the signal cases in subprocesses, the others in forks of the test
+process that run the CLI's main as `python -m vecillus` does (tests/support/helpers.cli_in_fork).
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ import yaml
 import vecillus
 import vecillus.build as vbuild
 from vecillus.errors import VecillusError
-from tests.support.helpers import build_status, cli, describe, snapshot
+from tests.support.helpers import build_status, cli, cli_in_fork, describe, snapshot
 
 OLD = b"<!-- the old output, must survive -->\n"
 
@@ -164,7 +165,7 @@ def _run(args, cwd):
         env.pop("PYTHONWARNINGS", None)
         return subprocess.run([sys.executable, "driver.py", *args[1:]], cwd=cwd, stdin=subprocess.DEVNULL,
                               capture_output=True, text=True, timeout=120, env=env, preexec_fn=_default_signals)
-    return cli(args, cwd, timeout=120)
+    return cli_in_fork(args, cwd, timeout=120)
 
 
 @pytest.fixture(scope="module")

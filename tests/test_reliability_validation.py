@@ -10,7 +10,8 @@
 - smaller ones: empty option values, wrongly typed API arguments (VecillusError, a ValueError),
   materials, `to_svg(0)`, complex vertices, and a warning for a camera inside a closed part.
 
-The CLI cases run as subprocesses started together by one module fixture; each checks the
+The CLI cases run in forks of the test process (tests/support/helpers.cli_in_fork), started
+together by one module fixture; each checks the
 contract: exit 2, one `vecillus: error:` line naming the setting, no traceback, the existing
 output untouched (or, for the accepted cases, exit 0).
 """
@@ -32,7 +33,7 @@ import yaml
 
 import vecillus
 from vecillus.errors import VecillusError
-from tests.support.helpers import cli, describe, snapshot
+from tests.support.helpers import cli_in_fork, describe, snapshot
 
 ORIGINAL = b"<!-- original output, must survive -->\n"
 BOX_STL = trimesh.creation.box().export(file_type="stl")
@@ -114,7 +115,7 @@ def runs(tmp_path_factory):
         case.args = args
         case.before = snapshot(d)
     with ThreadPoolExecutor(2) as pool:
-        futures = {case.id: pool.submit(cli, case.args, case.dir) for case in CASES}
+        futures = {case.id: pool.submit(cli_in_fork, case.args, case.dir) for case in CASES}
         for case in CASES:
             case.result = futures[case.id].result()
     return {case.id: case for case in CASES}

@@ -10,27 +10,24 @@ Style, scene and manifest files and `--set` values all go through one loader, wh
   setting can take (they used to raise OverflowError or ValueError);
 
 and reads exponent floats such as 1e6 as numbers (they used to be strings). Messages that quote a
-user value shorten it. The CLI cases run concurrently in one module fixture, each under a memory
-limit (so that a regression fails the test rather than the machine) and a timeout; each checks
-the contract: exit 2, one line `vecillus: error: <source>: <problem>`, no traceback, the existing
+user value shorten it. The CLI cases run concurrently in one module fixture, each in a fork of
+the test process that runs the CLI's main as `python -m vecillus` does, under a memory limit
+(so that a regression fails the test rather than the machine) and a timeout; each checks the
+contract: exit 2, one line `vecillus: error: <source>: <problem>`, no traceback, the existing
 output untouched.
 """
 
 from __future__ import annotations
 
-import os
-import resource
-import subprocess
-import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import pytest
 import trimesh
 import yaml
 
-from tests.support.helpers import describe, snapshot
+from tests.support.helpers import cli_in_fork, describe, snapshot
 
 DEEP = 100_000
 MEMORY_LIMIT = 2 * 1024 ** 3  # bytes of address space for each CLI run
@@ -143,20 +140,11 @@ CASES = [
 ]
 
 
-def _limited():
-    resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT, MEMORY_LIMIT))
-
-
 def _run(args, cwd):
-    env = dict(os.environ)
-    env.pop("PYTHONWARNINGS", None)
-    t = time.monotonic()
-    try:
-        r = subprocess.run([sys.executable, "-m", "vecillus", *args], cwd=cwd, stdin=subprocess.DEVNULL,
-                           capture_output=True, timeout=TIMEOUT, env=env, preexec_fn=_limited)
-    except subprocess.TimeoutExpired:
-        r = subprocess.CompletedProcess(args, -1, b"", f"timed out after {TIMEOUT} s\n".encode())
-    return r, time.monotonic() - t
+    """`vecillus ARGS` in a fork of this process (tests/support/helpers.cli_in_fork), under the
+    memory limit and the timeout (killed past it: exit -9)."""
+    r = cli_in_fork(args, cwd, timeout=TIMEOUT, address_space=MEMORY_LIMIT)
+    return r, r.seconds
 
 
 @pytest.fixture(scope="module")
@@ -180,10 +168,9 @@ def results(tmp_path_factory):
 def test_cli_refuses_bad_yaml_in_one_line(results, case_id):
     case = results[case_id]
     r = case.result
-    err = r.stderr.decode("utf-8", "replace")
-    shown = describe(subprocess.CompletedProcess(r.args, r.returncode, r.stdout.decode(errors="replace")[:2000],
-                                                 err[:2000]))
-    assert len(r.stderr) < 1000, f"{len(r.stderr)} bytes on stderr" + shown
+    err = r.stderr
+    shown = describe(replace(r, stdout=r.stdout[:2000], stderr=err[:2000]))
+    assert len(err.encode()) < 1000, f"{len(err.encode())} bytes on stderr" + shown
     assert r.returncode == 2, shown
     lines = err.splitlines()
     assert len(lines) == 1 and lines[0].startswith("vecillus: error: "), shown
@@ -207,8 +194,7 @@ def test_exponent_float_on_the_command_line(tmp_path):
     _box(tmp_path)
     r, _ = _run(["render", "box.stl", "-o", "x.svg", "--set", "page.min_area=1e6",
                  "--set", "shading.b=4E-1", "--set", "metal.stripes=2e1"], tmp_path)
-    assert r.returncode == 0, describe(subprocess.CompletedProcess(r.args, r.returncode, r.stdout.decode(),
-                                                                   r.stderr.decode()))
+    assert r.returncode == 0, describe(r)
     assert (tmp_path / "x.svg").stat().st_size > 0
 
 

@@ -22,7 +22,7 @@ import vecillus
 import vecillus.scene
 from vecillus.scene import load_scene
 from vecillus.stlfile import read_stl
-from tests.support.helpers import CAD_MODELS, cli, describe
+from tests.support.helpers import CAD_MODELS, cli_in_fork, describe
 
 CAD_STL = sorted(p.name for p in CAD_MODELS.iterdir() if p.suffix.lower() == ".stl")
 SMALL = [n for n in CAD_STL if (CAD_MODELS / n).stat().st_size < 1_000_000]  # rendered twice below
@@ -168,7 +168,7 @@ def test_malformed_stl_one_line_error_exit_2(tmp_path):
     for name, data in MALFORMED.items():
         (tmp_path / name).write_bytes(data)
     with ThreadPoolExecutor(2) as pool:
-        runs = dict(zip(MALFORMED, pool.map(lambda n: cli(["render", n, "-o", n + ".svg"], tmp_path), MALFORMED)))
+        runs = dict(zip(MALFORMED, pool.map(lambda n: cli_in_fork(["render", n, "-o", n + ".svg"], tmp_path), MALFORMED)))
     for name, r in runs.items():
         info = f"\n[{name}]" + describe(r)
         lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
