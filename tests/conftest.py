@@ -3,7 +3,8 @@
 Markers (registered in pyproject.toml):
   slow   the test, or the module fixture it needs, takes seconds (a batch of CLI runs, big
          renders, the fuzzer's slice); `python3 -m pytest -q -m "not slow"` is the quick subset
-  cli    the test runs `python -m vecillus` (or another script) as a subprocess
+  cli    the test runs the CLI (`python -m vecillus` as a subprocess, or its main in a fork of
+         the test process: helpers.cli_in_fork) or another script
 
 `python3 -m pytest -q` runs everything, whatever the markers.
 """

@@ -6,8 +6,8 @@
               shading models' ramps are held to
   compare     our output against the reference: face-id images, line precision and recall,
               fragment coverage and overlap
-  helpers     run the CLI as a subprocess, describe its result, snapshot folders, read the
-              README's code blocks
+  helpers     run the CLI as a subprocess or in a fork of the test process, describe its
+              result, snapshot folders, read the README's code blocks
   bench       import a module of benchmarks/ (the benchmarks are scripts, not a package)
 
 Fixtures shared by several test modules are in tests/conftest.py.
