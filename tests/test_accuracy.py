@@ -26,8 +26,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import subprocess
-import sys
 import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -41,7 +39,7 @@ from tests.support import reference as R
 from tests.support import bench
 from tests.support.compare import (decode_face_ids, fragment_overlap_area, id_disagreement,
                                    line_metrics, load_ref_mesh, rasterize_fragments, svg_to_rgba)
-from tests.support.helpers import CAD_MODELS, ROOT
+from tests.support.helpers import CAD_MODELS, cli_in_fork
 
 pytestmark = pytest.mark.slow
 
@@ -229,11 +227,11 @@ def size_str():
 # ----------------------------------------------------------------------------- helpers
 
 def run_cli(args, cwd):
-    cmd = [sys.executable, "-m", "vecillus", "render", *map(str, args)]
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT), env.get("PYTHONPATH")) if p)
-    r = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=600, env=env)
-    assert r.returncode == 0, f"{' '.join(cmd)} -> exit {r.returncode}\n{r.stderr}"
+    """`vecillus render ARGS`, run as `python -m vecillus` runs it, in a fork of this process
+    (tests/support/helpers.cli_in_fork: the checkout's package, no interpreter start-up)."""
+    args = ["render", *map(str, args)]
+    r = cli_in_fork(args, cwd, timeout=600)
+    assert r.returncode == 0, f"vecillus {' '.join(args)} -> exit {r.returncode}\n{r.stderr}"
     return r
 
 
