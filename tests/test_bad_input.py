@@ -3,12 +3,12 @@ and pages, broken styles -- and the Python API's (vertices, faces) door.
 
 Each CLI case runs `vecillus render ...` in its own folder, in a fork of the test process
 that runs the CLI's main as `python -m vecillus` does (tests/support/helpers.cli_in_fork: no
-interpreter start-up per case; tests/test_cli_errors.py runs real subprocesses), and must end
-the way the contract says: exactly one stderr line starting `vecillus: error: ` that names the file or
-setting, exit code 2, no traceback, the output file that existed before byte-for-byte
-untouched (and nothing left beside it), within 10 s of wall time and without huge memory
-(peak RSS of the child, from os.wait4, under 1 GiB; the child also runs under an 8 GiB
-address-space limit so that a runaway allocation cannot take the machine down).
+interpreter start-up per case; tests/test_cli_errors.py keeps a few real subprocesses), and
+must end the way the contract says: exactly one stderr line starting `vecillus: error: ` that
+names the file or setting, exit code 2, no traceback, the output file that existed before
+byte-for-byte untouched (and nothing left beside it), within 10 s of wall time and without
+huge memory (peak RSS of the child, from os.wait4, under 1 GiB; the child also runs under an
+8 GiB address-space limit so that a runaway allocation cannot take the machine down).
 The cases run two at a time from one module fixture.
 """
 

@@ -22,7 +22,7 @@ import shapely
 import trimesh
 
 import vecillus
-from tests.support.helpers import cli_in_fork as cli
+from tests.support.helpers import cli_in_fork
 
 SVG_NS = "{http://www.w3.org/2000/svg}"
 ISO_TOWARD_CAMERA = np.array([1.0, -1.0, 1.0]) / np.sqrt(3.0)
@@ -35,7 +35,7 @@ ISO_TOWARD_CAMERA = np.array([1.0, -1.0, 1.0]) / np.sqrt(3.0)
 def cli_many(jobs):
     """Run [(args, cwd[, env])...] concurrently; results in the same order."""
     with ThreadPoolExecutor(max(2, min(4, (os.cpu_count() or 2) + 1))) as pool:
-        futures = [pool.submit(cli, *job) for job in jobs]
+        futures = [pool.submit(cli_in_fork, *job) for job in jobs]
         return [f.result() for f in futures]
 
 
@@ -222,7 +222,7 @@ def test_glb_scene_keeps_two_parts_in_trimesh_order(tmp_path):
         assert geom.difference(tris[f].buffer(0.5)).area < 1e-3 * max(geom.area, 1.0)
 
     # the CLI shows the same fragments' ids
-    r = cli(["render", "two.glb", "--face-ids", "-o", "two.svg"], tmp_path)
+    r = cli_in_fork(["render", "two.glb", "--face-ids", "-o", "two.svg"], tmp_path)
     assert_ok(r)
     assert face_ids_of_svg(parse_svg(tmp_path / "two.svg")) == visible
 
@@ -239,7 +239,7 @@ def test_degenerate_faces_are_dropped_with_a_warning(tmp_path):
     ref = trimesh.load(tmp_path / "deg.obj", force="mesh", process=False)
     assert len(ref.faces) == 14
 
-    r = cli(["render", "deg.obj", "--face-ids", "-o", "deg.svg"], tmp_path)
+    r = cli_in_fork(["render", "deg.obj", "--face-ids", "-o", "deg.svg"], tmp_path)
     assert_ok(r)
     warnings = [ln for ln in r.stderr.splitlines() if ln.startswith("vecillus: warning:")]
     assert warnings, "dropping degenerate faces must warn" + describe(r)
@@ -278,7 +278,7 @@ def test_api_accepts_path_trimesh_and_arrays(tmp_path):
 
 @pytest.mark.cli
 def test_render_without_mesh_writes_the_demo(tmp_path):
-    r = cli(["render"], tmp_path)
+    r = cli_in_fork(["render"], tmp_path)
     assert_ok(r)
     files = [p for p in tmp_path.iterdir()]
     assert len(files) == 1 and files[0].suffix == ".svg", f"expected one new .svg, got {files}"
@@ -318,7 +318,7 @@ def test_outputs_are_valid_and_deterministic(tmp_path):
 
 @pytest.mark.cli
 def test_styles_lists_the_bundled_styles(tmp_path):
-    r = cli(["styles"], tmp_path)
+    r = cli_in_fork(["styles"], tmp_path)
     assert_ok(r)
     names = set(re.findall(r"[\w-]+", r.stdout))
     for name in ("gooch", "gooch-fig8", "phong", "lines"):
@@ -364,10 +364,10 @@ def test_set_changes_the_output_and_camera_out_and_sizes(tmp_path):
 
 @pytest.mark.cli
 def test_help(tmp_path):
-    r = cli(["--help"], tmp_path)
+    r = cli_in_fork(["--help"], tmp_path)
     assert r.returncode == 0, describe(r)
     assert "render" in r.stdout and "styles" in r.stdout
-    r = cli(["render", "--help"], tmp_path)
+    r = cli_in_fork(["render", "--help"], tmp_path)
     assert r.returncode == 0, describe(r)
     for option in ("--style", "--set", "--view", "--size", "--face-ids", "--camera-out", "--perspective"):
         assert option in r.stdout, option

@@ -11,9 +11,9 @@
   materials, `to_svg(0)`, complex vertices, and a warning for a camera inside a closed part.
 
 The CLI cases run in forks of the test process (tests/support/helpers.cli_in_fork), started
-together by one module fixture; each checks the
-contract: exit 2, one `vecillus: error:` line naming the setting, no traceback, the existing
-output untouched (or, for the accepted cases, exit 0).
+together by one module fixture; each checks the contract: exit 2, one `vecillus: error:` line
+naming the setting, no traceback, the existing output untouched (or, for the accepted cases,
+exit 0).
 """
 
 from __future__ import annotations

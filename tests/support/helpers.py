@@ -70,8 +70,8 @@ def cli_in_fork(args, cwd, env_extra=None, timeout=240, address_space=None):
     RLIMIT_AS. Killed after `timeout` s. Returns a Run.
 
     This saves an interpreter start-up per run, which is what the error-path tests pay most
-    for; tests/test_cli_errors.py and the tests of start-up and imports still run real
-    subprocesses."""
+    for. A few cases of tests/test_cli_errors.py, and the tests of start-up, imports, signals,
+    `-W error` and builds, still run real subprocesses."""
     import vecillus.cli  # noqa: F401 -- imported here, once, so that every fork starts warm
     env = dict(os.environ)
     env.pop("PYTHONWARNINGS", None)
