@@ -657,11 +657,27 @@ def _mpl_over_exact(rows):
             and t[(m, n, "vecillus exact")] > 0}
 
 
+@dataclasses.dataclass(frozen=True)
+class Step:
+    """The growth from one size of a family to the next: faces a -> b, the time exponent (a
+    lower bound where the larger job timed out), the sizes the family names them by, and the
+    exponent of the output's bytes (None where a job wrote none)."""
+    faces_a: int
+    faces_b: int
+    exponent: float
+    lower_bound: bool
+    size_a: int
+    size_b: int
+    output_exponent: float | None
+
+    def shown(self):
+        return f"{'> ' if self.lower_bound else ''}{self.exponent:.2f}"
+
+
 def growth(rows, timeout):
-    """{(model, renderer): [(faces_a, faces_b, exponent, is_lower_bound, size_a, size_b,
-    output_exponent)]} for consecutive sizes of one family: log(t_b / t_a) / log(n_b / n_a),
-    and the same of the output's bytes (None where a job wrote none). A job that timed out
-    counts as taking the time limit, which makes the exponent a lower bound."""
+    """{(model, renderer): [Step]} for consecutive sizes of one family: log(t_b / t_a) /
+    log(n_b / n_a), and the same of the output's bytes. A job that timed out counts as taking
+    the time limit, which makes the exponent a lower bound."""
     out = {}
     for r in rows:
         out.setdefault((r.model, r.renderer), []).append(r)
@@ -675,7 +691,7 @@ def growth(rows, timeout):
             if la or nb <= na or ta <= 0:
                 break
             grown = math.log(bb / ba) / math.log(nb / na) if ba and bb else None
-            steps.append((na, nb, math.log(tb / ta) / math.log(nb / na), lb, sa, sb, grown))
+            steps.append(Step(na, nb, math.log(tb / ta) / math.log(nb / na), lb, sa, sb, grown))
         if steps:
             res[key] = steps
     return res
@@ -710,11 +726,9 @@ def write_table(rows, stage_names, meta, path, timeout=300.0):
                 "step: what shows, and must be written, grows as fast as that.", "",
                 "| model | renderer | k per step | 100k → 1M | output 100k → 1M |", "|---|---|---|---|---|"]
         for (model, rend), steps in g.items():
-            cells = "; ".join(f"{_short(na)} → {_short(nb)}: {'> ' if lb else ''}{k:.2f}"
-                              for na, nb, k, lb, _, _, _ in steps)
-            big = [(f"{'> ' if lb else ''}{k:.2f}", _fmt(kb, ".2f")) for _, _, k, lb, sa, sb, kb in steps
-                   if (sa, sb) == (100_000, 1_000_000)]
-            t_big, b_big = big[0] if big else ("–", "–")
+            cells = "; ".join(f"{_short(st.faces_a)} → {_short(st.faces_b)}: {st.shown()}" for st in steps)
+            big = [st for st in steps if (st.size_a, st.size_b) == (100_000, 1_000_000)]
+            t_big, b_big = (big[0].shown(), _fmt(big[0].output_exponent, ".2f")) if big else ("–", "–")
             out.append(f"| {model} | {rend} | {cells} | {t_big} | {b_big} |")
 
     # the CAD set beside matplotlib

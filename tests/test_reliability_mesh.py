@@ -26,7 +26,7 @@ import trimesh
 import vecillus
 from vecillus.errors import VecillusError, VecillusWarning
 from vecillus.scene import load_scene
-from tests.support.helpers import cli_in_fork, describe
+from tests.support.helpers import cli_env, cli_in_fork, describe
 
 BAD = os.fsdecode(b"bad\xff")  # a name that is not UTF-8: Python holds the byte as '\udcff'
 ESCAPED = "bad\\xff"  # ... and messages must print it so
@@ -73,10 +73,7 @@ def _run(args, cwd, env=None, python=()):
     or, with interpreter options such as `-W error`, in a real subprocess."""
     if not python:
         return cli_in_fork(["render", *args], cwd, env_extra=env, timeout=240)
-    full = dict(os.environ)
-    full.pop("PYTHONWARNINGS", None)
-    full.update(env or {})
-    return subprocess.run([sys.executable, *python, "-m", "vecillus", "render", *args], cwd=cwd, env=full,
+    return subprocess.run([sys.executable, *python, "-m", "vecillus", "render", *args], cwd=cwd, env=cli_env(env),
                           stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=240)
 
 

@@ -35,7 +35,7 @@ import yaml
 import vecillus
 import vecillus.build as vbuild
 from vecillus.errors import VecillusError
-from tests.support.helpers import build_status, cli, cli_in_fork, describe, snapshot
+from tests.support.helpers import build_status, cli, cli_env, cli_in_fork, describe, snapshot
 
 OLD = b"<!-- the old output, must survive -->\n"
 
@@ -161,10 +161,9 @@ def _default_signals():
 
 def _run(args, cwd):
     if args[0] == "driver":
-        env = dict(os.environ)
-        env.pop("PYTHONWARNINGS", None)
         return subprocess.run([sys.executable, "driver.py", *args[1:]], cwd=cwd, stdin=subprocess.DEVNULL,
-                              capture_output=True, text=True, timeout=120, env=env, preexec_fn=_default_signals)
+                              capture_output=True, text=True, timeout=120, env=cli_env(),
+                              preexec_fn=_default_signals)
     return cli_in_fork(args, cwd, timeout=120)
 
 

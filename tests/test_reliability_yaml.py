@@ -70,7 +70,6 @@ class Case:
     names: tuple  # substrings the error line must contain
     result: object = field(default=None, repr=False)
     before: dict = field(default=None, repr=False)
-    seconds: float = 0.0
 
 
 def _render(d, *extra):
@@ -143,8 +142,7 @@ CASES = [
 def _run(args, cwd):
     """`vecillus ARGS` in a fork of this process (tests/support/helpers.cli_in_fork), under the
     memory limit and the timeout (killed past it: exit -9)."""
-    r = cli_in_fork(args, cwd, timeout=TIMEOUT, address_space=MEMORY_LIMIT)
-    return r, r.seconds
+    return cli_in_fork(args, cwd, timeout=TIMEOUT, address_space=MEMORY_LIMIT)
 
 
 @pytest.fixture(scope="module")
@@ -158,7 +156,7 @@ def results(tmp_path_factory):
     with ThreadPoolExecutor(2) as pool:
         futures = [pool.submit(_run, case.args, case.dir) for case in CASES]
         for case, f in zip(CASES, futures):
-            case.result, case.seconds = f.result()
+            case.result = f.result()
     return {case.id: case for case in CASES}
 
 
@@ -184,7 +182,7 @@ def test_cli_refuses_bad_yaml_in_one_line(results, case_id):
 @pytest.mark.cli
 def test_bombs_fail_fast(results):
     """Refused before anything expands them: a second or two, as for any one-line error."""
-    slow = {c.id: round(c.seconds, 1) for c in results.values() if "bomb" in c.id and c.seconds > 20}
+    slow = {c.id: round(c.result.seconds, 1) for c in results.values() if "bomb" in c.id and c.result.seconds > 20}
     assert not slow, slow
 
 
@@ -192,8 +190,8 @@ def test_bombs_fail_fast(results):
 def test_exponent_float_on_the_command_line(tmp_path):
     """`--set page.min_area=1e6` used to fail with "got '1e6'"."""
     _box(tmp_path)
-    r, _ = _run(["render", "box.stl", "-o", "x.svg", "--set", "page.min_area=1e6",
-                 "--set", "shading.b=4E-1", "--set", "metal.stripes=2e1"], tmp_path)
+    r = _run(["render", "box.stl", "-o", "x.svg", "--set", "page.min_area=1e6",
+               "--set", "shading.b=4E-1", "--set", "metal.stripes=2e1"], tmp_path)
     assert r.returncode == 0, describe(r)
     assert (tmp_path / "x.svg").stat().st_size > 0
 

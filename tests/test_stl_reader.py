@@ -168,7 +168,8 @@ def test_malformed_stl_one_line_error_exit_2(tmp_path):
     for name, data in MALFORMED.items():
         (tmp_path / name).write_bytes(data)
     with ThreadPoolExecutor(2) as pool:
-        runs = dict(zip(MALFORMED, pool.map(lambda n: cli_in_fork(["render", n, "-o", n + ".svg"], tmp_path), MALFORMED)))
+        runs = dict(zip(MALFORMED, pool.map(lambda n: cli_in_fork(["render", n, "-o", n + ".svg"], tmp_path),
+                                            MALFORMED)))
     for name, r in runs.items():
         info = f"\n[{name}]" + describe(r)
         lines = [ln for ln in r.stderr.splitlines() if ln.strip()]

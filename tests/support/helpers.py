@@ -34,14 +34,20 @@ def readme_block(first_line):
     raise AssertionError(f"README.md has no fenced block starting with {first_line!r}")
 
 
+def cli_env(env_extra=None):
+    """The environment a CLI run gets: this process's, without PYTHONWARNINGS (the CLI's
+    stderr must not depend on how the suite was started), plus `env_extra`."""
+    env = dict(os.environ)
+    env.pop("PYTHONWARNINGS", None)
+    env.update({k: str(v) for k, v in (env_extra or {}).items()})
+    return env
+
+
 def cli(args, cwd, env_extra=None, timeout=240):
     """Run `python -m vecillus ARGS` in `cwd` with no standard input."""
     import subprocess
-    env = dict(os.environ)
-    env.pop("PYTHONWARNINGS", None)
-    env.update(env_extra or {})
-    return subprocess.run([sys.executable, "-m", "vecillus", *map(str, args)], cwd=cwd,
-                          stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=timeout, env=env)
+    return subprocess.run([sys.executable, "-m", "vecillus", *map(str, args)], cwd=cwd, stdin=subprocess.DEVNULL,
+                          capture_output=True, text=True, timeout=timeout, env=cli_env(env_extra))
 
 
 @dataclass
@@ -73,9 +79,7 @@ def cli_in_fork(args, cwd, env_extra=None, timeout=240, address_space=None):
     for. A few cases of tests/test_cli_errors.py, and the tests of start-up, imports, signals,
     `-W error` and builds, still run real subprocesses."""
     import vecillus.cli  # noqa: F401 -- imported here, once, so that every fork starts warm
-    env = dict(os.environ)
-    env.pop("PYTHONWARNINGS", None)
-    env.update({k: str(v) for k, v in (env_extra or {}).items()})
+    env = cli_env(env_extra)
     args = [os.fsdecode(a) if isinstance(a, bytes) else str(a) for a in args]
     with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
         t0 = time.perf_counter()
