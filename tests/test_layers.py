@@ -23,6 +23,7 @@ from vecillus.clip import edge_halfplanes
 from vecillus.geom import rows_max, rows_min
 from vecillus import layers as L
 from vecillus.layers import layers_of, occlusion_layers
+from vecillus import lines as LN
 from vecillus.lines import _outside_covers
 from vecillus.visibility import depth_eps, depth_planes
 
@@ -208,6 +209,19 @@ def test_pieces_outside_a_cover_match_shapelys_difference():
             assert u1[k][-1] == 1.0, s
 
 
+def test_a_segment_wholly_inside_its_cover_has_no_piece_outside():
+    covers = np.array([shapely.box(0, 0, 10, 10)], dtype=object)
+    a, b = np.array([[1.0, 1.0], [2.0, 8.0]]), np.array([[9.0, 9.0], [2.0, 2.0]])
+    seg, u0, u1 = _outside_covers(covers, np.zeros(2, dtype=np.int64), a, b)
+    assert len(seg) == len(u0) == len(u1) == 0
+
+
+def _covers_only(monkeypatch):
+    """Every segment of a layered scene cut against the triangles and covers, none read from
+    the fragments of faces alone in their layer (lines._along_fragments)."""
+    monkeypatch.setattr(LN, "_alone_in_layer", lambda projected, layering, pairs, n_seg, *a: np.zeros(n_seg, bool))
+
+
 @pytest.mark.parametrize("make,least", [(lambda: M.stacked_triangles(300, seed=4), 150),
                                         (lambda: M.stacked_plates(60, seed=5), 20)])
 def test_edges_of_buried_faces_are_left_out_as_the_covers_would_leave_them(make, least, monkeypatch):
@@ -227,6 +241,7 @@ def test_edges_of_buried_faces_are_left_out_as_the_covers_would_leave_them(make,
         lay = dataclasses.replace(fr.layering, buried=np.zeros_like(fr.layering.buried))
         return dataclasses.replace(fr, layering=lay)
 
+    _covers_only(monkeypatch)  # (the open triangles' edges would be read from their fragments)
     monkeypatch.setattr(vecillus, "compute_fragments", spy)
     got = vecillus.render((v, f), view="top")
     monkeypatch.setattr(vecillus, "compute_fragments", unburied)
@@ -274,16 +289,39 @@ def test_covers_in_front_of_each_layer_are_the_union_of_the_layers_in_front(firs
     assert not buried[layer == 0].any()
 
 
-def test_lines_behind_chunks_by_halving_are_the_lines_behind_their_union(monkeypatch):
-    """The lines take the chunks in front away either as one union per chunk or, where those
-    would hold too many edges (a wide, deep scene), merged by halving: the same lines."""
+def _wide_deep_scene(n=1500):
+    """n open triangles at random over a square, each its own layer: deep and wide."""
     rng = np.random.default_rng(7)
-    n = 1500
     c = rng.uniform(0, 1, (n, 1, 2))
     a = rng.uniform(0, 2 * np.pi, (n, 1)) + 2 * np.pi * np.arange(3) / 3
     xy = c + 0.06 * rng.uniform(0.5, 1.5, (n, 1))[..., None] * np.stack([np.cos(a), np.sin(a)], -1)
     z = np.repeat((np.arange(n) * 0.001)[:, None], 3, 1)[..., None]
-    v, f = np.concatenate([xy, z], -1).reshape(-1, 3), np.arange(3 * n).reshape(n, 3)
+    return np.concatenate([xy, z], -1).reshape(-1, 3), np.arange(3 * n).reshape(n, 3)
+
+
+def _same_lines(got, want, gap_px=0.0):
+    """The same lines by kind: equal total length, and every vertex of one on the other (to
+    1e-6 px); with gap_px, one may lack stretches of up to that much in all."""
+    assert sorted(got.lines) == sorted(want.lines)
+    for kind in want.lines:
+        x, y = np.asarray(got.lines[kind], dtype=object), np.asarray(want.lines[kind], dtype=object)
+        tol = 1e-6 * max(shapely.length(y).sum(), 1.0)
+        assert abs(shapely.length(x).sum() - shapely.length(y).sum()) <= tol + gap_px, kind
+        for p, q in ((x, y), (y, x)):  # every vertex of one on the other
+            if len(p) and gap_px == 0.0:
+                _, d = shapely.STRtree(q).query_nearest(shapely.points(shapely.get_coordinates(p)), return_distance=True)
+                assert d.max() <= 1e-6, kind
+            if len(p):  # what one draws, the other draws
+                extra = shapely.difference(shapely.union_all(p), shapely.union_all(q).buffer(1e-6)).length
+                assert extra <= gap_px + 1e-9, (kind, extra)
+
+
+def test_lines_behind_chunks_by_halving_are_the_lines_behind_their_union(monkeypatch):
+    """The lines take the chunks in front away either as one union per chunk or, where those
+    would hold too many edges (a wide, deep scene), merged by halving: the same lines."""
+    n = 1500
+    v, f = _wide_deep_scene(n)
+    _covers_only(monkeypatch)  # (the open triangles' edges would be read from their fragments)
     used = []
     real = L.chunk_halving
     monkeypatch.setattr(L, "chunk_halving", lambda *a: used.append(1) or real(*a))
@@ -294,11 +332,25 @@ def test_lines_behind_chunks_by_halving_are_the_lines_behind_their_union(monkeyp
     monkeypatch.setattr(L, "LINE_EDGES_PER_FACE", 0)
     got = vecillus.render((v, f), view="top")
     assert used and got.stats["hidden"] > n // 4  # (layered, and deep)
-    assert sorted(got.lines) == sorted(want.lines)
-    for kind in want.lines:
-        x, y = np.asarray(got.lines[kind], dtype=object), np.asarray(want.lines[kind], dtype=object)
-        assert abs(shapely.length(x).sum() - shapely.length(y).sum()) <= 1e-6 * max(shapely.length(y).sum(), 1.0), kind
-        for p, q in ((x, y), (y, x)):  # every vertex of one on the other
-            if len(p):
-                _, d = shapely.STRtree(q).query_nearest(shapely.points(shapely.get_coordinates(p)), return_distance=True)
-                assert d.max() <= 1e-6, kind
+    _same_lines(got, want)
+
+
+@pytest.mark.parametrize("make", [lambda: M.stacked_triangles(300, seed=4), lambda: _wide_deep_scene(600)],
+                         ids=["stacked", "wide"])
+def test_lines_read_from_fragments_are_the_lines_cut_against_the_covers(make, monkeypatch):
+    """A face alone in its layer shows exactly where its fragments are, so its edges' visible
+    pieces are read from the fragments' edges (lines._along_fragments); cut against the
+    triangles and covers in front instead, they are the same lines. One may lack a stretch of
+    a fraction of a pixel where the edges of three faces run within 1e-8 px of one another:
+    the strip between them is thinner than the overlays' grid and leaves no fragment, so
+    the faces' fills have no edge there either."""
+    v, f = make()
+    read = []
+    real = LN._along_fragments
+    monkeypatch.setattr(LN, "_along_fragments",
+                        lambda g, o, p0, p1, segs, *a: read.append(len(segs)) or real(g, o, p0, p1, segs, *a))
+    got = vecillus.render((v, f), view="top")
+    assert read == [3 * len(f)]  # (every edge of every face: each is alone in its layer)
+    _covers_only(monkeypatch)
+    want = vecillus.render((v, f), view="top")
+    _same_lines(got, want, gap_px=0.5)

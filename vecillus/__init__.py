@@ -139,7 +139,8 @@ def _lines(clock: _Clock, draw: bool, scene: Any, proj: Any, st: Any, materials:
         return {}, {}
     out: tuple[dict[str, Any], dict[str, Any]] = clock(
         "lines", feature_lines, scene, proj, st.lines.crease_angle, st.lines.intersections, frags.pairs,
-        frags.layering, part_looks(st, materials, scene.n_parts), st.lines.hidden != "none", line_parts)
+        frags.layering, part_looks(st, materials, scene.n_parts), st.lines.hidden != "none", line_parts,
+        (frags.geometry, frags.ordinal))
     return out
 
 

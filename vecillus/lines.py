@@ -10,6 +10,10 @@ intervals of all (segment, triangle) pairs are found in one vectorised pass, mer
 segment, and the visible remainder is chained into polylines with shapely.line_merge.
 
 A face never hides an edge of its own, so a line lying on a visible face stays visible.
+
+In a scene resolved in depth layers (layers.py), the edges of a face alone in its layer are
+read from its visible fragments instead: such a face is the triangle less the covers in front,
+with no tie between, so a point of its edge shows exactly where the face shows beside it.
 """
 
 from __future__ import annotations
@@ -23,8 +27,8 @@ from vecillus.clip import edge_halfplanes, polygon_area
 from vecillus.geom import distinct, is_in, rows_max, rows_min, rows_norm
 from vecillus.scene import edge_keys, used_vertices
 from vecillus.projection import clip_planes, depth_of, page_xy
-from vecillus.tolerances import (ALONG_SINE, COINCIDE, COVER_PAD_PX, CUT_SLACK, GRID, MIN_HIDDEN_PX, MIN_LINE_PX, SWEEP_END,
-                                 SWEEP_WIDEN, TINY)
+from vecillus.tolerances import (ALONG_SINE, COINCIDE, COVER_PAD_PX, CUT_SLACK, GRID, MIN_HIDDEN_PX, MIN_LINE_PX, ON_EDGE_PX,
+                                 SWEEP_END, SWEEP_WIDEN, TINY)
 from vecillus.shading import unit
 from vecillus.visibility import depth_eps, depth_planes
 
@@ -554,10 +558,13 @@ def feature_lines(scene: Scene, projected: Projected, crease_angle: float, inter
                   pairs: tuple[Ints, Ints] | None = None, layering: Layering | None = None,
                   looks: Ints | None = None,
                   hidden: bool = False,
-                  line_parts: dict[str, list[int]] | None = None) -> tuple[dict[str, list[Any]], dict[str, list[Any]]]:
+                  line_parts: dict[str, list[int]] | None = None,
+                  visible: tuple[Geoms, Ints] | None = None) -> tuple[dict[str, list[Any]], dict[str, list[Any]]]:
     """(visible, hidden) feature lines per kind, each a dict kind -> list of LineStrings
     (page units). `pairs`: the overlapping render-triangle pairs visibility found, if it ran;
-    `layering`: the depth layers it resolved the scene in, if it did (layers.py); `looks`: an
+    `layering`: the depth layers it resolved the scene in, if it did (layers.py), and
+    `visible` its fragments (polygons, the scene face of each), from which the lines of the
+    faces resolved alone in their layer are read (_along_fragments); `looks`: an
     id per part, equal for parts painted alike (part_looks; None: all alike). The hidden lines are found only with
     `hidden` (else they are empty, at no cost): per segment, the complement of its drawn
     visible pieces (_complement), so the hidden and visible pieces of a segment tile it,
@@ -600,7 +607,7 @@ def feature_lines(scene: Scene, projected: Projected, crease_angle: float, inter
             _chain(out, kind, np.arange(len(p0)), p0, p1, seg_part, line_parts)
         else:
             vis_seg, vis_lo, vis_hi = _visible_pieces(scene, projected, planes, eps, p0, p1, z0, z1, inc_e, inc_f,
-                                                      layering)
+                                                      layering, pairs, visible)
             q0, q1 = _piece_ends(p0, p1, vis_seg, vis_lo, vis_hi)
             long = rows_norm(q1 - q0) > MIN_LINE_PX
             _chain(out, kind[vis_seg[long]], np.arange(long.sum()), q0[long], q1[long],
@@ -714,10 +721,31 @@ def _drawn_once(hidden: dict[str, list[Any]], taken: Any) -> tuple[dict[str, lis
 
 
 def _visible_pieces(scene: Scene, projected: Projected, planes: Floats, eps: float, p0: Floats, p1: Floats,
-                    z0: Floats, z1: Floats, inc_e: Ints, inc_f: Ints,
-                    layering: Layering | None) -> tuple[Ints, Floats, Floats]:
+                    z0: Floats, z1: Floats, inc_e: Ints, inc_f: Ints, layering: Layering | None,
+                    pairs: tuple[Ints, Ints] | None = None,
+                    visible: tuple[Geoms, Ints] | None = None) -> tuple[Ints, Floats, Floats]:
     """The visible parameter intervals (segment, t0, t1) of the page segments, sorted, with
-    the depth layers' covers taken away (layers.py) where the scene was resolved in layers."""
+    the depth layers' covers taken away (layers.py) where the scene was resolved in layers.
+    There, the segments whose drawn faces were each resolved alone in their layer are read
+    from those faces' fragments (_along_fragments), and only the others are tested against
+    the triangles and covers."""
+    if layering is not None and visible is not None:
+        alone = _alone_in_layer(projected, layering, pairs, len(p0), inc_e, inc_f, len(scene.faces))
+        if alone.any():
+            rest = np.flatnonzero(~alone)
+            a_seg, a_lo, a_hi = _along_fragments(visible[0], visible[1], p0, p1, np.flatnonzero(alone), inc_e, inc_f)
+            r_seg, r_lo, r_hi = np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0)
+            if len(rest):
+                m = ~alone[inc_e]
+                local = np.full(len(p0), -1, dtype=np.int64)
+                local[rest] = np.arange(len(rest))
+                r_seg, r_lo, r_hi = _visible_pieces(scene, projected, planes, eps, p0[rest], p1[rest], z0[rest],
+                                                    z1[rest], local[inc_e[m]], inc_f[m], layering)
+                r_seg = rest[r_seg]
+            seg = np.concatenate([a_seg, r_seg])
+            lo, hi = np.concatenate([a_lo, r_lo]), np.concatenate([a_hi, r_hi])
+            o = np.lexsort((lo, seg))
+            return seg[o], lo[o], hi[o]
     seg_layer = None
     if layering is not None:
         # a segment lies in the layer of the faces it belongs to (faces that share a point
@@ -743,6 +771,74 @@ def _visible_pieces(scene: Scene, projected: Projected, planes: Floats, eps: flo
         keep = ~buried[vis_seg]
         vis_seg, vis_lo, vis_hi = _behind_layers(layering, seg_layer, p0, p1, vis_seg[keep], vis_lo[keep], vis_hi[keep])
     return vis_seg, vis_lo, vis_hi
+
+
+def _alone_in_layer(projected: Projected, layering: Layering, pairs: tuple[Ints, Ints] | None, n_seg: int,
+                    inc_e: Ints, inc_f: Ints, n_faces: int) -> Bools:
+    """Per segment: every face of its own that has render triangles has them all in layers
+    and in no overlapping pair (each alone in its layer: its fragments are the triangle less
+    the covers in front, which lie in front by more than 2 eps everywhere, no tie between),
+    and it has at least one. Faces culled as back faces have none; a triangle that visibility
+    never met (off the page, or too small to show) is in no layer, and its segments are not
+    read from fragments."""
+    ok = layering.layer >= 0
+    if pairs is not None:
+        ok[pairs[0]] = False
+        ok[pairs[1]] = False
+    face_ok = np.ones(n_faces, dtype=bool)
+    np.logical_and.at(face_ok, projected.tri_face, ok)
+    drawn = np.zeros(n_faces, dtype=bool)
+    drawn[projected.tri_face] = True
+    d = drawn[inc_f]
+    out = np.zeros(n_seg, dtype=bool)
+    out[inc_e[d]] = True
+    np.logical_and.at(out, inc_e[d], face_ok[inc_f[d]])
+    return out
+
+
+def _along_fragments(geoms: Geoms, owner: Ints, p0: Floats, p1: Floats, segs: Ints, inc_e: Ints,
+                     inc_f: Ints) -> tuple[Ints, Floats, Floats]:
+    """The visible intervals (segment, t0, t1) of segments `segs`, read from the visible
+    fragments `geoms` of their own faces (`owner`: each fragment's face): a point of a face's
+    edge shows exactly where the face shows beside it (what covers the point covers the face
+    around it), so the visible part of a segment is where its faces' fragments have an edge
+    along it (within ON_EDGE_PX of its line). Those edges' spans are merged per segment, gaps
+    no longer than ON_EDGE_PX closed and ends that near a segment's end moved onto it, so
+    chains join exactly (as _piece_ends does)."""
+    want = np.zeros(len(p0), dtype=bool)
+    want[segs] = True
+    m = want[inc_e]
+    order = np.argsort(inc_f[m], kind="stable")
+    f_sorted, e_sorted = inc_f[m][order], inc_e[m][order]
+    rings, ring_of = shapely.get_rings(geoms, return_index=True)
+    xy, at = shapely.get_coordinates(rings, return_index=True)
+    k = np.flatnonzero(at[:-1] == at[1:])
+    face = owner[ring_of[at[k]]]
+    # every fragment edge against every segment of its face
+    first = np.searchsorted(f_sorted, face, "left")
+    n = np.searchsorted(f_sorted, face, "right") - first
+    ei = np.repeat(k, n)
+    si = e_sorted[np.repeat(first, n) + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n))]
+    d = (p1 - p0)[si]
+    L2 = np.einsum("ij,ij->i", d, d)
+    L = np.sqrt(L2)
+    wa, wb = xy[ei] - p0[si], xy[ei + 1] - p0[si]
+    near = (np.abs(d[:, 0] * wa[:, 1] - d[:, 1] * wa[:, 0]) <= ON_EDGE_PX * L) & \
+           (np.abs(d[:, 0] * wb[:, 1] - d[:, 1] * wb[:, 0]) <= ON_EDGE_PX * L) & (L > 0)
+    si, d, L2, L, wa, wb = si[near], d[near], L2[near], L[near], wa[near], wb[near]
+    ta, tb = np.einsum("ij,ij->i", wa, d) / L2, np.einsum("ij,ij->i", wb, d) / L2
+    lo, hi = np.clip(np.minimum(ta, tb), 0.0, 1.0), np.clip(np.maximum(ta, tb), 0.0, 1.0)
+    span = (hi - lo) * L > ON_EDGE_PX
+    si, lo, hi = si[span], lo[span], hi[span]
+    # the union of the spans, per segment: the complement of their complement, less its
+    # gaps no longer than ON_EDGE_PX (and those before the start or after the end)
+    local = np.full(len(p0), -1, dtype=np.int64)
+    local[segs] = np.arange(len(segs))
+    g_seg, g_lo, g_hi = _visible_intervals(len(segs), local[si], lo, hi)
+    Ls = rows_norm(p1[segs] - p0[segs])
+    wide = (g_hi - g_lo) * Ls[g_seg] > ON_EDGE_PX
+    v_seg, v_lo, v_hi = _visible_intervals(len(segs), g_seg[wide], g_lo[wide], g_hi[wide])
+    return segs[v_seg], v_lo, v_hi
 
 
 def _piece_ends(p0: Floats, p1: Floats, seg: Ints, lo: Floats, hi: Floats) -> tuple[Floats, Floats]:
@@ -905,8 +1001,10 @@ def _outside_covers(covers: Geoms, which: Ints, a: Floats, b: Floats) -> tuple[I
     mid = a[ps] + (0.5 * (u0 + u1))[:, None] * (b - a)[ps]
     out = ~shapely.intersects_xy(polys[local[ps]], mid[:, 0], mid[:, 1])
     ps, u0, u1 = ps[out], u0[out], u1[out]
+    if len(ps) == 0:  # every piece inside its cover
+        return ps, u0, u1
     # pieces that meet end to end (cut where the cover only touched) joined again
-    start = np.concatenate([[True], (ps[1:] != ps[:-1]) | (u0[1:] != u1[:-1])]) if len(ps) else np.zeros(0, dtype=bool)
+    start = np.concatenate([[True], (ps[1:] != ps[:-1]) | (u0[1:] != u1[:-1])])
     first = np.nonzero(start)[0]
     last = np.append(first[1:], len(ps)) - 1
     return ps[first], u0[first], u1[last]

@@ -96,6 +96,12 @@ MIN_LINE_PX: Final = 1e-6
 # the interval ends, not real occlusion).
 MIN_HIDDEN_PX: Final = 1e-9
 
+# px: an edge of a visible fragment lies along a feature segment of its face where both its
+# ends are this near the segment's line (fragments are snapped to GRID, so an edge of the
+# face's own is within GRID / sqrt(2) of it); nearer than this, two points along a segment are
+# one.
+ON_EDGE_PX: Final = 4 * GRID
+
 # px: the boxes of segments and of a layer cover's edges are widened by this when the pairs
 # that may cross are sought, so a crossing on a box's side is still found.
 COVER_PAD_PX: Final = 1e-6
