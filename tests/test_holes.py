@@ -1,12 +1,19 @@
-"""Triangles seen through a flat panel's convex holes (panels.seen_through_holes), and the
-pieces a convex tile cuts from a triangle (panels.clip_by_rings), against shapely's exact
-intersection and difference."""
+"""Triangles seen through a flat panel's convex holes (panels.seen_through_holes), the
+pieces a convex tile cuts from a triangle (panels.clip_by_rings) and the (triangle, tile)
+pairs whose interiors meet (panels.tile_pairs), against shapely's exact intersection,
+difference and predicates."""
 
 import numpy as np
+import pytest
 import shapely
 
+import vecillus
+from benchmarks import models as M
+from vecillus import panels, visibility
+from vecillus.clip import edge_halfplanes
 from vecillus.geom import polygons_from_padded
-from vecillus.panels import _clip_by_holes, _ring_vertices, clip_by_rings, convex_tiles
+from vecillus.panels import _clip_by_holes, _inset, _ring_vertices, clip_by_rings, convex_tiles
+from vecillus.tolerances import SEPARATION_PX
 
 
 def _round_hole(cx, cy, r, sides):
@@ -111,3 +118,48 @@ def test_a_tile_that_is_not_one_polygon_leaves_the_next_tiles_edges_in_place():
     W, c = clip_by_rings(tri, np.array([3]), V, n, np.array([2]))
     want = shapely.intersection(shapely.Polygon(tri[0]), tiles[2])
     assert shapely.area(shapely.symmetric_difference(polygons_from_padded(W, c)[0], want)) < 1e-9
+
+
+def test_inset_triangles_have_every_edge_moved_in_by_the_inset():
+    rng = np.random.default_rng(5)
+    T = rng.uniform(0, 100, (500, 3, 2))
+    T[:50, 2] = T[:50, 0] + 1e-3 * (T[:50, 1] - T[:50, 0]) + 1e-8  # (slivers: some too thin to inset)
+    d = 1e-6
+    got, ok = _inset(T, d)
+    assert ok.sum() > 400 and (~ok).any()
+    assert np.array_equal(got[~ok], T[~ok])
+    L = edge_halfplanes(T)  # (inside-positive edge lines: line e runs from corner e to corner e + 1)
+    scale = np.hypot(L[..., 0], L[..., 1])
+    for e in range(3):
+        for c in (e, (e + 1) % 3):  # the inset corners on edge e lie d inside its line
+            f = L[:, e, 0] * got[:, c, 0] + L[:, e, 1] * got[:, c, 1] + L[:, e, 2]
+            assert np.allclose(f[ok] / scale[ok, e], d, rtol=1e-6, atol=1e-11)
+
+
+@pytest.mark.parametrize("name", ["plate", "idler_riser", "featuretype"])
+def test_tile_pairs_by_inset_triangles_are_the_exact_pairs_less_the_thinnest_overlaps(name, monkeypatch):
+    """tile_pairs tells whose interiors meet by a prepared test against the triangles inset by
+    SEPARATION_PX; GEOS's exact tests (intersects, and not only touches) find the same pairs
+    and a few more, whose overlap lies in the strip that thin along the triangle's edges (no
+    more area than that strip holds; most have none), as the separating-axis test of the
+    triangle pairs counts them apart too."""
+    if name != "plate" and not M.CAD_DIR.is_dir():
+        pytest.skip(f"no {M.CAD_DIR}")
+    v, f = M.plate_with_holes(20000) if name == "plate" else M.load_cad(name)
+    seen = []
+    real = panels.tile_pairs
+
+    def spy(tiles, polys, dmax, eps, tri=None):
+        got = real(tiles, polys, dmax, eps, tri)
+        seen.append((tiles, polys.copy(), got, real(tiles, polys, dmax, eps)))
+        return got
+
+    monkeypatch.setattr(visibility, "tile_pairs", spy)
+    vecillus.render((v, f), azimuth=30, elevation=25, size="800x600")
+    tiles, polys, got, want = seen[0]
+    g, w = set(zip(*(x.tolist() for x in got[:2]))), set(zip(*(x.tolist() for x in want[:2])))
+    assert g <= w and len(g) > 300
+    lost = np.array(sorted(w - g), dtype=np.int64).reshape(-1, 2)
+    overlap = shapely.area(shapely.intersection(polys[lost[:, 0]], tiles.geometry[lost[:, 1]]))
+    assert np.all(overlap <= 1.01 * SEPARATION_PX * shapely.length(polys[lost[:, 0]]))
+    assert all(np.array_equal(a, b) for a, b in zip(got[2], want[2]))

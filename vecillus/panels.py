@@ -35,9 +35,10 @@ import shapely
 
 from vecillus.cull import panels
 from vecillus.clip import clip_halfspace, edge_halfplanes, polygon_area
-from vecillus.geom import distinct, grouped_union, is_in, polygons_from_padded, rows_max, rows_min, take_rows
+from vecillus.geom import (distinct, grouped_union, is_in, polygons_from_padded, rows_max, rows_min, rows_norm, take_rows,
+                           triangle_polygons)
 from vecillus.records import frozen
-from vecillus.tolerances import FLAT, OVERLAP_AREA_PX2, OVERLAP_TOL, PLANE_BIN, STRAIGHT_TURN
+from vecillus.tolerances import FLAT, OVERLAP_AREA_PX2, OVERLAP_TOL, PLANE_BIN, SEPARATION_PX, STRAIGHT_TURN
 
 if TYPE_CHECKING:
     from vecillus.geom import Bools, Floats, Geoms, Ints
@@ -180,12 +181,21 @@ def _cut(union: Geoms, p: Ints, x0: Floats, y0: Floats, side: float) -> tuple[Ge
     return np.concatenate(out), np.concatenate(out_p)
 
 
-def tile_pairs(tiles: Tiles, polys: Geoms, dmax: Floats, eps: float) -> tuple[Ints, Ints, tuple[Ints, Ints]]:
+def tile_pairs(tiles: Tiles, polys: Geoms, dmax: Floats, eps: float,
+               tri: Floats | None = None) -> tuple[Ints, Ints, tuple[Ints, Ints]]:
     """(owner triangle, tile) pairs where the tile may hide part of the triangle: their
-    interiors meet on the page (GEOS's exact tests), the tile is of another panel, and it
-    reaches in front of the triangle's deepest point. Also the distinct (triangle, panel) of the
-    pairs dropped for lying wholly behind the triangle, boxes overlapping (cover.py needs to
-    know where a panel is not wholly in front)."""
+    interiors meet on the page, the tile is of another panel, and it reaches in front of the
+    triangle's deepest point. Also the distinct (triangle, panel) of the pairs dropped for
+    lying wholly behind the triangle, boxes overlapping (cover.py needs to know where a panel
+    is not wholly in front).
+
+    Given the triangles' corners (`tri`, with `polys` their polygons), the interiors meet
+    where the tile meets the triangle inset by SEPARATION_PX (_inset): one prepared test,
+    where GEOS's test that two geometries only touch is a full relate (most of the time of
+    this step on a drilled plate, whose tiles by the holes have many corners). An overlap
+    thinner than that counts as none, as it does for two triangles (visibility's
+    separating-axis test): it is far thinner than GRID, and no output can show it. A
+    triangle too thin to inset, and every triangle without `tri`, by GEOS's exact tests."""
     tree = shapely.STRtree(tiles.geometry)
     i, k = tree.query(polys)
     other = tiles.tile_panel[k] != tiles.panel[i]
@@ -194,13 +204,43 @@ def tile_pairs(tiles: Tiles, polys: Geoms, dmax: Floats, eps: float) -> tuple[In
     b = distinct(i[other & ~reach].astype(np.int64) * P + tiles.tile_panel[k[other & ~reach]])
     i, k = i[other & reach], k[other & reach]
     # boxes that overlap, and interiors that meet (neighbours that only touch a panel along its
-    # edges have no piece): they meet and do not only touch, which two prepared predicates
-    # tell faster than one general relate
+    # edges have no piece): the tile meets the inset triangle, or (GEOS's exact tests, two
+    # prepared predicates being faster than one general relate) they meet and do not only touch
     g = tiles.geometry
     shapely.prepare(g)
-    inner = shapely.intersects(g[k], polys[i])
-    inner[inner] = ~shapely.touches(g[k[inner]], polys[i[inner]])
+    exact = np.ones(len(i), dtype=bool)
+    inner = np.zeros(len(i), dtype=bool)
+    if tri is not None and len(i):
+        used, slot = np.unique(i, return_inverse=True)
+        corners, ok = _inset(tri[used], SEPARATION_PX)
+        inset = triangle_polygons(corners)
+        exact = ~ok[slot]
+        r = np.flatnonzero(~exact)
+        inner[r] = shapely.intersects(g[k[r]], inset[slot[r]])
+    r = np.flatnonzero(exact)
+    meet = shapely.intersects(g[k[r]], polys[i[r]])
+    meet[meet] = ~shapely.touches(g[k[r[meet]]], polys[i[r[meet]]])
+    inner[r] = meet
     return i[inner], k[inner], (b // P, b % P)
+
+
+def _inset(tri: Floats, d: float) -> tuple[Floats, Bools]:
+    """Triangles (T, 3, 2) with every edge moved d inward (each corner drawn toward the
+    incentre, by d / the inradius of its distance), and whether each could be: its inradius is
+    over 4 d (else its corners are returned as they are)."""
+    a = rows_norm(tri[:, 1] - tri[:, 2])
+    b = rows_norm(tri[:, 2] - tri[:, 0])
+    c = rows_norm(tri[:, 0] - tri[:, 1])
+    per = a + b + c
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = 2.0 * area / per
+        centre = (a[:, None] * tri[:, 0] + b[:, None] * tri[:, 1] + c[:, None] * tri[:, 2]) / per[:, None]
+    ok = r > 4.0 * d
+    scale = np.where(ok, 1.0 - d / np.where(ok, r, 1.0), 1.0)
+    out = np.where(ok[:, None, None], centre[:, None] + (tri - centre[:, None]) * scale[:, None, None], tri)
+    return out, ok
 
 
 def seen_through_holes(tiles: Tiles, tri: Floats, polys: Geoms, owner: Ints, panel: Ints) -> tuple[Ints, Geoms]:

@@ -322,7 +322,7 @@ def _general(idx: Ints, tri: Floats, depth: Floats, rank: Ints, area: Floats, pl
     ti = tk = np.zeros(0, dtype=np.int64)
     behind = (ti, ti)
     if tiles is not None:
-        ti, tk, behind = tile_pairs(tiles, polys, dmax, eps)
+        ti, tk, behind = tile_pairs(tiles, polys, dmax, eps, tri)
     # the z-pyramid where panels may cover (CAD), else with sheets where a fine mesh hides much
     # of itself (an open scan)
     pays = page is not None and not culled and _cull_pays(tri, dmin, dmax, eps, ui, uj, occluder, ti, tk, tiles)
