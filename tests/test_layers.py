@@ -218,8 +218,8 @@ def test_a_segment_wholly_inside_its_cover_has_no_piece_outside():
 
 def _covers_only(monkeypatch):
     """Every segment of a layered scene cut against the triangles and covers, none read from
-    the fragments of faces alone in their layer (lines._along_fragments)."""
-    monkeypatch.setattr(LN, "_alone_in_layer", lambda projected, layering, pairs, n_seg, *a: np.zeros(n_seg, bool))
+    the fragments of untied faces (lines._along_fragments)."""
+    monkeypatch.setattr(LN, "_untied_segments", lambda projected, untied, n_seg, *a: np.zeros(n_seg, bool))
 
 
 @pytest.mark.parametrize("make,least", [(lambda: M.stacked_triangles(300, seed=4), 150),

@@ -140,7 +140,7 @@ def _lines(clock: _Clock, draw: bool, scene: Any, proj: Any, st: Any, materials:
     out: tuple[dict[str, Any], dict[str, Any]] = clock(
         "lines", feature_lines, scene, proj, st.lines.crease_angle, st.lines.intersections, frags.pairs,
         frags.layering, part_looks(st, materials, scene.n_parts), st.lines.hidden != "none", line_parts,
-        (frags.geometry, frags.ordinal))
+        None if frags.untied is None else (frags.geometry, frags.ordinal, frags.untied))
     return out
 
 

@@ -25,11 +25,11 @@ the others take the union of the chunks in front away first, clipped to a box ju
 the triangle (that union is large, and what a difference costs follows the edges it meets),
 then the blocks the smallest first, skipping the blocks that miss what is left (a prepared
 intersection test): what the chunks in front leave of a face deep in a stack is the thin part
-that shows, and most blocks do not reach it. A face alone in its layer (no pair in it) shows
-exactly where its fragments are, and its edges' visible pieces are read from them
-(lines._along_fragments). The lines of the other faces take the same covers away, unless the
-unions of the chunks in front (a new polygon per chunk) would hold too many edges, as on a
-wide, deep scene, where they take the chunks' own unions merged by halving instead.
+that shows, and most blocks do not reach it. A face alone in its layer (no pair in it) is
+untied (visibility.Fragments.untied), and its edges' visible pieces are read from its
+fragments (lines._along_fragments). The lines of the other faces take the same covers away,
+unless the unions of the chunks in front (a new polygon per chunk) would hold too many edges,
+as on a wide, deep scene, where they take the chunks' own unions merged by halving instead.
 The answer is the exact stage's answer; only the order of the work changes.
 
 Seen at a slant, a stack has no such cut: each plate's depth range overlaps its neighbours'.

@@ -11,9 +11,10 @@ segment, and the visible remainder is chained into polylines with shapely.line_m
 
 A face never hides an edge of its own, so a line lying on a visible face stays visible.
 
-In a scene resolved in depth layers (layers.py), the edges of a face alone in its layer are
-read from its visible fragments instead: such a face is the triangle less the covers in front,
-with no tie between, so a point of its edge shows exactly where the face shows beside it.
+Where visibility ran, the edges of the faces it found *untied* (no occluder within a depth
+tie of them: visibility.Fragments.untied) are read from their visible fragments instead: a
+point of such a face's edge shows exactly where the face shows beside it (what covers the
+point covers the face around it), and only the other segments go through the pass above.
 """
 
 from __future__ import annotations
@@ -559,12 +560,13 @@ def feature_lines(scene: Scene, projected: Projected, crease_angle: float, inter
                   looks: Ints | None = None,
                   hidden: bool = False,
                   line_parts: dict[str, list[int]] | None = None,
-                  visible: tuple[Geoms, Ints] | None = None) -> tuple[dict[str, list[Any]], dict[str, list[Any]]]:
+                  visible: tuple[Geoms, Ints, Bools] | None = None) -> tuple[dict[str, list[Any]], dict[str, list[Any]]]:
     """(visible, hidden) feature lines per kind, each a dict kind -> list of LineStrings
     (page units). `pairs`: the overlapping render-triangle pairs visibility found, if it ran;
-    `layering`: the depth layers it resolved the scene in, if it did (layers.py), and
-    `visible` its fragments (polygons, the scene face of each), from which the lines of the
-    faces resolved alone in their layer are read (_along_fragments); `looks`: an
+    `layering`: the depth layers it resolved the scene in, if it did (layers.py); `visible`:
+    its fragments (polygons, the scene face of each) and which render triangles are untied
+    (visibility.Fragments.untied), if it ran: the lines of untied faces are read from their
+    fragments (_along_fragments); `looks`: an
     id per part, equal for parts painted alike (part_looks; None: all alike). The hidden lines are found only with
     `hidden` (else they are empty, at no cost): per segment, the complement of its drawn
     visible pieces (_complement), so the hidden and visible pieces of a segment tile it,
@@ -607,7 +609,7 @@ def feature_lines(scene: Scene, projected: Projected, crease_angle: float, inter
             _chain(out, kind, np.arange(len(p0)), p0, p1, seg_part, line_parts)
         else:
             vis_seg, vis_lo, vis_hi = _visible_pieces(scene, projected, planes, eps, p0, p1, z0, z1, inc_e, inc_f,
-                                                      layering, pairs, visible)
+                                                      layering, visible)
             q0, q1 = _piece_ends(p0, p1, vis_seg, vis_lo, vis_hi)
             long = rows_norm(q1 - q0) > MIN_LINE_PX
             _chain(out, kind[vis_seg[long]], np.arange(long.sum()), q0[long], q1[long],
@@ -722,15 +724,14 @@ def _drawn_once(hidden: dict[str, list[Any]], taken: Any) -> tuple[dict[str, lis
 
 def _visible_pieces(scene: Scene, projected: Projected, planes: Floats, eps: float, p0: Floats, p1: Floats,
                     z0: Floats, z1: Floats, inc_e: Ints, inc_f: Ints, layering: Layering | None,
-                    pairs: tuple[Ints, Ints] | None = None,
-                    visible: tuple[Geoms, Ints] | None = None) -> tuple[Ints, Floats, Floats]:
+                    visible: tuple[Geoms, Ints, Bools] | None = None) -> tuple[Ints, Floats, Floats]:
     """The visible parameter intervals (segment, t0, t1) of the page segments, sorted, with
     the depth layers' covers taken away (layers.py) where the scene was resolved in layers.
-    There, the segments whose drawn faces were each resolved alone in their layer are read
+    Given the fragments (`visible`), the segments whose drawn faces are all untied are read
     from those faces' fragments (_along_fragments), and only the others are tested against
-    the triangles and covers."""
-    if layering is not None and visible is not None:
-        alone = _alone_in_layer(projected, layering, pairs, len(p0), inc_e, inc_f, len(scene.faces))
+    the triangles (and covers)."""
+    if visible is not None:
+        alone = _untied_segments(projected, visible[2], len(p0), inc_e, inc_f, len(scene.faces))
         if alone.any():
             rest = np.flatnonzero(~alone)
             a_seg, a_lo, a_hi = _along_fragments(visible[0], visible[1], p0, p1, np.flatnonzero(alone), inc_e, inc_f)
@@ -773,18 +774,14 @@ def _visible_pieces(scene: Scene, projected: Projected, planes: Floats, eps: flo
     return vis_seg, vis_lo, vis_hi
 
 
-def _alone_in_layer(projected: Projected, layering: Layering, pairs: tuple[Ints, Ints] | None, n_seg: int,
-                    inc_e: Ints, inc_f: Ints, n_faces: int) -> Bools:
-    """Per segment: every face of its own that has render triangles has them all in layers
-    and in no overlapping pair (each alone in its layer: its fragments are the triangle less
-    the covers in front, which lie in front by more than 2 eps everywhere, no tie between),
-    and it has at least one. Faces culled as back faces have none; a triangle that visibility
-    never met (off the page, or too small to show) is in no layer, and its segments are not
-    read from fragments."""
-    ok = layering.layer >= 0
-    if pairs is not None:
-        ok[pairs[0]] = False
-        ok[pairs[1]] = False
+def _untied_segments(projected: Projected, untied: Bools, n_seg: int, inc_e: Ints, inc_f: Ints,
+                     n_faces: int) -> Bools:
+    """Per segment: every face of its own that has render triangles has them all untied
+    (visibility.Fragments.untied: no occluder within a depth tie of them), and it has at
+    least one. Faces culled as back faces have none; a triangle that visibility never met
+    (off the page, or too small to show) or culled before the exact stage is not untied, and
+    its segments are not read from fragments."""
+    ok = untied
     face_ok = np.ones(n_faces, dtype=bool)
     np.logical_and.at(face_ok, projected.tri_face, ok)
     drawn = np.zeros(n_faces, dtype=bool)
@@ -810,6 +807,8 @@ def _along_fragments(geoms: Geoms, owner: Ints, p0: Floats, p1: Floats, segs: In
     m = want[inc_e]
     order = np.argsort(inc_f[m], kind="stable")
     f_sorted, e_sorted = inc_f[m][order], inc_e[m][order]
+    mine = np.flatnonzero(is_in(owner, f_sorted))  # (the fragments of the faces asked for)
+    geoms, owner = geoms[mine], owner[mine]
     rings, ring_of = shapely.get_rings(geoms, return_index=True)
     xy, at = shapely.get_coordinates(rings, return_index=True)
     k = np.flatnonzero(at[:-1] == at[1:])

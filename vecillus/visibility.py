@@ -93,6 +93,10 @@ class Fragments:
     # unordered overlapping render-triangle pairs (i < j), as two (M,) arrays
     pairs: Pairs | None = None
     layering: Layering | None = None  # the depth layers of a scene resolved in them, else None
+    # (T,) per render triangle of the projection: its fragments were found with no occluder
+    # within a depth tie of it anywhere over it (untied), so its edges show exactly where they
+    # border its fragments (the lines read them there); None: unknown
+    untied: Bools | None = None
 
 
 def depth_planes(tri: Floats, depth: Floats) -> Floats:
@@ -242,10 +246,10 @@ def visible_fragments(tri: Floats, depth: Floats, area_eps: float, rank: Ints, p
 
 def _visible(tri: Floats, depth: Floats, area_eps: float, rank: Ints, piece_eps: float | None = None,
              page: tuple[float, float] | None = None
-             ) -> tuple[Geoms, Ints, Floats, Pairs, tuple[Ints, Layering] | None]:
+             ) -> tuple[Geoms, Ints, Floats, Pairs, tuple[Ints, Layering] | None, Ints]:
     """The visible part of each render triangle. Returns (polygons, triangle index, depth,
-    the overlapping pairs as triangle indices, and (index, Layering) where the scene was
-    resolved in depth layers, else None).
+    the overlapping pairs as triangle indices, (index, Layering) where the scene was
+    resolved in depth layers, else None, and the untied triangles' indices (Fragments)).
 
     Triangles and final fragments of area <= area_eps are dropped (they cannot show); the
     hidden pieces are kept down to piece_eps (far smaller), since a dropped piece would leave
@@ -255,26 +259,33 @@ def _visible(tri: Floats, depth: Floats, area_eps: float, rank: Ints, piece_eps:
     piece_eps = area_eps if piece_eps is None else piece_eps
     idx, tri, depth, rank, area, planes, lines = _kept_triangles(tri, depth, rank, area_eps)
     if len(tri) == 0:
-        return _no_fragments(idx)
+        return _no_fragments(idx) + (idx[:0],)
     drange = max(float(depth.max() - depth.min()), TINY)
     eps = depth_eps(depth)
-    culled = False
+    culled, gone = False, idx[:0]
     if page is not None and depth_complexity(tri, page[0], page[1], area, enough=DEEP) >= DEEP:
         # a deep scene (stacked parts): in layers that lie wholly one behind another if it can
         # be cut so (layers.py), else culled before any pair is made
         layered = layered_visible(tri, planes, lines, area, rank, depth, eps, area_eps, piece_eps)
         if layered is not None:
             polys, ui, uj, lay = layered
-            return _fragments(polys, planes, idx, (idx[ui], idx[uj]), area_eps) + (None if lay is None else (idx, lay),)
+            if lay is None:  # occlusion layers: untied by its pairs (every overlapping pair)
+                alone = ~_maybe_tied(tri, planes, eps, ui, uj)
+            else:  # untied: in a layer and in no pair (the covers in front lie beyond 2 eps)
+                alone = lay.layer >= 0
+                alone[ui] = alone[uj] = False
+            return _fragments(polys, planes, idx, (idx[ui], idx[uj]), area_eps) + (
+                None if lay is None else (idx, lay), idx[alone])
         kept = ~hidden_by_cells(tri, planes, lines, eps, page[0], page[1], drange)
+        gone = idx[~kept]  # (untied: see _general)
         idx, rank = idx[kept], rank[kept]
         tri, depth, area, planes, lines = tri[kept], depth[kept], area[kept], planes[kept], lines[kept]
         culled = True
     if len(tri) == 0:
-        return _no_fragments(idx)
-    polys, planes, idx, pairs = _general(idx, tri, depth, rank, area, planes, lines, eps, drange, area_eps,
-                                         piece_eps, page, culled)
-    return _fragments(polys, planes, idx, pairs, area_eps) + (None,)
+        return _no_fragments(idx) + (gone,)
+    polys, planes, idx, pairs, untied = _general(idx, tri, depth, rank, area, planes, lines, eps, drange, area_eps,
+                                                 piece_eps, page, culled)
+    return _fragments(polys, planes, idx, pairs, area_eps) + (None, np.concatenate([untied, gone]))
 
 
 def _kept_triangles(tri: Floats, depth: Floats, rank: Ints,
@@ -301,13 +312,16 @@ def _no_fragments(idx: Ints) -> tuple[Geoms, Ints, Floats, Pairs, None]:
 
 def _general(idx: Ints, tri: Floats, depth: Floats, rank: Ints, area: Floats, planes: Floats, lines: Floats,
              eps: float, drange: float, area_eps: float, piece_eps: float, page: tuple[float, float] | None,
-             culled: bool) -> tuple[Geoms, Floats, Ints, Pairs]:
+             culled: bool) -> tuple[Geoms, Floats, Ints, Pairs, Ints]:
     """The general path of _visible: flat panels (panels.py) occlude as tiles in place of their
     triangles, the overlapping pairs are found, the z-pyramid runs where it pays (unless the
     scene was culled already), and the exact stage resolves what is left. Returns (polygons,
-    planes, index) for the triangles that remain, and the overlapping pairs as triangle
-    indices from before the culling: a culled face is hidden, but the lines it makes with
-    another face are still drawn as hidden lines."""
+    planes, index) for the triangles that remain, the overlapping pairs as triangle
+    indices from before the culling (a culled face is hidden, but the lines it makes with
+    another face are still drawn as hidden lines), and the untied triangles (as `idx` holds
+    them): those that remain and no occluder may tie with (_maybe_tied, against their pairs
+    and tiles), and those the z-pyramid proved hidden (hidden by faces in front by more than
+    2 eps at every point, their edges as well: no fragment, no line)."""
     polys = triangle_polygons(tri)
     dmin, dmax = rows_min(depth), rows_max(depth)
     # (the shared edges serve both the panels and the culling that may follow)
@@ -329,15 +343,51 @@ def _general(idx: Ints, tri: Floats, depth: Floats, rank: Ints, area: Floats, pl
     sheet = None
     if page is not None and not culled and not pays and fine_for_sheets(tri, page[0], page[1]):
         sheet = _sheet_pays(dmin, dmax, eps, ui, uj, occluder)
+    gone = idx[:0]
     if page is not None and (pays or sheet is not None):
         kept = ~hidden_by_cells(tri, planes, lines, eps, page[0], page[1], drange, shared, sheet, joined)
+        gone = idx[~kept]
         (idx, tri, depth, rank, area, planes, lines, polys, dmin, dmax,
          occluder, ui, uj, ti, tk, tiles, behind) = _drop_culled(kept, idx, tri, depth, rank, area, planes, lines,
                                                                 polys, dmin, dmax, occluder, ui, uj, ti, tk, tiles,
                                                                 behind)
+    untied = np.concatenate([idx[~_maybe_tied(tri, planes, eps, ui, uj, tiles, ti, tk)], gone])
     polys = resolve(tri, planes, lines, polys, area, rank, dmin, dmax, eps, ui, uj, occluder, tiles, ti, tk,
                     area_eps, piece_eps, behind)
-    return polys, planes, idx, pairs
+    return polys, planes, idx, pairs, untied
+
+
+def _maybe_tied(tri: Floats, planes: Floats, eps: float, ui: Ints, uj: Ints, tiles: Tiles | None = None,
+                ti: Ints | None = None, tk: Ints | None = None) -> Bools:
+    """Per triangle: some occluder may lie within a depth tie of it somewhere they overlap,
+    where the exact stage decides by rank and the lines by depth alone (a face a tie puts in
+    front does not hide an edge). Depth differences are affine on the page, and an overlap lies
+    inside each triangle of it, so a pair cannot tie where the difference of their planes
+    exceeds 2 eps (plus a panel's slack, for a tile) with one sign at all three corners of
+    the triangle (of either triangle, for a pair; both are marked, as either may be the one
+    hidden), nor where the strip in which they tie (|difference| <= 2 eps, plus the slack)
+    is narrower than GRID: faces that cross or meet at an angle tie only along a line, where
+    the fragment's edge then lies within GRID of the face's own edge (lines.ON_EDGE_PX is 4
+    GRID). Coplanar faces that overlap, and faces that meet at a shallow angle, are tied."""
+    tied = np.zeros(len(tri), dtype=bool)
+    for s in range(0, len(ui), CHUNK):
+        i, j = ui[s:s + CHUNK], uj[s:s + CHUNK]
+        D = planes[i] - planes[j]
+        apart = 4 * eps <= GRID * np.hypot(D[:, 0], D[:, 1])  # (a tie strip narrower than GRID)
+        for t in (i, j):  # (at the corners of either triangle)
+            d = D[:, None, 0] * tri[t, :, 0] + D[:, None, 1] * tri[t, :, 1] + D[:, 2, None]
+            apart |= (d.min(axis=1) > 2 * eps) | (d.max(axis=1) < -2 * eps)
+        tied[i[~apart]] = True
+        tied[j[~apart]] = True
+    if tiles is not None and ti is not None and tk is not None:
+        for s in range(0, len(ti), CHUNK):
+            i, k = ti[s:s + CHUNK], tk[s:s + CHUNK]
+            D = planes[i] - tiles.plane[k]
+            d = D[:, None, 0] * tri[i, :, 0] + D[:, None, 1] * tri[i, :, 1] + D[:, 2, None]
+            tol = (2 * eps + tiles.slack[k])[:, None]
+            apart = (d > tol).all(axis=1) | (d < -tol).all(axis=1) | (2 * tol[:, 0] <= GRID * np.hypot(D[:, 0], D[:, 1]))
+            tied[i[~apart]] = True
+    return tied
 
 
 def _fragments(polys: Geoms, planes: Floats, idx: Ints, pairs: Pairs,
@@ -800,8 +850,10 @@ def compute_fragments(projected: Projected, area_eps: float, piece_eps: float | 
     smaller than `area_eps` never get this far."""
     keep = np.nonzero(on_page(projected.tri, projected.width, projected.height))[0]
     tri, depth = projected.tri[keep], projected.depth[keep]
-    polys, t, dep, (pi, pj), lay = _visible(tri, depth, area_eps, projected.tri_face[keep], piece_eps,
-                                            (projected.width, projected.height))
+    polys, t, dep, (pi, pj), lay, alone = _visible(tri, depth, area_eps, projected.tri_face[keep], piece_eps,
+                                                   (projected.width, projected.height))
+    untied = np.zeros(len(projected.tri), dtype=bool)
+    untied[keep[alone]] = True
     layering = None
     if lay is not None:  # the layers, by render triangle of the projection
         idx, resolved = lay
@@ -811,4 +863,4 @@ def compute_fragments(projected: Projected, area_eps: float, piece_eps: float | 
         buried[keep[idx]] = resolved.buried
         layering = dataclasses.replace(resolved, layer=layer, buried=buried)
     return Fragments(geometry=polys, ordinal=projected.tri_face[keep[t]], depth=dep, pairs=(keep[pi], keep[pj]),
-                     layering=layering)
+                     layering=layering, untied=untied)
