@@ -290,3 +290,25 @@ def test_visible_intervals_do_not_depend_on_the_segments_index():
         mine = seg == at
         assert np.array_equal(a[mine], base[1]) and np.array_equal(b[mine], base[2])
         assert (~mine).sum() == at  # every other segment whole
+
+
+def test_candidate_pairs_of_a_few_segments_are_the_trees(monkeypatch):
+    """_candidates tries every (segment, triangle) box pair in numpy where there are few
+    segments, and asks an STRtree where there are many: the same pairs, boxes that only touch
+    (on a side or at a corner) and degenerate boxes (a horizontal segment) included."""
+    from vecillus import lines as LN
+    rng = np.random.default_rng(3)
+    lo = rng.integers(0, 50, (3000, 1, 2)).astype(float)
+    tri = lo + rng.integers(0, 6, (3000, 3, 2))
+    p0 = rng.integers(0, 55, (40, 2)).astype(float)
+    p1 = p0 + rng.integers(-8, 9, (40, 2))
+    p1[:5, 1] = p0[:5, 1]  # (flat boxes)
+    got = LN._candidates(tri, p0, p1, None, None)
+    monkeypatch.setattr(LN, "BRUTE_LIMIT", 0)
+    want = LN._candidates(tri, p0, p1, None, None)
+    pairs = set(zip(*(x.tolist() for x in got)))
+    assert pairs == set(zip(*(x.tolist() for x in want))) and len(pairs) == len(got[0]) > 1000
+    monkeypatch.setattr(LN, "BRUTE_LIMIT", 10**12)
+    monkeypatch.setattr(LN, "BRUTE_PAIRS", 7000)  # (several passes)
+    again = LN._candidates(tri, p0, p1, None, None)
+    assert set(zip(*(x.tolist() for x in again))) == pairs

@@ -44,6 +44,8 @@ if TYPE_CHECKING:
 # where faces pass through each other
 KINDS = ("crease", "material", "intersection", "boundary", "silhouette")
 OWN_SLOTS = 4  # faces per segment laid out in a row by _own_face (more: a sorted lookup)
+BRUTE_LIMIT = 30_000_000  # (segment, triangle) box pairs up to which _candidates tries them all
+BRUTE_PAIRS = 2_000_000  # ... this many at a time (bounds the memory of the test)
 CHUNK = 1_000_000
 BETA = 1 / 64  # cell of line directions in which edges are sought that lie along one another
 CELLS = 8192  # finest cells: a direction of 1 / CELLS, a foot of diag / CELLS (4 CELLS a side: 60 bits a key)
@@ -891,11 +893,24 @@ def chain_by_part(q0: Floats, q1: Floats, part: Ints) -> tuple[list[Any], list[i
 
 def _candidates(tri: Floats, p0: Floats, p1: Floats, layering: Layering | None,
                 seg_layer: Ints | None) -> tuple[Ints, Ints]:
-    """(segment, triangle) pairs to test: boxes that overlap (an STRtree). With layers, a
+    """(segment, triangle) pairs to test: boxes that overlap (an STRtree; for a few
+    segments, every box against every box in numpy, BRUTE_PAIRS at a time: building the
+    tree of every triangle's box costs more). With layers, a
     segment of a layer meets only its own layer's triangles here (those in front of its layer
     are taken away afterwards, _behind_layers), and the triangles of no layer as before."""
     lo_t, hi_t = rows_min(tri), rows_max(tri)
     slo, shi = np.minimum(p0, p1), np.maximum(p0, p1)
+    if (layering is None or seg_layer is None) and len(p0) * len(tri) <= BRUTE_LIMIT:
+        out_s, out_t = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
+        step = max(1, BRUTE_PAIRS // max(len(tri), 1))
+        for a in range(0, len(p0), step):
+            b = slice(a, a + step)
+            meet = ((lo_t[None, :, 0] <= shi[b, None, 0]) & (hi_t[None, :, 0] >= slo[b, None, 0])
+                    & (lo_t[None, :, 1] <= shi[b, None, 1]) & (hi_t[None, :, 1] >= slo[b, None, 1]))
+            s, t = np.nonzero(meet)
+            out_s.append(s + a)
+            out_t.append(t)
+        return np.concatenate(out_s), np.concatenate(out_t)
     boxes = shapely.box(slo[:, 0], slo[:, 1], shi[:, 0], shi[:, 1])
     if layering is None or seg_layer is None:  # (both or neither)
         s_all, t_all = shapely.STRtree(shapely.box(lo_t[:, 0], lo_t[:, 1], hi_t[:, 0], hi_t[:, 1])).query(boxes)
