@@ -492,7 +492,7 @@ def _page_segments(projected: Projected, seg: Ints, kind: Ints, inc_e: Ints, inc
             kind, inc_e[m], inc_f[m])
 
 
-def _intersection_segments(scene: Scene, projected: Projected, planes: Floats, lines: Floats, eps: float,
+def _intersection_segments(scene: Scene, projected: Projected, planes: Floats, eps: float,
                            pairs: tuple[Ints, Ints] | None = None,
                            tol: float = 0.0) -> tuple[Floats, Floats, Floats, Floats, Ints, Ints, Ints] | None:
     """Where faces pass through each other: for every overlapping pair of render triangles
@@ -503,7 +503,7 @@ def _intersection_segments(scene: Scene, projected: Projected, planes: Floats, l
     from vecillus.visibility import overlapping_pairs
     tri, dep = projected.tri, projected.depth
     good = np.logical_and.reduce(np.isfinite(planes), axis=1)
-    i, j = pairs if pairs is not None else overlapping_pairs(tri, lines)
+    i, j = pairs if pairs is not None else overlapping_pairs(tri, edge_halfplanes(tri))
     k = good[i] & good[j]
     i, j = i[k], j[k]
     # overlapping depth ranges both ways, and no shared vertex (neighbours meet on an edge)
@@ -531,7 +531,9 @@ def _intersection_segments(scene: Scene, projected: Projected, planes: Floats, l
     q0 = p + (t_c - span)[:, None] * d
     q1 = p + (t_c + span)[:, None] * d
     lo, hi = np.zeros(len(i)), np.ones(len(i))
-    for t in (i, j):
+    used, at = _rows_used(len(tri), i, j)  # (edge lines of these only)
+    lines = edge_halfplanes(tri[used])
+    for t in (at[i], at[j]):
         lo, hi = _inside_triangle(lines, t, q0, q1, lo, hi)
     hit = (hi - lo) * 2 * span > MIN_LINE_PX
     i, j, q0, q1, lo, hi = i[hit], j[hit], q0[hit], q1[hit], lo[hit], hi[hit]
@@ -585,7 +587,6 @@ def feature_lines(scene: Scene, projected: Projected, crease_angle: float, inter
     behind: dict[str, list[Any]] = {k: [] for k in KINDS}
     tri, dep = projected.tri, projected.depth
     planes = depth_planes(tri, dep)
-    lines = edge_halfplanes(tri)
     eps = depth_eps(dep)
     tol = scene_tolerance(scene)
     edges, unseen = _edge_segments(scene, projected, crease_angle, looks, tol, hidden)
@@ -594,7 +595,7 @@ def feature_lines(scene: Scene, projected: Projected, crease_angle: float, inter
         hid.append((unseen[4][:, 0], unseen[0], unseen[1], unseen[4][:, 1]))
     groups = [edges]
     if intersections and len(tri):
-        groups.append(_intersection_segments(scene, projected, planes, lines, eps, pairs, tol))
+        groups.append(_intersection_segments(scene, projected, planes, eps, pairs, tol))
     found = [g for g in groups if g is not None]
     if found:
         offset, parts = 0, []
@@ -685,8 +686,8 @@ def visible_segments(scene: Scene, projected: Projected, mvp: Floats, a: Floats,
         seg, lo, hi = np.arange(len(src)), np.zeros(len(src)), np.ones(len(src))
     else:
         planes = depth_planes(projected.tri, projected.depth)
-        seg, lo, hi = _hidden_line_removal(scene, projected, planes, shared_edge_halfplanes(projected.tri),
-                                           depth_eps(projected.depth), p0, p1, z0, z1, none, none)
+        seg, lo, hi = _hidden_line_removal(scene, projected, planes, depth_eps(projected.depth), p0, p1, z0, z1,
+                                           none, none)
     q0, q1 = _piece_ends(p0, p1, seg, lo, hi)
     long = rows_norm(q1 - q0) > MIN_LINE_PX
     return src[seg[long]], q0[long], q1[long]
@@ -759,8 +760,8 @@ def _visible_pieces(scene: Scene, projected: Projected, planes: Floats, eps: flo
         seg_layer = np.full(len(p0), np.iinfo(np.int64).max)
         np.minimum.at(seg_layer, inc_e, face_layer[inc_f])
         seg_layer[seg_layer == np.iinfo(np.int64).max] = -1
-    vis_seg, vis_lo, vis_hi = _hidden_line_removal(scene, projected, planes, shared_edge_halfplanes(projected.tri),
-                                                   eps, p0, p1, z0, z1, inc_e, inc_f, layering, seg_layer)
+    vis_seg, vis_lo, vis_hi = _hidden_line_removal(scene, projected, planes, eps, p0, p1, z0, z1, inc_e, inc_f,
+                                                   layering, seg_layer)
     if layering is not None and seg_layer is not None:  # (both or neither)
         # a segment on a face of its own layer whose triangles are all buried (each inside a
         # block of layers in front) lies inside those blocks: all of it would be cut away
@@ -903,13 +904,13 @@ def _candidates(tri: Floats, p0: Floats, p1: Floats, layering: Layering | None,
     if (layering is None or seg_layer is None) and len(p0) * len(tri) <= BRUTE_LIMIT:
         out_s, out_t = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
         step = max(1, BRUTE_PAIRS // max(len(tri), 1))
-        for a in range(0, len(p0), step):
-            b = slice(a, a + step)
+        for first in range(0, len(p0), step):
+            b = slice(first, first + step)
             meet = ((lo_t[None, :, 0] <= shi[b, None, 0]) & (hi_t[None, :, 0] >= slo[b, None, 0])
                     & (lo_t[None, :, 1] <= shi[b, None, 1]) & (hi_t[None, :, 1] >= slo[b, None, 1]))
-            s, t = np.nonzero(meet)
-            out_s.append(s + a)
-            out_t.append(t)
+            hit_s, hit_t = np.nonzero(meet)
+            out_s.append(hit_s + first)
+            out_t.append(hit_t)
         return np.concatenate(out_s), np.concatenate(out_t)
     boxes = shapely.box(slo[:, 0], slo[:, 1], shi[:, 0], shi[:, 1])
     if layering is None or seg_layer is None:  # (both or neither)
@@ -1024,19 +1025,22 @@ def _outside_covers(covers: Geoms, which: Ints, a: Floats, b: Floats) -> tuple[I
     return ps[first], u0[first], u1[last]
 
 
-def _hidden_line_removal(scene: Scene, projected: Projected, planes: Floats, lines: Floats, eps: float, p0: Floats,
+def _hidden_line_removal(scene: Scene, projected: Projected, planes: Floats, eps: float, p0: Floats,
                          p1: Floats, z0: Floats, z1: Floats, inc_e: Ints, inc_f: Ints,
                          layering: Layering | None = None,
                          seg_layer: Ints | None = None) -> tuple[Ints, Floats, Floats]:
-    """Visible parameter intervals (segment, t0, t1) of page segments with affine depth."""
+    """Visible parameter intervals (segment, t0, t1) of page segments with affine depth.
+    The triangles' edge lines (shared_edge_halfplanes) are made for the candidate triangles
+    only: where few segments are left to this pass, they meet few triangles."""
     tri, dep = projected.tri, projected.depth
-    good = np.logical_and.reduce(np.isfinite(planes), axis=1)
     si, tj = _candidates(tri, p0, p1, layering, seg_layer)
-    k = good[tj] & (rows_min(dep)[tj] < np.maximum(z0, z1)[si] - eps)
+    k = np.isfinite(planes[tj]).all(axis=1) & (rows_min(dep[tj]) < np.maximum(z0, z1)[si] - eps)
     si, tj = si[k], tj[k]
     # a face never hides its own edges (nor the intersection lines it makes)
     k = ~_own_face(len(p0), inc_e, inc_f, si, projected.tri_face[tj], len(scene.faces))
     si, tj = si[k], tj[k]
+    used, at = _rows_used(len(tri), tj)
+    lines, planes, tj = shared_edge_halfplanes(tri[used]), planes[used], at[tj]
     H_lo, H_hi, H_seg = [np.zeros(0)], [np.zeros(0)], [np.zeros(0, dtype=np.int64)]
     for s in range(0, len(si), CHUNK):
         ii, jj = si[s:s + CHUNK], tj[s:s + CHUNK]
@@ -1054,6 +1058,15 @@ def _hidden_line_removal(scene: Scene, projected: Projected, planes: Floats, lin
         H_hi.append(hi[hit])
         H_seg.append(ii[hit])
     return _visible_intervals(len(p0), np.concatenate(H_seg), np.concatenate(H_lo), np.concatenate(H_hi))
+
+
+def _rows_used(n: int, *idx: Ints) -> tuple[Ints, Ints]:
+    """The distinct rows below n that the index arrays name, in order, and each row's place
+    among them (by a mask: no sort)."""
+    mask = np.zeros(n, dtype=bool)
+    for k in idx:
+        mask[k] = True
+    return np.flatnonzero(mask), np.cumsum(mask) - 1
 
 
 def _own_face(n_seg: int, inc_e: Ints, inc_f: Ints, seg: Ints, face: Ints, n_faces: int) -> Bools:
