@@ -784,9 +784,8 @@ def _untied_segments(projected: Projected, untied: Bools, n_seg: int, inc_e: Int
     least one. Faces culled as back faces have none; a triangle that visibility never met
     (off the page, or too small to show) or culled before the exact stage is not untied, and
     its segments are not read from fragments."""
-    ok = untied
     face_ok = np.ones(n_faces, dtype=bool)
-    np.logical_and.at(face_ok, projected.tri_face, ok)
+    np.logical_and.at(face_ok, projected.tri_face, untied)
     drawn = np.zeros(n_faces, dtype=bool)
     drawn[projected.tri_face] = True
     d = drawn[inc_f]
@@ -1033,8 +1032,9 @@ def _hidden_line_removal(scene: Scene, projected: Projected, planes: Floats, eps
     The triangles' edge lines (shared_edge_halfplanes) are made for the candidate triangles
     only: where few segments are left to this pass, they meet few triangles."""
     tri, dep = projected.tri, projected.depth
+    good = np.logical_and.reduce(np.isfinite(planes), axis=1)
     si, tj = _candidates(tri, p0, p1, layering, seg_layer)
-    k = np.isfinite(planes[tj]).all(axis=1) & (rows_min(dep[tj]) < np.maximum(z0, z1)[si] - eps)
+    k = good[tj] & (rows_min(dep)[tj] < np.maximum(z0, z1)[si] - eps)
     si, tj = si[k], tj[k]
     # a face never hides its own edges (nor the intersection lines it makes)
     k = ~_own_face(len(p0), inc_e, inc_f, si, projected.tri_face[tj], len(scene.faces))
