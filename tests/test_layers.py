@@ -299,23 +299,6 @@ def _wide_deep_scene(n=1500):
     return np.concatenate([xy, z], -1).reshape(-1, 3), np.arange(3 * n).reshape(n, 3)
 
 
-def _same_lines(got, want, gap_px=0.0):
-    """The same lines by kind: equal total length, and every vertex of one on the other (to
-    1e-6 px); with gap_px, one may lack stretches of up to that much in all."""
-    assert sorted(got.lines) == sorted(want.lines)
-    for kind in want.lines:
-        x, y = np.asarray(got.lines[kind], dtype=object), np.asarray(want.lines[kind], dtype=object)
-        tol = 1e-6 * max(shapely.length(y).sum(), 1.0)
-        assert abs(shapely.length(x).sum() - shapely.length(y).sum()) <= tol + gap_px, kind
-        for p, q in ((x, y), (y, x)):  # every vertex of one on the other
-            if len(p) and gap_px == 0.0:
-                _, d = shapely.STRtree(q).query_nearest(shapely.points(shapely.get_coordinates(p)), return_distance=True)
-                assert d.max() <= 1e-6, kind
-            if len(p):  # what one draws, the other draws
-                extra = shapely.difference(shapely.union_all(p), shapely.union_all(q).buffer(1e-6)).length
-                assert extra <= gap_px + 1e-9, (kind, extra)
-
-
 def test_lines_behind_chunks_by_halving_are_the_lines_behind_their_union(monkeypatch):
     """The lines take the chunks in front away either as one union per chunk or, where those
     would hold too many edges (a wide, deep scene), merged by halving: the same lines."""
@@ -332,7 +315,7 @@ def test_lines_behind_chunks_by_halving_are_the_lines_behind_their_union(monkeyp
     monkeypatch.setattr(L, "LINE_EDGES_PER_FACE", 0)
     got = vecillus.render((v, f), view="top")
     assert used and got.stats["hidden"] > n // 4  # (layered, and deep)
-    _same_lines(got, want)
+    compare.same_lines(got, want)
 
 
 @pytest.mark.parametrize("make", [lambda: M.stacked_triangles(300, seed=4), lambda: _wide_deep_scene(600)],
@@ -353,4 +336,4 @@ def test_lines_read_from_fragments_are_the_lines_cut_against_the_covers(make, mo
     assert read == [3 * len(f)]  # (every edge of every face: each is alone in its layer)
     _covers_only(monkeypatch)
     want = vecillus.render((v, f), view="top")
-    _same_lines(got, want, gap_px=0.5)
+    compare.same_lines(got, want, gap_px=0.5)

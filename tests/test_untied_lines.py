@@ -14,11 +14,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import shapely
 import trimesh
 
 import vecillus
 from benchmarks import models as M
+from tests.support import compare
 from vecillus import lines as LN
 from vecillus import visibility
 from vecillus.visibility import _maybe_tied, depth_planes
@@ -69,23 +69,6 @@ def _render(make, view, full, monkeypatch):
         return vecillus.render((v, f), size="800x600", **view)
 
 
-def _same_lines(got, want):
-    """What one draws, the other draws, to 1e-6 px, but for stretches of a fraction of a pixel
-    in all, where an occluder's edge runs within the overlay grid of a face's edge (the
-    fragment has no strip there, and its fill no edge). Returns the lines' length."""
-    assert sorted(got.lines) == sorted(want.lines)
-    total = 0.0
-    for kind in want.lines:
-        x, y = np.asarray(got.lines[kind], dtype=object), np.asarray(want.lines[kind], dtype=object)
-        ux = shapely.union_all(x) if len(x) else shapely.LineString()
-        uy = shapely.union_all(y) if len(y) else shapely.LineString()
-        total += uy.length
-        for p, q in ((ux, uy), (uy, ux)):
-            off = shapely.difference(p, q.buffer(1e-6)).length
-            assert off <= 0.25, (kind, off)
-    return total
-
-
 def _read_and_full(name, monkeypatch):
     """(the render, the segments read from fragments, the render by the full pass)."""
     make, view = CASES[name]
@@ -103,7 +86,7 @@ def test_lines_read_from_untied_fragments_are_the_full_passes_lines(name, monkey
     assert read.sum() > 0  # (some segments are read from fragments)
     if name == "coplanar":  # (the two coplanar squares are tied: their edges take the full pass)
         assert not read.all()
-    assert _same_lines(got, want) > 100.0  # (lines are drawn)
+    assert compare.same_lines(got, want, gap_px=0.25) > 100.0  # (lines are drawn)
 
 
 def test_faces_that_could_tie_in_depth_are_tied():
@@ -136,4 +119,4 @@ def test_faces_the_z_pyramid_culls_are_untied(monkeypatch):
     got, read, want = _read_and_full("lid", monkeypatch)
     assert culled and culled[0].sum() > 1000
     assert read.all()
-    _same_lines(got, want)
+    compare.same_lines(got, want, gap_px=0.25)

@@ -149,3 +149,28 @@ def fragment_overlap_area(geoms, face):
         inter = shapely.intersection(geoms[i[s:s + 20000]], geoms[j[s:s + 20000]])
         area += float(shapely.area(inter).sum())
     return area, n_invalid, int(len(i))
+
+
+def same_lines(got, want, gap_px=0.0):
+    """Two renders draw the same lines, kind by kind: every vertex of one lies on the other
+    (to 1e-6 px) and their lengths agree to 1e-6 of the whole; with gap_px, one may lack (or
+    add) stretches of up to that many px in all, and the vertices are not compared (a
+    stretch left out splits a line, so the two lines' ends differ). Returns the length of
+    `want`'s lines."""
+    assert sorted(got.lines) == sorted(want.lines)
+    total = 0.0
+    for kind in want.lines:
+        x, y = np.asarray(got.lines[kind], dtype=object), np.asarray(want.lines[kind], dtype=object)
+        length = float(shapely.length(y).sum()) if len(y) else 0.0
+        total += length
+        assert abs((float(shapely.length(x).sum()) if len(x) else 0.0) - length) <= 1e-6 * max(length, 1.0) + gap_px, kind
+        for p, q in ((x, y), (y, x)):
+            if not len(p):
+                continue
+            if gap_px == 0.0:  # every vertex of one on the other
+                _, d = STRtree(q).query_nearest(shapely.points(shapely.get_coordinates(p)), return_distance=True)
+                assert d.max() <= 1e-6, kind
+            # what one draws, the other draws
+            off = shapely.difference(shapely.union_all(p), shapely.union_all(q).buffer(1e-6)).length
+            assert off <= gap_px + 1e-9, (kind, off)
+    return total
