@@ -373,21 +373,23 @@ def _maybe_tied(tri: Floats, planes: Floats, eps: float, ui: Ints, uj: Ints, til
     for s in range(0, len(ui), CHUNK):
         i, j = ui[s:s + CHUNK], uj[s:s + CHUNK]
         D = planes[i] - planes[j]
-        apart = 4 * eps <= GRID * np.hypot(D[:, 0], D[:, 1])  # (a tie strip narrower than GRID)
-        for t in (i, j):  # (at the corners of either triangle)
-            d = D[:, None, 0] * tri[t, :, 0] + D[:, None, 1] * tri[t, :, 1] + D[:, 2, None]
-            apart |= (d.min(axis=1) > 2 * eps) | (d.max(axis=1) < -2 * eps)
+        apart = _beyond(D, tri[i], 2 * eps) | _beyond(D, tri[j], 2 * eps)  # (at either one's corners)
         tied[i[~apart]] = True
         tied[j[~apart]] = True
     if tiles is not None and ti is not None and tk is not None:
         for s in range(0, len(ti), CHUNK):
             i, k = ti[s:s + CHUNK], tk[s:s + CHUNK]
-            D = planes[i] - tiles.plane[k]
-            d = D[:, None, 0] * tri[i, :, 0] + D[:, None, 1] * tri[i, :, 1] + D[:, 2, None]
-            tol = (2 * eps + tiles.slack[k])[:, None]
-            apart = (d > tol).all(axis=1) | (d < -tol).all(axis=1) | (2 * tol[:, 0] <= GRID * np.hypot(D[:, 0], D[:, 1]))
-            tied[i[~apart]] = True
+            tied[i[~_beyond(planes[i] - tiles.plane[k], tri[i], 2 * eps + tiles.slack[k])]] = True
     return tied
+
+
+def _beyond(D: Floats, corners: Floats, tol: Floats | float) -> Bools:
+    """Per row (_maybe_tied): the plane difference D (D0 x + D1 y + D2) exceeds tol with one
+    sign at all three corners (P, 3, 2), or lies within tol of zero only on a strip narrower
+    than GRID."""
+    d = D[:, None, 0] * corners[..., 0] + D[:, None, 1] * corners[..., 1] + D[:, 2, None]
+    out: Bools = (d.min(axis=1) > tol) | (d.max(axis=1) < -tol) | (2 * tol <= GRID * np.hypot(D[:, 0], D[:, 1]))
+    return out
 
 
 def _fragments(polys: Geoms, planes: Floats, idx: Ints, pairs: Pairs,
