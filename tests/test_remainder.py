@@ -4,7 +4,8 @@ against shapely's exact union and difference."""
 import numpy as np
 import shapely
 
-from vecillus.remainder import remainder, shapely_rings, split
+from vecillus.remainder import cell_union, remainder, shapely_rings, split
+from vecillus.tolerances import GRID
 
 EPS = 1e-9  # px^2: the smallest area shown, as the render gives it for a small page
 
@@ -144,10 +145,10 @@ def test_split_keeps_both_sides_and_the_corners_on_the_line():
     assert area(outside, no) == [8.0, 2.0]
 
 
-def test_the_one_cell_left_is_what_shows():
+def test_the_cells_left_are_what_shows():
     # pieces taken from random triangles: some leave one convex cell (a triangle cut along
-    # one line, or corners bitten off), some more; the one-cell answers match shapely's
-    # difference, and the others are not given as one cell
+    # one line, or corners bitten off), some several; each triangle's cells are disjoint and
+    # make up shapely's difference, and cell_union joins those of a triangle into it
     rng = np.random.default_rng(23)
     cases, want = [], []
     for k in range(200):
@@ -162,17 +163,31 @@ def test_the_one_cell_left_is_what_shows():
             continue
         cases.append((t, ps))
         want.append(shapely.difference(poly, shapely.union_all(ps)))
-    hidden, alone, V, n = _take_away(cases)
-    assert len(alone) > 40
-    for o, W, m in zip(alone, V, n):
-        cell = shapely.Polygon(W[:m])
-        parts = [p for p in shapely.get_parts(want[o]) if p.area > EPS]  # (less the specks dropped)
-        assert len(parts) == 1
-        assert abs(cell.area - want[o].area) <= 1e-9 * max(want[o].area, 1.0)
-        assert shapely.symmetric_difference(cell, want[o]).area <= 1e-9 * max(want[o].area, 1.0)
+    hidden, shown, V, n = _take_away(cases)
+    cells = np.array([shapely.Polygon(W[:m]) for W, m in zip(V, n)], dtype=object)
+    count = np.bincount(shown, minlength=len(cases))
+    assert (count == 1).sum() > 40 and (count > 1).sum() > 10
+    for o in np.flatnonzero(count):
+        mine = cells[shown == o]
+        tol = 1e-9 * max(want[o].area, 1.0)
+        assert abs(shapely.area(mine).sum() - want[o].area) <= tol  # (disjoint: the areas add up)
+        assert shapely.symmetric_difference(shapely.union_all(mine), want[o]).area <= tol
+    # the triangles split in two or more parts are shown in cells too, not only in one
     split_up = [o for o in range(len(cases)) if sum(p.area > EPS for p in shapely.get_parts(want[o])) > 1]
-    assert len(split_up) > 10 and not set(split_up) & set(alone.tolist())
+    assert len(split_up) > 10 and all(count[o] > 1 for o in split_up if count[o])
+    assert sum(count[o] > 0 for o in split_up) > 5
     assert all(want[o].area <= EPS for o in np.flatnonzero(hidden))
+    several = count[shown] > 1
+    done, joined = cell_union(V[several], n[several], shown[several])
+    assert len(done) == (count > 1).sum()
+    for o, g in zip(done, joined):
+        assert shapely.is_valid(g)
+        assert shapely.symmetric_difference(g, want[o]).area <= 1e-6 * max(want[o].area, 1.0)
+        # the cells' shared edges dissolved, not left as slits (which add length): the outline
+        # is no longer than that of shapely's snap-rounded union of the same cells (which can
+        # keep a slit where a cell's corner lies on its neighbour's edge)
+        outline = shapely.length(shapely.union_all(cells[shown == o], grid_size=GRID))
+        assert shapely.length(g) <= outline * (1 + 1e-9)
 
 
 def test_a_triangle_with_a_piece_not_convex_is_not_given_as_one_cell():

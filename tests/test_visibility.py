@@ -186,3 +186,20 @@ def test_coverage_union_keeps_invalid_rows_as_their_polygon_parts():
         parts = shapely.get_parts(geoms[groups == g])
         want = shapely.MultiPolygon(list(parts[shapely.get_type_id(parts) == 3]))
         assert out[g].wkt == want.wkt, g
+
+
+def test_coverage_union_rows_beside_one_geos_rejects_are_dissolved():
+    """grouped_union(coverage=True, isolate=True): a group GEOS's coverage union raises on (a
+    corner of one member in the middle of the other's edge: not noded) is kept as its parts;
+    the other groups of the same call are still dissolved."""
+    from vecillus.geom import grouped_union
+    box = shapely.box
+    tee = shapely.Polygon([(1, 0), (2, 0), (1.5, 0.5), (1, 0.5)])  # its corner (1, 0.5) on the box's edge
+    geoms = np.array([box(0, 0, 1, 1), box(1, 0, 2, 1), box(0, 0, 1, 1), tee, box(0, 2, 1, 3), box(1, 2, 2, 3)],
+                     dtype=object)
+    with pytest.raises(shapely.errors.GEOSException):
+        shapely.coverage_union_all(geoms[2:4])
+    ids, out = grouped_union(geoms, np.array([0, 0, 1, 1, 2, 2]), grid_size=None, coverage=True, isolate=True)
+    assert shapely.equals(out[0], box(0, 0, 2, 1)) and shapely.equals(out[2], box(0, 2, 2, 3))
+    assert [g.geom_type for g in out[[0, 2]]] == ["Polygon", "Polygon"] and shapely.is_valid(out[[0, 2]]).all()
+    assert out[1].wkt == shapely.MultiPolygon([geoms[2], tee]).wkt

@@ -165,7 +165,7 @@ def _polygons(coords: Floats, ring_sizes: Ints) -> Geoms:
 
 
 def grouped_union(geoms: ArrayLike, groups: ArrayLike, grid_size: float | None = GRID, coverage: bool = False,
-                  repair: Literal["collect", "union"] = "collect") -> tuple[Ints, Geoms]:
+                  repair: Literal["collect", "union"] = "collect", isolate: bool = False) -> tuple[Ints, Geoms]:
     """Union of `geoms` per group id; returns (unique group ids, one geometry each).
 
     Groups of one are passed through; larger groups are unioned in buckets of similar size,
@@ -176,6 +176,9 @@ def grouped_union(geoms: ArrayLike, groups: ArrayLike, grid_size: float | None =
     not match exactly (a clipped fragment beside a whole one) the result can be invalid, and
     that group is kept as the plain collection of its pieces instead, which paints the same
     (repair="collect"), or is unioned in full (repair="union", when the geometry must be true).
+    Where GEOS raises on a call (edges that cross or meet mid-edge), every group of the call is
+    repaired so; with isolate=True the call is split in halves until the failing groups are
+    alone (for few failures among many groups: it repeats up to log2 of the call's work).
     """
     geoms = np.asarray(geoms, dtype=object)
     groups = np.asarray(groups)
@@ -195,12 +198,13 @@ def grouped_union(geoms: ArrayLike, groups: ArrayLike, grid_size: float | None =
             step = max(1, UNION_BATCH // int(2 ** b))
             for k in range(0, len(members), step):
                 sel = members[k:k + step]
-                _union_rows(geoms, order, start, counts, sel, out, grid_size, coverage, repair)
+                _union_rows(geoms, order, start, counts, sel, out, grid_size, coverage, repair, isolate)
     return uniq, out
 
 
 def _union_rows(geoms: Geoms, order: Ints, start: Ints, counts: Ints, sel: Ints, out: Geoms,
-                grid_size: float | None, coverage: bool, repair: Literal["collect", "union"]) -> None:
+                grid_size: float | None, coverage: bool, repair: Literal["collect", "union"],
+                isolate: bool = False) -> None:
     """grouped_union for the groups `sel` of one bucket: one padded 2D array, one call."""
     n = counts[sel]
     pad = np.full((len(sel), int(n.max())), None, dtype=object)
@@ -208,21 +212,29 @@ def _union_rows(geoms: Geoms, order: Ints, start: Ints, counts: Ints, sel: Ints,
     cols = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
     pad[rows, cols] = geoms[order[np.repeat(start[sel], n) + cols]]
     if coverage:
-        out[sel] = _coverage_union(pad, repair)
+        out[sel] = _coverage_union(pad, repair, isolate)
     else:
         out[sel] = shapely.union_all(pad, grid_size=grid_size, axis=1)
 
 
-def _coverage_union(pad: Geoms, repair: Literal["collect", "union"] = "collect") -> Geoms:
+def _coverage_rows(pad: Geoms, isolate: bool) -> Geoms:
+    """Row-wise coverage_union_all of a None-padded 2D array, None in the rows of a call GEOS
+    fails on (isolate: a failing call split in halves until the failing rows are alone)."""
+    try:
+        u: Geoms = shapely.coverage_union_all(pad, axis=1)
+        return u
+    except shapely.errors.GEOSException:
+        if len(pad) == 1 or not isolate:
+            return np.full(len(pad), None, dtype=object)
+        half = len(pad) // 2
+        return np.concatenate([_coverage_rows(pad[:half], True), _coverage_rows(pad[half:], True)])
+
+
+def _coverage_union(pad: Geoms, repair: Literal["collect", "union"] = "collect", isolate: bool = False) -> Geoms:
     """Row-wise coverage union of a None-padded 2D array; invalid rows kept as collections
     or unioned in full (see grouped_union)."""
-    u: Geoms
-    try:
-        u = shapely.coverage_union_all(pad, axis=1)
-        bad = ~shapely.is_valid(u)
-    except shapely.errors.GEOSException:
-        u = np.empty(len(pad), dtype=object)
-        bad = np.ones(len(pad), dtype=bool)
+    u = _coverage_rows(pad, isolate)
+    bad = ~shapely.is_valid(u)
     if repair == "union":
         if bad.any():
             u[bad] = shapely.union_all(pad[bad], grid_size=None, axis=1)

@@ -2,8 +2,8 @@
 
 The exact stage ends, for each partly hidden triangle, in a union of the pieces its occluders
 hide and a difference: two GEOS overlays per triangle, some 200 to 800 µs. On CAD parts and
-open scans most of those triangles turn out hidden whole, and most of the others keep one
-convex piece. This module finds both without an overlay.
+open scans most of those triangles turn out hidden whole, and most of the others keep a few
+convex pieces. This module finds both without an overlay.
 
 A convex cell C less a convex polygon P = h_1 ∩ ... ∩ h_k (h_a the closed half-plane of P's
 edge a) is the union of the convex cells
@@ -21,10 +21,16 @@ Two answers come of it. A triangle is hidden where the cells left (with every ce
 along the way as too small counted in) add up to no more than the smallest area shown. A
 piece that is not convex is taken away as the intersection of its edges' half-planes, which
 lies inside it, and a piece with holes not at all: less is taken away, which can only leave
-more, never prove too much. And a triangle left as one convex cell, all of whose pieces were
-convex, shows as exactly that cell. A triangle is given up (left to the overlays) where its
-cells outgrow CELLS, and where, in more than SHOWN_CELLS cells, they already outweigh all its
-pieces still to come (it shows, and not as one cell).
+more, never prove too much. And a triangle all of whose pieces were convex shows as exactly
+the cells left of it. A triangle is given up (left to the overlays) where its cells outgrow
+CELLS, and where, in more than SHOWN_CELLS cells, they already outweigh all its pieces still
+to come.
+
+The cells of a triangle shown in several are joined into one fragment by cell_union. GEOS's
+coverage union dissolves the edges two polygons share, some 20x faster than an overlay, but
+only edges that match corner for corner; a cut that splits one cell leaves its corners in the
+middle of the neighbour's edge (T-junctions). So each cell's edges first take in the corners
+of the triangle's other cells that lie on them (within GRID), in order along the edge.
 """
 
 from __future__ import annotations
@@ -35,7 +41,8 @@ import numpy as np
 import shapely
 
 from vecillus.clip import polygon_area
-from vecillus.geom import as_points, distinct, from_points, kept_first, rows_max, rows_min, take_rows
+from vecillus.geom import (as_points, distinct, expanded_ranges, from_points, grouped_union, kept_first, rows_max,
+                           rows_min, snap, take_rows)
 from vecillus.tolerances import GRID
 
 if TYPE_CHECKING:
@@ -52,18 +59,19 @@ STRAIGHT = 1e-12  # sine of the angle a corner may turn backwards and still coun
 CELLS = 48  # cells of one triangle beyond which it is left to the overlays
 WINDOW = 16  # pieces looked ahead at a time for the next one a cell meets
 PIECES_AT_ONCE = 100_000  # pieces taken away at a time (bounds the cells' memory)
-SHOWN_CELLS = 8  # cells from which a triangle shown is left to the overlays (one cell, it is done here)
+SHOWN_CELLS = 8  # cells beyond which a triangle that shows already is left to the overlays
 
 
 def remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
               area_eps: float) -> tuple[Bools, Ints, Floats, Ints]:
     """For the triangles `owners` (tri: all render triangles, page coordinates) less their
     pieces (`rings`: the pieces' outer rings, from padded_rings or shapely_rings; `owner`
-    gives each one's index into `owners`), as in the module docstring: (hidden, alone, V, n).
-    hidden: per triangle, True where the pieces leave no more than `area_eps` of it; alone:
-    the triangles (indices into `owners`) of which one convex cell is left, and those cells,
-    padded (V, n). The others are shown in more than one cell, or not decided. The triangles
-    are taken in blocks of about PIECES_AT_ONCE pieces (bounds memory)."""
+    gives each one's index into `owners`), as in the module docstring: (hidden, shown, V, n).
+    hidden: per triangle, True where the pieces leave no more than `area_eps` of it; V, n:
+    the cells left of the triangles shown exactly (all their pieces convex, not given up),
+    padded, and `shown` the triangle of each (an index into `owners`). The other triangles
+    are not decided. The triangles are taken in blocks of about PIECES_AT_ONCE pieces
+    (bounds memory)."""
     O = len(owners)
     if len(owner) <= PIECES_AT_ONCE:
         return _remainder(tri, owners, rings, owner, area_eps)
@@ -75,12 +83,12 @@ def remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
     for b in distinct(block).tolist():
         mine = np.flatnonzero(block == b)
         sel = block[owner] == b
-        h, alone, V, n = _remainder(tri, owners[mine], (xy[sel[corner]], k[sel], area[sel], whole[sel]),
+        h, shown, V, n = _remainder(tri, owners[mine], (xy[sel[corner]], k[sel], area[sel], whole[sel]),
                                     np.searchsorted(mine, owner[sel]), area_eps)
         hidden[mine] = h
-        got.append((V, n, mine[alone]))
-    V, n, alone = _gather([g[0] for g in got], [g[1] for g in got], [g[2] for g in got])
-    return hidden, alone, V, n
+        got.append((V, n, mine[shown]))
+    V, n, shown = _gather([g[0] for g in got], [g[1] for g in got], [g[2] for g in got])
+    return hidden, shown, V, n
 
 
 def _remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
@@ -191,9 +199,63 @@ def _remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
     hidden = ~done & (left + lost <= area_eps)
     FV, fn, fo = _gather([f[0] for f in final], [f[1] for f in final], [f[2] for f in final])
     keep = ~done[fo] & ~hidden[fo] & ~inexact[fo] & (fn >= 3)
-    FV, fn, fo = FV[keep], fn[keep], fo[keep]
-    one = np.bincount(fo, minlength=O)[fo] == 1
-    return hidden, fo[one], FV[one], fn[one]
+    return hidden, fo[keep], FV[keep], fn[keep]
+
+
+def cell_union(V: Floats, n: Ints, owner: Ints) -> tuple[Ints, Geoms]:
+    """The cells (V, n: padded, from remainder) of each triangle `owner` joined into one
+    polygon, snapped to GRID, as in the module docstring: (triangles, geometries), for the
+    triangles whose cells GEOS joins into a valid (Multi)Polygon; the others are left out (to
+    the overlays)."""
+    order = np.argsort(owner, kind="stable")
+    V, n, owner = snap(V[order]), n[order], owner[order]
+    M, K, _ = V.shape
+    cell, corner = np.nonzero(np.arange(K)[None, :] < n[:, None])
+    P = V[cell, corner]  # every cell's corners; edge e runs from P[e] to Q[e]
+    Q = V[cell, np.where(corner + 1 < n[cell], corner + 1, 0)]
+    own = owner[cell]
+    lo = np.searchsorted(own, own, side="left")  # (the triangle's corners: P[lo:hi])
+    count = np.searchsorted(own, own, side="right") - lo
+    edges, at = [np.arange(len(P))], [np.zeros(len(P))]  # corners, then the points put in
+    points = [P]
+    for s, stop, v in expanded_ranges(lo, count, 1 << 21):  # (edge, corner) of one triangle
+        e = np.repeat(np.arange(s, stop), count[s:stop])
+        d, w = Q[e] - P[e], P[v] - P[e]
+        L2 = (d * d).sum(axis=1)
+        t = (w * d).sum(axis=1) / np.where(L2 > 0, L2, 1.0)
+        cross = np.abs(d[:, 0] * w[:, 1] - d[:, 1] * w[:, 0])
+        on = (L2 > 0) & (t > 0) & (t < 1) & (cross <= GRID * np.sqrt(L2)) & (cell[v] != cell[e])
+        on &= ~((P[v] == P[e]).all(axis=1) | (P[v] == Q[e]).all(axis=1))
+        edges.append(e[on])
+        at.append(t[on])
+        points.append(P[v[on]])
+    edge, t, xy = np.concatenate(edges), np.concatenate(at), np.concatenate(points)
+    order = np.lexsort((t, edge))
+    xy, ring = xy[order], cell[edge[order]]
+    # a corner that two cells put in, or one there already, once (a ring's last corner
+    # against its first too)
+    again = np.zeros(len(xy), dtype=bool)
+    again[1:] = (xy[1:] == xy[:-1]).all(axis=1) & (ring[1:] == ring[:-1])
+    last = np.flatnonzero(np.diff(np.append(ring, -1)) != 0)
+    first = np.concatenate([[0], last[:-1] + 1])[:len(last)]
+    again[last] |= (xy[last] == xy[first]).all(axis=1) & (last != first)
+    xy, ring = xy[~again], ring[~again]
+    cells = np.full(M, None, dtype=object)
+    fine = np.bincount(ring, minlength=M) >= 3
+    if fine.any():
+        use = fine[ring]
+        cells[fine] = shapely.polygons(shapely.linearrings(xy[use], indices=np.cumsum(fine)[ring[use]] - 1))
+    fine[fine] = shapely.area(cells[fine]) > 0  # (a cell of no area is left out: it covers nothing)
+    bad = fine.copy()
+    bad[fine] = ~shapely.is_valid(cells[fine])
+    spoilt = np.zeros(int(owner.max()) + 1 if M else 0, dtype=bool)
+    spoilt[owner[bad]] = True
+    keep = fine & ~spoilt[owner]
+    if not keep.any():
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=object)
+    done, geoms = grouped_union(cells[keep], owner[keep], coverage=True, isolate=True)
+    good = shapely.is_valid(geoms) & np.isin(shapely.get_type_id(geoms), (3, 6))
+    return done[good], geoms[good]
 
 
 def _areas(V: Floats) -> Floats:

@@ -21,7 +21,8 @@ occluders (most of them are hidden whole), and on every triangle that gets conve
 Where occluders overlap one another, more triangles are proved hidden whole without an
 overlay: behind flat panels whose outlines cover them (cover.py), or, for the rest, by
 taking their pieces away from the triangle in convex cells, in numpy (remainder.py; on CAD
-parts and open scans, most of the triangles left to the overlays are hidden whole).
+parts and open scans, most of the triangles left to the overlays are hidden whole), which
+also gives what shows of nearly all the others, as the cells left or their coverage union.
 
 Before that, two steps cut the pairs down to those that matter, without changing the answer:
 flat panels (panels.py: the coplanar slivers of one CAD face occlude as a few tiles of their
@@ -51,7 +52,7 @@ from vecillus.geom import (distinct, expanded_ranges, grouped_union, is_in, poly
 from vecillus.layers import Layering, layered_visible
 from vecillus.cover import hidden_under, panel_candidates
 from vecillus.records import frozen
-from vecillus.remainder import join_rings, padded_rings, remainder, shapely_rings
+from vecillus.remainder import cell_union, join_rings, padded_rings, remainder, shapely_rings
 from vecillus.panels import Tiles, clip_by_rings, convex_tiles, flat_tiles, may_share_planes, seen_through_holes, tile_pairs
 from vecillus.tolerances import DEPTH_EPS, GRID, SEPARATION_PX, TINY
 
@@ -423,7 +424,7 @@ def resolve(tri: Floats, planes: Floats, lines: Floats, polys: Geoms, area: Floa
     pieces tiles cut; shortcut (2) where occluders are few (_hidden_by_few); shortcut (1) by a
     coverage union (_coverage_difference); convex pieces for the rest (_convex_pieces); the
     triangles their areas show hidden (hidden_by_area); those the convex cells left of them
-    show hidden, or shown in one cell (_in_cells); and the one difference per occluded
+    show hidden, or shown in convex cells (_in_cells); and the one difference per occluded
     triangle (_subtract_pieces)."""
     if ti is None or tk is None:
         ti = tk = np.zeros(0, dtype=np.int64)
@@ -601,21 +602,26 @@ def _convex_pieces(tri: Floats, planes: Floats, lines: Floats, i: Ints, j: Ints,
 
 
 def _in_cells(tri: Floats, polys: Geoms, rings: Rings, owner: Ints, area_eps: float) -> Ints:
-    """The triangles their pieces hide whole, and those of which one convex cell shows, found
-    by taking the pieces away from the triangle in convex cells (remainder.py), with no
-    overlay. Done in `polys` (a cell snapped to GRID, as the overlays' output is); returns the
-    triangles done."""
+    """The triangles their pieces hide whole, and those shown in convex cells, found by taking
+    the pieces away from the triangle in cells (remainder.py), with no overlay: a triangle
+    shown in one cell is that cell, one shown in several their coverage union (cell_union).
+    Done in `polys` (snapped to GRID, as the overlays' output is); returns the triangles
+    done."""
     cand, inv = np.unique(owner, return_inverse=True)
     whole = shapely.get_num_coordinates(polys[cand]) == 4  # (still the triangle itself)
-    hidden, alone, V, n = remainder(tri, cand, rings, inv.reshape(-1), area_eps)
+    hidden, shown, V, n = remainder(tri, cand, rings, inv.reshape(-1), area_eps)
     gone = cand[hidden & whole]
     polys[gone] = shapely.Polygon()
-    ok = whole[alone]
-    cells = polygons_from_padded(snap(V[ok]), n[ok])
+    ok = whole[shown]
+    shown, V, n = shown[ok], V[ok], n[ok]
+    one = np.bincount(shown, minlength=len(cand))[shown] == 1
+    cells = polygons_from_padded(snap(V[one]), n[one])
     valid = shapely.is_valid(cells)
-    shown = cand[alone[ok][valid]]
-    polys[shown] = cells[valid]
-    out: Ints = distinct(np.concatenate([gone, shown]))
+    alone = cand[shown[one][valid]]
+    polys[alone] = cells[valid]
+    joined, geoms = cell_union(V[~one], n[~one], shown[~one])
+    polys[cand[joined]] = geoms
+    out: Ints = distinct(np.concatenate([gone, alone, cand[joined]]))
     return out
 
 
