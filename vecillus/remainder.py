@@ -224,8 +224,9 @@ def cell_union(V: Floats, n: Ints, owner: Ints) -> tuple[Ints, Geoms]:
         L2 = (d * d).sum(axis=1)
         t = (w * d).sum(axis=1) / np.where(L2 > 0, L2, 1.0)
         cross = np.abs(d[:, 0] * w[:, 1] - d[:, 1] * w[:, 0])
-        on = (L2 > 0) & (t > 0) & (t < 1) & (cross <= GRID * np.sqrt(L2)) & (cell[v] != cell[e])
-        on &= ~((P[v] == P[e]).all(axis=1) | (P[v] == Q[e]).all(axis=1))
+        on = np.flatnonzero((L2 > 0) & (t > 0) & (t < 1) & (cross <= GRID * np.sqrt(L2)) & (cell[v] != cell[e]))
+        e, v, t = e[on], v[on], t[on]
+        on = ~((P[v] == P[e]).all(axis=1) | (P[v] == Q[e]).all(axis=1))
         edges.append(e[on])
         at.append(t[on])
         points.append(P[v[on]])
