@@ -204,7 +204,7 @@ def grouped_union(geoms: ArrayLike, groups: ArrayLike, grid_size: float | None =
 
 def _union_rows(geoms: Geoms, order: Ints, start: Ints, counts: Ints, sel: Ints, out: Geoms,
                 grid_size: float | None, coverage: bool, repair: Literal["collect", "union"],
-                isolate: bool = False) -> None:
+                isolate: bool) -> None:
     """grouped_union for the groups `sel` of one bucket: one padded 2D array, one call."""
     n = counts[sel]
     pad = np.full((len(sel), int(n.max())), None, dtype=object)
@@ -230,7 +230,7 @@ def _coverage_rows(pad: Geoms, isolate: bool) -> Geoms:
         return np.concatenate([_coverage_rows(pad[:half], True), _coverage_rows(pad[half:], True)])
 
 
-def _coverage_union(pad: Geoms, repair: Literal["collect", "union"] = "collect", isolate: bool = False) -> Geoms:
+def _coverage_union(pad: Geoms, repair: Literal["collect", "union"], isolate: bool) -> Geoms:
     """Row-wise coverage union of a None-padded 2D array; invalid rows kept as collections
     or unioned in full (see grouped_union)."""
     u = _coverage_rows(pad, isolate)

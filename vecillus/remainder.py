@@ -204,7 +204,8 @@ def _remainder(tri: Floats, owners: Ints, rings: Rings, owner: Ints,
 
 def cell_union(V: Floats, n: Ints, owner: Ints) -> tuple[Ints, Geoms]:
     """The cells (V, n: padded, from remainder) of each triangle `owner` joined into one
-    polygon, snapped to GRID, as in the module docstring: (triangles, geometries), for the
+    polygon (a single cell is that cell), snapped to GRID, as in the module docstring:
+    (triangles, geometries), for the
     triangles whose cells GEOS joins into a valid (Multi)Polygon; the others are left out (to
     the overlays)."""
     order = np.argsort(owner, kind="stable")

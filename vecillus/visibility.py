@@ -604,7 +604,8 @@ def _convex_pieces(tri: Floats, planes: Floats, lines: Floats, i: Ints, j: Ints,
 def _in_cells(tri: Floats, polys: Geoms, rings: Rings, owner: Ints, area_eps: float) -> Ints:
     """The triangles their pieces hide whole, and those shown in convex cells, found by taking
     the pieces away from the triangle in cells (remainder.py), with no overlay: a triangle
-    shown in one cell is that cell, one shown in several their coverage union (cell_union).
+    shown in one cell is that cell, one shown in several their coverage union (both by
+    cell_union).
     Done in `polys` (snapped to GRID, as the overlays' output is); returns the triangles
     done."""
     cand, inv = np.unique(owner, return_inverse=True)
@@ -613,15 +614,9 @@ def _in_cells(tri: Floats, polys: Geoms, rings: Rings, owner: Ints, area_eps: fl
     gone = cand[hidden & whole]
     polys[gone] = shapely.Polygon()
     ok = whole[shown]
-    shown, V, n = shown[ok], V[ok], n[ok]
-    one = np.bincount(shown, minlength=len(cand))[shown] == 1
-    cells = polygons_from_padded(snap(V[one]), n[one])
-    valid = shapely.is_valid(cells)
-    alone = cand[shown[one][valid]]
-    polys[alone] = cells[valid]
-    joined, geoms = cell_union(V[~one], n[~one], shown[~one])
+    joined, geoms = cell_union(V[ok], n[ok], shown[ok])
     polys[cand[joined]] = geoms
-    out: Ints = distinct(np.concatenate([gone, alone, cand[joined]]))
+    out: Ints = distinct(np.concatenate([gone, cand[joined]]))
     return out
 
 
