@@ -162,8 +162,9 @@ def test_library_reports_only_when_asked(capfd):
     rec = Recorder()
     told = vecillus.render(mesh, size="200x150", progress=rec)
     assert capfd.readouterr() == ("", "")
-    assert rec.calls[0] == ("expect", ("load", "project", "shade", "visibility", "lines", "compose"))
-    stages = ["load", "project", "shade", "visibility", "lines", "compose"]
+    # (the shading runs beside the visibility, and is told when the visibility is done)
+    assert rec.calls[0] == ("expect", ("load", "project", "visibility", "shade", "lines", "compose"))
+    stages = ["load", "project", "visibility", "shade", "lines", "compose"]
     assert rec.calls[1:] == [(k, s) for s in stages for k in ("start", "end")]
     assert told.to_svg() == quiet.to_svg()
 

@@ -13,7 +13,7 @@ from typing import Any, Callable, Sequence, TypeVar
 
 import numpy as np
 
-from vecillus import compose
+from vecillus import compose, threads
 from vecillus.errors import VecillusError, VecillusWarning, issuing_warnings
 from vecillus.illustration import Illustration
 from vecillus.lines import feature_lines, part_looks
@@ -29,6 +29,9 @@ __version__ = "0.1.0"
 __all__ = ["render", "RenderSpec", "Illustration", "VecillusError", "VecillusWarning", "load_style", "load_scene", "__version__"]
 
 _T = TypeVar("_T")
+# render triangles from which the shading runs beside the visibility: below, the hand-off and
+# the two stages' contention for the interpreter cost more than the overlap saves
+SHADE_BESIDE = 20_000
 
 
 
@@ -79,7 +82,7 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
     draw_lines = st.lines.enabled and not face_ids
     plane = _section_plane(section)
     if progress is not None:
-        progress.expect("load", *(["section"] if plane is not None else []), "project", "shade", "visibility",
+        progress.expect("load", *(["section"] if plane is not None else []), "project", "visibility", "shade",
                         *(["lines"] if draw_lines else []),
                         *(["trails"] if draw_lines and trails is not None else []), "compose")
     scene = clock("load", load_scene, mesh, transforms, tessellation_of(st))
@@ -91,10 +94,12 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
     proj = clock("project", project, scene, cam)
     warnings = scene.warnings + _inside_warnings(scene, cam)
     _issue(warnings)
-    paint = clock("shade", paint_faces, scene, proj, st, materials)
+    # the shading beside the visibility, on a second thread, where the mesh is large enough
+    shaded = clock.aside("shade", len(proj.tri) >= SHADE_BESIDE, paint_faces, scene, proj, st, materials)
     piece_eps = AREA_EPS * page.width * page.height
     min_area = max(piece_eps, st.page.min_area)
     frags = clock("visibility", compute_fragments, proj, min_area, piece_eps)
+    paint = shaded()
     # several parts (or page.layers parts): lines chained per part, each line's part recorded here
     line_parts: dict[str, list[int]] | None = {} if st.page.layers == "parts" or scene.n_parts > 1 else None
     lines, hidden = _lines(clock, draw_lines, scene, proj, st, materials, frags, line_parts)
@@ -221,3 +226,26 @@ class _Clock:
         if self.progress is not None:
             self.progress.end(name)
         return out
+
+    def aside(self, name: str, worth: bool, fn: Callable[..., _T], *args: Any) -> Callable[[], _T]:
+        """Stage `name`, fn(*args), started beside the stages that follow where `worth` it
+        (vecillus.threads.aside). Returns the call that waits for its result; the stage is
+        reported then, and timed by its own run."""
+        took = [0.0]
+
+        def job() -> _T:
+            t = time.perf_counter()
+            out = fn(*args)
+            took[0] = time.perf_counter() - t
+            return out
+        wait = threads.aside(job, worth)
+
+        def result() -> _T:
+            if self.progress is not None:
+                self.progress.start(name)
+            out = wait()
+            self.times[name] = took[0]
+            if self.progress is not None:
+                self.progress.end(name)
+            return out
+        return result

@@ -336,9 +336,12 @@ def _worker_signal(signum):
 
 
 def _worker_init():
-    """Pool workers leave Ctrl-C to the parent (which stops them) and exit cleanly on SIGTERM."""
+    """Pool workers leave Ctrl-C to the parent (which stops them) and exit cleanly on SIGTERM,
+    and run one thread each unless VECILLUS_THREADS says otherwise (the pool spreads over the CPUs)."""
     import signal
-    from vecillus import interrupt
+    from vecillus import interrupt, threads
+    if not os.environ.get(threads.ENV, "").strip():
+        threads.set_threads(1)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     interrupt.install(_worker_signal, [s for s in interrupt.SIGNALS if s != signal.SIGINT], respect_ignored=False)
 

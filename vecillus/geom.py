@@ -13,6 +13,7 @@ import numpy as np
 import shapely
 from numpy.typing import ArrayLike, NDArray
 
+from vecillus import threads
 from vecillus.tolerances import GRID
 
 # The array types the geometry modules annotate with (shapes are given where they are used):
@@ -214,12 +215,18 @@ def _union_rows(geoms: Geoms, order: Ints, start: Ints, counts: Ints, sel: Ints,
     if coverage:
         out[sel] = _coverage_union(pad, repair, isolate)
     else:
-        out[sel] = shapely.union_all(pad, grid_size=grid_size, axis=1)
+        out[sel] = threads.rows(shapely.union_all, pad, grid_size=grid_size, axis=1)
 
 
 def _coverage_rows(pad: Geoms, isolate: bool) -> Geoms:
     """Row-wise coverage_union_all of a None-padded 2D array, None in the rows of a call GEOS
-    fails on (isolate: a failing call split in halves until the failing rows are alone)."""
+    fails on (isolate: a failing call split in halves until the failing rows are alone); the
+    calls are threads.blocks of rows."""
+    return threads.rows(_coverage_call, pad, isolate)  # type: ignore[no-any-return]
+
+
+def _coverage_call(pad: Geoms, isolate: bool) -> Geoms:
+    """_coverage_rows for one call."""
     try:
         u: Geoms = shapely.coverage_union_all(pad, axis=1)
         return u
@@ -227,7 +234,7 @@ def _coverage_rows(pad: Geoms, isolate: bool) -> Geoms:
         if len(pad) == 1 or not isolate:
             return np.full(len(pad), None, dtype=object)
         half = len(pad) // 2
-        return np.concatenate([_coverage_rows(pad[:half], True), _coverage_rows(pad[half:], True)])
+        return np.concatenate([_coverage_call(pad[:half], True), _coverage_call(pad[half:], True)])
 
 
 def _coverage_union(pad: Geoms, repair: Literal["collect", "union"], isolate: bool) -> Geoms:

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 import numpy as np
 import shapely
 
+from vecillus import threads
 from vecillus.clip import edge_halfplanes, polygon_area
 from vecillus.geom import distinct, is_in, rows_max, rows_min, rows_norm
 from vecillus.scene import edge_keys, used_vertices
@@ -913,14 +914,14 @@ def _candidates(tri: Floats, p0: Floats, p1: Floats, layering: Layering | None,
         return np.concatenate(out_s), np.concatenate(out_t)
     boxes = shapely.box(slo[:, 0], slo[:, 1], shi[:, 0], shi[:, 1])
     if layering is None or seg_layer is None:  # (both or neither)
-        s_all, t_all = shapely.STRtree(shapely.box(lo_t[:, 0], lo_t[:, 1], hi_t[:, 0], hi_t[:, 1])).query(boxes)
+        s_all, t_all = threads.query(shapely.STRtree(shapely.box(lo_t[:, 0], lo_t[:, 1], hi_t[:, 0], hi_t[:, 1])), boxes)
         return s_all, t_all
     layer = layering.layer
     out_s, out_t = [], []
     for among, segs in ((layer < 0, np.arange(len(p0))), (layer >= 0, np.nonzero(seg_layer < 0)[0])):
         sub = np.nonzero(among)[0]
         if len(sub) and len(segs):
-            s, t = shapely.STRtree(shapely.box(lo_t[sub, 0], lo_t[sub, 1], hi_t[sub, 0], hi_t[sub, 1])).query(boxes[segs])
+            s, t = threads.query(shapely.STRtree(shapely.box(lo_t[sub, 0], lo_t[sub, 1], hi_t[sub, 0], hi_t[sub, 1])), boxes[segs])
             out_s.append(segs[s])
             out_t.append(sub[t])
     # a layer's own triangles, for each of its segments (layers are small)
@@ -991,8 +992,8 @@ def _outside_covers(covers: Geoms, which: Ints, a: Floats, b: Floats) -> tuple[I
     sx = np.minimum(a[:, 0], b[:, 0]) + local * shift
     tree = shapely.STRtree(shapely.box(ex - pad, np.minimum(e0[:, 1], e1[:, 1]) - pad,
                                        ex + np.abs(e1[:, 0] - e0[:, 0]) + pad, np.maximum(e0[:, 1], e1[:, 1]) + pad))
-    s, e = tree.query(shapely.box(sx - pad, np.minimum(a[:, 1], b[:, 1]) - pad,
-                                  sx + np.abs(b[:, 0] - a[:, 0]) + pad, np.maximum(a[:, 1], b[:, 1]) + pad))
+    s, e = threads.query(tree, shapely.box(sx - pad, np.minimum(a[:, 1], b[:, 1]) - pad,
+                                           sx + np.abs(b[:, 0] - a[:, 0]) + pad, np.maximum(a[:, 1], b[:, 1]) + pad))
     # where segment s crosses edge e: a + t (b - a) = e0 + v (e1 - e0)
     d, f, w = (b - a)[s], (e1 - e0)[e], (e0[e] - a[s])
     den = d[:, 0] * f[:, 1] - d[:, 1] * f[:, 0]

@@ -37,6 +37,7 @@ from vecillus.cull import panels
 from vecillus.clip import clip_halfspace, edge_halfplanes, polygon_area
 from vecillus.geom import (distinct, grouped_union, is_in, polygons_from_padded, rows_max, rows_min, rows_norm, take_rows,
                            triangle_polygons)
+from vecillus import threads
 from vecillus.records import frozen
 from vecillus.tolerances import FLAT, OVERLAP_AREA_PX2, OVERLAP_TOL, PLANE_BIN, SEPARATION_PX, STRAIGHT_TURN
 
@@ -167,7 +168,7 @@ def _cut(union: Geoms, p: Ints, x0: Floats, y0: Floats, side: float) -> tuple[Ge
     src = union[p]  # each square is cut from its parent's piece, not from the whole panel
     while len(p):
         # (no fixed grid: tiles only occlude, and the difference that makes a fragment snap-rounds)
-        pieces = shapely.intersection(src, shapely.box(x0, y0, x0 + side, y0 + side))
+        pieces = threads.rows(shapely.intersection, src, shapely.box(x0, y0, x0 + side, y0 + side))
         keep = shapely.area(pieces) > 0
         pieces, p, x0, y0 = pieces[keep], p[keep], x0[keep], y0[keep]
         busy = (shapely.get_num_coordinates(pieces) > FEW_VERTICES) & (side / 2 >= MIN_TILE)
@@ -197,7 +198,7 @@ def tile_pairs(tiles: Tiles, polys: Geoms, dmax: Floats, eps: float,
     separating-axis test): it is far thinner than GRID, and no output can show it. A
     triangle too thin to inset, and every triangle without `tri`, by GEOS's exact tests."""
     tree = shapely.STRtree(tiles.geometry)
-    i, k = tree.query(polys)
+    i, k = threads.query(tree, polys)
     other = tiles.tile_panel[k] != tiles.panel[i]
     reach = tiles.dmin[k] < dmax[i] + eps
     P = len(tiles.outline)

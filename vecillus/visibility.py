@@ -40,6 +40,7 @@ same coefficients with opposite signs, so each point is hidden for exactly one o
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from typing import TYPE_CHECKING, TypeAlias
 
 import numpy as np
@@ -51,6 +52,7 @@ from vecillus.geom import (distinct, expanded_ranges, grouped_union, is_in, poly
                            rows_max, rows_min, snap, triangle_polygons)
 from vecillus.layers import Layering, layered_visible
 from vecillus.cover import hidden_under, panel_candidates
+from vecillus import threads
 from vecillus.records import frozen
 from vecillus.remainder import cell_union, join_rings, padded_rings, remainder, shapely_rings
 from vecillus.panels import Tiles, clip_by_rings, convex_tiles, flat_tiles, may_share_planes, seen_through_holes, tile_pairs
@@ -145,23 +147,31 @@ def overlapping_pairs(tri: Floats, lines: Floats, polys: Geoms | None = None, am
     sat = _SeparatingAxes(tri, lines)
     out_i, out_j = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
     found = 0
-    # the tree is queried a block of triangles at a time, so the box pairs (most of them
-    # touching neighbours) never all exist at once; the pairs come out in the same order
-    for s in range(0, len(polys), QUERY_CHUNK):
-        i, j = tree.query(polys[s:s + QUERY_CHUNK])
-        i += s
-        j = sub[j]
-        k = (i < j) if among is None else ((i < j) | ~among[i]) & (i != j)
-        if reach is not None and among is not None:  # (reach is given with among)
-            dmin, dmax, eps = reach
-            k &= among[i] | (dmin[j] < dmax[i] + eps)
-        i, j = i[k], j[k]
-        keep = np.zeros(len(i), dtype=bool)
-        for t in range(0, len(i), SAT_CHUNK):
-            keep[t:t + SAT_CHUNK] = sat.overlapping(i[t:t + SAT_CHUNK], j[t:t + SAT_CHUNK])
-        out_i.append(i[keep])
-        out_j.append(j[keep])
-        found += int(keep.sum())
+
+    def block(s: int) -> Callable[[], Pairs]:
+        def pairs() -> Pairs:
+            i, j = tree.query(polys[s:s + QUERY_CHUNK])
+            i += s
+            j = sub[j]
+            k = (i < j) if among is None else ((i < j) | ~among[i]) & (i != j)
+            if reach is not None and among is not None:  # (reach is given with among)
+                dmin, dmax, eps = reach
+                k &= among[i] | (dmin[j] < dmax[i] + eps)
+            i, j = i[k], j[k]
+            keep = np.zeros(len(i), dtype=bool)
+            for t in range(0, len(i), SAT_CHUNK):
+                keep[t:t + SAT_CHUNK] = sat.overlapping(i[t:t + SAT_CHUNK], j[t:t + SAT_CHUNK])
+            return i[keep], j[keep]
+        return pairs
+
+    # the tree is queried a block of triangles at a time (the blocks on the threads), so the
+    # box pairs (most of them touching neighbours) never all exist at once; the pairs come
+    # out in the same order
+    tree.query(polys[:1])  # (GEOS builds the tree on its first query: here, not on a thread)
+    for i, j in threads.each([block(s) for s in range(0, len(polys), QUERY_CHUNK)]):
+        out_i.append(i)
+        out_j.append(j)
+        found += len(i)
         if limit is not None and found > limit:
             raise TooManyPairs(found)
     return np.concatenate(out_i), np.concatenate(out_j)
@@ -740,7 +750,7 @@ def _tile_pieces(tri: Floats, planes: Floats, tiles: Tiles, i: Ints, k: Ints, ep
     keep = c >= 3
     mine = shapely.convex_hull(polygons_from_padded(W[keep], c[keep]))  # (valid, as the GEOS pieces)
     half = shapely.convex_hull(polygons_from_padded(V[~cv], n[~cv]))
-    parts, src = polygon_parts(shapely.intersection(half, tiles.geometry[k[~cv]]))
+    parts, src = polygon_parts(threads.rows(shapely.intersection, half, tiles.geometry[k[~cv]]))
     poly = shapely.get_type_id(parts) == 3
     # in the pairs' order, as if all were cut alike
     parts = np.concatenate([mine, parts[poly]])
