@@ -159,3 +159,38 @@ def test_a_forked_child_makes_its_own_pool(restore_threads):
     got = os.read(r, 2)
     os.waitpid(pid, 0)
     assert got == b"ok"
+
+
+def _grid_triangles(n, holes):
+    """An n x n grid of unit squares, two triangles each, less the squares in `holes`."""
+    tri = []
+    for y in range(n):
+        for x in range(n):
+            if (x, y) not in holes:
+                tri += [[(x, y), (x + 1, y), (x + 1, y + 1)], [(x, y), (x + 1, y + 1), (x, y + 1)]]
+    return shapely.polygons(np.array(tri, dtype=float))
+
+
+def test_a_large_group_is_the_union_of_its_strips_unions(monkeypatch, restore_threads):
+    from vecillus.geom import grouped_union
+    monkeypatch.setattr("vecillus.geom.BIG_GROUP", 500)
+    threads.set_threads(2)
+    rng = np.random.default_rng(5)
+    holes = {(int(x), int(y)) for x, y in rng.integers(1, 39, (60, 2))}
+    tris = _grid_triangles(40, holes)
+    small = _grid_triangles(5, set())
+    geoms = np.concatenate([tris, small])
+    groups = np.r_[np.zeros(len(tris), dtype=int), np.ones(len(small), dtype=int)]
+    ids, u = grouped_union(geoms, groups, coverage=True, repair="union")
+    direct = shapely.coverage_union_all(tris)
+    assert list(ids) == [0, 1] and shapely.is_valid(u[0])
+    assert shapely.equals(u[0], direct)
+    assert shapely.get_num_coordinates(u[0]) == shapely.get_num_coordinates(direct)
+    assert shapely.get_num_interior_rings(u[0]) == shapely.get_num_interior_rings(direct) > 0
+    assert shapely.equals(u[1], shapely.box(0, 0, 5, 5))
+    # faces that overlap the grid and meet it mid-edge (not a coverage: GEOS's coverage union
+    # raises on them): the group is still unioned in full
+    bad = np.concatenate([tris, shapely.polygons(np.array([[(40, 0), (41, 0), (40, 0.5)], [(40, 0.5), (41, 0), (40, 1)]], dtype=float)),
+                          shapely.polygons(np.array([[(40, 0), (40, 1), (39.9, 0.5)]], dtype=float))])
+    _, v = grouped_union(bad, np.zeros(len(bad), dtype=int), coverage=True, repair="union")
+    assert shapely.is_valid(v[0]) and shapely.equals(v[0], shapely.union_all(bad))

@@ -23,6 +23,7 @@ Bools: TypeAlias = NDArray[np.bool_]  # masks
 Geoms: TypeAlias = NDArray[np.object_]  # shapely geometries (Polygons, ..., or None)
 
 UNION_BATCH = 1_000_000  # geometries unioned per GEOS call in grouped_union
+BIG_GROUP = 20_000  # members from which one group's coverage union is a union of its strips' unions
 
 
 def rows_max(a: NDArray[Any], axis: int = 1) -> NDArray[Any]:
@@ -221,8 +222,32 @@ def _union_rows(geoms: Geoms, order: Ints, start: Ints, counts: Ints, sel: Ints,
 def _coverage_rows(pad: Geoms, isolate: bool) -> Geoms:
     """Row-wise coverage_union_all of a None-padded 2D array, None in the rows of a call GEOS
     fails on (isolate: a failing call split in halves until the failing rows are alone); the
-    calls are threads.blocks of rows."""
-    return threads.rows(_coverage_call, pad, isolate)  # type: ignore[no-any-return]
+    calls are threads.blocks of rows, and a row of BIG_GROUP members or more is a union of
+    the unions of its blocks (_big_coverage_union)."""
+    if pad.shape[1] < BIG_GROUP:
+        return threads.rows(_coverage_call, pad, isolate)  # type: ignore[no-any-return]
+    n = (~shapely.is_missing(pad)).sum(axis=1)
+    big = np.flatnonzero(n >= BIG_GROUP)
+    out = np.empty(len(pad), dtype=object)
+    rest = np.flatnonzero(n < BIG_GROUP)
+    out[rest] = threads.rows(_coverage_call, pad[rest], isolate)
+    for r in big:
+        out[r] = _big_coverage_union(pad[r][~shapely.is_missing(pad[r])])
+    return out
+
+
+def _big_coverage_union(geoms: Geoms) -> Any:
+    """The coverage union of one large group: its members in strips across the page (by the
+    left of their boxes), each strip's union on the threads, then the union of the strips
+    (their shared edges are the members' own, corner for corner). None where GEOS raises."""
+    order = np.argsort(shapely.bounds(geoms)[:, 0], kind="stable")
+    cuts = np.linspace(0, len(geoms), threads.BLOCKS + 1).astype(np.int64)
+    strips = [geoms[order[a:b]] for a, b in zip(cuts[:-1], cuts[1:])]
+    try:
+        parts = threads.run([lambda g=g: shapely.coverage_union_all(g) for g in strips])
+        return shapely.coverage_union_all(np.array(parts, dtype=object))
+    except shapely.errors.GEOSException:
+        return None
 
 
 def _coverage_call(pad: Geoms, isolate: bool) -> Geoms:
