@@ -61,6 +61,7 @@ import shapely
 
 from vecillus.cull import components
 from vecillus.geom import distinct, grouped_union, only_polygons, rows_max, rows_min, triangle_polygons
+from vecillus import threads
 from vecillus.records import frozen
 from vecillus.tolerances import CLIP_SLACK_PX, GRID
 
@@ -282,9 +283,9 @@ def _take_away(geoms: Geoms, cover: Geoms) -> Geoms:
     snapped once, after the last), or snapped to GRID where floating point fails on
     near-degenerate input (GEOS's robust path)."""
     try:
-        out: Geoms = shapely.difference(geoms, cover)
+        out: Geoms = threads.rows(shapely.difference, geoms, cover)
     except shapely.errors.GEOSException:
-        out = shapely.difference(geoms, cover, grid_size=GRID)
+        out = threads.rows(shapely.difference, geoms, cover, grid_size=GRID)
     return out
 
 

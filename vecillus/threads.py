@@ -40,6 +40,8 @@ MAX_THREADS = 4  # the default's ceiling: beyond it memory bandwidth, not cores,
 MIN_COST = 20_000  # GEOS coordinates under which a call is not cut (the hand-offs would cost more)
 BLOCKS = 8  # blocks a call of more is cut into, whatever the thread count
 QUERY_COST = 4.0  # the cost of one geometry's tree query (a triangle's coordinates)
+ROW_COST = 25.0  # an overlay's cost for each row beyond its coordinates' (a snap-rounded
+# difference of two triangles takes as long as a coverage union of some 25 coordinates)
 ENV = "VECILLUS_THREADS"
 
 _T = TypeVar("_T")
@@ -90,14 +92,13 @@ def blocks(cost: Floats) -> list[slice]:
 
 def row_cost(args: Sequence[Any]) -> Floats:
     """Per row of a call: the GEOS coordinates of its geometry arguments as long as the first
-    (over every column of a 2D one), 1 for a call with none; a row at least 1."""
+    (over every column of a 2D one), plus ROW_COST (an overlay's cost for the row itself)."""
     n = len(args[0])
-    cost = np.zeros(n)
+    cost = np.full(n, ROW_COST)
     for a in args:
-        if isinstance(a, np.ndarray) and a.dtype == object and a.ndim and len(a) == n:
-            c = shapely.get_num_coordinates(a)
-            cost += c.reshape(n, -1).sum(axis=1)
-    return np.maximum(cost, 1.0)
+        if n and isinstance(a, np.ndarray) and a.dtype == object and a.ndim and len(a) == n:
+            cost += shapely.get_num_coordinates(a).reshape(n, -1).sum(axis=1)
+    return cost
 
 
 def run(tasks: Sequence[Callable[[], _T]]) -> list[_T]:

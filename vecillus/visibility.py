@@ -556,7 +556,7 @@ def _less_cover(polys: Geoms, cover: Geoms, owner: Ints) -> bool:
     untouched, where GEOS fails on near-degenerate input."""
     try:
         owned, union = grouped_union(cover, owner, coverage=True, repair="union")
-        out = shapely.difference(polys[owned], union, grid_size=GRID)
+        out = threads.rows(shapely.difference, polys[owned], union, grid_size=GRID)
     except shapely.errors.GEOSException:
         return False
     polys[owned] = out
@@ -637,7 +637,7 @@ def _subtract_pieces(polys: Geoms, pieces: Geoms, owner: Ints) -> Geoms:
     if len(pieces):
         try:
             occluded, occluder = grouped_union(pieces, owner, grid_size=None)
-            polys[occluded] = shapely.difference(polys[occluded], occluder, grid_size=GRID)
+            polys[occluded] = threads.rows(shapely.difference, polys[occluded], occluder, grid_size=GRID)
         except shapely.errors.GEOSException:
             occluded, polys[occluded] = _careful_difference(polys, pieces, owner)
     return polys
