@@ -136,6 +136,8 @@ def test_the_thread_count_comes_from_the_environment_and_a_bad_one_is_one_line(t
         threads.threads()
     with pytest.raises(VecillusError):
         threads.set_threads(0)
+    with pytest.raises(VecillusError, match="VECILLUS_THREADS"):  # whatever the mesh's size
+        vecillus.render(([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]]), size="200x150")
     out = tmp_path / "t.svg"
     env = dict(os.environ, **{threads.ENV: "many"})
     r = subprocess.run([sys.executable, "-m", "vecillus", "render", "-o", str(out)], env=env,

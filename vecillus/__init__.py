@@ -72,6 +72,7 @@ def render(mesh: Any = None, style: Any = "gooch", view: str | None = None, size
         elevation=elevation, distance=distance, up=up, overrides=overrides, face_ids=face_ids,
         visibility=visibility, drawing_scale=drawing_scale, units=units, camera_in=camera_in, dpi=dpi)
     mesh, face_ids = spec.mesh, spec.face_ids
+    threads.threads()  # (a bad VECILLUS_THREADS is an error before any work, whatever the mesh)
     clock = _Clock(progress)
     if mesh is None:
         from vecillus.samples import demo_model

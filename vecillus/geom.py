@@ -222,8 +222,8 @@ def _union_rows(geoms: Geoms, order: Ints, start: Ints, counts: Ints, sel: Ints,
 def _coverage_rows(pad: Geoms, isolate: bool) -> Geoms:
     """Row-wise coverage_union_all of a None-padded 2D array, None in the rows of a call GEOS
     fails on (isolate: a failing call split in halves until the failing rows are alone); the
-    calls are threads.blocks of rows, and a row of BIG_GROUP members or more is a union of
-    the unions of its blocks (_big_coverage_union)."""
+    calls are threads.blocks of rows, and a row of BIG_GROUP members or more is the union of
+    its strips' unions (_big_coverage_union)."""
     if pad.shape[1] < BIG_GROUP:
         return threads.rows(_coverage_call, pad, isolate)  # type: ignore[no-any-return]
     n = (~shapely.is_missing(pad)).sum(axis=1)
