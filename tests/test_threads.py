@@ -178,7 +178,9 @@ def test_a_large_group_is_the_union_of_its_strips_unions(monkeypatch, restore_th
     monkeypatch.setattr("vecillus.geom.BIG_GROUP", 500)
     threads.set_threads(2)
     rng = np.random.default_rng(5)
-    holes = {(int(x), int(y)) for x, y in rng.integers(1, 39, (60, 2))}
+    # holes apart from one another (holes that meet at a corner leave GEOS 3.13's coverage
+    # union invalid, the direct one included)
+    holes = {(3 * int(x) + 1, 3 * int(y) + 1) for x, y in rng.integers(0, 13, (60, 2))}
     tris = _grid_triangles(40, holes)
     small = _grid_triangles(5, set())
     geoms = np.concatenate([tris, small])
