@@ -226,13 +226,12 @@ def _coverage_rows(pad: Geoms, isolate: bool) -> Geoms:
     its strips' unions (_big_coverage_union)."""
     if pad.shape[1] < BIG_GROUP:
         return threads.rows(_coverage_call, pad, isolate)  # type: ignore[no-any-return]
-    n = (~shapely.is_missing(pad)).sum(axis=1)
-    big = np.flatnonzero(n >= BIG_GROUP)
+    present = ~shapely.is_missing(pad)
+    big = present.sum(axis=1) >= BIG_GROUP
     out = np.empty(len(pad), dtype=object)
-    rest = np.flatnonzero(n < BIG_GROUP)
-    out[rest] = threads.rows(_coverage_call, pad[rest], isolate)
-    for r in big:
-        out[r] = _big_coverage_union(pad[r][~shapely.is_missing(pad[r])])
+    out[~big] = threads.rows(_coverage_call, pad[~big], isolate)
+    for r in np.flatnonzero(big):
+        out[r] = _big_coverage_union(pad[r][present[r]])
     return out
 
 
